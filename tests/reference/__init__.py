@@ -1,0 +1,1 @@
+"""Independent reference formulations used by the tests (no production Jacobian or velocity code)."""
