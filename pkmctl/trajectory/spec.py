@@ -1,0 +1,226 @@
+"""pydantic v2 models of the trajectory part of a ``design-trajectory`` config (SI units).
+
+``TrajectorySpec`` is a discriminated union on ``kind``:
+
+- ``circle``: a horizontal circle at constant orientation (level), with C2 speed ramps.
+- ``square``: a horizontal square, each edge a rest-to-rest quintic move, dwells at the corners.
+- ``fourier``: a finite Fourier series (the paper's eq. 10) about ``offset``, faded in and out.
+
+Every kind has the common fields ``sample_time`` (controller sample time, s) and ``rest_before`` /
+``rest_after`` (time at rest at the first / last pose, s). Poses are (x, y, z, roll, pitch, yaw) in
+m and rad, with R = Rz(yaw) Ry(pitch) Rx(roll). All models forbid unknown keys and are frozen.
+"""
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal, Union
+
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    FiniteFloat,
+    TypeAdapter,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
+
+__all__ = [
+    "POSE_COORDINATES",
+    "CircleSpec",
+    "SquareSpec",
+    "FourierSpec",
+    "TrajectorySpec",
+    "parse_trajectory_spec",
+]
+
+#: Names of the six pose coordinates, in order (m, m, m, rad, rad, rad).
+POSE_COORDINATES = ("x", "y", "z", "roll", "pitch", "yaw")
+
+Vec3 = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
+Vec6 = tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat]
+CoefficientRows = tuple[tuple[FiniteFloat, ...], ...]
+
+
+class _TrajectoryBase(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    sample_time: Annotated[
+        FiniteFloat,
+        Field(gt=0, description="Controller sample time in s; samples run from 0 to the end inclusive."),
+    ] = 0.001
+    rest_before: Annotated[
+        FiniteFloat,
+        Field(ge=0, description="Time in s at rest at the first pose before the motion starts."),
+    ] = 0.2
+    rest_after: Annotated[
+        FiniteFloat,
+        Field(
+            ge=0,
+            description=(
+                "Time in s at rest at the last pose after the motion ends (lengthened by less than "
+                "one sample so that the end lies on the sample grid)."
+            ),
+        ),
+    ] = 0.2
+
+
+class CircleSpec(_TrajectoryBase):
+    """Horizontal circle, platform level (angles 0), counter-clockwise seen from above.
+
+    It starts at rest at ``centre + (radius, 0, 0)``, ramps the path speed from 0 to
+    ``path_speed`` over ``ramp_time`` (C2 ramp), runs ``laps`` full laps at constant speed and
+    ramps down to rest over ``ramp_time``. Each ramp covers ``path_speed * ramp_time / 2`` m of
+    arc in addition to the laps, so the end point is generally not the start point.
+    """
+
+    kind: Literal["circle"] = "circle"
+    centre: Annotated[Vec3, Field(description="Centre [x, y, z] of the circle in m (world frame).")]
+    radius: Annotated[FiniteFloat, Field(gt=0, description="Radius of the circle in m.")]
+    path_speed: Annotated[
+        FiniteFloat, Field(gt=0, description="Path speed in m/s during the constant-speed laps.")
+    ]
+    laps: Annotated[
+        int, Field(ge=1, description="Number of full laps at constant path speed (integer >= 1).")
+    ] = 1
+    ramp_time: Annotated[
+        FiniteFloat,
+        Field(
+            gt=0,
+            description=(
+                "Duration in s of each smooth speed ramp (0 -> path_speed at the start, "
+                "path_speed -> 0 at the end), in addition to the laps."
+            ),
+        ),
+    ]
+
+
+class SquareSpec(_TrajectoryBase):
+    """Horizontal square, platform level (angles 0), corners visited counter-clockwise.
+
+    The corners are ``centre + (-h, -h, 0), (+h, -h, 0), (+h, +h, 0), (-h, +h, 0)`` with
+    ``h = side / 2``; the motion starts and ends at the first corner. Each edge is a rest-to-rest
+    quintic move of ``edge_time``; the platform dwells ``dwell_time`` at every corner between two
+    edges (4 * laps - 1 dwells), the first corner is preceded by ``rest_before`` and the last
+    followed by ``rest_after``.
+    """
+
+    kind: Literal["square"] = "square"
+    centre: Annotated[Vec3, Field(description="Centre [x, y, z] of the square in m (world frame).")]
+    side: Annotated[FiniteFloat, Field(gt=0, description="Side length of the square in m.")]
+    edge_time: Annotated[
+        FiniteFloat, Field(gt=0, description="Duration in s of each rest-to-rest quintic edge move.")
+    ]
+    dwell_time: Annotated[
+        FiniteFloat, Field(ge=0, description="Time in s at rest at each corner between two edges.")
+    ]
+    laps: Annotated[int, Field(ge=1, description="Number of laps around the square (integer >= 1).")] = 1
+
+
+class FourierSpec(_TrajectoryBase):
+    """Finite Fourier series about ``offset`` (the paper's eq. 10), faded in and out.
+
+    With the trajectory's own time t (0 at the first sample), f = ``fundamental_hz`` and
+    n = the number of harmonics (columns of ``a`` and ``b``), coordinate k is
+
+        q_k(t) = offset_k + w(t) * sum_{l=1..n} [a_kl sin(2 pi l f t) + b_kl cos(2 pi l f t)]
+
+    where the window w is 0 during ``rest_before``, rises from 0 to 1 over ``fade_time`` as a
+    quintic step, is 1 during ``periods`` whole periods 1/f (the periodic window, where the motion
+    *is* the pure series), falls back to 0 over ``fade_time`` and stays 0 during ``rest_after``.
+    The paper's coefficients relate as a_kl = mu_kl / (l omega_f), b_kl = -nu_kl / (l omega_f).
+    """
+
+    kind: Literal["fourier"] = "fourier"
+    fundamental_hz: Annotated[
+        FiniteFloat, Field(gt=0, description="Fundamental frequency f of the series in Hz (period 1/f s).")
+    ]
+    a: Annotated[
+        CoefficientRows,
+        Field(
+            description=(
+                "Sine coefficients, shape (6, n): row k = coordinate x, y, z (m) or roll, pitch, yaw "
+                "(rad), column l-1 = harmonic l."
+            )
+        ),
+    ]
+    b: Annotated[
+        CoefficientRows,
+        Field(description="Cosine coefficients, shape (6, n), same layout and units as `a`."),
+    ]
+    offset: Annotated[
+        Vec6,
+        Field(
+            description=(
+                "Pose [x, y, z, roll, pitch, yaw] (m, rad) about which the series oscillates; the "
+                "motion starts and ends at rest there."
+            )
+        ),
+    ]
+    periods: Annotated[
+        int, Field(ge=1, description="Number of whole periods at full amplitude (integer >= 1).")
+    ] = 1
+    fade_time: Annotated[
+        FiniteFloat,
+        Field(gt=0, description="Duration in s of the quintic fade-in and of the fade-out window."),
+    ]
+
+    @field_validator("a", "b")
+    @classmethod
+    def _coefficient_shape(cls, value: CoefficientRows, info: ValidationInfo) -> CoefficientRows:
+        name = info.field_name
+        if len(value) != 6:
+            raise ValueError(
+                f"{name} must have shape (6, n): one row per coordinate {', '.join(POSE_COORDINATES)}; "
+                f"got {len(value)} rows"
+            )
+        lengths = sorted({len(row) for row in value})
+        if len(lengths) != 1:
+            raise ValueError(f"{name} must have shape (6, n): rows have different lengths {lengths}")
+        if lengths[0] < 1:
+            raise ValueError(f"{name} must have shape (6, n) with n >= 1 harmonics; got n = 0")
+        if name == "b" and "a" in info.data:
+            n_a = len(info.data["a"][0])
+            if lengths[0] != n_a:
+                raise ValueError(
+                    f"b must have the same shape as a, (6, {n_a}); got (6, {lengths[0]})"
+                )
+        return value
+
+    @model_validator(mode="after")
+    def _below_nyquist(self) -> "FourierSpec":
+        highest = self.n_harmonics * self.fundamental_hz
+        nyquist = 0.5 / self.sample_time
+        if not highest < nyquist:
+            raise ValueError(
+                f"the highest harmonic, fundamental_hz * n = {self.fundamental_hz} * {self.n_harmonics}"
+                f" = {highest} Hz, must be below the Nyquist frequency 0.5 / sample_time = {nyquist} Hz"
+            )
+        return self
+
+    @property
+    def n_harmonics(self) -> int:
+        """Number n of harmonics (columns of ``a`` and ``b``)."""
+        return len(self.a[0])
+
+    @property
+    def period(self) -> float:
+        """Period 1 / fundamental_hz of the series in s."""
+        return 1.0 / self.fundamental_hz
+
+    @property
+    def omega(self) -> float:
+        """Fundamental pulsation 2 pi f in rad/s (the paper's omega_f)."""
+        return 2.0 * math.pi * self.fundamental_hz
+
+
+TrajectorySpec = Annotated[Union[CircleSpec, SquareSpec, FourierSpec], Field(discriminator="kind")]
+"""The trajectory part of a ``design-trajectory`` config, chosen by ``kind``."""
+
+_ADAPTER: TypeAdapter[Any] = TypeAdapter(TrajectorySpec)
+
+
+def parse_trajectory_spec(data: Any) -> CircleSpec | SquareSpec | FourierSpec:
+    """Validate a mapping (e.g. loaded YAML) as a :data:`TrajectorySpec`; raises ``ValidationError``."""
+    return _ADAPTER.validate_python(data)
