@@ -1,0 +1,214 @@
+"""pydantic models of every pkmctl config (SI units throughout).
+
+The machine preset (`configs/machines/*.yaml`) is `MachinePreset`; the stage configs name a preset
+file and their own settings. Every model forbids unknown keys, so a misspelled key is an error.
+"""
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+PositiveFloat = Annotated[float, Field(gt=0)]
+NonNegFloat = Annotated[float, Field(ge=0)]
+Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+Matrix3 = Annotated[list[Vec3], Field(min_length=3, max_length=3)]
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+def _check_inertia(value: list[list[float]]) -> list[list[float]]:
+    """Inertia about the COM (kg m^2): symmetric, positive definite, triangle inequality."""
+    inertia = np.asarray(value, dtype=float)
+    if not np.allclose(inertia, inertia.T, rtol=0, atol=1e-12 * max(1.0, np.abs(inertia).max())):
+        raise ValueError("inertia must be symmetric")
+    principal = np.linalg.eigvalsh(inertia)
+    if principal.min() <= 0:
+        raise ValueError(f"inertia must be positive definite (principal moments {principal.tolist()})")
+    a, b, c = principal
+    if a + b < c * (1 - 1e-12):
+        raise ValueError(
+            f"principal moments {principal.tolist()} violate the triangle inequality I1 + I2 >= I3"
+        )
+    return value
+
+
+class GeometryConfig(Strict):
+    """Joint layout: pairs of points on two circles (radii in m, angles in deg)."""
+
+    base_radius: PositiveFloat
+    base_pair_centres_deg: Annotated[list[float], Field(min_length=3, max_length=3)]
+    base_pair_spread_deg: Annotated[float, Field(gt=0, lt=120)]
+    platform_radius: PositiveFloat
+    platform_pair_centres_deg: Annotated[list[float], Field(min_length=3, max_length=3)]
+    platform_pair_spread_deg: Annotated[float, Field(gt=0, lt=120)]
+    home_pose: Annotated[list[float], Field(min_length=6, max_length=6)]
+
+
+class PlatformConfig(Strict):
+    mass: PositiveFloat
+    com: Vec3
+    inertia: Matrix3
+
+    _inertia = field_validator("inertia")(_check_inertia)
+
+
+class StatorConfig(Strict):
+    """Stator: COM at `com_distance` m from the cardan centre along the strut."""
+
+    mass: PositiveFloat
+    com_distance: NonNegFloat
+    inertia: Matrix3
+
+    _inertia = field_validator("inertia")(_check_inertia)
+
+
+class SliderConfig(Strict):
+    """Slider: COM at `com_from_tip` m back from the platform joint along the strut."""
+
+    mass: PositiveFloat
+    com_from_tip: NonNegFloat
+    inertia: Matrix3
+
+    _inertia = field_validator("inertia")(_check_inertia)
+
+
+class LimitsConfig(Strict):
+    stroke: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
+    cardan_max_deg: Annotated[float, Field(gt=0, lt=90)]
+    ball_max_deg: Annotated[float, Field(gt=0, lt=90)]
+    force_max: PositiveFloat
+    velocity_max: PositiveFloat
+    acceleration_max: PositiveFloat
+    jacobian_condition_max: Annotated[float, Field(gt=1)]
+
+    @field_validator("stroke")
+    @classmethod
+    def _ordered(cls, value: list[float]) -> list[float]:
+        if value[0] >= value[1]:
+            raise ValueError("stroke must be [min, max] with min < max")
+        return value
+
+
+class FrictionConfig(Strict):
+    viscous: NonNegFloat
+    coulomb: NonNegFloat
+
+
+class Switch(Strict):
+    enabled: bool = True
+
+
+class LegSpreadConfig(Switch):
+    fraction: Annotated[float, Field(ge=0, lt=0.5)] = 0.03
+
+
+class CoulombConfig(Switch):
+    """Dry friction of the struts (the preset's `friction.coulomb`); its sign smoothed as
+    tanh(v / sign_smoothing_velocity)."""
+
+    sign_smoothing_velocity: PositiveFloat = 5e-4
+
+
+class StribeckConfig(Switch):
+    """Static friction `static` N falling to the Coulomb level, exp(-(v / stribeck_velocity)^2)."""
+
+    static: NonNegFloat = 12.0
+    stribeck_velocity: PositiveFloat = 5e-3
+
+
+class RippleComponent(Strict):
+    amplitude: NonNegFloat
+    period: PositiveFloat
+
+
+class RippleConfig(Switch):
+    components: list[RippleComponent] = []
+
+
+class CurrentLoopConfig(Switch):
+    time_constant: PositiveFloat = 3e-4
+
+
+class CardanFrictionConfig(Switch):
+    viscous: NonNegFloat = 0.05
+
+
+class CableDragConfig(Switch):
+    stiffness: NonNegFloat = 30.0
+
+
+class RandomForceConfig(Switch):
+    rms: NonNegFloat = 0.5
+    bandwidth: PositiveFloat = 20.0
+
+
+class TruthConfig(Strict):
+    """Effects of the truth plant beyond the identification model; each behind its switch."""
+
+    seed: Annotated[int, Field(ge=0)]
+    leg_spread: LegSpreadConfig
+    stribeck: StribeckConfig
+    force_ripple: RippleConfig
+    current_loop: CurrentLoopConfig
+    cardan_friction: CardanFrictionConfig
+    cable_drag: CableDragConfig
+    random_force: RandomForceConfig
+    coulomb: CoulombConfig
+
+
+class SensorConfig(Strict):
+    length_noise_rms: NonNegFloat
+    length_quantisation: NonNegFloat
+    force_noise_rms: NonNegFloat
+    noise_level: NonNegFloat = 1.0
+
+
+class PDConfig(Strict):
+    kp: PositiveFloat
+    kd: NonNegFloat
+    derivative_cutoff_hz: PositiveFloat
+
+
+class ControllerConfig(Strict):
+    sample_time: PositiveFloat
+    pd: PDConfig
+
+
+class MachinePreset(Strict):
+    """A hexapod: geometry, bodies, limits, friction, truth effects, sensors and PD gains."""
+
+    name: Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")]
+    description: Annotated[str, Field(max_length=500)] = ""
+    gravity: NonNegFloat = 9.81
+    geometry: GeometryConfig
+    platform: PlatformConfig
+    stator: StatorConfig
+    slider: SliderConfig
+    limits: LimitsConfig
+    friction: FrictionConfig
+    truth: TruthConfig
+    sensors: SensorConfig
+    controller: ControllerConfig
+
+    @model_validator(mode="after")
+    def _home_inside_stroke(self) -> "MachinePreset":
+        from pkmctl.machine.model import joint_points  # local: model imports this module
+
+        base, plat = joint_points(self.geometry)
+        from pkmctl.machine.kinematics import strut_lengths
+
+        lengths = strut_lengths(np.asarray(self.geometry.home_pose, dtype=float)[None, :], base, plat)[0]
+        lo, hi = self.limits.stroke
+        bad = [i + 1 for i, length in enumerate(lengths) if not lo <= length <= hi]
+        if bad:
+            raise ValueError(
+                f"at the home pose struts {bad} have lengths {np.round(lengths, 4).tolist()} m, "
+                f"outside the stroke [{lo}, {hi}] m"
+            )
+        if self.slider.com_from_tip > lo:
+            raise ValueError("slider.com_from_tip must not exceed the shortest strut length")
+        return self

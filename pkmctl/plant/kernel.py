@@ -1,0 +1,254 @@
+"""Compiled closed-loop step of the truth plant: sampled controller with zero-order hold, RK4
+sub-steps of the task-space forward dynamics between samples (SI units throughout).
+
+State: pose (6,) (position m, roll-pitch-yaw rad) and twist (6,) (v m/s, omega rad/s, world).
+Between samples the commanded force F_c is held; the produced force follows the current loop,
+F(t) = F_c + (F_k - F_c) exp(-(t - t_k) / tau), evaluated exactly at every stage time.
+"""
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from pkmctl.machine.dynamics import generalised_force
+
+_JIT = dict(cache=True, nogil=True, error_model="numpy")
+
+STATUS_OK, STATUS_NONFINITE, STATUS_STROKE = 0, 1, 2
+RK4_STABLE_STEP = 2.5  # |h lambda| kept below this (RK4's real-axis limit is 2.785)
+
+
+@nb.njit(**_JIT)
+def _cholesky_factor(a):
+    """Overwrite the lower triangle of symmetric positive definite a (6, 6) with L, a = L L^T."""
+    for j in range(6):
+        s = a[j, j]
+        for k in range(j):
+            s -= a[j, k] * a[j, k]
+        d = np.sqrt(s)
+        a[j, j] = d
+        for i in range(j + 1, 6):
+            s = a[i, j]
+            for k in range(j):
+                s -= a[i, k] * a[j, k]
+            a[i, j] = s / d
+
+
+@nb.njit(**_JIT)
+def _forward_substitute(lower, b, out):
+    """out = L^-1 b."""
+    for i in range(6):
+        s = b[i]
+        for k in range(i):
+            s -= lower[i, k] * out[k]
+        out[i] = s / lower[i, i]
+
+
+@nb.njit(**_JIT)
+def _cholesky_solve(a, b, out):
+    """Solve a x = b for symmetric positive definite a (6, 6); a is overwritten by its factor."""
+    _cholesky_factor(a)
+    _forward_substitute(a, b, out)
+    for i in range(5, -1, -1):
+        s = out[i]
+        for k in range(i + 1, 6):
+            s -= a[k, i] * out[k]
+        out[i] = s / a[i, i]
+
+
+@nb.njit(**_JIT)
+def strut_friction(v, viscous, coulomb, static, v_stribeck, v_sign, dry_on, stribeck_on):
+    """Friction force (N) opposing strut velocity v (m/s): viscous + smoothed Coulomb/Stribeck."""
+    f = viscous * v
+    if dry_on:
+        level = coulomb
+        if stribeck_on:
+            level += (static - coulomb) * np.exp(-(v / v_stribeck) ** 2)
+        f += level * np.tanh(v / v_sign)
+    return f
+
+
+@nb.njit(**_JIT)
+def _mechanics(params, plant, state, work, lengths, ldot):
+    """Mass matrix, bias and Jacobian of the state into work[0:3]; strut lengths and rates (6,)."""
+    mass, bias, jac = work[0], work[1], work[2]
+    twist = state[6:]
+    generalised_force(params, state[:6], twist, work[6], plant[13], True, mass, bias, jac, lengths, work[7], work[9])
+    for i in range(6):
+        v = 0.0
+        for k in range(6):
+            v += jac[i, k] * twist[k]
+        ldot[i] = v
+
+
+@nb.njit(**_JIT)
+def _derivative(plant, state, t_rel, f_cmd, f_start, dist0, dist1, h_sample, deriv, lengths, ldot, work):
+    """State derivative at t_rel (s) into the sample, from the mechanics in work (overwrites M)."""
+    (viscous, coulomb, static, v_stribeck, v_sign, dry_on, stribeck_on, tau, rip_amp, rip_period,
+     rip_phase, cable_k, l_home, cardan_c) = plant
+    mass, bias, jac, f_net, rhs, acc = work[0], work[1], work[2], work[3], work[4], work[5]
+    pose, twist = state[:6], state[6:]
+    decay = np.exp(-t_rel / tau) if tau > 0.0 else 0.0
+    w = t_rel / h_sample
+    for i in range(6):
+        v = ldot[i]
+        f = f_cmd[i] + (f_start[i] - f_cmd[i]) * decay
+        for c in range(rip_amp.shape[0]):
+            f += rip_amp[c] * np.sin(2.0 * np.pi * lengths[i] / rip_period[c] + rip_phase[i, c])
+        f -= strut_friction(v, viscous[i], coulomb[i], static[i], v_stribeck, v_sign, dry_on, stribeck_on)
+        f -= cable_k * (lengths[i] - l_home[i])
+        f += (1.0 - w) * dist0[i] + w * dist1[i]
+        f_net[i] = f
+    for k in range(6):
+        s = -bias[k]
+        for i in range(6):
+            s += jac[i, k] * f_net[i]
+        rhs[k] = s
+    _cholesky_solve(mass, rhs, acc)
+    pitch, yaw = pose[4], pose[5]
+    cp, sp, cy, sy = np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
+    wx, wy, wz = twist[3], twist[4], twist[5]
+    for k in range(3):
+        deriv[k] = twist[k]
+    roll_dot = (cy * wx + sy * wy) / cp
+    deriv[3] = roll_dot
+    deriv[4] = -sy * wx + cy * wy
+    deriv[5] = wz + sp * roll_dot
+    for k in range(6):
+        deriv[6 + k] = acc[k]
+
+
+@nb.njit(**_JIT)
+def _produced_force(f_cmd, f_start, tau, t_rel, out):
+    decay = np.exp(-t_rel / tau) if tau > 0.0 else 0.0
+    for i in range(6):
+        out[i] = f_cmd[i] + (f_start[i] - f_cmd[i]) * decay
+
+
+@nb.njit(**_JIT)
+def _stiffness_substeps(plant, work, ldot, h_sample, min_sub):
+    """Sub-steps that keep RK4 stable against the stiff smoothed dry friction. With the friction
+    slopes d_i (N s/m), the stiff eigenvalue is bounded by the trace
+    lambda <= sum_i d_i (J M^-1 J^T)_ii = sum_i d_i |L^-1 J_i^T|^2 (M = L L^T), from work's mechanics."""
+    viscous, coulomb, static, v_sign, dry_on, stribeck_on = plant[0], plant[1], plant[2], plant[4], plant[5], plant[6]
+    if not dry_on:
+        return min_sub
+    lower, jac, col, sol = work[8], work[2], work[4], work[5]
+    for r in range(6):
+        for c in range(6):
+            lower[r, c] = work[0][r, c]
+    _cholesky_factor(lower)
+    lam = 0.0
+    for i in range(6):
+        for k in range(6):
+            col[k] = jac[i, k]
+        _forward_substitute(lower, col, sol)
+        mobility = 0.0
+        for k in range(6):
+            mobility += sol[k] * sol[k]
+        peak = static[i] if stribeck_on else coulomb[i]
+        x = min(abs(ldot[i]) / v_sign, 30.0)
+        lam += (viscous[i] + peak / v_sign / np.cosh(x) ** 2) * mobility
+    n = int(np.ceil(h_sample * lam / RK4_STABLE_STEP))
+    return max(min_sub, n)
+
+
+@nb.njit(**_JIT)
+def closed_loop(params, plant, ctrl, ref_len, ref_vel, feedforward, gain_matrix, len_noise, force_noise,
+                disturbance, pose0, out_pose, out_twist, out_len, out_ldot, out_fcmd, out_fmean, out_meas,
+                out_sub, out_sat):
+    """Run the sampled closed loop over N samples. Returns (status, sample).
+
+    ctrl = (T, min_sub, adaptive, kp, kd, filt_a, quant, force_max, lo, hi, use_gain_matrix).
+    The force command at sample k is ff_k + G_k (kp e_k + kd e_dot_k), G_k = I (decentralised PD) or
+    the strut-space mass matrix along the reference (computed-force feedback); e = ref - measured,
+    e_dot = ref_vel - low-pass filtered difference of the measured length. out_fmean is the produced
+    force averaged over the hold interval [t_k, t_k + T) (what a current sensor integrates).
+    """
+    (h, min_sub, adaptive, kp, kd, filt_a, quant, force_max, lo, hi, use_gain) = ctrl
+    tau = plant[7]
+    n_samples = ref_len.shape[0]
+    state = np.zeros(12)
+    state[:6] = pose0
+    k1, k2, k3, k4, tmp = np.empty(12), np.empty(12), np.empty(12), np.empty(12), np.empty(12)
+    work = (np.empty((6, 6)), np.empty(6), np.empty((6, 6)), np.empty(6), np.empty(6), np.empty(6),
+            np.zeros(6), np.empty((32, 3)), np.empty((6, 6)), np.empty((10, 3, 3)))
+    lengths, ldot = np.empty(6), np.empty(6)
+    f_cmd, f_start, f_end, e, ed, v_filt, y_prev, meas = (np.empty(6), np.empty(6), np.empty(6), np.empty(6),
+                                                        np.empty(6), np.zeros(6), np.empty(6), np.empty(6))
+    mean_factor = tau / h * (1.0 - np.exp(-h / tau)) if tau > 0.0 else 0.0
+    for n in range(n_samples):
+        # Sense: true strut lengths of the current state, then Hall readings.
+        _mechanics(params, plant, state, work, lengths, ldot)
+        for i in range(6):
+            if not np.isfinite(lengths[i]) or not np.isfinite(ldot[i]):
+                return STATUS_NONFINITE, n
+            if lengths[i] < lo or lengths[i] > hi:
+                return STATUS_STROKE, n
+            y = lengths[i] + len_noise[n, i]
+            if quant > 0.0:
+                y = np.round(y / quant) * quant
+            meas[i] = y
+            if n == 0:
+                y_prev[i] = y
+            v_filt[i] = filt_a * v_filt[i] + (1.0 - filt_a) * (y - y_prev[i]) / h
+            y_prev[i] = y
+            e[i] = ref_len[n, i] - y
+            ed[i] = ref_vel[n, i] - v_filt[i]
+        for i in range(6):
+            u = feedforward[n, i]
+            if use_gain:
+                for j in range(6):
+                    u += gain_matrix[n, i, j] * (kp * e[j] + kd * ed[j])
+            else:
+                u += kp * e[i] + kd * ed[i]
+            sat = False
+            if u > force_max:
+                u, sat = force_max, True
+            elif u < -force_max:
+                u, sat = -force_max, True
+            f_cmd[i] = u
+            out_sat[n, i] = sat
+        if n == 0:
+            for i in range(6):
+                f_start[i] = f_cmd[i]
+        for k in range(6):
+            out_pose[n, k] = state[k]
+            out_twist[n, k] = state[6 + k]
+        for i in range(6):
+            out_len[n, i] = lengths[i]
+            out_ldot[n, i] = ldot[i]
+            out_fcmd[n, i] = f_cmd[i]
+            out_fmean[n, i] = f_cmd[i] + (f_start[i] - f_cmd[i]) * mean_factor + force_noise[n, i]
+            out_meas[n, i] = meas[i]
+        # Integrate to the next sample.
+        n_sub = min_sub
+        if adaptive:
+            n_sub = _stiffness_substeps(plant, work, ldot, h, min_sub)
+        out_sub[n] = n_sub
+        d0 = disturbance[n]
+        d1 = disturbance[n + 1] if n + 1 < n_samples else disturbance[n]
+        dt = h / n_sub
+        for s in range(n_sub):
+            t0 = s * dt
+            if s > 0:
+                _mechanics(params, plant, state, work, lengths, ldot)
+            _derivative(plant, state, t0, f_cmd, f_start, d0, d1, h, k1, lengths, ldot, work)
+            for j in range(12):
+                tmp[j] = state[j] + 0.5 * dt * k1[j]
+            _mechanics(params, plant, tmp, work, lengths, ldot)
+            _derivative(plant, tmp, t0 + 0.5 * dt, f_cmd, f_start, d0, d1, h, k2, lengths, ldot, work)
+            for j in range(12):
+                tmp[j] = state[j] + 0.5 * dt * k2[j]
+            _mechanics(params, plant, tmp, work, lengths, ldot)
+            _derivative(plant, tmp, t0 + 0.5 * dt, f_cmd, f_start, d0, d1, h, k3, lengths, ldot, work)
+            for j in range(12):
+                tmp[j] = state[j] + dt * k3[j]
+            _mechanics(params, plant, tmp, work, lengths, ldot)
+            _derivative(plant, tmp, t0 + dt, f_cmd, f_start, d0, d1, h, k4, lengths, ldot, work)
+            for j in range(12):
+                state[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        _produced_force(f_cmd, f_start, tau, h, f_end)
+        for i in range(6):
+            f_start[i] = f_end[i]
+    return STATUS_OK, n_samples

@@ -1,0 +1,205 @@
+"""Closed-loop simulation of the truth plant (the embedded hexapod), from a reference to signals.
+
+`simulate_closed_loop` prepares everything that is not sequential (noise, disturbances, the
+computed-force gain matrices along the reference) vectorised, then runs the compiled kernel.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import signal
+
+from pkmctl.config import MachinePreset
+from pkmctl.errors import PkmUserError
+from pkmctl.machine.dynamics import inverse_dynamics, mass_matrix_and_bias, pack
+from pkmctl.machine.kinematics import inverse_kinematics, workspace_violations
+from pkmctl.machine.model import MachineModel, nominal_model, truth_model
+from pkmctl.plant import kernel
+
+EFFECTS = ("coulomb", "leg_spread", "stribeck", "force_ripple", "current_loop", "cardan_friction",
+           "cable_drag", "random_force")
+
+
+@dataclass(frozen=True)
+class Reference:
+    """What the controller tracks, sampled at the controller rate (N samples).
+
+    pose, twist, twist_dot (N, 6) are the desired platform motion; lengths, rates (N, 6) the strut
+    reference (m, m/s), which learning control may correct; feedforward (N, 6) N.
+    """
+
+    time: np.ndarray
+    pose: np.ndarray
+    twist: np.ndarray
+    twist_dot: np.ndarray
+    lengths: np.ndarray
+    rates: np.ndarray
+    feedforward: np.ndarray
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Signals of one closed-loop run. `measured` holds what a real machine gives; `truth` the
+    simulation's ground truth, kept apart so that later stages can stay honest. Shapes (N, 6)."""
+
+    time: np.ndarray  # (N,) s
+    reference_lengths: np.ndarray  # m
+    measured_lengths: np.ndarray  # m, Hall sensors (noise, quantisation)
+    measured_forces: np.ndarray  # N, from motor current, mean over each hold interval, with noise
+    commanded_forces: np.ndarray  # N, controller output after saturation
+    feedforward: np.ndarray  # N
+    true_pose: np.ndarray  # m, rad
+    true_twist: np.ndarray  # m/s, rad/s
+    true_lengths: np.ndarray  # m
+    true_rates: np.ndarray  # m/s
+    disturbance: np.ndarray  # N, the random exogenous strut force
+    substeps: np.ndarray  # (N,) RK4 sub-steps used after each sample
+    saturated: np.ndarray  # (N, 6) bool, command clipped at the force limit
+
+    @property
+    def saturation_count(self) -> np.ndarray:
+        return self.saturated.sum(axis=0)
+
+
+def effective_preset(preset: MachinePreset, effects: dict[str, bool] | None,
+                     noise_level: float | None) -> MachinePreset:
+    """The preset with truth effects switched and the sensor noise level scaled as a run asks."""
+    truth = preset.truth
+    for name, enabled in (effects or {}).items():
+        truth = truth.model_copy(update={name: getattr(truth, name).model_copy(update={"enabled": enabled})})
+    sensors = preset.sensors if noise_level is None else preset.sensors.model_copy(update={"noise_level": noise_level})
+    return preset.model_copy(update={"truth": truth, "sensors": sensors})
+
+
+def plant_tuple(preset: MachinePreset, model: MachineModel) -> tuple:
+    """The truth effects as the kernel's plant tuple (see kernel._derivative)."""
+    t = preset.truth
+    ones = np.ones(6)
+    static = (t.stribeck.static if t.stribeck.enabled else preset.friction.coulomb) * ones
+    ripple = t.force_ripple.components if t.force_ripple.enabled else []
+    amp = np.array([c.amplitude for c in ripple], dtype=float)
+    period = np.array([c.period for c in ripple], dtype=float)
+    rng = np.random.default_rng(np.random.SeedSequence(t.seed).spawn(2)[1])
+    phase = rng.uniform(0.0, 2.0 * np.pi, size=(6, len(ripple)))
+    home_lengths = inverse_kinematics(model.home_pose[None], model).lengths[0]
+    return (
+        np.ascontiguousarray(model.viscous), np.ascontiguousarray(model.coulomb), static,
+        float(t.stribeck.stribeck_velocity), float(t.coulomb.sign_smoothing_velocity),
+        bool(t.coulomb.enabled), bool(t.stribeck.enabled),
+        float(t.current_loop.time_constant) if t.current_loop.enabled else 0.0,
+        amp, period, np.ascontiguousarray(phase),
+        float(t.cable_drag.stiffness) if t.cable_drag.enabled else 0.0,
+        home_lengths,
+        float(t.cardan_friction.viscous) if t.cardan_friction.enabled else 0.0,
+    )
+
+
+def band_limited_force(rng: np.random.Generator, n: int, sample_time: float, rms: float,
+                       bandwidth: float) -> np.ndarray:
+    """(n, 6) N: white noise through a 4th-order Butterworth low-pass at `bandwidth` Hz, scaled so
+    that its stationary RMS is `rms` (by the filter's noise gain, not by the sample's RMS)."""
+    if rms == 0 or n == 0:
+        return np.zeros((n, 6))
+    nyquist = 0.5 / sample_time
+    if bandwidth >= nyquist:
+        raise PkmUserError(f"random_force.bandwidth {bandwidth} Hz must be below the Nyquist frequency {nyquist} Hz")
+    sos = signal.butter(4, bandwidth / nyquist, output="sos")
+    impulse = signal.sosfilt(sos, np.r_[1.0, np.zeros(int(20 / (bandwidth * sample_time)))])
+    gain = np.sqrt(np.sum(impulse**2))
+    warm = int(5 / (bandwidth * sample_time))
+    white = rng.standard_normal((n + warm, 6))
+    return signal.sosfilt(sos, white, axis=0)[warm:] * (rms / gain)
+
+
+def strut_space_gain(model: MachineModel, ref: Reference) -> np.ndarray:
+    """Strut-space mass matrices M_q = J^-T M J^-1 (N, 6, 6) kg along the reference pose."""
+    mass, _, jac = mass_matrix_and_bias(model, ref.pose, ref.twist)
+    jinv = np.linalg.inv(jac)
+    return np.einsum("nji,njk,nkl->nil", jinv, mass, jinv)
+
+
+def rigid_body_feedforward(model: MachineModel, ref: Reference) -> np.ndarray:
+    """Strut forces (N, 6) N of the model's rigid bodies along the reference motion."""
+    return inverse_dynamics(model, ref.pose, ref.twist, ref.twist_dot)
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """How one run is made: feedback law, gains, sub-steps, seed."""
+
+    controller: str = "pd"  # "pd" or "computed_force"
+    cf_bandwidth_hz: float = 20.0
+    cf_damping: float = 0.7
+    min_substeps: int = 1
+    adaptive_substeps: bool = True
+    seed: int = 0
+
+
+def simulate_closed_loop(preset: MachinePreset, ref: Reference, settings: RunSettings) -> SimulationResult:
+    """Run the closed loop on the truth plant of `preset` (effects and noise as it says)."""
+    model = truth_model(preset)
+    ctrl_cfg = preset.controller
+    h = ctrl_cfg.sample_time
+    n = len(ref.time)
+    if n < 2 or not np.allclose(np.diff(ref.time), h, rtol=1e-9, atol=1e-12):
+        raise PkmUserError(f"the reference must be sampled at the controller's sample time {h} s")
+    seeds = np.random.SeedSequence(settings.seed).spawn(3)
+    sens = preset.sensors
+    len_noise = np.random.default_rng(seeds[0]).standard_normal((n, 6)) * sens.length_noise_rms * sens.noise_level
+    force_noise = np.random.default_rng(seeds[1]).standard_normal((n, 6)) * sens.force_noise_rms * sens.noise_level
+    rf = preset.truth.random_force
+    disturbance = (band_limited_force(np.random.default_rng(seeds[2]), n, h, rf.rms, rf.bandwidth)
+                   if rf.enabled else np.zeros((n, 6)))
+    feedforward = ref.feedforward
+    if settings.controller == "computed_force":
+        nominal = nominal_model(preset)
+        gain = strut_space_gain(nominal, ref)
+        omega = 2 * np.pi * settings.cf_bandwidth_hz
+        kp, kd = omega**2, 2 * settings.cf_damping * omega
+        use_gain = True
+    else:
+        gain = np.zeros((1, 6, 6))
+        kp, kd = ctrl_cfg.pd.kp, ctrl_cfg.pd.kd
+        use_gain = False
+    quant = sens.length_quantisation if sens.noise_level > 0 else 0.0
+    filt_a = float(np.exp(-2 * np.pi * ctrl_cfg.pd.derivative_cutoff_hz * h))
+    lo, hi = preset.limits.stroke
+    ctrl = (float(h), int(settings.min_substeps), bool(settings.adaptive_substeps), float(kp), float(kd),
+            filt_a, float(quant), float(preset.limits.force_max), float(lo), float(hi), use_gain)
+    out = {k: np.empty((n, 6)) for k in ("pose", "twist", "len", "ldot", "fcmd", "fmean", "meas")}
+    substeps = np.empty(n, dtype=np.int64)
+    saturated = np.empty((n, 6), dtype=np.bool_)
+    status, sample = kernel.closed_loop(
+        pack(model), plant_tuple(preset, model), ctrl, _c(ref.lengths), _c(ref.rates), _c(feedforward),
+        _c(gain), len_noise, force_noise, _c(disturbance), _c(ref.pose[0]), out["pose"], out["twist"],
+        out["len"], out["ldot"], out["fcmd"], out["fmean"], out["meas"], substeps, saturated)
+    t_fail = sample * h
+    if status == kernel.STATUS_NONFINITE:
+        raise PkmUserError(f"the simulation diverged (non-finite state) at sample {sample} (t = {t_fail:.4f} s)")
+    if status == kernel.STATUS_STROKE:
+        raise PkmUserError(
+            f"the simulated machine left the stroke {list(preset.limits.stroke)} m at sample {sample} "
+            f"(t = {t_fail:.4f} s): the state diverged or the reference is infeasible")
+    kin = inverse_kinematics(out["pose"], model)
+    violations = [v for v in workspace_violations(kin, preset.limits) if "condition" not in v.limit]
+    if violations:
+        raise PkmUserError("the simulated machine left its workspace: " + violations[0].describe(ref.time))
+    return SimulationResult(
+        time=ref.time, reference_lengths=ref.lengths, measured_lengths=out["meas"],
+        measured_forces=out["fmean"], commanded_forces=out["fcmd"], feedforward=feedforward,
+        true_pose=out["pose"], true_twist=out["twist"], true_lengths=out["len"], true_rates=out["ldot"],
+        disturbance=disturbance, substeps=substeps, saturated=saturated)
+
+
+def reference_from_motion(model: MachineModel, time: np.ndarray, pose: np.ndarray, twist: np.ndarray,
+                          twist_dot: np.ndarray, feedforward: np.ndarray | None = None) -> Reference:
+    """A strut reference from a desired platform motion (inverse kinematics of the model)."""
+    kin = inverse_kinematics(pose, model)
+    ff = np.zeros_like(pose) if feedforward is None else feedforward
+    return Reference(time, pose, twist, twist_dot, kin.lengths, kin.rates(twist), ff)
+
+
+def _c(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.float64)
+
