@@ -40,8 +40,53 @@ def pack(model: MachineModel) -> tuple:
 
 @nb.njit(**_JIT)
 def scratch():
-    """Work arrays of generalised_force: vectors (32, 3) and matrices (10, 3, 3)."""
-    return np.empty((32, 3)), np.empty((10, 3, 3))
+    """Work arrays of generalised_force: 3 x 3 blocks, (5, 3, 3)."""
+    return np.empty((5, 3, 3))
+
+
+# 3-vectors are tuples (stack values, no allocation or reference counting in the kernels).
+@nb.njit(inline="always")
+def _add(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+@nb.njit(inline="always")
+def _axpy(a, s, b):
+    """a + s b."""
+    return (a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2])
+
+
+@nb.njit(inline="always")
+def _scale(s, a):
+    return (s * a[0], s * a[1], s * a[2])
+
+
+@nb.njit(inline="always")
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@nb.njit(inline="always")
+def _cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@nb.njit(inline="always")
+def _row(arr, i):
+    return (arr[i, 0], arr[i, 1], arr[i, 2])
+
+
+@nb.njit(inline="always")
+def _vec(arr):
+    return (arr[0], arr[1], arr[2])
+
+
+@nb.njit(inline="always")
+def _matvec(m, v):
+    """m (3, 3) array times tuple v."""
+    return (m[0, 0] * v[0] + m[0, 1] * v[1] + m[0, 2] * v[2],
+            m[1, 0] * v[0] + m[1, 1] * v[1] + m[1, 2] * v[2],
+            m[2, 0] * v[0] + m[2, 1] * v[1] + m[2, 2] * v[2])
 
 
 @nb.njit(**_JIT)
@@ -62,254 +107,188 @@ def rotation(roll, pitch, yaw, rot):
 
 
 @nb.njit(**_JIT)
-def _cross(a, b, out):
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
+def _euler_wrench(inertia_w, omega, alpha):
+    """I alpha + omega x (I omega)."""
+    return _add(_matvec(inertia_w, alpha), _cross(omega, _matvec(inertia_w, omega)))
 
 
 @nb.njit(**_JIT)
-def _dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-@nb.njit(**_JIT)
-def _world_inertia(frame, inertia_body, out):
-    """out = frame @ inertia_body @ frame.T (3, 3)."""
-    for i in range(3):
-        for j in range(3):
-            acc = 0.0
-            for a in range(3):
-                fa = frame[i, a]
-                if fa != 0.0:
-                    for b in range(3):
-                        acc += fa * inertia_body[a, b] * frame[j, b]
-            out[i, j] = acc
-
-
-@nb.njit(**_JIT)
-def _euler_wrench(inertia_w, omega, alpha, out, iw):
-    """out = I alpha + omega x (I omega); iw (3,) scratch."""
-    for i in range(3):
-        iw[i] = inertia_w[i, 0] * omega[0] + inertia_w[i, 1] * omega[1] + inertia_w[i, 2] * omega[2]
-    _cross(omega, iw, out)
-    for i in range(3):
-        out[i] += inertia_w[i, 0] * alpha[0] + inertia_w[i, 1] * alpha[1] + inertia_w[i, 2] * alpha[2]
-
-
-@nb.njit(**_JIT)
-def leg_tip_force(params, i, p, pdot, pddot, cardan_viscous, q, want_mass, mass3, ws, wm):
-    """Force q (3,) at the platform joint of leg i that the leg's bodies demand (inertia, gravity,
-    cardan viscous friction) for the tip motion p, pdot, pddot (3,) each; its power is q . pdot.
-    If want_mass, mass3 (3, 3) receives the leg's mass matrix with respect to pddot.
-    ws (32, 3) and wm (10, 3, 3): scratch. Returns the strut length (m)."""
-    base, x0s, grav = params[0], params[2], params[3]
-    m_s, e_s, inr_s = params[7][i], params[8][i], params[9][i]
-    m_l, e_l, inr_l = params[10][i], params[11][i], params[12][i]
-    a = base[i]
-    x0 = x0s[i]
-    u, udot, uddot, t1, t2, omega, alpha = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[6]
-    y1, x1, f_s, f_l, n_tot, n_tmp, wtn = ws[7], ws[8], ws[9], ws[10], ws[11], ws[12], ws[13]
-    for k in range(3):
-        u[k] = p[k] - a[k]
-    length = np.sqrt(_dot(u, u))
-    for k in range(3):
-        u[k] /= length
+def leg_tip_force(params, i, p, pdot, pddot, cardan_viscous, want_mass, mass3, blk):
+    """Force q at the platform joint of leg i that the leg's bodies demand (inertia, gravity,
+    cardan viscous friction) for the tip motion p, pdot, pddot (3-tuples, m, m/s, m/s^2); its power
+    is q . pdot. If want_mass, mass3 (3, 3) receives the leg's mass matrix with respect to pddot.
+    blk (2, 3, 3): scratch. Returns (q, strut length m)."""
+    a, x0, grav = _row(params[0], i), _row(params[2], i), _vec(params[3])
+    m_s, e_s, inr_s = params[7][i], params[8][i], params[9]
+    m_l, e_l, inr_l = params[10][i], params[11][i], params[12]
+    d = (p[0] - a[0], p[1] - a[1], p[2] - a[2])
+    length = np.sqrt(_dot(d, d))
+    inv_l = 1.0 / length
+    u = _scale(inv_l, d)
     ldot = _dot(u, pdot)
-    for k in range(3):
-        udot[k] = (pdot[k] - ldot * u[k]) / length
+    udot = _scale(inv_l, _axpy(pdot, -ldot, u))
     lddot = _dot(udot, pdot) + _dot(u, pddot)
-    for k in range(3):
-        uddot[k] = (pddot[k] - lddot * u[k] - 2.0 * ldot * udot[k]) / length
+    uddot = _scale(inv_l, _axpy(_axpy(pddot, -lddot, u), -2.0 * ldot, udot))
     # Leg angular velocity and acceleration, with the spin imposed by the cardan.
     c = _dot(x0, u)
     den = 1.0 - c * c
-    _cross(u, udot, t1)  # omega_perp
-    kk = _dot(x0, t1)
+    w_perp = _cross(u, udot)
+    kk = _dot(x0, w_perp)
     s = c * kk / den
-    _cross(u, uddot, t2)
+    a_perp = _cross(u, uddot)
     cdot = _dot(x0, udot)
-    kdot = _dot(x0, t2)
+    kdot = _dot(x0, a_perp)
     sdot = (cdot * kk + c * kdot) / den + 2.0 * c * c * cdot * kk / (den * den)
-    for k in range(3):
-        omega[k] = t1[k] + s * u[k]
-        alpha[k] = t2[k] + sdot * u[k] + s * udot[k]
+    omega = _axpy(w_perp, s, u)
+    alpha = _axpy(_axpy(a_perp, sdot, u), s, udot)
     # Body frame [x1 y1 u] and world inertia of stator + slider (they share omega and alpha).
-    _cross(u, x0, y1)
-    ny = np.sqrt(_dot(y1, y1))
-    for k in range(3):
-        y1[k] /= ny
-    _cross(y1, u, x1)
-    frame = wm[4]
+    y1 = _cross(u, x0)
+    y1 = _scale(1.0 / np.sqrt(_dot(y1, y1)), y1)
+    x1 = _cross(y1, u)
+    frame, inertia_w = blk[0], blk[1]
     for k in range(3):
         frame[k, 0], frame[k, 1], frame[k, 2] = x1[k], y1[k], u[k]
-    inr_sum = wm[8]
     for r in range(3):
         for col in range(3):
-            inr_sum[r, col] = inr_s[r, col] + inr_l[r, col]
-    inertia_w = wm[5]
-    _world_inertia(frame, inr_sum, inertia_w)
-    _euler_wrench(inertia_w, omega, alpha, n_tot, ws[14])
+            inertia_w[r, col] = inr_s[i, r, col] + inr_l[i, r, col]
+    body = (inertia_w[0, 0], inertia_w[0, 1], inertia_w[0, 2], inertia_w[1, 1], inertia_w[1, 2], inertia_w[2, 2])
+    _world_inertia_sym(frame, body, inertia_w)
+    n_tot = _euler_wrench(inertia_w, omega, alpha)
     # COM accelerations minus gravity, times mass.
-    rho = (length - e_l) / length
-    for k in range(3):
-        f_s[k] = m_s * (e_s * uddot[k] - grav[k])
-        f_l[k] = m_l * (lddot * u[k] + 2.0 * ldot * udot[k] + (length - e_l) * uddot[k] - grav[k])
+    rho = (length - e_l) * inv_l
+    f_s = _scale(m_s, _axpy(_scale(e_s, uddot), -1.0, grav))
+    acc_l = _axpy(_axpy(_scale(lddot, u), 2.0 * ldot, udot), length - e_l, uddot)
+    f_l = _scale(m_l, _axpy(acc_l, -1.0, grav))
     # q = K_s^T f_s + K_l^T f_l + W^T n, with K_s = (e_s/l) P, K_l = u u^T + rho P,
     # W^T n = (n x u + c/(1-c^2) (u . n) (x0 x u)) / l.
-    fs_u = _dot(f_s, u)
-    fl_u = _dot(f_l, u)
-    _cross(x0, u, t2)  # x0 x u
-    _cross(n_tot, u, n_tmp)
-    nu = _dot(n_tot, u)
-    for k in range(3):
-        wtn[k] = (n_tmp[k] + c / den * nu * t2[k]) / length
-        q[k] = (e_s / length) * (f_s[k] - fs_u * u[k]) + fl_u * u[k] + rho * (f_l[k] - fl_u * u[k]) + wtn[k]
+    x0u = _cross(x0, u)
+    fs_u, fl_u, nu = _dot(f_s, u), _dot(f_l, u), _dot(n_tot, u)
+    wtn = _scale(inv_l, _axpy(_cross(n_tot, u), c / den * nu, x0u))
+    q = _add(_add(_scale(e_s * inv_l, _axpy(f_s, -fs_u, u)), _axpy(_scale(fl_u, u), rho, _axpy(f_l, -fl_u, u))), wtn)
     if cardan_viscous != 0.0:
         alpha_dot = kk / den
-        beta_dot = _dot(pdot, x1) / length
-        for k in range(3):
-            q[k] += cardan_viscous * (alpha_dot * t2[k] / (length * den) + beta_dot * x1[k] / length)
+        beta_dot = _dot(pdot, x1) * inv_l
+        q = _add(q, _scale(cardan_viscous * inv_l, _axpy(_scale(alpha_dot / den, x0u), beta_dot, x1)))
     if want_mass:
-        # W = ([u]x + c/(1-c^2) u (x0 x u)^T) / l; M = m_s (e_s/l)^2 P + m_l (u u^T + rho^2 P) + W^T I W.
-        wmat = wm[6]
+        # W = ([u]x + g u (x0 x u)^T) / l with g = c / (1 - c^2);
+        # M = m_s (e_s/l)^2 P + m_l (u u^T + rho^2 P) + W^T I W.
         g = c / den
-        wmat[0, 0], wmat[0, 1], wmat[0, 2] = 0.0, -u[2], u[1]
-        wmat[1, 0], wmat[1, 1], wmat[1, 2] = u[2], 0.0, -u[0]
-        wmat[2, 0], wmat[2, 1], wmat[2, 2] = -u[1], u[0], 0.0
-        for r in range(3):
-            for col in range(3):
-                wmat[r, col] = (wmat[r, col] + g * u[r] * t2[col]) / length
-        iw = wm[7]
-        for r in range(3):
-            for col in range(3):
-                iw[r, col] = inertia_w[r, 0] * wmat[0, col] + inertia_w[r, 1] * wmat[1, col] + inertia_w[r, 2] * wmat[2, col]
-        ps = m_s * (e_s / length) ** 2 + m_l * rho * rho
-        for r in range(3):
-            for col in range(3):
+        ps = m_s * (e_s * inv_l) ** 2 + m_l * rho * rho
+        for col in range(3):
+            ecol = (1.0 if col == 0 else 0.0, 1.0 if col == 1 else 0.0, 1.0 if col == 2 else 0.0)
+            w_col = _scale(inv_l, _axpy(_cross(u, ecol), g * x0u[col], u))  # W e_col
+            iw = _matvec(inertia_w, w_col)
+            wt_iw = _scale(inv_l, _axpy(_cross(iw, u), g * _dot(u, iw), x0u))  # W^T (I W e_col)
+            for r in range(3):
                 uu = u[r] * u[col]
-                mass3[r, col] = (ps * ((1.0 if r == col else 0.0) - uu) + m_l * uu + wmat[0, r] * iw[0, col]
-                                 + wmat[1, r] * iw[1, col] + wmat[2, r] * iw[2, col])
-    return length
+                mass3[r, col] = ps * ((1.0 if r == col else 0.0) - uu) + m_l * uu + wt_iw[r]
+    return q, length
 
 
 @nb.njit(**_JIT)
-def generalised_force(params, pose, twist, twist_dot, cardan_viscous, want_mass, mass, bias, jac, lengths, ws, wm):
+def _world_inertia_sym(frame, body, out):
+    """out = frame @ B @ frame.T with B symmetric given as (xx, xy, xz, yy, yz, zz)."""
+    bxx, bxy, bxz, byy, byz, bzz = body
+    for i in range(3):
+        t0 = frame[i, 0] * bxx + frame[i, 1] * bxy + frame[i, 2] * bxz
+        t1 = frame[i, 0] * bxy + frame[i, 1] * byy + frame[i, 2] * byz
+        t2 = frame[i, 0] * bxz + frame[i, 1] * byz + frame[i, 2] * bzz
+        for j in range(i, 3):
+            out[i, j] = t0 * frame[j, 0] + t1 * frame[j, 1] + t2 * frame[j, 2]
+            out[j, i] = out[i, j]
+
+
+@nb.njit(**_JIT)
+def generalised_force(params, pose, twist, twist_dot, cardan_viscous, want_mass, mass, bias, jac, lengths, blk):
     """Q = M twist_dot + h (6,) in twist coordinates into bias; jac (6, 6) receives J and lengths (6,)
-    the strut lengths. If want_mass,
-    mass (6, 6) receives M (then pass twist_dot = 0 to get h alone)."""
-    plat_pts, grav = params[1], params[3]
-    m_p, c_p, inr_p = params[4], params[5], params[6]
-    rot = wm[0]
+    the strut lengths. If want_mass, mass (6, 6) receives M (then pass twist_dot = 0 to get h alone).
+    blk (5, 3, 3): scratch (see `scratch`)."""
+    m_p, grav = params[4], _vec(params[3])
+    rot, inertia_w, mass3 = blk[2], blk[3], blk[4]
     rotation(pose[3], pose[4], pose[5], rot)
-    v, omega = twist[:3], twist[3:]
-    vdot, alpha = twist_dot[:3], twist_dot[3:]
-    if want_mass:
-        for r in range(6):
-            for col in range(6):
-                mass[r, col] = 0.0
-    r_vec, w_r, wwr, p, pdot, pddot, q, t = ws[16], ws[17], ws[18], ws[19], ws[20], ws[21], ws[22], ws[23]
-    f, n = ws[24], ws[25]
+    pos = (pose[0], pose[1], pose[2])
+    v, omega = (twist[0], twist[1], twist[2]), (twist[3], twist[4], twist[5])
+    vdot, alpha = (twist_dot[0], twist_dot[1], twist_dot[2]), (twist_dot[3], twist_dot[4], twist_dot[5])
     # Platform: Newton-Euler about its COM, moved to the origin.
-    for k in range(3):
-        r_vec[k] = rot[k, 0] * c_p[0] + rot[k, 1] * c_p[1] + rot[k, 2] * c_p[2]
-    inertia_w = wm[1]
-    _world_inertia(rot, inr_p, inertia_w)
-    _cross(omega, r_vec, w_r)
-    _cross(omega, w_r, wwr)
-    _cross(alpha, r_vec, t)
-    for k in range(3):
-        f[k] = m_p * (vdot[k] + t[k] + wwr[k] - grav[k])
-    _euler_wrench(inertia_w, omega, alpha, n, ws[26])
-    _cross(r_vec, f, t)
+    c_p = _matvec(rot, _vec(params[5]))
+    ip = params[6]
+    _world_inertia_sym(rot, (ip[0, 0], ip[0, 1], ip[0, 2], ip[1, 1], ip[1, 2], ip[2, 2]), inertia_w)
+    acc_c = _add(_add(vdot, _cross(alpha, c_p)), _cross(omega, _cross(omega, c_p)))
+    f = _scale(m_p, _axpy(acc_c, -1.0, grav))
+    n = _add(_euler_wrench(inertia_w, omega, alpha), _cross(c_p, f))
     for k in range(3):
         bias[k] = f[k]
-        bias[3 + k] = t[k] + n[k]
+        bias[3 + k] = n[k]
     if want_mass:
         # [[m I, -m [c]x], [m [c]x, I_w - m [c]x^2]]
-        for r in range(3):
-            mass[r, r] += m_p
-            for col in range(3):
-                mass[3 + r, 3 + col] += inertia_w[r, col] + m_p * (
-                    (_dot(r_vec, r_vec) if r == col else 0.0) - r_vec[r] * r_vec[col])
-        skew = wm[2]
-        skew[0, 0], skew[0, 1], skew[0, 2] = 0.0, -r_vec[2], r_vec[1]
-        skew[1, 0], skew[1, 1], skew[1, 2] = r_vec[2], 0.0, -r_vec[0]
-        skew[2, 0], skew[2, 1], skew[2, 2] = -r_vec[1], r_vec[0], 0.0
+        cc = _dot(c_p, c_p)
         for r in range(3):
             for col in range(3):
-                mass[r, 3 + col] -= m_p * skew[r, col]
-                mass[3 + r, col] += m_p * skew[r, col]
-    mass3 = wm[3]
+                mass[r, col] = m_p if r == col else 0.0
+                mass[3 + r, 3 + col] = inertia_w[r, col] + m_p * ((cc if r == col else 0.0) - c_p[r] * c_p[col])
+        sk = ((0.0, -c_p[2], c_p[1]), (c_p[2], 0.0, -c_p[0]), (-c_p[1], c_p[0], 0.0))
+        for r in range(3):
+            for col in range(3):
+                mass[r, 3 + col] = -m_p * sk[r][col]
+                mass[3 + r, col] = m_p * sk[r][col]
     for i in range(6):
-        b = plat_pts[i]
-        for k in range(3):
-            r_vec[k] = rot[k, 0] * b[0] + rot[k, 1] * b[1] + rot[k, 2] * b[2]
-        _cross(omega, r_vec, w_r)
-        _cross(omega, w_r, wwr)
-        _cross(alpha, r_vec, t)
-        for k in range(3):
-            p[k] = pose[k] + r_vec[k]
-            pdot[k] = v[k] + w_r[k]
-            pddot[k] = vdot[k] + t[k] + wwr[k]
-        length = leg_tip_force(params, i, p, pdot, pddot, cardan_viscous, q, want_mass, mass3, ws, wm)
+        r_vec = _matvec(rot, _row(params[1], i))
+        w_r = _cross(omega, r_vec)
+        p = _add(pos, r_vec)
+        pdot = _add(v, w_r)
+        pddot = _add(_add(vdot, _cross(alpha, r_vec)), _cross(omega, w_r))
+        q, length = leg_tip_force(params, i, p, pdot, pddot, cardan_viscous, want_mass, mass3, blk)
         lengths[i] = length
-        _cross(r_vec, q, t)
+        t = _cross(r_vec, q)
         for k in range(3):
             bias[k] += q[k]
             bias[3 + k] += t[k]
         # Jacobian row: (u, r x u); u = (p - a) / l.
-        base = params[0][i]
+        u = _scale(1.0 / length, (p[0] - params[0][i, 0], p[1] - params[0][i, 1], p[2] - params[0][i, 2]))
+        ru = _cross(r_vec, u)
         for k in range(3):
-            jac[i, k] = (p[k] - base[k]) / length
-        _cross(r_vec, jac[i, :3], t)
-        for k in range(3):
-            jac[i, 3 + k] = t[k]
+            jac[i, k] = u[k]
+            jac[i, 3 + k] = ru[k]
         if want_mass:
-            _add_projected(mass3, r_vec, mass, wm[9])
+            _add_projected(mass3, r_vec, mass)
 
 
 @nb.njit(**_JIT)
-def _add_projected(m3, r, mass, a):
-    """mass += G^T m3 G with G = [I, -[r]x] (3, 6): blocks m3, -m3 [r]x, [r]x m3, -[r]x m3 [r]x.
-    a (3, 3): scratch."""
-    for i in range(3):  # a = m3 [r]x
-        a[i, 0] = m3[i, 1] * r[2] - m3[i, 2] * r[1]
-        a[i, 1] = m3[i, 2] * r[0] - m3[i, 0] * r[2]
-        a[i, 2] = m3[i, 0] * r[1] - m3[i, 1] * r[0]
+def _add_projected(m3, r, mass):
+    """mass += G^T m3 G with G = [I, -[r]x] (3, 6): blocks m3, -m3 [r]x, [r]x m3, -[r]x m3 [r]x."""
+    a = ((m3[0, 1] * r[2] - m3[0, 2] * r[1], m3[0, 2] * r[0] - m3[0, 0] * r[2], m3[0, 0] * r[1] - m3[0, 1] * r[0]),
+         (m3[1, 1] * r[2] - m3[1, 2] * r[1], m3[1, 2] * r[0] - m3[1, 0] * r[2], m3[1, 0] * r[1] - m3[1, 1] * r[0]),
+         (m3[2, 1] * r[2] - m3[2, 2] * r[1], m3[2, 2] * r[0] - m3[2, 0] * r[2], m3[2, 0] * r[1] - m3[2, 1] * r[0]))
     for i in range(3):
         for j in range(3):
             mass[i, j] += m3[i, j]
-            mass[i, 3 + j] -= a[i, j]
-            mass[3 + j, i] -= a[i, j]  # ([r]x m3) = -(m3 [r]x)^T for symmetric m3
+            mass[i, 3 + j] -= a[i][j]
+            mass[3 + j, i] -= a[i][j]  # [r]x m3 = -(m3 [r]x)^T for symmetric m3
     for j in range(3):  # -[r]x a, column j
-        c0 = r[1] * a[2, j] - r[2] * a[1, j]
-        c1 = r[2] * a[0, j] - r[0] * a[2, j]
-        c2 = r[0] * a[1, j] - r[1] * a[0, j]
-        mass[3, 3 + j] -= c0
-        mass[4, 3 + j] -= c1
-        mass[5, 3 + j] -= c2
+        mass[3, 3 + j] -= r[1] * a[2][j] - r[2] * a[1][j]
+        mass[4, 3 + j] -= r[2] * a[0][j] - r[0] * a[2][j]
+        mass[5, 3 + j] -= r[0] * a[1][j] - r[1] * a[0][j]
 
 
 @nb.njit(**_JIT)
 def _inverse_dynamics_kernel(params, pose, twist, twist_dot, cardan_viscous, forces):
-    ws, wm = scratch()
+    blk = scratch()
     q = np.empty(6)
     jac = np.empty((6, 6))
     dummy = np.empty((6, 6))
     lengths = np.empty(6)
     for n in range(pose.shape[0]):
-        generalised_force(params, pose[n], twist[n], twist_dot[n], cardan_viscous, False, dummy, q, jac, lengths, ws, wm)
+        generalised_force(params, pose[n], twist[n], twist_dot[n], cardan_viscous, False, dummy, q, jac, lengths, blk)
         forces[n] = np.linalg.solve(jac.T.copy(), q)
 
 
 @nb.njit(**_JIT)
 def _mass_bias_kernel(params, pose, twist, cardan_viscous, mass, bias, jac):
-    ws, wm = scratch()
+    blk = scratch()
     zero = np.zeros(6)
     lengths = np.empty(6)
     for n in range(pose.shape[0]):
-        generalised_force(params, pose[n], twist[n], zero, cardan_viscous, True, mass[n], bias[n], jac[n], lengths, ws, wm)
+        generalised_force(params, pose[n], twist[n], zero, cardan_viscous, True, mass[n], bias[n], jac[n], lengths, blk)
 
 
 def inverse_dynamics(model: MachineModel, pose: np.ndarray, twist: np.ndarray, twist_dot: np.ndarray,

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from pkmctl.machine.dynamics import generalised_force
+from pkmctl.machine.dynamics import generalised_force, scratch
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")
 
@@ -73,7 +73,7 @@ def _mechanics(params, plant, state, work, lengths, ldot):
     """Mass matrix, bias and Jacobian of the state into work[0:3]; strut lengths and rates (6,)."""
     mass, bias, jac = work[0], work[1], work[2]
     twist = state[6:]
-    generalised_force(params, state[:6], twist, work[6], plant[13], True, mass, bias, jac, lengths, work[7], work[9])
+    generalised_force(params, state[:6], twist, work[6], plant[13], True, mass, bias, jac, lengths, work[7])
     for i in range(6):
         v = 0.0
         for k in range(6):
@@ -172,7 +172,7 @@ def closed_loop(params, plant, ctrl, ref_len, ref_vel, feedforward, gain_matrix,
     state[:6] = pose0
     k1, k2, k3, k4, tmp = np.empty(12), np.empty(12), np.empty(12), np.empty(12), np.empty(12)
     work = (np.empty((6, 6)), np.empty(6), np.empty((6, 6)), np.empty(6), np.empty(6), np.empty(6),
-            np.zeros(6), np.empty((32, 3)), np.empty((6, 6)), np.empty((10, 3, 3)))
+            np.zeros(6), scratch(), np.empty((6, 6)))
     lengths, ldot = np.empty(6), np.empty(6)
     f_cmd, f_start, f_end, e, ed, v_filt, y_prev, meas = (np.empty(6), np.empty(6), np.empty(6), np.empty(6),
                                                         np.empty(6), np.zeros(6), np.empty(6), np.empty(6))

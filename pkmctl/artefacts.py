@@ -1,0 +1,486 @@
+"""HDF5 and CSV artefacts: schema, provenance, atomic writes, and readers that check what they open.
+
+Layout of an HDF5 artefact:
+
+- root attrs: `pkmctl_schema` ("pkmctl.<kind>"), `schema_version` ("major.minor"), `pkmctl_version`,
+  `command_line`, `created_by`; no timestamps, so the same inputs give the same content;
+- `/provenance`: dataset `config_yaml`; attrs `config_sha256`, `seed_entropy`, `package_versions`
+  (JSON); `/provenance/inputs/<n>` attrs `path`, `sha256`, `kind`, `schema_version`;
+- every dataset has attr `units` (SI: "m", "m/s", "N", "s", "rad", "1" if dimensionless) and maybe
+  `long_name`; time is the first axis. Float data never holds NaN or Inf.
+"""
+
+import hashlib
+import importlib.metadata
+import json
+import os
+import platform
+import secrets
+import shlex
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import h5py
+import numpy as np
+import pandas as pd
+import pydantic
+
+from pkmctl import __version__
+from pkmctl.configio import config_to_canonical_yaml, sha256_text
+from pkmctl.errors import PkmUserError
+
+SCHEMA_VERSION = "1.0"
+KIND_VERSIONS = {kind: SCHEMA_VERSION for kind in ("trajectory", "measurement", "feedforward", "parameters")}
+ROOT_ATTRS = ("pkmctl_schema", "schema_version", "pkmctl_version", "command_line", "created_by")
+PACKAGES = ("numpy", "scipy", "numba", "h5py", "pydantic")
+_SHORT = 60
+
+
+class ArtefactHeader(NamedTuple):
+    """The root attributes of an artefact."""
+
+    kind: str
+    schema_version: str
+    pkmctl_version: str
+    command_line: str
+    created_by: str
+
+
+@dataclass(frozen=True)
+class InputRecord:
+    """One input of an artefact: its path as given, the sha256 of its bytes, its kind and schema."""
+
+    path: str
+    sha256: str
+    kind: str
+    schema_version: str
+
+
+def package_versions() -> dict[str, str]:
+    """Versions of the numerical packages, the HDF5 library and Python (without importing them)."""
+    versions = {}
+    for name in PACKAGES:
+        try:
+            versions[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            versions[name] = "not installed"
+    versions["hdf5"] = h5py.version.hdf5_version
+    versions["python"] = platform.python_version()
+    return versions
+
+
+@dataclass(frozen=True)
+class Provenance:
+    """What an artefact was made from: the validated config, the seed entropy, the inputs."""
+
+    config_yaml: str
+    config_sha256: str
+    seed_entropy: str = ""
+    package_versions: dict[str, str] = field(default_factory=package_versions)
+    inputs: tuple[InputRecord, ...] = ()
+
+    @classmethod
+    def from_config(
+        cls, config: pydantic.BaseModel, seed_entropy: int | str | None = None, inputs: Sequence[Path] = ()
+    ) -> "Provenance":
+        """Provenance of a command run with `config` on the files `inputs` (paths kept as given).
+
+        A pkmctl artefact input records its kind and schema; any other file (say an imported CSV)
+        records kind "file" and an empty schema.
+        """
+        text = config_to_canonical_yaml(config)
+        records = []
+        for path in inputs:
+            path = Path(path)
+            if not path.is_file():
+                raise PkmUserError(f"{path}: no such file")
+            kind, version = (read_header(path)[:2]) if _is_hdf5(path) else ("file", "")
+            records.append(InputRecord(str(path), sha256_file(path), kind, version))
+        entropy = "" if seed_entropy is None else str(seed_entropy)
+        return cls(text, sha256_text(text), entropy, inputs=tuple(records))
+
+
+class ArtefactWriter:
+    """Write access to an artefact being made; `file` is the raw h5py.File, `target` the final path."""
+
+    def __init__(self, file: h5py.File, target: Path):
+        self.file = file
+        self.target = target
+
+    def dataset(self, name: str, data: Any, units: str, long_name: str | None = None) -> h5py.Dataset:
+        """Store `data` (array-like or text) as dataset `name` ("group/name" makes groups) with its units.
+
+        Numeric data needs non-empty SI `units` ("1" if dimensionless); text takes "".
+        Raises PkmUserError if float data holds NaN or Inf.
+        """
+        if not isinstance(units, str):
+            raise TypeError(f"dataset {name!r}: units must be a str, got {units!r}")
+        array = np.asarray(data)
+        if array.dtype.kind in "UO":
+            array = array.astype(h5py.string_dtype())
+        elif not units:
+            raise ValueError(f"dataset {name!r}: numeric data needs units ('1' if dimensionless)")
+        self._refuse_nonfinite(f"dataset {name!r}", array)
+        dataset = self.file.create_dataset(name, data=array, track_times=False)
+        dataset.attrs["units"] = units
+        if long_name:
+            dataset.attrs["long_name"] = long_name
+        return dataset
+
+    def attrs(self, group: str, **values: Any) -> None:
+        """Set attributes on `group` ("/" for the root; made if missing). Float values must be finite."""
+        target = self.file.require_group(group)
+        for key, value in values.items():
+            self._refuse_nonfinite(f"attribute {group}:{key}", np.asarray(value))
+            target.attrs[key] = value
+
+    def _refuse_nonfinite(self, what: str, array: np.ndarray) -> None:
+        if array.dtype.kind in "fc":
+            bad = int(np.count_nonzero(~np.isfinite(array)))
+            if bad:
+                raise PkmUserError(f"refusing to write {self.target}: {what} has {bad} NaN or Inf values of {array.size}")
+
+
+@contextmanager
+def atomic_h5(
+    path: Path,
+    kind: str,
+    command_line: str | Sequence[str],
+    provenance: Provenance,
+    created_by: str | None = None,
+) -> Iterator[ArtefactWriter]:
+    """Write the artefact `path` of `kind` atomically: all of it on success, nothing on any exception.
+
+    `command_line` is the argv (or its shell-quoted string) stored for provenance; `created_by`
+    defaults to its first two words ("pkmctl simulate"). The file is written as a temporary
+    `.<name>.<random>.tmp` beside `path`, checked, then moved onto `path`.
+    """
+    if kind not in KIND_VERSIONS:
+        raise ValueError(f"unknown artefact kind {kind!r}; known: {sorted(KIND_VERSIONS)}")
+    line = command_line if isinstance(command_line, str) else shlex.join(command_line)
+    target = Path(path)
+    with _atomic_target(target) as temp:
+        with h5py.File(temp, "w") as file:
+            _write_header(file, kind, line, created_by or " ".join(shlex.split(line)[:2]), provenance)
+            yield ArtefactWriter(file, target)
+        _check_written(temp)
+
+
+def atomic_write_csv(path: Path, frame: pd.DataFrame, index: bool = False) -> None:
+    """Write `frame` as CSV atomically; put units in column names (`force_N`, `time_s`).
+
+    Raises PkmUserError if a float column holds NaN or Inf.
+    """
+    target = Path(path)
+    for column in frame.select_dtypes(include=[np.floating, np.complexfloating]).columns:
+        if not np.isfinite(frame[column].to_numpy()).all():
+            raise PkmUserError(f"refusing to write {target}: column {column!r} has NaN or Inf values")
+    with _atomic_target(target) as temp:
+        with open(temp, "w", encoding="utf-8", newline="") as stream:
+            frame.to_csv(stream, index=index, lineterminator="\n")
+
+
+@contextmanager
+def open_artefact(path: Path, expected_kind: str | tuple[str, ...]) -> Iterator[h5py.File]:
+    """Open the artefact `path` read-only after checking it is a pkmctl artefact of `expected_kind`
+    with a schema major version this pkmctl reads; raise PkmUserError saying what is wrong."""
+    path = Path(path)
+    kinds = (expected_kind,) if isinstance(expected_kind, str) else tuple(expected_kind)
+    with _open_h5(path) as file:
+        header = _header(path, file)
+        if header.kind not in kinds:
+            wanted = " or ".join(kinds)
+            raise PkmUserError(
+                f"{path} is {_article(header.kind)} {header.kind} artefact; "
+                f"this command needs {_article(wanted)} {wanted} artefact"
+            )
+        _check_version(path, header)
+        yield file
+
+
+def read_header(path: Path) -> ArtefactHeader:
+    """The root attributes of the artefact `path` (any kind and schema version)."""
+    with _open_h5(Path(path)) as file:
+        return _header(Path(path), file)
+
+
+def read_dataset(file: h5py.File, name: str, units: str | None = None) -> np.ndarray | str:
+    """Dataset `name` of an open artefact as an array (text as str); checks `units` if given.
+
+    Raises PkmUserError if it is missing, has other units, cannot be read, or holds NaN/Inf.
+    """
+    where = f"{file.filename}: dataset {name!r}"
+    if not isinstance(file.get(name), h5py.Dataset):
+        raise PkmUserError(f"{where} is missing")
+    dataset = file[name]
+    if units is not None and _text(dataset.attrs.get("units", "")) != units:
+        raise PkmUserError(f"{where} has units {_text(dataset.attrs.get('units', ''))!r}; expected {units!r}")
+    try:
+        if h5py.check_string_dtype(dataset.dtype):
+            return dataset.asstr()[()]
+        data = np.asarray(dataset[()])
+    except OSError:
+        raise PkmUserError(f"{where} cannot be read (the file is corrupt)") from None
+    if data.dtype.kind in "fc" and not np.isfinite(data).all():
+        raise PkmUserError(f"{where} holds NaN or Inf values")
+    return data
+
+
+def read_provenance(file: h5py.File) -> Provenance:
+    """The provenance stored in an open artefact."""
+    try:
+        group = file["provenance"]
+        inputs = group["inputs"]
+        records = tuple(
+            InputRecord(**{key: _text(inputs[n].attrs[key]) for key in InputRecord.__dataclass_fields__})
+            for n in sorted(inputs, key=int)
+        )
+        return Provenance(
+            config_yaml=group["config_yaml"].asstr()[()],
+            config_sha256=_text(group.attrs["config_sha256"]),
+            seed_entropy=_text(group.attrs["seed_entropy"]),
+            package_versions=json.loads(_text(group.attrs["package_versions"])),
+            inputs=records,
+        )
+    except (KeyError, ValueError, TypeError):
+        raise PkmUserError(f"{file.filename}: provenance is missing or incomplete") from None
+
+
+def check_inputs_current(file: h5py.File, base_folder: Path | None = None) -> list[str]:
+    """Warnings for recorded inputs that are missing or changed; relative paths are taken from
+    `base_folder` (default: the current folder, where the command that made the artefact ran)."""
+    base = Path(base_folder) if base_folder is not None else Path()
+    return [
+        f"{file.filename}: input {record.path} {status}"
+        for record in read_provenance(file).inputs
+        if (status := _input_status(record, base))
+    ]
+
+
+def _input_status(record: InputRecord, base: Path) -> str:
+    """"" if the input at `base / record.path` still has the recorded sha256, else what happened."""
+    current = base / record.path
+    if not current.is_file():
+        return "no longer exists"
+    if sha256_file(current) != record.sha256:
+        return "changed since this artefact was made"
+    return ""
+
+
+def inspect_artefact(path: Path) -> str:
+    """A human-readable description: header, datasets (shape, dtype, units, long_name), group
+    attributes, provenance, and the chain of inputs (described recursively where they exist)."""
+    lines: list[str] = []
+    _describe(Path(path), lines, "", set())
+    return "\n".join(lines) + "\n"
+
+
+def sha256_file(path: Path) -> str:
+    """Hex sha256 of the bytes of `path`."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as stream:
+        for block in iter(lambda: stream.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+@contextmanager
+def _atomic_target(target: Path) -> Iterator[Path]:
+    """Yield an empty temporary file beside `target`; move it onto `target` if the block succeeds,
+    remove it on any exception (KeyboardInterrupt and PkmInterrupted included)."""
+    folder = target.parent
+    if target.is_dir():
+        raise PkmUserError(f"cannot write {target}: it is a folder")
+    if not folder.is_dir():
+        raise PkmUserError(f"cannot write {target}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise PkmUserError(f"cannot write {target}: folder {folder} is not writable")
+    temp = folder / f".{target.name}.{secrets.token_hex(6)}.tmp"
+    try:  # created inside the try, so a signal right after creation still removes it
+        try:
+            os.close(os.open(temp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+        except OSError as err:
+            raise PkmUserError(f"cannot write {target}: folder {folder} is not writable ({err.strerror})") from None
+        yield temp
+        descriptor = os.open(temp, os.O_RDONLY)
+        try:
+            os.fsync(descriptor)
+        finally:
+            os.close(descriptor)
+        os.replace(temp, target)
+    finally:
+        temp.unlink(missing_ok=True)
+
+
+def _write_header(file: h5py.File, kind: str, line: str, created_by: str, provenance: Provenance) -> None:
+    file.attrs.update(
+        {
+            "pkmctl_schema": f"pkmctl.{kind}",
+            "schema_version": KIND_VERSIONS[kind],
+            "pkmctl_version": __version__,
+            "command_line": line,
+            "created_by": created_by,
+        }
+    )
+    group = file.create_group("provenance")
+    config = group.create_dataset(
+        "config_yaml", data=provenance.config_yaml, dtype=h5py.string_dtype(), track_times=False
+    )
+    config.attrs["units"] = ""
+    group.attrs["config_sha256"] = provenance.config_sha256
+    group.attrs["seed_entropy"] = provenance.seed_entropy
+    group.attrs["package_versions"] = json.dumps(provenance.package_versions, sort_keys=True)
+    inputs = group.create_group("inputs")
+    for n, record in enumerate(provenance.inputs):
+        inputs.create_group(str(n)).attrs.update(asdict(record))
+
+
+def _check_written(temp: Path) -> None:
+    """Reopen a finished temporary artefact; a missing root attr or units is a bug in the writer."""
+    with h5py.File(temp, "r") as file:
+        missing = [name for name in ROOT_ATTRS if name not in file.attrs]
+        if "provenance/config_yaml" not in file:
+            missing.append("provenance/config_yaml")
+        file.visititems(
+            lambda name, item: missing.append(f"{name} units")
+            if isinstance(item, h5py.Dataset) and "units" not in item.attrs
+            else None
+        )
+    if missing:
+        raise RuntimeError(f"artefact check failed, missing: {', '.join(missing)}")
+
+
+def _is_hdf5(path: Path) -> bool:
+    try:
+        return h5py.is_hdf5(path)
+    except OSError:
+        return False
+
+
+@contextmanager
+def _open_h5(path: Path) -> Iterator[h5py.File]:
+    if path.is_dir():
+        raise PkmUserError(f"{path} is a folder, not an artefact")
+    try:
+        with open(path, "rb"):
+            pass
+    except FileNotFoundError:
+        raise PkmUserError(f"{path}: no such file") from None
+    except OSError as err:
+        raise PkmUserError(f"cannot read {path}: {err.strerror}") from None
+    try:
+        file = h5py.File(path, "r")
+    except OSError:
+        raise PkmUserError(f"{path} is not an HDF5 file (or it is truncated or corrupt)") from None
+    with file:
+        yield file
+
+
+def _header(path: Path, file: h5py.File) -> ArtefactHeader:
+    attrs = file.attrs
+    schema = _text(attrs.get("pkmctl_schema", ""))
+    if not schema.startswith("pkmctl.") or "schema_version" not in attrs:
+        raise PkmUserError(f"{path} is not a pkmctl artefact (no pkmctl_schema attribute)")
+    return ArtefactHeader(schema.removeprefix("pkmctl."), *(_text(attrs.get(name, "")) for name in ROOT_ATTRS[1:]))
+
+
+def _check_version(path: Path, header: ArtefactHeader) -> None:
+    """Refuse a schema major version other than the one this pkmctl writes for the kind."""
+    supported = int(KIND_VERSIONS[header.kind].split(".")[0])
+    try:
+        major = int(header.schema_version.split(".")[0])
+    except ValueError:
+        raise PkmUserError(f"{path} has an invalid schema version {_short(header.schema_version)}") from None
+    if major > supported:
+        raise PkmUserError(
+            f"{path} was written with schema {header.schema_version}; this pkmctl reads {supported}.x; upgrade pkmctl"
+        )
+    if major < supported:
+        raise PkmUserError(
+            f"{path} was written with schema {header.schema_version}; this pkmctl reads {supported}.x; "
+            "re-create it with this pkmctl"
+        )
+
+
+def _describe(path: Path, lines: list[str], indent: str, seen: set[Path]) -> None:
+    """Append the description of `path` to `lines`; recurse into its inputs (each file once)."""
+    seen.add(path.resolve())
+    with _open_h5(path) as file:
+        header = _header(path, file)
+        supported = KIND_VERSIONS.get(header.kind)
+        known = f"this pkmctl writes {supported}" if supported else "a kind unknown to this pkmctl"
+        lines.append(f"{indent}{_clean(str(path))}: {_clean(header.kind)} artefact, "
+                     f"schema {_clean(header.schema_version)} ({known})")
+        lines.append(f"{indent}  made by pkmctl {_clean(header.pkmctl_version)}: {_clean(header.command_line)}")
+        lines.extend(f"{indent}  {row}" for row in _dataset_rows(file))
+        lines.extend(f"{indent}  {row}" for row in _attribute_rows(file))
+        provenance = read_provenance(file)
+        packages = ", ".join(f"{name} {version}" for name, version in sorted(provenance.package_versions.items()))
+        lines.append(f"{indent}  config sha256: {provenance.config_sha256}")
+        lines.append(f"{indent}  seed entropy: {_clean(provenance.seed_entropy) or '(none)'}")
+        lines.append(f"{indent}  packages: {_clean(packages)}")
+    for n, record in enumerate(provenance.inputs):
+        status = _input_status(record, Path()) or "unchanged"
+        lines.append(
+            f"{indent}  input {n}: {_clean(record.path)} ({record.kind} {record.schema_version},"
+            f" sha256 {record.sha256[:16]}...): {status}"
+        )
+        source = Path(record.path)
+        if record.kind != "file" and source.is_file() and source.resolve() not in seen:
+            try:
+                _describe(source, lines, indent + "    ", seen)
+            except PkmUserError as err:
+                lines.append(f"{indent}    cannot describe: {err}")
+
+
+def _dataset_rows(file: h5py.File) -> list[str]:
+    """One aligned row per dataset outside /provenance: name, shape, dtype, [units], long_name."""
+    rows: list[tuple[str, ...]] = []
+
+    def visit(name: str, item: Any) -> None:
+        if isinstance(item, h5py.Dataset) and not name.startswith("provenance/"):
+            units = _text(item.attrs.get("units", "(no units)"))
+            rows.append((f"/{name}", str(item.shape), str(item.dtype), f"[{units}]",
+                         _text(item.attrs.get("long_name", ""))))
+
+    file.visititems(visit)
+    if not rows:
+        return ["datasets: none"]
+    widths = [max(len(_clean(row[i])) for row in rows) for i in range(4)]
+    return ["datasets:"] + [
+        ("  " + "  ".join(_clean(cell).ljust(width) for cell, width in zip(row, widths)) + "  " + _clean(row[4])).rstrip()
+        for row in rows
+    ]
+
+
+def _attribute_rows(file: h5py.File) -> list[str]:
+    """Attributes of groups other than the root and /provenance."""
+    rows = []
+
+    def visit(name: str, item: Any) -> None:
+        if isinstance(item, h5py.Group) and not (name + "/").startswith("provenance/"):
+            rows.extend(f"  /{_clean(name)}: {_clean(key)} = {_short(item.attrs[key])}" for key in item.attrs)
+
+    file.visititems(visit)
+    return ["attributes:", *rows] if rows else []
+
+
+def _text(value: Any) -> str:
+    return value.decode("utf-8", "replace") if isinstance(value, bytes) else str(value)
+
+
+def _clean(text: str) -> str:
+    """`text` with control characters escaped, so a hostile file cannot drive the terminal."""
+    return text if text.isprintable() else repr(text)[1:-1]
+
+
+def _short(value: Any) -> str:
+    text = repr(value.tolist() if isinstance(value, (np.ndarray, np.generic)) else value)
+    return text if len(text) <= _SHORT else text[: _SHORT - 3] + "..."
+
+
+def _article(word: str) -> str:
+    return "an" if word[:1] in "aeiou" else "a"

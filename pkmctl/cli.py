@@ -1,0 +1,140 @@
+"""The pkmctl command line: one small function per subcommand, errors mapped to one stderr line.
+
+Add a subcommand with `@command()`; its body runs under `run_command`, which turns SIGTERM/SIGINT
+into `PkmInterrupted` and any `PkmError` into its message and exit code (2 config, 1 user error,
+130/143 interrupted), without a traceback:
+
+    @command()
+    def simulate(config: ConfigArg, output: OutputOpt = Path("measurement.h5"), quiet: Quiet = False):
+        '''Simulate the closed loop on a trajectory.
+
+        Example: pkmctl simulate configs/simulate.yaml -o campaign/measurement.h5
+        '''
+        settings = load_config(config, SimulateConfig)
+        ...
+        with atomic_h5(output, "measurement", command_line(), provenance) as out:
+            out.dataset("t", t, "s")
+"""
+
+import functools
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, TypeVar
+
+import typer
+
+from pkmctl import __version__
+from pkmctl.artefacts import KIND_VERSIONS, inspect_artefact, open_artefact, read_provenance
+from pkmctl.errors import PkmConfigError, PkmError, PkmInterrupted
+from pkmctl.signals import graceful_signals
+
+T = TypeVar("T")
+
+app = typer.Typer(
+    name="pkmctl",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+ConfigArg = Annotated[Path, typer.Argument(help="YAML config of the command.", show_default=False)]
+OutputOpt = Annotated[Path, typer.Option("--output", "-o", help="Artefact to write.")]
+Quiet = Annotated[bool, typer.Option("--quiet", "-q", help="No progress or diagnostics on stderr.")]
+
+
+def command_line() -> list[str]:
+    """The command line of this run for provenance, with the program named `pkmctl` (no local path)."""
+    return ["pkmctl", *sys.argv[1:]]
+
+
+def note(message: str, quiet: bool = False) -> None:
+    """A diagnostic line on stderr, unless `quiet`."""
+    if not quiet:
+        typer.echo(f"pkmctl: {message}", err=True)
+
+
+def report_error(error: PkmError, output: Path | None = None) -> None:
+    """Print `error` on stderr: the located lines of a config error, else one line."""
+    if isinstance(error, PkmConfigError):
+        lines = error.messages
+    elif isinstance(error, PkmInterrupted):
+        lines = [f"pkmctl: interrupted by {error.signal_name}" + (f"; {output} was not written" if output else "")]
+    else:
+        lines = [f"pkmctl: error: {error}"]
+    for line in lines:
+        typer.echo(line, err=True)
+
+
+def run_command(func: Callable[[], T], output: Path | None = None) -> T:
+    """Run `func` with SIGTERM/SIGINT handled; map a PkmError to stderr and exit with its code.
+
+    `output` is the artefact the command writes, named in the message of an interruption.
+    """
+    try:
+        with graceful_signals():
+            return func()
+    except PkmError as error:
+        report_error(error, output)
+        raise typer.Exit(error.exit_code) from None
+
+
+def command(name: str | None = None, output_param: str | None = "output") -> Callable[[Callable], Callable]:
+    """Register the decorated function as a subcommand run under `run_command`.
+
+    `output_param` names the parameter that holds the output path (None if the command writes none).
+    """
+
+    def decorate(func: Callable) -> Callable:
+        @functools.wraps(func)
+        def wrapper(**kwargs: object) -> object:
+            output = kwargs.get(output_param) if output_param else None
+            return run_command(lambda: func(**kwargs), output)
+
+        app.command(name)(wrapper)
+        return func
+
+    return decorate
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        typer.echo(f"pkmctl {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool, typer.Option("--version", callback=_print_version, is_eager=True, help="Print the version.")
+    ] = False,
+) -> None:
+    """Identification and learning control of a hexapod.
+
+    Example: pkmctl inspect campaign/measurement.h5
+    """
+
+
+@command("inspect", output_param=None)
+def inspect_command(
+    file: Annotated[Path, typer.Argument(help="HDF5 artefact written by pkmctl.", show_default=False)],
+    config: Annotated[bool, typer.Option("--config", help="Print only the config the artefact was made with.")] = False,
+) -> None:
+    """Describe an artefact: kind, schema, datasets with shape and units, provenance and inputs.
+
+    Example: pkmctl inspect campaign/measurement.h5
+    """
+    if config:
+        with open_artefact(file, tuple(KIND_VERSIONS)) as artefact:
+            typer.echo(read_provenance(artefact).config_yaml, nl=False)
+    else:
+        typer.echo(inspect_artefact(file), nl=False)
+
+
+def main() -> None:
+    """Entry point of the `pkmctl` console script."""
+    try:
+        app(prog_name="pkmctl")
+    except PkmError as error:  # raised outside a command body, e.g. in an option callback
+        report_error(error)
+        sys.exit(error.exit_code)

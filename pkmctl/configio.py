@@ -1,0 +1,266 @@
+"""YAML configs: load keeping line numbers, validate with pydantic, report every error at once.
+
+Each error reads `FILE:LINE:COL: key.path: message (got VALUE)`, LINE and COL 1-based, pointing at
+the key of the offending item (at the enclosing mapping for a missing key).
+"""
+
+import hashlib
+import io
+import json
+import os
+import re
+import secrets
+from pathlib import Path
+from typing import Any, TypeVar
+
+import pydantic
+from ruamel.yaml import YAML
+from ruamel.yaml.comments import CommentedMap, CommentedSeq, TaggedScalar
+from ruamel.yaml.constructor import DuplicateKeyError
+from ruamel.yaml.error import MarkedYAMLError, YAMLError
+from ruamel.yaml.scalarbool import ScalarBoolean
+
+from pkmctl.errors import PkmConfigError
+
+M = TypeVar("M", bound=pydantic.BaseModel)
+
+MAX_NODES = 100_000  # far above any real config; stops alias bombs before pydantic sees them
+MAX_DEPTH = 64
+REPR_LIMIT = 60
+_MESSAGES = {"missing": "required key is missing", "extra_forbidden": "unknown key"}
+_Loc = tuple[str | int, ...]
+
+
+def load_config(
+    path: Path,
+    model: type[M],
+    section: str | None = None,
+    overrides: dict[str, Any] | None = None,
+) -> M:
+    """Load the YAML file `path` (or its top-level `section`) and validate it as `model`.
+
+    `overrides` maps dotted keys relative to the validated mapping (`"input.trajectory"`) to values
+    that replace the file's (command-line options); their errors are located as `command line`.
+    Raises PkmConfigError with every problem found.
+    """
+    path = Path(path)
+    tree = _read_yaml(path)
+    prefix: _Loc = ()
+    if section is not None:
+        if section not in tree:
+            raise PkmConfigError(f"{path}:{tree.lc.line + 1}:{tree.lc.col + 1}: {section}: required section is missing")
+        prefix = (section,)
+    data = _plain(tree, str(path))
+    for key in prefix:
+        data = data[key]
+    if not isinstance(data, dict):
+        line, col = _position(tree, prefix)
+        raise PkmConfigError(f"{path}:{line}:{col}: {section}: must be a mapping of keys to values")
+    overridden = _apply_overrides(data, overrides or {})
+    try:
+        return model.model_validate(data)
+    except pydantic.ValidationError as err:
+        raise PkmConfigError(_located_errors(err, tree, prefix, str(path), overridden)) from None
+
+
+def resolve_path(config_path: Path, value: str | os.PathLike) -> Path:
+    """A path written in a config, taken relative to the config file's folder (absolute stays)."""
+    candidate = Path(value).expanduser()
+    if candidate.is_absolute():
+        return candidate
+    return Path(os.path.normpath(Path(config_path).parent / candidate))
+
+
+def config_to_canonical_yaml(instance: pydantic.BaseModel) -> str:
+    """The validated config as YAML with sorted keys and defaults filled in (for provenance)."""
+    yaml = YAML(typ="safe", pure=True)
+    yaml.default_flow_style = False
+    yaml.sort_base_mapping_type_on_output = True
+    yaml.width = 4096
+    buffer = io.StringIO()
+    yaml.dump(instance.model_dump(mode="json"), buffer)
+    return buffer.getvalue()
+
+
+def sha256_text(text: str) -> str:
+    """Hex sha256 of the UTF-8 bytes of `text`."""
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def json_schema_text(model: type[pydantic.BaseModel]) -> str:
+    """The JSON Schema of `model`, deterministic (sorted keys, indent 2, final newline)."""
+    return json.dumps(model.model_json_schema(), sort_keys=True, indent=2) + "\n"
+
+
+def write_json_schemas(models: dict[str, type[pydantic.BaseModel]], folder: Path) -> list[Path]:
+    """Write `<name>.schema.json` for each model into `folder` (each atomically); return the paths."""
+    folder = Path(folder)
+    written = []
+    for name, model in sorted(models.items()):
+        target = folder / f"{name}.schema.json"
+        temp = folder / f".{target.name}.{secrets.token_hex(6)}.tmp"
+        try:
+            temp.write_text(json_schema_text(model), encoding="utf-8")
+            os.replace(temp, target)
+        finally:
+            temp.unlink(missing_ok=True)
+        written.append(target)
+    return written
+
+
+def _read_yaml(path: Path) -> CommentedMap:
+    """Parse `path` with the round-trip loader (line/col kept, duplicate keys refused)."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise PkmConfigError(f"{path}: config file not found") from None
+    except IsADirectoryError:
+        raise PkmConfigError(f"{path}: is a folder, not a config file") from None
+    except UnicodeDecodeError as err:
+        raise PkmConfigError(f"{path}: not UTF-8 text (byte {err.start})") from None
+    except OSError as err:
+        raise PkmConfigError(f"{path}: cannot read config: {err.strerror}") from None
+    yaml = YAML(typ="rt")
+    yaml.allow_duplicate_keys = False
+    try:
+        tree = yaml.load(text)
+    except DuplicateKeyError as err:
+        key = re.match(r'found duplicate key "(.*?)" with value', err.problem or "")
+        name = _short(key.group(1)) if key else "?"
+        raise PkmConfigError(f"{path}:{_mark(err)}: duplicate key {name}") from None
+    except MarkedYAMLError as err:
+        raise PkmConfigError(f"{path}:{_mark(err)}: YAML syntax error: {err.problem or err.context}") from None
+    except YAMLError as err:
+        raise PkmConfigError(f"{path}: YAML error: {_short(str(err))}") from None
+    except RecursionError:
+        raise PkmConfigError(f"{path}: YAML nested too deeply") from None
+    if tree is None:
+        raise PkmConfigError(f"{path}:1:1: the config is empty")
+    if not isinstance(tree, CommentedMap):
+        got = "a list" if isinstance(tree, list) else f"the single value {_short(tree)}"
+        raise PkmConfigError(f"{path}:1:1: the top level must be a mapping of keys to values, got {got}")
+    return tree
+
+
+def _mark(err: MarkedYAMLError) -> str:
+    mark = err.problem_mark or err.context_mark
+    return f"{mark.line + 1}:{mark.column + 1}" if mark else "1:1"
+
+
+def _plain(tree: CommentedMap, where: str) -> dict:
+    """Convert ruamel's round-trip nodes to dict/list/str/int/float/bool, refusing tags and alias bombs."""
+    count = 0
+    ancestors: set[int] = set()
+
+    def fail(loc: _Loc, message: str) -> None:
+        line, col = _position(tree, loc)
+        raise PkmConfigError(f"{where}:{line}:{col}: {_labelled(loc, message)}")
+
+    def walk(node: Any, loc: _Loc) -> Any:
+        nonlocal count
+        count += 1
+        if count > MAX_NODES:
+            fail(loc, f"more than {MAX_NODES} values (aliases expanding without bound?)")
+        if len(loc) > MAX_DEPTH:
+            fail(loc, f"nested deeper than {MAX_DEPTH} levels")
+        if isinstance(node, TaggedScalar):
+            fail(loc, f"unsupported YAML tag {_short(str(node.tag))}")
+        if isinstance(node, (dict, list)):
+            if id(node) in ancestors:
+                fail(loc, "recursive alias")
+            ancestors.add(id(node))
+            if isinstance(node, dict):
+                result: Any = {walk(k, (*loc, k)): walk(v, (*loc, k)) for k, v in node.items()}
+            else:
+                result = [walk(v, (*loc, i)) for i, v in enumerate(node)]
+            ancestors.discard(id(node))
+            return result
+        if isinstance(node, str) and not _is_utf8(node):
+            fail(loc, "text is not valid Unicode (a lone surrogate escape)")
+        if isinstance(node, ScalarBoolean):  # an anchored bool is an int subclass
+            return bool(node)
+        for kind in (bool, int, float, str):
+            if isinstance(node, kind):
+                return kind(node)
+        return node
+
+    return walk(tree, ())
+
+
+def _is_utf8(text: str) -> bool:
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
+
+
+def _apply_overrides(data: dict, overrides: dict[str, Any]) -> list[_Loc]:
+    """Set each dotted key of `overrides` in `data` (creating mappings); return the keys as locs."""
+    locs = []
+    for dotted, value in overrides.items():
+        *parents, last = dotted.split(".")
+        node = data
+        for key in parents:
+            node = node.setdefault(key, {})
+            if not isinstance(node, dict):
+                raise PkmConfigError(f"command line: {dotted}: {key} is not a mapping in the config")
+        node[last] = value
+        locs.append(tuple(dotted.split(".")))
+    return locs
+
+
+def _located_errors(
+    err: pydantic.ValidationError, tree: CommentedMap, prefix: _Loc, where: str, overridden: list[_Loc]
+) -> list[str]:
+    """One `FILE:LINE:COL: path: message (got VALUE)` line per pydantic error, sorted by position."""
+    located = []
+    for error in err.errors():
+        loc = tuple(error["loc"])
+        message = _MESSAGES.get(error["type"], error["msg"].removeprefix("Value error, "))
+        if error["type"] != "missing" and not isinstance(error["input"], dict):  # a mapping: too long to echo
+            message += f" (got {_short(error['input'])})"
+        if any(loc[: len(o)] == o for o in overridden):
+            located.append(((0, 0), f"command line: {_labelled(loc, message)}"))
+        else:
+            full = (*prefix, *loc)
+            position = _position(tree, full)
+            located.append((position, f"{where}:{position[0]}:{position[1]}: {_labelled(full, message)}"))
+    return [text for _, text in sorted(located, key=lambda item: item[0])]
+
+
+def _position(tree: CommentedMap, loc: _Loc) -> tuple[int, int]:
+    """1-based (line, col) of the deepest key of `loc` present in the YAML tree.
+
+    Loc parts that are not in the tree (a missing key, a pydantic union tag) are skipped.
+    """
+    node: Any = tree
+    line, col = tree.lc.line, tree.lc.col
+    for part in loc:
+        if isinstance(node, (CommentedMap, CommentedSeq)) and part in (node.lc.data or {}):
+            line, col = node.lc.data[part][:2]
+            node = node[part]
+    return line + 1, col + 1
+
+
+def _labelled(loc: _Loc, message: str) -> str:
+    """`key.path: message`, or the bare message for the top level (a whole-model check)."""
+    return f"{_dotted(loc)}: {message}" if loc else message
+
+
+def _dotted(loc: _Loc) -> str:
+    """`('ilc', 'gains', 0, 'kp')` -> `ilc.gains[0].kp`; odd keys are shown as short reprs."""
+    text = ""
+    for part in loc:
+        if isinstance(part, int):
+            text += f"[{part}]"
+        else:
+            name = part if isinstance(part, str) and part.isprintable() and len(part) <= REPR_LIMIT else _short(part)
+            text += f".{name}" if text else name
+    return text
+
+
+def _short(value: Any) -> str:
+    """repr of `value`, cut to REPR_LIMIT characters (hostile strings are not echoed unbounded)."""
+    text = repr(value)
+    return text if len(text) <= REPR_LIMIT else text[: REPR_LIMIT - 3] + "..."

@@ -1,0 +1,37 @@
+"""Turn SIGTERM (sent by Make) and SIGINT (Ctrl-C) into `PkmInterrupted`, so cleanup code runs."""
+
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+from pkmctl.errors import PkmInterrupted
+
+_SIGNALS = (signal.SIGTERM, signal.SIGINT)
+
+
+@contextmanager
+def graceful_signals() -> Iterator[None]:
+    """Raise `PkmInterrupted` on the first SIGTERM/SIGINT inside the block; restore old handlers after.
+
+    Signals repeated while the first one unwinds are ignored, so cleanup is not cut short.
+    Outside the main thread (where handlers cannot be installed) the block runs unchanged.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    interrupted = False
+
+    def handler(signum: int, _frame: object) -> None:
+        nonlocal interrupted
+        if not interrupted:
+            interrupted = True
+            raise PkmInterrupted(signum)
+
+    # A signal ignored by whoever started us (say `nohup`) stays ignored.
+    previous = {sig: signal.signal(sig, handler) for sig in _SIGNALS if signal.getsignal(sig) is not signal.SIG_IGN}
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, signal.SIG_DFL if old is None else old)  # None: a handler not set from Python
