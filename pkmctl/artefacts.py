@@ -141,7 +141,9 @@ class ArtefactWriter:
         if array.dtype.kind in "fc":
             bad = int(np.count_nonzero(~np.isfinite(array)))
             if bad:
-                raise PkmUserError(f"refusing to write {self.target}: {what} has {bad} NaN or Inf values of {array.size}")
+                raise PkmUserError(
+                    f"refusing to write {self.target}: {what} has {bad} NaN or Inf values of {array.size}"
+                )
 
 
 @contextmanager
@@ -425,7 +427,7 @@ def _describe(path: Path, lines: list[str], indent: str, seen: set[Path]) -> Non
     for n, record in enumerate(provenance.inputs):
         status = _input_status(record, Path()) or "unchanged"
         lines.append(
-            f"{indent}  input {n}: {_clean(record.path)} ({record.kind} {record.schema_version},"
+            f"{indent}  input {n}: {_clean(record.path)} ({_clean(record.kind)} {_clean(record.schema_version)},"
             f" sha256 {record.sha256[:16]}...): {status}"
         )
         source = Path(record.path)
@@ -449,10 +451,10 @@ def _dataset_rows(file: h5py.File) -> list[str]:
     file.visititems(visit)
     if not rows:
         return ["datasets: none"]
-    widths = [max(len(_clean(row[i])) for row in rows) for i in range(4)]
+    cells = [[_clean(cell) for cell in row] for row in rows]
+    widths = [max(len(row[i]) for row in cells) for i in range(4)]
     return ["datasets:"] + [
-        ("  " + "  ".join(_clean(cell).ljust(width) for cell, width in zip(row, widths)) + "  " + _clean(row[4])).rstrip()
-        for row in rows
+        "  " + "  ".join([*(cell.ljust(width) for cell, width in zip(row, widths)), row[4]]).rstrip() for row in cells
     ]
 
 
