@@ -82,13 +82,13 @@ def _mechanics(params, plant, state, work, lengths, ldot):
 
 
 @nb.njit(**_JIT)
-def _derivative(plant, state, t_rel, f_cmd, f_start, dist0, dist1, h_sample, deriv, lengths, ldot, work):
-    """State derivative at t_rel (s) into the sample, from the mechanics in work (overwrites M)."""
-    (viscous, coulomb, static, v_stribeck, v_sign, dry_on, stribeck_on, tau, rip_amp, rip_period,
-     rip_phase, cable_k, l_home, cardan_c) = plant
+def _derivative(plant, state, t_rel, decay, f_cmd, f_start, dist0, dist1, h_sample, deriv, lengths, ldot, work):
+    """State derivative at t_rel (s) into the sample, from the mechanics in work (overwrites M);
+    the produced force is f_cmd + (f_start - f_cmd) * decay (see `lag_stage_values`)."""
+    (viscous, coulomb, static, v_stribeck, v_sign, dry_on, stribeck_on, _tau, rip_amp, rip_period,
+     rip_phase, cable_k, l_home, _cardan_c) = plant
     mass, bias, jac, f_net, rhs, acc = work[0], work[1], work[2], work[3], work[4], work[5]
     pose, twist = state[:6], state[6:]
-    decay = np.exp(-t_rel / tau) if tau > 0.0 else 0.0
     w = t_rel / h_sample
     for i in range(6):
         v = ldot[i]
@@ -119,6 +119,48 @@ def _derivative(plant, state, t_rel, f_cmd, f_start, dist0, dist1, h_sample, der
 
 
 @nb.njit(**_JIT)
+def _phi(k, z):
+    """phi_k(z) = sum_j z^j / (j + k)!, the exponential-integrator functions (phi_0 = exp)."""
+    if abs(z) < 1.0:
+        term = 1.0
+        for j in range(1, k + 1):
+            term /= j
+        total = term
+        for j in range(1, 30):
+            term *= z / (j + k)
+            total += term
+        return total
+    value = np.exp(z)
+    fact = 1.0
+    for j in range(k):
+        value = (value - 1.0 / fact) / z
+        fact *= j + 1
+    return value
+
+
+@nb.njit(**_JIT)
+def lag_stage_values(t0, dt, tau):
+    """Stage values (e1, e2, e3, e4) of the lag transient exp(-t / tau) for one classical RK4 step
+    over [t0, t0 + dt], chosen so that RK4 integrates x' = A x + b exp(-t / tau) exactly for any
+    constant A up to dt^4: they match the moments m_k = dt^-(k+1) int_0^dt (dt - s)^k / k!
+    exp(-(t0 + s) / tau) ds = exp(-t0 / tau) phi_(k+1)(-dt / tau), k = 0..3, through the RK4
+    tableau (e1 / 24 = m3, (e1 + e2) / 12 = m2, (e1 + e2 + e3) / 6 = m1,
+    (e1 + 2 e2 + 2 e3 + e4) / 6 = m0). For a polynomial of degree <= 3 they are its values at the
+    RK4 nodes; for the lag, whose time constant is shorter than a sample, they avoid the large
+    quadrature error of sampling exp(-t / tau) at the nodes."""
+    if tau <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    base = np.exp(-t0 / tau)
+    z = -dt / tau
+    m0, m1, m2, m3 = (base * _phi(1, z), base * _phi(2, z), base * _phi(3, z), base * _phi(4, z))
+    e1 = 24.0 * m3
+    e2 = 12.0 * m2 - e1
+    e3 = 6.0 * m1 - e1 - e2
+    e4 = 6.0 * m0 - e1 - 2.0 * e2 - 2.0 * e3
+    return e1, e2, e3, e4
+
+
+@nb.njit(**_JIT)
 def _produced_force(f_cmd, f_start, tau, t_rel, out):
     decay = np.exp(-t_rel / tau) if tau > 0.0 else 0.0
     for i in range(6):
@@ -127,7 +169,8 @@ def _produced_force(f_cmd, f_start, tau, t_rel, out):
 
 @nb.njit(**_JIT)
 def _stiffness_substeps(plant, work, ldot, h_sample, min_sub):
-    """Sub-steps that keep RK4 stable against the stiff smoothed dry friction. With the friction
+    """Sub-steps: min_sub times the number that keeps RK4 stable against the stiff smoothed dry
+    friction (so doubling min_sub halves every step). With the friction
     slopes d_i (N s/m), the stiff eigenvalue is bounded by the trace
     lambda <= sum_i d_i (J M^-1 J^T)_ii = sum_i d_i |L^-1 J_i^T|^2 (M = L L^T), from work's mechanics."""
     viscous, coulomb, static, v_sign, dry_on, stribeck_on = plant[0], plant[1], plant[2], plant[4], plant[5], plant[6]
@@ -149,8 +192,7 @@ def _stiffness_substeps(plant, work, ldot, h_sample, min_sub):
         peak = static[i] if stribeck_on else coulomb[i]
         x = min(abs(ldot[i]) / v_sign, 30.0)
         lam += (viscous[i] + peak / v_sign / np.cosh(x) ** 2) * mobility
-    n = int(np.ceil(h_sample * lam / RK4_STABLE_STEP))
-    return max(min_sub, n)
+    return min_sub * max(1, int(np.ceil(h_sample * lam / RK4_STABLE_STEP)))
 
 
 @nb.njit(**_JIT)
@@ -231,21 +273,22 @@ def closed_loop(params, plant, ctrl, ref_len, ref_vel, feedforward, gain_matrix,
         dt = h / n_sub
         for s in range(n_sub):
             t0 = s * dt
+            e1, e2, e3, e4 = lag_stage_values(t0, dt, tau)
             if s > 0:
                 _mechanics(params, plant, state, work, lengths, ldot)
-            _derivative(plant, state, t0, f_cmd, f_start, d0, d1, h, k1, lengths, ldot, work)
+            _derivative(plant, state, t0, e1, f_cmd, f_start, d0, d1, h, k1, lengths, ldot, work)
             for j in range(12):
                 tmp[j] = state[j] + 0.5 * dt * k1[j]
             _mechanics(params, plant, tmp, work, lengths, ldot)
-            _derivative(plant, tmp, t0 + 0.5 * dt, f_cmd, f_start, d0, d1, h, k2, lengths, ldot, work)
+            _derivative(plant, tmp, t0 + 0.5 * dt, e2, f_cmd, f_start, d0, d1, h, k2, lengths, ldot, work)
             for j in range(12):
                 tmp[j] = state[j] + 0.5 * dt * k2[j]
             _mechanics(params, plant, tmp, work, lengths, ldot)
-            _derivative(plant, tmp, t0 + 0.5 * dt, f_cmd, f_start, d0, d1, h, k3, lengths, ldot, work)
+            _derivative(plant, tmp, t0 + 0.5 * dt, e3, f_cmd, f_start, d0, d1, h, k3, lengths, ldot, work)
             for j in range(12):
                 tmp[j] = state[j] + dt * k3[j]
             _mechanics(params, plant, tmp, work, lengths, ldot)
-            _derivative(plant, tmp, t0 + dt, f_cmd, f_start, d0, d1, h, k4, lengths, ldot, work)
+            _derivative(plant, tmp, t0 + dt, e4, f_cmd, f_start, d0, d1, h, k4, lengths, ldot, work)
             for j in range(12):
                 state[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
         _produced_force(f_cmd, f_start, tau, h, f_end)
