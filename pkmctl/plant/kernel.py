@@ -295,3 +295,28 @@ def closed_loop(params, plant, ctrl, ref_len, ref_vel, feedforward, gain_matrix,
         for i in range(6):
             f_start[i] = f_end[i]
     return STATUS_OK, n_samples
+
+
+@nb.njit(**_JIT)
+def open_loop(params, plant, stage_forces, state0, dt, out_states):
+    """Integrate the truth plant with prescribed strut forces, no controller: RK4 steps of dt (s),
+    stage_forces (n_steps, 4, 6) N the motor forces at the four RK4 stages of each step (the lag and
+    the disturbance are not applied). out_states (n_steps + 1, 12) receives pose and twist."""
+    state = state0.copy()
+    k = (np.empty(12), np.empty(12), np.empty(12), np.empty(12))
+    tmp = np.empty(12)
+    work = (np.empty((6, 6)), np.empty(6), np.empty((6, 6)), np.empty(6), np.empty(6), np.empty(6),
+            np.zeros(6), scratch(), np.empty((6, 6)))
+    lengths, ldot, zero = np.empty(6), np.empty(6), np.zeros(6)
+    stage_offsets = (0.0, 0.5, 0.5, 1.0)
+    out_states[0] = state
+    for n in range(stage_forces.shape[0]):
+        for st in range(4):
+            for j in range(12):
+                tmp[j] = state[j] + (stage_offsets[st] * dt * k[st - 1][j] if st > 0 else 0.0)
+            _mechanics(params, plant, tmp, work, lengths, ldot)
+            _derivative(plant, tmp, 0.0, 0.0, stage_forces[n, st], zero, zero, zero, dt, k[st], lengths, ldot, work)
+        for j in range(12):
+            state[j] += dt / 6.0 * (k[0][j] + 2.0 * k[1][j] + 2.0 * k[2][j] + k[3][j])
+        out_states[n + 1] = state
+    return out_states
