@@ -170,6 +170,90 @@ def _produced_force(f_cmd, f_start, tau, t_rel, out):
 @nb.njit(**_JIT)
 def _stiffness_substeps(plant, work, ldot, h_sample, min_sub):
     """Sub-steps: min_sub times the number that keeps RK4 stable against the stiff smoothed dry
+    friction (so doubling min_sub halves every step). With the friction slopes d_i (N s/m) and
+    Y = L^-1 J^T (M = L L^T), the stiff eigenvalues are those of C = D^1/2 Y^T Y D^1/2, bounded by
+    its largest absolute row sum (Gershgorin), from the mechanics in work."""
+    viscous, coulomb, static, v_sign, dry_on, stribeck_on = plant[0], plant[1], plant[2], plant[4], plant[5], plant[6]
+    if not dry_on:
+        return min_sub
+    lower, jac, col = work[8], work[2], work[4]
+    for r in range(6):
+        for c in range(6):
+            lower[r, c] = work[0][r, c]
+    _cholesky_factor(lower)
+    y = work[10]
+    slopes = work[3]
+    for i in range(6):
+        for k in range(6):
+            col[k] = jac[i, k]
+        _forward_substitute(lower, col, y[i])
+        peak = static[i] if stribeck_on else coulomb[i]
+        x = min(abs(ldot[i]) / v_sign, 30.0)
+        slopes[i] = np.sqrt(viscous[i] + peak / v_sign / np.cosh(x) ** 2)
+    lam = 0.0
+    for i in range(6):
+        row = 0.0
+        for j in range(6):
+            g = 0.0
+            for k in range(6):
+                g += y[i, k] * y[j, k]
+            row += abs(g) * slopes[i] * slopes[j]
+        lam = max(lam, row)
+    return min_sub * max(1, int(np.ceil(h_sample * lam / RK4_STABLE_STEP)))
+
+
+@nb.njit(**_JIT)
+def _phi(k, z):
+    """phi_k(z) = sum_j z^j / (j + k)!, the exponential-integrator functions (phi_0 = exp)."""
+    if abs(z) < 1.0:
+        term = 1.0
+        for j in range(1, k + 1):
+            term /= j
+        total = term
+        for j in range(1, 30):
+            term *= z / (j + k)
+            total += term
+        return total
+    value = np.exp(z)
+    fact = 1.0
+    for j in range(k):
+        value = (value - 1.0 / fact) / z
+        fact *= j + 1
+    return value
+
+
+@nb.njit(**_JIT)
+def lag_stage_values(t0, dt, tau):
+    """Stage values (e1, e2, e3, e4) of the lag transient exp(-t / tau) for one classical RK4 step
+    over [t0, t0 + dt], chosen so that RK4 integrates x' = A x + b exp(-t / tau) exactly for any
+    constant A up to dt^4: they match the moments m_k = dt^-(k+1) int_0^dt (dt - s)^k / k!
+    exp(-(t0 + s) / tau) ds = exp(-t0 / tau) phi_(k+1)(-dt / tau), k = 0..3, through the RK4
+    tableau (e1 / 24 = m3, (e1 + e2) / 12 = m2, (e1 + e2 + e3) / 6 = m1,
+    (e1 + 2 e2 + 2 e3 + e4) / 6 = m0). For a polynomial of degree <= 3 they are its values at the
+    RK4 nodes; for the lag, whose time constant is shorter than a sample, they avoid the large
+    quadrature error of sampling exp(-t / tau) at the nodes."""
+    if tau <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    base = np.exp(-t0 / tau)
+    z = -dt / tau
+    m0, m1, m2, m3 = (base * _phi(1, z), base * _phi(2, z), base * _phi(3, z), base * _phi(4, z))
+    e1 = 24.0 * m3
+    e2 = 12.0 * m2 - e1
+    e3 = 6.0 * m1 - e1 - e2
+    e4 = 6.0 * m0 - e1 - 2.0 * e2 - 2.0 * e3
+    return e1, e2, e3, e4
+
+
+@nb.njit(**_JIT)
+def _produced_force(f_cmd, f_start, tau, t_rel, out):
+    decay = np.exp(-t_rel / tau) if tau > 0.0 else 0.0
+    for i in range(6):
+        out[i] = f_cmd[i] + (f_start[i] - f_cmd[i]) * decay
+
+
+@nb.njit(**_JIT)
+def _stiffness_substeps(plant, work, ldot, h_sample, min_sub):
+    """Sub-steps: min_sub times the number that keeps RK4 stable against the stiff smoothed dry
     friction (so doubling min_sub halves every step). With the friction
     slopes d_i (N s/m), the stiff eigenvalue is bounded by the trace
     lambda <= sum_i d_i (J M^-1 J^T)_ii = sum_i d_i |L^-1 J_i^T|^2 (M = L L^T), from work's mechanics."""
@@ -197,9 +281,14 @@ def _stiffness_substeps(plant, work, ldot, h_sample, min_sub):
 
 @nb.njit(**_JIT)
 def closed_loop(params, plant, ctrl, ref_len, ref_vel, feedforward, gain_matrix, len_noise, force_noise,
-                disturbance, pose0, out_pose, out_twist, out_len, out_ldot, out_fcmd, out_fmean, out_meas,
-                out_sub, out_sat):
-    """Run the sampled closed loop over N samples. Returns (status, sample).
+                disturbance, carry, n_start, n_stop, out_pose, out_twist, out_len, out_ldot, out_fcmd, out_fmean,
+                out_meas, out_sub, out_sat):
+    """Run the sampled closed loop over samples n_start .. n_stop - 1 of N. Returns (status, sample).
+
+    carry (30,) holds what passes from one sample to the next, so that a run can be made in chunks:
+    [0:12] pose and twist, [12:18] produced force, [18:24] filtered rate, [24:30] last reading.
+    Before sample 0 set carry[0:6] to the initial pose and the rest to 0; the first sample starts
+    the produced force at its command and the rate filter at the first reading.
 
     ctrl = (T, min_sub, adaptive, kp, kd, filt_a, quant, force_max, lo, hi, use_gain_matrix).
     The force command at sample k is ff_k + G_k (kp e_k + kd e_dot_k), G_k = I (decentralised PD) or
@@ -210,16 +299,15 @@ def closed_loop(params, plant, ctrl, ref_len, ref_vel, feedforward, gain_matrix,
     (h, min_sub, adaptive, kp, kd, filt_a, quant, force_max, lo, hi, use_gain) = ctrl
     tau = plant[7]
     n_samples = ref_len.shape[0]
-    state = np.zeros(12)
-    state[:6] = pose0
+    state = carry[0:12].copy()
     k1, k2, k3, k4, tmp = np.empty(12), np.empty(12), np.empty(12), np.empty(12), np.empty(12)
     work = (np.empty((6, 6)), np.empty(6), np.empty((6, 6)), np.empty(6), np.empty(6), np.empty(6),
-            np.zeros(6), scratch(), np.empty((6, 6)))
+            np.zeros(6), scratch(), np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 6)))
     lengths, ldot = np.empty(6), np.empty(6)
-    f_cmd, f_start, f_end, e, ed, v_filt, y_prev, meas = (np.empty(6), np.empty(6), np.empty(6), np.empty(6),
-                                                        np.empty(6), np.zeros(6), np.empty(6), np.empty(6))
+    f_cmd, f_end, e, ed, meas = np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6)
+    f_start, v_filt, y_prev = carry[12:18].copy(), carry[18:24].copy(), carry[24:30].copy()
     mean_factor = tau / h * (1.0 - np.exp(-h / tau)) if tau > 0.0 else 0.0
-    for n in range(n_samples):
+    for n in range(n_start, n_stop):
         # Sense: true strut lengths of the current state, then Hall readings.
         _mechanics(params, plant, state, work, lengths, ldot)
         for i in range(6):
@@ -294,7 +382,11 @@ def closed_loop(params, plant, ctrl, ref_len, ref_vel, feedforward, gain_matrix,
         _produced_force(f_cmd, f_start, tau, h, f_end)
         for i in range(6):
             f_start[i] = f_end[i]
-    return STATUS_OK, n_samples
+    carry[0:12] = state
+    carry[12:18] = f_start
+    carry[18:24] = v_filt
+    carry[24:30] = y_prev
+    return STATUS_OK, n_stop
 
 
 @nb.njit(**_JIT)

@@ -5,6 +5,7 @@ computed-force gain matrices along the reference) vectorised, then runs the comp
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -136,8 +137,12 @@ class RunSettings:
     seed: int = 0
 
 
-def simulate_closed_loop(preset: MachinePreset, ref: Reference, settings: RunSettings) -> SimulationResult:
-    """Run the closed loop on the truth plant of `preset` (effects and noise as it says)."""
+def simulate_closed_loop(preset: MachinePreset, ref: Reference, settings: RunSettings,
+                         progress: Callable[[int], None] | None = None, chunk: int = 2000) -> SimulationResult:
+    """Run the closed loop on the truth plant of `preset` (effects and noise as it says).
+
+    The kernel runs `chunk` samples at a time, calling `progress(samples_done)` after each, so that
+    a progress bar moves and signals are handled between chunks."""
     model = truth_model(preset)
     ctrl_cfg = preset.controller
     h = ctrl_cfg.sample_time
@@ -170,10 +175,19 @@ def simulate_closed_loop(preset: MachinePreset, ref: Reference, settings: RunSet
     out = {k: np.empty((n, 6)) for k in ("pose", "twist", "len", "ldot", "fcmd", "fmean", "meas")}
     substeps = np.empty(n, dtype=np.int64)
     saturated = np.empty((n, 6), dtype=np.bool_)
-    status, sample = kernel.closed_loop(
-        pack(model), plant_tuple(preset, model), ctrl, _c(ref.lengths), _c(ref.rates), _c(feedforward),
-        _c(gain), len_noise, force_noise, _c(disturbance), _c(ref.pose[0]), out["pose"], out["twist"],
-        out["len"], out["ldot"], out["fcmd"], out["fmean"], out["meas"], substeps, saturated)
+    carry = np.zeros(30)
+    carry[:6] = ref.pose[0]
+    args = (pack(model), plant_tuple(preset, model), ctrl, _c(ref.lengths), _c(ref.rates), _c(feedforward),
+            _c(gain), len_noise, force_noise, _c(disturbance), carry)
+    outs = (out["pose"], out["twist"], out["len"], out["ldot"], out["fcmd"], out["fmean"], out["meas"],
+            substeps, saturated)
+    status, sample = kernel.STATUS_OK, 0
+    for start in range(0, n, chunk):
+        status, sample = kernel.closed_loop(*args, start, min(start + chunk, n), *outs)
+        if status != kernel.STATUS_OK:
+            break
+        if progress is not None:
+            progress(sample)
     t_fail = sample * h
     if status == kernel.STATUS_NONFINITE:
         raise PkmUserError(f"the simulation diverged (non-finite state) at sample {sample} (t = {t_fail:.4f} s)")
