@@ -33,7 +33,7 @@ from pkmctl.configio import config_to_canonical_yaml, sha256_text
 from pkmctl.errors import PkmUserError
 
 SCHEMA_VERSION = "1.0"
-KIND_VERSIONS = {kind: SCHEMA_VERSION for kind in ("trajectory", "measurement", "feedforward", "parameters")}
+KIND_VERSIONS = {kind: SCHEMA_VERSION for kind in ("trajectory", "measurement", "feedforward", "correction", "parameters")}
 ROOT_ATTRS = ("pkmctl_schema", "schema_version", "pkmctl_version", "command_line", "created_by")
 PACKAGES = ("numpy", "scipy", "numba", "h5py", "pydantic")
 _SHORT = 60

@@ -131,6 +131,45 @@ def inspect_command(
         typer.echo(inspect_artefact(file), nl=False)
 
 
+@command("design-trajectory")
+def design_trajectory_command(
+    config: ConfigArg,
+    output: Annotated[Path | None, typer.Option("--output", "-o", help="Trajectory artefact to write.")] = None,
+    quiet: Quiet = False,
+) -> None:
+    """Sample a task (circle, square) or Fourier trajectory at the controller rate, check it against
+    every limit of the machine, and write the trajectory artefact.
+
+    Example: pkmctl design-trajectory configs/campaign/circle.yaml -o campaign/circle.h5
+    """
+    from pkmctl.commands import design_trajectory
+
+    target = design_trajectory.run(config, output, command_line())
+    note(f"wrote {target}", quiet)
+
+
+@command("simulate")
+def simulate_command(
+    config: ConfigArg,
+    output: Annotated[Path | None, typer.Option("--output", "-o", help="Measurement artefact to write.")] = None,
+    trajectory: Annotated[Path | None, typer.Option("--trajectory", "-t", help="Trajectory artefact to run.")] = None,
+    quiet: Quiet = False,
+) -> None:
+    """Simulate the closed loop of the embedded hexapod on a trajectory: sampled PD or computed-force
+    feedback, optional feedforward and reference correction, sensors with noise; writes what the
+    machine measures apart from the simulation's ground truth.
+
+    Example: pkmctl simulate configs/campaign/simulate_circle.yaml -o campaign/circle_pd.h5
+    """
+    from pkmctl.commands import simulate
+
+    target, saturated = simulate.run(config, output, trajectory, command_line(), quiet)
+    if saturated.any():
+        note(f"force command saturated on {int(saturated.sum())} strut-samples "
+             f"(per strut: {saturated.astype(int).tolist()})", quiet)
+    note(f"wrote {target}", quiet)
+
+
 def main() -> None:
     """Entry point of the `pkmctl` console script."""
     try:

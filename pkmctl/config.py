@@ -10,6 +10,8 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from pkmctl.trajectory.spec import TrajectorySpec
+
 PositiveFloat = Annotated[float, Field(gt=0)]
 NonNegFloat = Annotated[float, Field(ge=0)]
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
@@ -212,3 +214,64 @@ class MachinePreset(Strict):
         if self.slider.com_from_tip > lo:
             raise ValueError("slider.com_from_tip must not exceed the shortest strut length")
         return self
+
+
+# --- stage configs ------------------------------------------------------------------------------
+# Paths are kept as written (relative to the config file) and resolved where they are used, so that
+# provenance never records a path of the machine that ran the command.
+
+ConfigPath = Annotated[str, Field(min_length=1, max_length=4096)]
+
+
+class DesignTrajectoryConfig(Strict):
+    """`pkmctl design-trajectory`: a task or Fourier trajectory, checked against the machine."""
+
+    machine: ConfigPath = Field(description="machine preset YAML, relative to this config")
+    trajectory: TrajectorySpec
+    output: ConfigPath | None = Field(None, description="trajectory artefact to write (HDF5)")
+    force_margin: Annotated[float, Field(gt=0, le=1)] = Field(
+        0.9, description="fraction of the force limit the nominal model's forces may use")
+
+
+class FeedbackConfig(Strict):
+    """The feedback law: decentralised PD on measured strut length (gains from the preset), or
+    computed-force feedback, the PD scaled by the nominal strut-space mass matrix along the reference
+    with the nominal rigid-body forces fed forward (natural frequency `bandwidth_hz`, `damping`)."""
+
+    law: Literal["pd", "computed_force"] = "pd"
+    bandwidth_hz: PositiveFloat = 20.0
+    damping: PositiveFloat = 0.7
+
+
+class IntegratorConfig(Strict):
+    """RK4 between samples: `substeps` per sample, multiplied where the smoothed dry friction makes
+    the dynamics stiff (`adaptive`), so that RK4 stays stable."""
+
+    substeps: Annotated[int, Field(ge=1, le=1000)] = 1
+    adaptive: bool = True
+
+
+EffectName = Literal["coulomb", "leg_spread", "stribeck", "force_ripple", "current_loop", "cardan_friction",
+                     "cable_drag", "random_force"]
+
+
+class SimulateConfig(Strict):
+    """`pkmctl simulate`: the closed loop of the truth plant on a trajectory artefact."""
+
+    machine: ConfigPath
+    trajectory: ConfigPath
+    output: ConfigPath | None = None
+    seed: Annotated[int, Field(ge=0)] = Field(description="seed of the sensor noise and random force")
+    feedback: FeedbackConfig = FeedbackConfig()
+    feedforward: ConfigPath | None = Field(None, description="feedforward artefact (strut forces)")
+    reference_correction: ConfigPath | None = Field(None, description="correction artefact (strut lengths)")
+    integrator: IntegratorConfig = IntegratorConfig()
+    noise_level: NonNegFloat | None = Field(None, description="overrides the preset's sensors.noise_level")
+    effects: dict[EffectName, bool] = Field(default_factory=dict, description="switch truth effects on or off")
+
+
+STAGE_CONFIGS: dict[str, type[BaseModel]] = {
+    "machine": MachinePreset,
+    "design-trajectory": DesignTrajectoryConfig,
+    "simulate": SimulateConfig,
+}

@@ -1,0 +1,1 @@
+"""Stage runners: load a config and its inputs, call the library, write the artefacts."""

@@ -1,0 +1,51 @@
+"""What every stage runner does: load its config and machine, resolve paths, report progress."""
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+from pydantic import BaseModel
+
+from pkmctl.config import MachinePreset
+from pkmctl.configio import load_config, resolve_path
+from pkmctl.errors import PkmConfigError
+
+
+def load_stage(config_path: Path, model: type[BaseModel]) -> tuple[BaseModel, MachinePreset, Path]:
+    """The stage config, the machine preset it names, and the preset's path."""
+    config = load_config(config_path, model)
+    machine_path = resolve_path(config_path, config.machine)
+    if not machine_path.is_file():
+        raise PkmConfigError(f"{config_path}: machine: no such file {machine_path}")
+    return config, load_config(machine_path, MachinePreset), machine_path
+
+
+def output_path(config_path: Path, option: Path | None, configured: str | None) -> Path:
+    """The output: the command-line option, else the config's `output` (relative to the config)."""
+    if option is not None:
+        return option
+    if configured is None:
+        raise PkmConfigError(f"{config_path}: output: no output given (set `output` or pass -o)")
+    return resolve_path(config_path, configured)
+
+
+def input_path(config_path: Path, option: Path | None, configured: str, key: str) -> Path:
+    """An input artefact: the command-line option, else the config's value; it must exist."""
+    path = option if option is not None else resolve_path(config_path, configured)
+    if not path.is_file():
+        raise PkmConfigError(f"{config_path}: {key}: no such file {path}")
+    return path
+
+
+def progress_printer(total: int, label: str, quiet: bool) -> Callable[[int], None] | None:
+    """A progress line on stderr (only on a terminal and unless quiet): label and percentage."""
+    if quiet or not sys.stderr.isatty():
+        return None
+
+    def show(done: int) -> None:
+        end = "\n" if done >= total else ""
+        sys.stderr.write(f"\r{label}: {100 * done / total:5.1f} % ({done}/{total} samples){end}")
+        sys.stderr.flush()
+
+    return show

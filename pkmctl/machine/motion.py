@@ -1,0 +1,54 @@
+"""A desired platform motion in strut space, and its check against every limit of the machine."""
+from __future__ import annotations
+
+import numpy as np
+
+from pkmctl.config import MachinePreset
+from pkmctl.errors import PkmUserError
+from pkmctl.machine.dynamics import inverse_dynamics
+from pkmctl.machine.kinematics import inverse_kinematics, pose_rates_to_twist, strut_accelerations, workspace_violations
+from pkmctl.machine.model import nominal_model
+from pkmctl.records import TrajectoryRecord
+from pkmctl.trajectory import TrajectorySamples
+
+MAX_LISTED = 5
+
+
+def nominal_strut_forces(preset: MachinePreset, pose: np.ndarray, twist: np.ndarray, twist_dot: np.ndarray,
+                         rates: np.ndarray) -> np.ndarray:
+    """Strut forces (N, 6) N of the nominal model: rigid bodies, viscous and Coulomb friction."""
+    model = nominal_model(preset)
+    rigid = inverse_dynamics(model, pose, twist, twist_dot)
+    return rigid + model.viscous * rates + model.coulomb * np.sign(rates)
+
+
+def strut_motion(preset: MachinePreset, samples: TrajectorySamples) -> TrajectoryRecord:
+    """The trajectory with twist, strut lengths, rates, accelerations and nominal forces."""
+    twist, twist_dot = pose_rates_to_twist(samples.pose, samples.pose_dot, samples.pose_ddot)
+    kin = inverse_kinematics(samples.pose, nominal_model(preset))
+    rates = kin.rates(twist)
+    accelerations = strut_accelerations(kin, twist, twist_dot)
+    forces = nominal_strut_forces(preset, samples.pose, twist, twist_dot, rates)
+    return TrajectoryRecord(samples.time, samples.pose, samples.pose_dot, samples.pose_ddot, twist, twist_dot,
+                            kin.lengths, rates, accelerations, forces, samples.description)
+
+
+def check_motion(preset: MachinePreset, record: TrajectoryRecord, force_margin: float) -> None:
+    """Raise PkmUserError listing where the motion leaves the workspace or exceeds a limit: stroke,
+    cardan and ball-joint ranges, Jacobian conditioning, strut speed and acceleration, and the
+    nominal forces against `force_margin` times the force limit."""
+    if not np.isfinite(record.pose).all():
+        raise PkmUserError("the trajectory holds NaN or Inf poses")
+    kin = inverse_kinematics(record.pose, nominal_model(preset))
+    found = [v.describe(record.time) for v in
+             workspace_violations(kin, preset.limits, record.length_rates, record.length_accelerations)]
+    bound = force_margin * preset.limits.force_max
+    excess = np.abs(record.nominal_forces) > bound
+    for strut in np.flatnonzero(excess.any(axis=0)):
+        n = int(np.argmax(excess[:, strut]))
+        found.append(f"sample {n} (t = {record.time[n]:.4f} s), strut {strut + 1}: nominal force "
+                     f"{record.nominal_forces[n, strut]:.1f} N beyond {bound:.1f} N "
+                     f"({force_margin:g} of the {preset.limits.force_max:g} N limit)")
+    if found:
+        more = f" (and {len(found) - MAX_LISTED} more)" if len(found) > MAX_LISTED else ""
+        raise PkmUserError("the trajectory is infeasible: " + "; ".join(found[:MAX_LISTED]) + more)

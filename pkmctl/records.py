@@ -1,0 +1,179 @@
+"""Layouts of the trajectory and measurement artefacts: what each holds, with units, and readers
+that check shapes. File mechanics (atomic writes, provenance, schema checks) are in `artefacts`.
+
+Trajectory artefact (kind "trajectory"), N samples at the controller rate:
+    time (N,) s; pose (N, 6) m, rad; pose_dot, pose_ddot (N, 6) their time derivatives;
+    twist, twist_dot (N, 6) m/s, rad/s and m/s^2, rad/s^2 (world frame);
+    lengths, length_rates, length_accelerations (N, 6) m, m/s, m/s^2 (nominal inverse kinematics);
+    nominal_forces (N, 6) N (nominal rigid body and friction, as checked against the force limit).
+Measurement artefact (kind "measurement"):
+    time; measured/lengths (Hall), measured/forces (motor current), measured/commanded_forces,
+    measured/reference_lengths, measured/feedforward; truth/pose, truth/twist, truth/lengths,
+    truth/length_rates, truth/disturbance (simulation only); diagnostics/substeps,
+    diagnostics/saturated.
+Both carry root attributes `machine_name` and `machine_sha256` (the preset's canonical content), so
+that a stage can refuse inputs made for another machine.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pkmctl.artefacts import ArtefactWriter, open_artefact, read_dataset
+from pkmctl.config import MachinePreset
+from pkmctl.configio import config_to_canonical_yaml, sha256_text
+from pkmctl.errors import PkmUserError
+
+
+def machine_sha256(preset: MachinePreset) -> str:
+    """Identity of a machine preset: sha256 of its canonical content (not of the file's bytes)."""
+    return sha256_text(config_to_canonical_yaml(preset))
+
+
+def write_machine_identity(out: ArtefactWriter, preset: MachinePreset) -> None:
+    out.attrs("/", machine_name=preset.name, machine_sha256=machine_sha256(preset))
+
+
+def check_machine(path: Path, attrs, preset: MachinePreset, what: str) -> None:
+    """Refuse an artefact made for another machine preset than `preset`."""
+    name, sha = str(attrs.get("machine_name", "")), str(attrs.get("machine_sha256", ""))
+    if sha != machine_sha256(preset):
+        raise PkmUserError(
+            f"{path}: this {what} was made for machine {name!r} (preset sha256 {sha[:12]}), but the config "
+            f"names machine {preset.name!r} (sha256 {machine_sha256(preset)[:12]}); remake it with this machine")
+
+
+_TRAJECTORY_UNITS = {
+    "time": ("s", "time"), "pose": ("m, m, m, rad, rad, rad", "platform pose x, y, z, roll, pitch, yaw"),
+    "pose_dot": ("m/s, rad/s", "time derivative of the pose coordinates"),
+    "pose_ddot": ("m/s^2, rad/s^2", "second time derivative of the pose coordinates"),
+    "twist": ("m/s, rad/s", "platform twist (v, omega), world frame"),
+    "twist_dot": ("m/s^2, rad/s^2", "time derivative of the twist"),
+    "lengths": ("m", "strut lengths"), "length_rates": ("m/s", "strut velocities"),
+    "length_accelerations": ("m/s^2", "strut accelerations"),
+    "nominal_forces": ("N", "strut forces of the nominal model (rigid body and friction)"),
+}
+
+
+@dataclass(frozen=True)
+class TrajectoryRecord:
+    """A desired motion with its strut-space image (see the module docstring for units)."""
+
+    time: np.ndarray
+    pose: np.ndarray
+    pose_dot: np.ndarray
+    pose_ddot: np.ndarray
+    twist: np.ndarray
+    twist_dot: np.ndarray
+    lengths: np.ndarray
+    length_rates: np.ndarray
+    length_accelerations: np.ndarray
+    nominal_forces: np.ndarray
+    description: str = ""
+
+
+def write_trajectory(out: ArtefactWriter, record: TrajectoryRecord, preset: MachinePreset) -> None:
+    for name, (units, long_name) in _TRAJECTORY_UNITS.items():
+        out.dataset(name, getattr(record, name), units, long_name)
+    out.attrs("/", description=record.description, sample_time=float(preset.controller.sample_time))
+    write_machine_identity(out, preset)
+
+
+def read_trajectory(path: Path, preset: MachinePreset) -> TrajectoryRecord:
+    """Read and check a trajectory artefact made for `preset`."""
+    with open_artefact(path, "trajectory") as f:
+        check_machine(path, f.attrs, preset, "trajectory")
+        data = {name: _read(f, path, name) for name in _TRAJECTORY_UNITS}
+        description = str(f.attrs.get("description", ""))
+    n = len(data["time"])
+    for name, array in data.items():
+        expected = (n,) if name == "time" else (n, 6)
+        if array.shape != expected:
+            raise PkmUserError(f"{path}: dataset {name!r} has shape {array.shape}, expected {expected}")
+    return TrajectoryRecord(**data, description=description)
+
+
+@dataclass(frozen=True)
+class MeasurementRecord:
+    """What a machine measured (SI units); `truth` is None when read without it or absent."""
+
+    time: np.ndarray
+    lengths: np.ndarray
+    forces: np.ndarray
+    commanded_forces: np.ndarray
+    reference_lengths: np.ndarray
+    feedforward: np.ndarray
+    truth: dict[str, np.ndarray] | None = None
+
+
+MEASURED = {
+    "lengths": ("m", "strut lengths from the Hall sensors"),
+    "forces": ("N", "strut forces from motor current, mean over each hold interval"),
+    "commanded_forces": ("N", "force commands held over each sample (after saturation)"),
+    "reference_lengths": ("m", "strut length reference of the controller"),
+    "feedforward": ("N", "feedforward strut forces"),
+}
+TRUTH = {
+    "pose": ("m, m, m, rad, rad, rad", "true platform pose at the samples"),
+    "twist": ("m/s, rad/s", "true platform twist at the samples"),
+    "lengths": ("m", "true strut lengths"), "length_rates": ("m/s", "true strut velocities"),
+    "disturbance": ("N", "random exogenous strut force"),
+}
+
+
+def write_measurement(out: ArtefactWriter, result, preset: MachinePreset) -> None:
+    """Write a `SimulationResult` as a measurement artefact."""
+    out.dataset("time", result.time, "s", "sample times")
+    values = {"lengths": result.measured_lengths, "forces": result.measured_forces,
+              "commanded_forces": result.commanded_forces, "reference_lengths": result.reference_lengths,
+              "feedforward": result.feedforward}
+    for name, (units, long_name) in MEASURED.items():
+        out.dataset(f"measured/{name}", values[name], units, long_name)
+    truth = {"pose": result.true_pose, "twist": result.true_twist, "lengths": result.true_lengths,
+             "length_rates": result.true_rates, "disturbance": result.disturbance}
+    for name, (units, long_name) in TRUTH.items():
+        out.dataset(f"truth/{name}", truth[name], units, long_name)
+    out.dataset("diagnostics/substeps", result.substeps, "1", "RK4 sub-steps after each sample")
+    out.dataset("diagnostics/saturated", result.saturated.astype(np.uint8), "1", "1 where the command was clipped")
+    out.attrs("/", sample_time=float(preset.controller.sample_time))
+    write_machine_identity(out, preset)
+
+
+def read_measurement(path: Path, preset: MachinePreset, with_truth: bool = False) -> MeasurementRecord:
+    """Read and check a measurement artefact made for `preset`; the truth group only on request."""
+    with open_artefact(path, "measurement") as f:
+        check_machine(path, f.attrs, preset, "measurement")
+        time = _read(f, path, "time")
+        measured = {name: _read(f, path, f"measured/{name}") for name in MEASURED}
+        truth = None
+        if with_truth and "truth" in f:
+            truth = {name: _read(f, path, f"truth/{name}") for name in TRUTH}
+    for name, array in measured.items():
+        if array.shape != (len(time), 6):
+            raise PkmUserError(f"{path}: dataset 'measured/{name}' has shape {array.shape}, expected ({len(time)}, 6)")
+    return MeasurementRecord(time, truth=truth, **measured)
+
+
+def read_strut_signal(path: Path, kind: str, name: str, units: str, preset: MachinePreset,
+                      n_samples: int) -> np.ndarray:
+    """A (N, 6) strut signal `name` from an artefact of `kind` (a feedforward or a correction),
+    checked against the machine and the trajectory's length."""
+    with open_artefact(path, kind) as f:
+        check_machine(path, f.attrs, preset, f"{kind} artefact")
+        array = _read(f, path, name, units)
+    if array.shape != (n_samples, 6):
+        raise PkmUserError(f"{path}: dataset {name!r} has shape {array.shape}, but the trajectory has "
+                           f"{n_samples} samples of 6 struts")
+    return array
+
+
+def _read(f, path: Path, name: str, units: str | None = None) -> np.ndarray:
+    if name not in f:
+        raise PkmUserError(f"{path}: dataset {name!r} is missing")
+    array = read_dataset(f, name, units)
+    if isinstance(array, str):
+        raise PkmUserError(f"{path}: dataset {name!r} holds text, expected numbers")
+    return np.asarray(array, dtype=float)
+
