@@ -3,7 +3,7 @@
 VENV := .venv
 SINGLE_THREAD := OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1
 
-.PHONY: test campaign
+.PHONY: test campaign clean-campaign schema
 
 $(VENV)/.installed: pyproject.toml
 	python3 -m venv $(VENV)
@@ -11,14 +11,35 @@ $(VENV)/.installed: pyproject.toml
 	$(VENV)/bin/python -m pip install -e '.[test]'
 	touch $@
 
+schema: $(VENV)/.installed
+	$(VENV)/bin/pkmctl schema configs/schema
+
 test: $(VENV)/.installed
 	$(SINGLE_THREAD) $(VENV)/bin/python -m pytest -q tests
 
 # --- campaign ------------------------------------------------------------------------------
-# Runs the stages of a small campaign. CAMPAIGN_STAGES is a placeholder for the campaign author;
-# for now it only checks that the pkmctl command line starts.
-CAMPAIGN_STAGES := $(VENV)/bin/pkmctl --help
+# Every artefact is a target with its real inputs: a changed config reruns only what depends on
+# it; .DELETE_ON_ERROR removes a target whose command failed (pkmctl itself never leaves half a file).
+PKMCTL := $(SINGLE_THREAD) $(VENV)/bin/pkmctl
+C := configs/campaign
+OUT := campaign
+MACHINE := configs/machines/palida.yaml
+TRAJECTORIES := circle square validation_circle
+TRAJ_FILES := $(TRAJECTORIES:%=$(OUT)/%.h5)
+SIM_FILES := $(TRAJECTORIES:%=$(OUT)/%_pd.h5)
 
-campaign: $(VENV)/.installed
-	$(SINGLE_THREAD) $(CAMPAIGN_STAGES)
-# --- end of campaign -----------------------------------------------------------------------
+campaign: $(TRAJ_FILES) $(SIM_FILES)
+	@echo "campaign artefacts in $(OUT)/:"; for f in $^; do echo "  $$f"; done
+	@echo "inspect one with: $(VENV)/bin/pkmctl inspect $(OUT)/circle_pd.h5"
+
+$(OUT)/.exists:
+	mkdir -p $(OUT) && touch $@
+
+$(TRAJ_FILES): $(OUT)/%.h5: $(C)/%.yaml $(MACHINE) | $(VENV)/.installed $(OUT)/.exists
+	$(PKMCTL) design-trajectory $< -o $@ --quiet
+
+$(SIM_FILES): $(OUT)/%_pd.h5: $(C)/simulate_%_pd.yaml $(OUT)/%.h5 $(MACHINE) | $(VENV)/.installed $(OUT)/.exists
+	$(PKMCTL) simulate $< -t $(OUT)/$*.h5 -o $@ --quiet
+
+clean-campaign:
+	rm -rf $(OUT)

@@ -170,6 +170,21 @@ def simulate_command(
     note(f"wrote {target}", quiet)
 
 
+@command("schema", output_param=None)
+def schema_command(
+    folder: Annotated[Path, typer.Argument(help="Folder for the <config>.schema.json files.")] = Path("configs/schema"),
+) -> None:
+    """Write the JSON Schema of every config (the machine preset and each stage's config).
+
+    Example: pkmctl schema configs/schema
+    """
+    from pkmctl.config import STAGE_CONFIGS
+    from pkmctl.configio import write_json_schemas
+
+    for path in write_json_schemas(STAGE_CONFIGS, folder):
+        typer.echo(str(path))
+
+
 def main() -> None:
     """Entry point of the `pkmctl` console script."""
     try:
