@@ -141,23 +141,22 @@ def _phi(k, z):
 @nb.njit(**_JIT)
 def lag_stage_values(t0, dt, tau):
     """Stage values (e1, e2, e3, e4) of the lag transient exp(-t / tau) for one classical RK4 step
-    over [t0, t0 + dt], chosen so that RK4 integrates x' = A x + b exp(-t / tau) exactly for any
-    constant A up to dt^4: they match the moments m_k = dt^-(k+1) int_0^dt (dt - s)^k / k!
-    exp(-(t0 + s) / tau) ds = exp(-t0 / tau) phi_(k+1)(-dt / tau), k = 0..3, through the RK4
-    tableau (e1 / 24 = m3, (e1 + e2) / 12 = m2, (e1 + e2 + e3) / 6 = m1,
-    (e1 + 2 e2 + 2 e3 + e4) / 6 = m0). For a polynomial of degree <= 3 they are its values at the
-    RK4 nodes; for the lag, whose time constant is shorter than a sample, they avoid the large
-    quadrature error of sampling exp(-t / tau) at the nodes."""
+    over [t0, t0 + dt]. For a force f(t) acting on a double integrator, RK4 gives the velocity
+    change dt (e1 + 2 e2 + 2 e3 + e4) / 6 and the position change dt^2 (e1 + e2 + e3) / 6 (with
+    e2 = e3). These values make both exact for the transient, whose time constant is shorter than a
+    sample, through its moments m0 = int_0^dt e / dt and m1 = int_0^dt (dt - s) e / dt^2, both
+    exp(-t0 / tau) phi_k(-dt / tau):
+        e1 = e(t0),  e2 = e3 = 3 m1 - e1 / 2,  e4 = 6 m0 - 12 m1 + e1.
+    For a polynomial of degree <= 2 they are its values at the RK4 nodes, so the method keeps its
+    order; sampling exp(-t / tau) at the nodes instead gives a large quadrature error."""
     if tau <= 0.0:
         return 0.0, 0.0, 0.0, 0.0
     base = np.exp(-t0 / tau)
     z = -dt / tau
-    m0, m1, m2, m3 = (base * _phi(1, z), base * _phi(2, z), base * _phi(3, z), base * _phi(4, z))
-    e1 = 24.0 * m3
-    e2 = 12.0 * m2 - e1
-    e3 = 6.0 * m1 - e1 - e2
-    e4 = 6.0 * m0 - e1 - 2.0 * e2 - 2.0 * e3
-    return e1, e2, e3, e4
+    m0, m1 = base * _phi(1, z), base * _phi(2, z)
+    e1 = base
+    e2 = 3.0 * m1 - 0.5 * e1
+    return e1, e2, e2, 6.0 * m0 - 12.0 * m1 + e1
 
 
 @nb.njit(**_JIT)
@@ -199,83 +198,6 @@ def _stiffness_substeps(plant, work, ldot, h_sample, min_sub):
                 g += y[i, k] * y[j, k]
             row += abs(g) * slopes[i] * slopes[j]
         lam = max(lam, row)
-    return min_sub * max(1, int(np.ceil(h_sample * lam / RK4_STABLE_STEP)))
-
-
-@nb.njit(**_JIT)
-def _phi(k, z):
-    """phi_k(z) = sum_j z^j / (j + k)!, the exponential-integrator functions (phi_0 = exp)."""
-    if abs(z) < 1.0:
-        term = 1.0
-        for j in range(1, k + 1):
-            term /= j
-        total = term
-        for j in range(1, 30):
-            term *= z / (j + k)
-            total += term
-        return total
-    value = np.exp(z)
-    fact = 1.0
-    for j in range(k):
-        value = (value - 1.0 / fact) / z
-        fact *= j + 1
-    return value
-
-
-@nb.njit(**_JIT)
-def lag_stage_values(t0, dt, tau):
-    """Stage values (e1, e2, e3, e4) of the lag transient exp(-t / tau) for one classical RK4 step
-    over [t0, t0 + dt], chosen so that RK4 integrates x' = A x + b exp(-t / tau) exactly for any
-    constant A up to dt^4: they match the moments m_k = dt^-(k+1) int_0^dt (dt - s)^k / k!
-    exp(-(t0 + s) / tau) ds = exp(-t0 / tau) phi_(k+1)(-dt / tau), k = 0..3, through the RK4
-    tableau (e1 / 24 = m3, (e1 + e2) / 12 = m2, (e1 + e2 + e3) / 6 = m1,
-    (e1 + 2 e2 + 2 e3 + e4) / 6 = m0). For a polynomial of degree <= 3 they are its values at the
-    RK4 nodes; for the lag, whose time constant is shorter than a sample, they avoid the large
-    quadrature error of sampling exp(-t / tau) at the nodes."""
-    if tau <= 0.0:
-        return 0.0, 0.0, 0.0, 0.0
-    base = np.exp(-t0 / tau)
-    z = -dt / tau
-    m0, m1, m2, m3 = (base * _phi(1, z), base * _phi(2, z), base * _phi(3, z), base * _phi(4, z))
-    e1 = 24.0 * m3
-    e2 = 12.0 * m2 - e1
-    e3 = 6.0 * m1 - e1 - e2
-    e4 = 6.0 * m0 - e1 - 2.0 * e2 - 2.0 * e3
-    return e1, e2, e3, e4
-
-
-@nb.njit(**_JIT)
-def _produced_force(f_cmd, f_start, tau, t_rel, out):
-    decay = np.exp(-t_rel / tau) if tau > 0.0 else 0.0
-    for i in range(6):
-        out[i] = f_cmd[i] + (f_start[i] - f_cmd[i]) * decay
-
-
-@nb.njit(**_JIT)
-def _stiffness_substeps(plant, work, ldot, h_sample, min_sub):
-    """Sub-steps: min_sub times the number that keeps RK4 stable against the stiff smoothed dry
-    friction (so doubling min_sub halves every step). With the friction
-    slopes d_i (N s/m), the stiff eigenvalue is bounded by the trace
-    lambda <= sum_i d_i (J M^-1 J^T)_ii = sum_i d_i |L^-1 J_i^T|^2 (M = L L^T), from work's mechanics."""
-    viscous, coulomb, static, v_sign, dry_on, stribeck_on = plant[0], plant[1], plant[2], plant[4], plant[5], plant[6]
-    if not dry_on:
-        return min_sub
-    lower, jac, col, sol = work[8], work[2], work[4], work[5]
-    for r in range(6):
-        for c in range(6):
-            lower[r, c] = work[0][r, c]
-    _cholesky_factor(lower)
-    lam = 0.0
-    for i in range(6):
-        for k in range(6):
-            col[k] = jac[i, k]
-        _forward_substitute(lower, col, sol)
-        mobility = 0.0
-        for k in range(6):
-            mobility += sol[k] * sol[k]
-        peak = static[i] if stribeck_on else coulomb[i]
-        x = min(abs(ldot[i]) / v_sign, 30.0)
-        lam += (viscous[i] + peak / v_sign / np.cosh(x) ** 2) * mobility
     return min_sub * max(1, int(np.ceil(h_sample * lam / RK4_STABLE_STEP)))
 
 
