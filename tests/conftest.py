@@ -1,0 +1,74 @@
+"""Shared fixtures of the physics tests: the embedded machine preset and its models, smooth analytic
+motions, and the compiled kernels' first calls (numba compiles on first use; cache=True keeps the
+machine code on disk, so a session fixture pays the compile once per process).
+"""
+from __future__ import annotations
+
+import os
+
+for _var in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS"):  # DESIGN.md section 9
+    os.environ.setdefault(_var, "1")
+
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+import pkmctl.config  # noqa: E402
+import pkmctl.configio  # noqa: E402
+import pkmctl.machine.model  # noqa: E402
+
+PRESET_PATH = Path(__file__).resolve().parents[1] / "configs" / "machines" / "palida.yaml"
+
+
+@pytest.fixture(scope="session")
+def preset() -> pkmctl.config.MachinePreset:
+    """The default machine (configs/machines/palida.yaml), validated."""
+    return pkmctl.configio.load_config(PRESET_PATH, pkmctl.config.MachinePreset)
+
+
+@pytest.fixture(scope="session")
+def nominal(preset) -> pkmctl.machine.model.MachineModel:
+    """The preset's nominal (CAD) model: identical legs."""
+    return pkmctl.machine.model.nominal_model(preset)
+
+
+@pytest.fixture(scope="session")
+def truth(preset) -> pkmctl.machine.model.MachineModel:
+    """The truth plant's bodies (per-leg spread drawn from the preset's truth seed)."""
+    return pkmctl.machine.model.truth_model(preset)
+
+
+class SineMotion:
+    """x(t) = centre + sum_k A_k sin(w_k t + phi_k) per pose coordinate: analytic (accepts complex
+    t, as the reference's complex steps need) with exact first and second derivatives."""
+
+    def __init__(self, centre, rng: np.random.Generator, n_terms: int = 3, amp_m: float = 0.05,
+                 amp_rad: float = 0.1, f_hz: tuple[float, float] = (0.3, 3.0)):
+        scale = np.array([amp_m] * 3 + [amp_rad] * 3) / np.sqrt(n_terms)
+        self.centre = np.asarray(centre, dtype=float)
+        self.amp = rng.uniform(0.3, 1.0, (n_terms, 6)) * scale
+        self.omega = 2 * np.pi * rng.uniform(*f_hz, (n_terms, 6))
+        self.phase = rng.uniform(0, 2 * np.pi, (n_terms, 6))
+
+    def _arg(self, t):
+        return self.omega * np.asarray(t)[..., None, None] + self.phase
+
+    def __call__(self, t):
+        """Pose (6,) at scalar t, or (N, 6) at times (N,)."""
+        return self.centre + np.sum(self.amp * np.sin(self._arg(t)), axis=-2)
+
+    def dot(self, t):
+        return np.sum(self.amp * self.omega * np.cos(self._arg(t)), axis=-2)
+
+    def ddot(self, t):
+        return np.sum(-self.amp * self.omega**2 * np.sin(self._arg(t)), axis=-2)
+
+
+@pytest.fixture(scope="session")
+def sine_motion():
+    """Factory of smooth 6-DOF motions about a centre pose: sine_motion(centre, seed, **kw)."""
+    def make(centre, seed: int, **kwargs) -> SineMotion:
+        return SineMotion(centre, np.random.default_rng(seed), **kwargs)
+
+    return make
