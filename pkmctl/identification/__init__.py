@@ -1,0 +1,1 @@
+"""Identification: parameter-linear dynamics, base parameters, derivative estimation, least squares."""
