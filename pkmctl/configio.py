@@ -225,7 +225,8 @@ def _located_errors(
         else:
             full = (*prefix, *loc)
             position = _position(tree, full)
-            located.append((position, f"{where}:{position[0]}:{position[1]}: {_labelled(full, message)}"))
+            located.append((position, f"{where}:{position[0]}:{position[1]}: "
+                                      f"{_labelled(_written_loc(tree, full), message)}"))
     return [text for _, text in sorted(located, key=lambda item: item[0])]
 
 
@@ -241,6 +242,25 @@ def _position(tree: CommentedMap, loc: _Loc) -> tuple[int, int]:
             line, col = node.lc.data[part][:2]
             node = node[part]
     return line + 1, col + 1
+
+
+def _written_loc(tree: CommentedMap, loc: _Loc) -> _Loc:
+    """`loc` as the user wrote it: without pydantic's union tags (`circle` in
+    `trajectory.circle.radius`) and `[key]` markers; a last part missing from the file is kept."""
+    node: Any = tree
+    written: list[str | int] = []
+    for i, part in enumerate(loc):
+        if part == "[key]":
+            continue
+        present = (isinstance(node, CommentedMap) and part in node) or (
+            isinstance(node, CommentedSeq) and isinstance(part, int) and 0 <= part < len(node))
+        if present:
+            written.append(part)
+            node = node[part]
+        elif i == len(loc) - 1 or not isinstance(node, (CommentedMap, CommentedSeq)):
+            written.append(part)
+            node = None
+    return tuple(written)
 
 
 def _labelled(loc: _Loc, message: str) -> str:

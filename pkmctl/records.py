@@ -118,6 +118,7 @@ MEASURED = {
 TRUTH = {
     "pose": ("m, m, m, rad, rad, rad", "true platform pose at the samples"),
     "twist": ("m/s, rad/s", "true platform twist at the samples"),
+    "twist_dot": ("m/s^2, rad/s^2", "true twist derivative at the samples, under that sample's command"),
     "lengths": ("m", "true strut lengths"), "length_rates": ("m/s", "true strut velocities"),
     "disturbance": ("N", "random exogenous strut force"),
 }
@@ -131,7 +132,7 @@ def write_measurement(out: ArtefactWriter, result, preset: MachinePreset) -> Non
               "feedforward": result.feedforward}
     for name, (units, long_name) in MEASURED.items():
         out.dataset(f"measured/{name}", values[name], units, long_name)
-    truth = {"pose": result.true_pose, "twist": result.true_twist, "lengths": result.true_lengths,
+    truth = {"pose": result.true_pose, "twist": result.true_twist, "twist_dot": result.true_twist_dot, "lengths": result.true_lengths,
              "length_rates": result.true_rates, "disturbance": result.disturbance}
     for name, (units, long_name) in TRUTH.items():
         out.dataset(f"truth/{name}", truth[name], units, long_name)

@@ -310,8 +310,6 @@ def test_design_wrong_type_is_located(ran):
     assert line.startswith("traj.yaml:8:3: "), line
 
 
-@pytest.mark.xfail(strict=True, reason="the key path names the union tag: 'trajectory.circle.radus' / "
-                   "'trajectory.circle.laps', but the YAML has no key 'circle' (expected 'trajectory.radus')")
 @pytest.mark.parametrize(("name", "expected"), [
     ("design_misspelled_key", "traj.yaml:6:3: trajectory.radus: unknown key"),
     ("design_wrong_type", "traj.yaml:8:3: trajectory.laps: "),

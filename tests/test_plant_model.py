@@ -294,10 +294,6 @@ def test_reference_leaving_the_stroke_raises(preset, nominal, beyond):
         simulate_closed_loop(effective_preset(preset, None, 0.0), ref, RunSettings())
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "simulate_closed_loop checks only the simulated struts against the stroke, never the reference: a "
-    "reference 0.1 mm beyond the 1.0 m end runs without error, because the PD tracking error under "
-    "gravity (~0.1 mm) keeps the machine inside (pkmctl/plant/simulate.py, simulate_closed_loop)"))
 def test_reference_slightly_outside_the_stroke_raises(preset, nominal):
     z_end = _z_at_stroke_end(nominal, preset.limits.stroke[1] + 1e-4)
     ref = _vertical_move(nominal, z_end)

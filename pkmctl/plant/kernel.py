@@ -204,7 +204,7 @@ def _stiffness_substeps(plant, work, ldot, h_sample, min_sub):
 @nb.njit(**_JIT)
 def closed_loop(params, plant, ctrl, ref_len, ref_vel, feedforward, gain_matrix, len_noise, force_noise,
                 disturbance, carry, n_start, n_stop, out_pose, out_twist, out_len, out_ldot, out_fcmd, out_fmean,
-                out_meas, out_sub, out_sat):
+                out_meas, out_acc, out_sub, out_sat):
     """Run the sampled closed loop over samples n_start .. n_stop - 1 of N. Returns (status, sample).
 
     carry (30,) holds what passes from one sample to the next, so that a run can be made in chunks:
@@ -215,7 +215,8 @@ def closed_loop(params, plant, ctrl, ref_len, ref_vel, feedforward, gain_matrix,
     ctrl = (T, min_sub, adaptive, kp, kd, filt_a, quant, force_max, lo, hi, use_gain_matrix).
     The force command at sample k is ff_k + G_k (kp e_k + kd e_dot_k), G_k = I (decentralised PD) or
     the strut-space mass matrix along the reference (computed-force feedback); e = ref - measured,
-    e_dot = ref_vel - low-pass filtered difference of the measured length. out_fmean is the produced
+    e_dot = ref_vel - low-pass filtered difference of the measured length. out_acc receives the twist
+    derivative at each sample (with that sample's command). out_fmean is the produced
     force averaged over the hold interval [t_k, t_k + T) (what a current sensor integrates).
     """
     (h, min_sub, adaptive, kp, kd, filt_a, quant, force_max, lo, hi, use_gain) = ctrl
@@ -287,6 +288,9 @@ def closed_loop(params, plant, ctrl, ref_len, ref_vel, feedforward, gain_matrix,
             if s > 0:
                 _mechanics(params, plant, state, work, lengths, ldot)
             _derivative(plant, state, t0, e1, f_cmd, f_start, d0, d1, h, k1, lengths, ldot, work)
+            if s == 0:
+                for j in range(6):
+                    out_acc[n, j] = k1[6 + j]
             for j in range(12):
                 tmp[j] = state[j] + 0.5 * dt * k1[j]
             _mechanics(params, plant, tmp, work, lengths, ldot)

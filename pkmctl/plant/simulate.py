@@ -52,6 +52,7 @@ class SimulationResult:
     feedforward: np.ndarray  # N
     true_pose: np.ndarray  # m, rad
     true_twist: np.ndarray  # m/s, rad/s
+    true_twist_dot: np.ndarray  # m/s^2, rad/s^2, at the samples, under that sample's command
     true_lengths: np.ndarray  # m
     true_rates: np.ndarray  # m/s
     disturbance: np.ndarray  # N, the random exogenous strut force
@@ -149,6 +150,13 @@ def simulate_closed_loop(preset: MachinePreset, ref: Reference, settings: RunSet
     n = len(ref.time)
     if n < 2 or not np.allclose(np.diff(ref.time), h, rtol=1e-9, atol=1e-12):
         raise PkmUserError(f"the reference must be sampled at the controller's sample time {h} s")
+    lo, hi = preset.limits.stroke
+    outside = (ref.lengths < lo) | (ref.lengths > hi)
+    if outside.any():
+        n_bad, strut = np.argwhere(outside)[0]
+        raise PkmUserError(
+            f"the strut reference leaves the stroke [{lo}, {hi}] m at sample {n_bad} (t = {ref.time[n_bad]:.4f} s), "
+            f"strut {strut + 1}: {ref.lengths[n_bad, strut]:.6f} m")
     seeds = np.random.SeedSequence(settings.seed).spawn(3)
     sens = preset.sensors
     len_noise = np.random.default_rng(seeds[0]).standard_normal((n, 6)) * sens.length_noise_rms * sens.noise_level
@@ -169,10 +177,9 @@ def simulate_closed_loop(preset: MachinePreset, ref: Reference, settings: RunSet
         use_gain = False
     quant = sens.length_quantisation if sens.noise_level > 0 else 0.0
     filt_a = float(np.exp(-2 * np.pi * ctrl_cfg.pd.derivative_cutoff_hz * h))
-    lo, hi = preset.limits.stroke
     ctrl = (float(h), int(settings.min_substeps), bool(settings.adaptive_substeps), float(kp), float(kd),
             filt_a, float(quant), float(preset.limits.force_max), float(lo), float(hi), use_gain)
-    out = {k: np.empty((n, 6)) for k in ("pose", "twist", "len", "ldot", "fcmd", "fmean", "meas")}
+    out = {k: np.empty((n, 6)) for k in ("pose", "twist", "len", "ldot", "fcmd", "fmean", "meas", "acc")}
     substeps = np.empty(n, dtype=np.int64)
     saturated = np.empty((n, 6), dtype=np.bool_)
     carry = np.zeros(30)
@@ -180,7 +187,7 @@ def simulate_closed_loop(preset: MachinePreset, ref: Reference, settings: RunSet
     args = (pack(model), plant_tuple(preset, model), ctrl, _c(ref.lengths), _c(ref.rates), _c(feedforward),
             _c(gain), len_noise, force_noise, _c(disturbance), carry)
     outs = (out["pose"], out["twist"], out["len"], out["ldot"], out["fcmd"], out["fmean"], out["meas"],
-            substeps, saturated)
+            out["acc"], substeps, saturated)
     status, sample = kernel.STATUS_OK, 0
     for start in range(0, n, chunk):
         status, sample = kernel.closed_loop(*args, start, min(start + chunk, n), *outs)
@@ -202,7 +209,7 @@ def simulate_closed_loop(preset: MachinePreset, ref: Reference, settings: RunSet
     return SimulationResult(
         time=ref.time, reference_lengths=ref.lengths, measured_lengths=out["meas"],
         measured_forces=out["fmean"], commanded_forces=out["fcmd"], feedforward=feedforward,
-        true_pose=out["pose"], true_twist=out["twist"], true_lengths=out["len"], true_rates=out["ldot"],
+        true_pose=out["pose"], true_twist=out["twist"], true_twist_dot=out["acc"], true_lengths=out["len"], true_rates=out["ldot"],
         disturbance=disturbance, substeps=substeps, saturated=saturated)
 
 

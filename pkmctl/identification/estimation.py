@@ -1,0 +1,405 @@
+"""Least-squares estimation of the base parameters from the stacked system (paper eqs. 6-8).
+
+The data come in groups of m rows (m = 6 for the hexapod: one sample time t gives one force per
+actuator): the regressor X has shape (N, m, P), the measurements y shape (N, m), and
+
+    y_t = X_t p + e_t,    t = 0 .. N-1,
+
+is stacked into mN equations for the P parameters (eq. 6). The residuals e_t are in general coloured
+in time (sensor noise fed back through the PD loop) and correlated across the actuators, so the
+covariance of the estimate is a sandwich with a Newey-West long-run covariance of the per-sample
+scores (see `fit`), never the classical sigma^2 (X^T X)^-1 unless asked for.
+
+Everything here is pure numerics: arrays in SI units from the caller, no I/O. Memory is linear in N
+(a few copies of the regressor); no N x N matrix is ever formed.
+"""
+
+from __future__ import annotations
+
+import numbers
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import scipy.fft
+import scipy.linalg
+
+from pkmctl.errors import PkmUserError
+
+__all__ = [
+    "Estimate",
+    "UnexcitedParameters",
+    "automatic_bandwidth",
+    "column_scaling",
+    "coulomb_exclusion_mask",
+    "fit",
+    "long_run_covariance",
+]
+
+# A parameter is named in the weakest direction when it carries at least this share of the direction's
+# squared norm (the direction is a unit vector in scaled coordinates).
+_NAMED_SHARE = 0.05
+_MAX_NAMED = 8
+
+
+class UnexcitedParameters(PkmUserError):
+    """The data do not determine all parameters: too few samples or a (near) rank-deficient regressor.
+
+    `names` holds the parameters that make up the weakest direction (empty for too few samples),
+    `condition_number` that of the column-scaled, weighted regressor (inf if not computed).
+    """
+
+    def __init__(self, message: str, names: tuple[str, ...] = (), condition_number: float = np.inf):
+        self.names = tuple(names)
+        self.condition_number = float(condition_number)
+        super().__init__(message)
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """The result of `fit`; all arrays are read-only.
+
+    params          (P,)   estimated parameters, in the caller's units.
+    covariance      (P, P) their covariance (HAC sandwich, or classical if hac_bandwidth == 0).
+    std             (P,)   sqrt of the covariance's diagonal.
+    relative_std    (P,)   std / |params|; inf where a parameter is exactly 0.
+    residuals       (N, m) y - X params, unweighted, in the units of y.
+    condition_number       cond of the column-scaled, weighted regressor (sigma_max / sigma_min).
+    error_bound            eq. 8 with the residual for the unknown error (see `fit`).
+    actuator_sigma  (m,)   RMS of the residuals of each actuator.
+    hac_bandwidth          the Newey-West bandwidth L (lags) used; 0 means the classical covariance.
+    dof                    m N - P.
+    names                  the parameters' names.
+    weights                "ols" or "wls".
+    actuator_weights (m,)  the row weights used per actuator (1 for OLS, 1/sigma_i for WLS).
+    """
+
+    params: np.ndarray
+    covariance: np.ndarray
+    std: np.ndarray
+    relative_std: np.ndarray
+    residuals: np.ndarray
+    condition_number: float
+    error_bound: float
+    actuator_sigma: np.ndarray
+    hac_bandwidth: int
+    dof: int
+    names: tuple[str, ...]
+    weights: str
+    actuator_weights: np.ndarray
+
+
+# ----------------------------------------------------------------------------- scaling and masks
+def column_scaling(X: np.ndarray) -> np.ndarray:
+    """The RMS of each regressor column over all stacked rows: (P,) from X of shape (N, m, P) or (rows, P).
+
+    The condition number reported by `fit` is that of the column-scaled regressor X diag(1/scale):
+    scaling a column is a change of the parameter's unit, which must not change the excitation
+    criterion (an unscaled condition number mostly measures the spread of the units).
+    A column that is identically zero gets scale 0 (and `fit` rejects it).
+    """
+    X = np.asarray(X, dtype=float)
+    if X.ndim < 2:
+        raise ValueError(f"X must have a parameter axis last, got shape {X.shape}")
+    rows = X.reshape(-1, X.shape[-1])
+    if rows.shape[0] == 0:
+        raise ValueError("X has no rows")
+    # Scale by the largest entry first so that squaring cannot overflow or underflow.
+    peak = np.max(np.abs(rows), axis=0)
+    safe = np.where(peak > 0, peak, 1.0)
+    rms = np.sqrt(np.mean((rows / safe) ** 2, axis=0)) * safe
+    return np.where(peak > 0, rms, 0.0)
+
+
+def coulomb_exclusion_mask(rates: np.ndarray, jitter: np.ndarray, factor: float = 3.0) -> np.ndarray:
+    """Samples fit for a Coulomb-friction fit: (N,) bool, True where every strut speed exceeds factor * jitter.
+
+    rates (N, m) are the strut speeds used in the regressor, jitter (m,) the noise-induced jitter of each
+    strut's speed estimate (its standard deviation). Near a velocity reversal the sign of the Coulomb
+    force, sign(speed), is uncertain: a speed within a few jitters of zero has the wrong sign with a
+    noticeable probability, and the regressor's Coulomb column (+-1) is then wrong by 2 for those rows,
+    which biases the Coulomb estimate towards zero. Dropping the whole sample (all m rows) keeps the
+    samples' groups of m rows intact, as the covariance of `fit` needs.
+    """
+    rates = np.asarray(rates, dtype=float)
+    jitter = np.asarray(jitter, dtype=float)
+    if rates.ndim != 2:
+        raise ValueError(f"rates must have shape (N, m), got {rates.shape}")
+    if jitter.shape != (rates.shape[1],):
+        raise ValueError(f"jitter must have shape ({rates.shape[1]},), got {jitter.shape}")
+    if not np.all(np.isfinite(jitter)) or np.any(jitter < 0):
+        raise ValueError("jitter must be finite and non-negative")
+    if not np.isfinite(factor) or factor < 0:
+        raise ValueError(f"factor must be finite and non-negative, got {factor}")
+    return np.all(np.abs(rates) > factor * jitter, axis=1)
+
+
+# ----------------------------------------------------------------------------- long-run covariance
+def long_run_covariance(scores: np.ndarray, bandwidth: int) -> np.ndarray:
+    """Newey-West (Bartlett) long-run covariance of a (N, P) series, as a sum (not a mean) over time:
+
+        S = sum_{|l| <= L} (1 - |l| / (L + 1)) Gamma_l,    Gamma_l = sum_t s_t s_{t-l}^T,  Gamma_{-l} = Gamma_l^T,
+
+    with L = bandwidth (L = 0 gives Gamma_0). The series is not demeaned (least-squares scores sum to 0).
+
+    Computed exactly in O(N P log N + N P^2) for any L, without a loop over lags: with the series
+    zero-padded to a length M >= N + L (so that circular lags up to L do not wrap) and F its DFT,
+
+        S = (1/M) sum_k K_k conj(F_k) F_k^T,   K_k = (1/(L+1)) (sin(pi k (L+1) / M) / sin(pi k / M))^2,
+
+    K being the DFT of the Bartlett weights, a Fejer kernel (K_0 = L + 1). K >= 0, so S is symmetric
+    positive semi-definite by construction.
+    """
+    s = np.asarray(scores, dtype=float)
+    if s.ndim != 2:
+        raise ValueError(f"scores must have shape (N, P), got {s.shape}")
+    if not isinstance(bandwidth, numbers.Integral) or bandwidth < 0:
+        raise ValueError(f"bandwidth must be a non-negative integer, got {bandwidth!r}")
+    n = s.shape[0]
+    lags = min(int(bandwidth), max(n - 1, 0))  # lags >= N have no terms
+    if lags == 0:
+        return s.T @ s
+    L = int(bandwidth)
+    # No wrap of the lags up to `lags` (M >= N + lags), and room for the kernel's support -L .. L.
+    m = scipy.fft.next_fast_len(max(n + lags, 2 * L + 1), real=True)
+    spectrum = scipy.fft.rfft(s, n=m, axis=0)  # (m//2 + 1, P)
+    k = np.arange(spectrum.shape[0])
+    fejer = np.empty(k.size)
+    fejer[0] = L + 1.0
+    x = np.pi * k[1:] / m
+    fejer[1:] = np.sin((L + 1) * x) ** 2 / (np.sin(x) ** 2 * (L + 1))
+    # Real input: bins 1 .. ceil(m/2)-1 stand for two (k and m-k); the Nyquist bin (m even) for one.
+    multiplicity = np.full(k.size, 2.0)
+    multiplicity[0] = 1.0
+    if m % 2 == 0:
+        multiplicity[-1] = 1.0
+    g = spectrum * np.sqrt(multiplicity * fejer / m)[:, None]
+    out = g.real.T @ g.real + g.imag.T @ g.imag
+    return 0.5 * (out + out.T)
+
+
+def automatic_bandwidth(scores: np.ndarray) -> int:
+    """Newey-West bandwidth L (lags) by the AR(1) plug-in of Andrews (1991) for the Bartlett kernel.
+
+    Each score component a is fitted an AR(1), rho_a (clipped to |rho| <= 0.999) and innovation variance
+    v_a; with unit weights,
+
+        alpha = sum_a 4 rho_a^2 v_a^2 / ((1 - rho_a)^6 (1 + rho_a)^2)  /  sum_a v_a^2 / (1 - rho_a)^4,
+        S_T = 1.1447 (alpha N)^(1/3),
+
+    S_T being Andrews' bandwidth of the kernel 1 - |l| / S_T; the Newey-West lag count is
+    L = round(S_T) - 1, clipped to [1, max(1, N // 4)]. For white scores L = 1; for AR(1) scores with
+    rho = 0.98 and N = 4000, L is about 245.
+    """
+    s = np.asarray(scores, dtype=float)
+    if s.ndim != 2:
+        raise ValueError(f"scores must have shape (N, P), got {s.shape}")
+    n = s.shape[0]
+    upper = max(1, n // 4)
+    if n < 3:
+        return 1
+    lead, lag = s[1:], s[:-1]
+    denom = np.sum(lag * lag, axis=0)
+    live = denom > 0
+    if not np.any(live):
+        return 1
+    rho = np.clip(np.sum(lead[:, live] * lag[:, live], axis=0) / denom[live], -0.999, 0.999)
+    innovation = lead[:, live] - rho * lag[:, live]
+    v = np.mean(innovation**2, axis=0)
+    v = v / np.max(v) if np.max(v) > 0 else np.ones_like(v)  # alpha is scale-free; avoid overflow
+    num = np.sum(4.0 * rho**2 * v**2 / ((1.0 - rho) ** 6 * (1.0 + rho) ** 2))
+    den = np.sum(v**2 / (1.0 - rho) ** 4)
+    if not den > 0:
+        return 1
+    s_t = 1.1447 * (num / den * n) ** (1.0 / 3.0)
+    return int(min(max(round(s_t) - 1, 1), upper))
+
+
+# ----------------------------------------------------------------------------- fit
+def fit(
+    X: np.ndarray,
+    y: np.ndarray,
+    *,
+    weights: Literal["ols", "wls"] = "ols",
+    hac_bandwidth: int | None = None,
+    names: list[str] | None = None,
+    rank_tol: float = 1e-8,
+) -> Estimate:
+    """Least-squares estimate of p in y = X p + e, with a covariance valid for coloured, cross-correlated e.
+
+    X (N, m, P), y (N, m): N samples of m rows each (m = 6 actuators), rows of one sample kept together.
+
+    Solution. The stacked (mN, P) system, row-weighted and column-scaled, Z = W^(1/2) X diag(1/scale)
+    with scale = `column_scaling(W^(1/2) X)`, is solved by a Householder QR of [Z | W^(1/2) y] (the
+    normal equations X^T X are not formed for the solution); p = q / scale.
+      "ols": W = I.
+      "wls": eq. 7 with weights from each actuator's residual variance: an OLS fit first, then every row
+             of actuator i is multiplied by 1/sigma_i, sigma_i the RMS of that actuator's OLS residuals,
+             and the system is solved again (one step, not iterated). A sigma_i that is 0 is floored at
+             1e-12 times the largest (all weights 1 if every sigma_i is 0).
+
+    Covariance. The sandwich B^-1 S B^-1 with B = X^T W X (formed as R^T R from the QR, in scaled
+    coordinates) and S the Newey-West long-run covariance (`long_run_covariance`) of the per-sample
+    scores s_t = X_t^T W e_t (P,), the m rows of sample t summed, so that correlation across actuators
+    within a sample and correlation in time across samples are both accounted for. S is multiplied by
+    mN / (mN - P) (the usual degrees-of-freedom correction). hac_bandwidth:
+      None: automatic (`automatic_bandwidth`, Andrews' AR(1) plug-in on the scores, in [1, N/4]);
+      0 < L < N: Bartlett weights 1 - l/(L+1) for lags l = 0 .. L;
+      0: the classical covariance s^2 B^-1, s^2 = sum(W^(1/2) e)^2 / (mN - P), valid only for
+         uncorrelated, homoscedastic stacked (weighted) rows; for comparison.
+
+    Condition number and bound. condition_number = sigma_max(Z) / sigma_min(Z) of the column-scaled,
+    weighted regressor. error_bound is eq. 8 with the weighted residual standing in for the unknown
+    error eta:  cond(Z) * ||W^(1/2) (y - X p)||_2 / ||W^(1/2) y||_2  (2-norms over all mN rows),
+    a worst-case bound on ||diag(scale) (p_hat - p)|| / ||diag(scale) p||, the relative error in
+    scaled coordinates. It is the paper's excitation criterion and usually very pessimistic; the
+    uncertainty of each parameter is `std`.
+
+    Raises `UnexcitedParameters` if mN <= P, if a column is identically zero, or if a singular value
+    of Z is below rank_tol times the largest; the message names the parameters making up the weakest
+    direction (largest components of its right singular vector) and gives the condition number.
+    """
+    X = np.asarray(X, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if X.ndim != 3:
+        raise ValueError(f"X must have shape (N, m, P), got {X.shape}")
+    n, m, p = X.shape
+    if y.shape != (n, m):
+        raise ValueError(f"y must have shape ({n}, {m}) to match X {X.shape}, got {y.shape}")
+    if weights not in ("ols", "wls"):
+        raise ValueError(f"weights must be 'ols' or 'wls', got {weights!r}")
+    if hac_bandwidth is not None and (
+        isinstance(hac_bandwidth, bool) or not isinstance(hac_bandwidth, numbers.Integral) or hac_bandwidth < 0
+    ):
+        raise ValueError(f"hac_bandwidth must be None or a non-negative integer, got {hac_bandwidth!r}")
+    if hac_bandwidth is not None and hac_bandwidth >= n:
+        raise ValueError(f"hac_bandwidth must be below the number of samples {n}, got {hac_bandwidth}")
+    if not (np.isfinite(rank_tol) and 0 < rank_tol < 1):
+        raise ValueError(f"rank_tol must be in (0, 1), got {rank_tol}")
+    if names is None:
+        names_t = tuple(f"p[{j}]" for j in range(p))
+    else:
+        names_t = tuple(str(name) for name in names)
+        if len(names_t) != p:
+            raise ValueError(f"{len(names_t)} names for {p} parameters")
+    if p == 0:
+        raise ValueError("X has no parameter columns")
+    if m * n <= p:
+        raise UnexcitedParameters(f"too few samples: {n} samples give {m * n} equations for {p} parameters")
+    for label, arr in (("X", X), ("y", y)):
+        bad = ~np.isfinite(arr.reshape(n, -1)).all(axis=1)
+        if np.any(bad):
+            first = np.flatnonzero(bad)[:5].tolist()
+            raise PkmUserError(f"{label} has NaN or inf in {int(bad.sum())} samples (first: {first})")
+
+    row_w = np.ones(m)
+    sol = _solve(X, y, row_w, names_t, rank_tol)
+    if weights == "wls":
+        sigma = _rms(sol.residuals)
+        top = np.max(sigma)
+        row_w = 1.0 / np.maximum(sigma, 1e-12 * top) if top > 0 else np.ones(m)
+        sol = _solve(X, y, row_w, names_t, rank_tol)
+
+    r_inv = scipy.linalg.solve_triangular(sol.r, np.eye(p), check_finite=False)  # (Z^T Z)^-1 = R^-1 R^-T
+    dof = m * n - p
+    wres = sol.residuals * row_w  # W^(1/2) e
+    if hac_bandwidth == 0:
+        s2 = float(np.sum(wres**2)) / dof
+        cov_q = s2 * (r_inv @ r_inv.T)
+        used = 0
+    else:
+        # Scores in scaled coordinates: Z_t^T W^(1/2) e_t = diag(1/scale) X_t^T (w^2 * e_t).
+        scores = np.einsum("tip,ti->tp", X, sol.residuals * row_w**2) / sol.scale
+        used = automatic_bandwidth(scores) if hac_bandwidth is None else int(hac_bandwidth)
+        meat = long_run_covariance(scores, used) * (m * n / dof)
+        half = r_inv.T @ meat @ r_inv
+        cov_q = r_inv @ (0.5 * (half + half.T)) @ r_inv.T
+    cov = cov_q / np.outer(sol.scale, sol.scale)
+    cov = 0.5 * (cov + cov.T)
+    std = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    absp = np.abs(sol.params)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(absp > 0, std / np.where(absp > 0, absp, 1.0), np.inf)
+    wy = np.linalg.norm(y * row_w)
+    error_bound = sol.cond * np.linalg.norm(wres) / wy if wy > 0 else np.inf
+
+    return Estimate(
+        params=_frozen(sol.params),
+        covariance=_frozen(cov),
+        std=_frozen(std),
+        relative_std=_frozen(rel),
+        residuals=_frozen(sol.residuals),
+        condition_number=float(sol.cond),
+        error_bound=float(error_bound),
+        actuator_sigma=_frozen(_rms(sol.residuals)),
+        hac_bandwidth=used,
+        dof=dof,
+        names=names_t,
+        weights=weights,
+        actuator_weights=_frozen(row_w),
+    )
+
+
+# ----------------------------------------------------------------------------- internals
+@dataclass(frozen=True)
+class _Solution:
+    params: np.ndarray  # (P,) in the caller's units
+    residuals: np.ndarray  # (N, m) unweighted
+    r: np.ndarray  # (P, P) triangular factor of the scaled, weighted regressor Z
+    scale: np.ndarray  # (P,) column scales of the weighted regressor
+    cond: float
+
+
+def _solve(X: np.ndarray, y: np.ndarray, row_w: np.ndarray, names: tuple[str, ...], rank_tol: float) -> _Solution:
+    """Row-weight, column-scale, check the rank and solve by QR of the augmented matrix [Z | b]."""
+    n, m, p = X.shape
+    scale = column_scaling(X * row_w[None, :, None])
+    zero = np.flatnonzero(scale == 0)
+    if zero.size:
+        listed = ", ".join(names[j] for j in zero)
+        raise UnexcitedParameters(
+            f"parameters not excited: the regressor column of {listed} is identically zero "
+            f"(condition number inf)",
+            names=tuple(names[j] for j in zero),
+        )
+    aug = np.empty((n * m, p + 1))
+    aug[:, :p] = (X * (row_w[None, :, None] / scale)).reshape(n * m, p)
+    aug[:, p] = (y * row_w).reshape(n * m)
+    # Householder QR without forming Q: R_aug[:p, :p] = R of Z, R_aug[:p, p] = Q^T b.
+    r_aug = scipy.linalg.qr(aug, mode="r", overwrite_a=True, check_finite=False)[0]
+    del aug
+    r = np.triu(r_aug[:p, :p])
+    qtb = r_aug[:p, p]
+    _, sv, vt = np.linalg.svd(r)
+    cond = sv[0] / sv[-1] if sv[-1] > 0 else np.inf
+    if not sv[-1] >= rank_tol * sv[0]:
+        deficient = int(np.sum(~(sv >= rank_tol * sv[0])))
+        direction = vt[-1]
+        direction = direction * np.sign(direction[np.argmax(np.abs(direction))])
+        order = np.argsort(-np.abs(direction))
+        named = [j for j in order if direction[j] ** 2 >= _NAMED_SHARE][:_MAX_NAMED] or [int(order[0])]
+        terms = " ".join(f"{'+' if direction[j] >= 0 else '-'} {abs(direction[j]):.3g}*{names[j]}" for j in named)
+        terms = terms[2:] if terms.startswith("+ ") else terms
+        more = f" ({deficient} directions are below the tolerance; this is the weakest)" if deficient > 1 else ""
+        raise UnexcitedParameters(
+            f"parameters not excited independently: {', '.join(names[j] for j in named)}; "
+            f"the direction {terms} (column-scaled) is not determined by the data{more}; "
+            f"condition number {cond:.3g} > 1/rank_tol = {1.0 / rank_tol:.3g}. "
+            f"Excite them better or merge them into base parameters.",
+            names=tuple(names[j] for j in named),
+            condition_number=cond,
+        )
+    q = scipy.linalg.solve_triangular(r, qtb, check_finite=False)
+    params = q / scale
+    residuals = y - np.einsum("tip,p->ti", X, params)
+    return _Solution(params=params, residuals=residuals, r=r, scale=scale, cond=float(cond))
+
+
+def _rms(residuals: np.ndarray) -> np.ndarray:
+    return np.sqrt(np.mean(residuals**2, axis=0))
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float, copy=True)
+    a.flags.writeable = False
+    return a
