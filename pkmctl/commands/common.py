@@ -34,7 +34,8 @@ def input_path(config_path: Path, option: Path | None, configured: str, key: str
     """An input artefact: the command-line option, else the config's value; it must exist."""
     path = option if option is not None else resolve_path(config_path, configured)
     if not path.is_file():
-        raise PkmConfigError(f"{config_path}: {key}: no such file {path}")
+        where = f"command line (--{key})" if option is not None else f"{config_path}: {key}"
+        raise PkmConfigError(f"{where}: no such file {path}")
     return path
 
 
