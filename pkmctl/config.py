@@ -264,10 +264,19 @@ class SimulateConfig(Strict):
     seed: Annotated[int, Field(ge=0)] = Field(description="seed of the sensor noise and random force")
     feedback: FeedbackConfig = FeedbackConfig()
     feedforward: ConfigPath | None = Field(None, description="feedforward artefact (strut forces)")
+    nominal_feedforward: bool = Field(False, description=(
+        "feed forward the nominal (CAD) model's strut forces stored in the trajectory artefact "
+        "(rigid body, viscous and Coulomb friction), e.g. for an excitation run"))
     reference_correction: ConfigPath | None = Field(None, description="correction artefact (strut lengths)")
     integrator: IntegratorConfig = IntegratorConfig()
     noise_level: NonNegFloat | None = Field(None, description="overrides the preset's sensors.noise_level")
     effects: dict[EffectName, bool] = Field(default_factory=dict, description="switch truth effects on or off")
+
+    @model_validator(mode="after")
+    def _one_feedforward(self) -> "SimulateConfig":
+        if self.nominal_feedforward and self.feedforward is not None:
+            raise ValueError("give either feedforward (an artefact) or nominal_feedforward: true, not both")
+        return self
 
 
 STAGE_CONFIGS: dict[str, type[BaseModel]] = {

@@ -72,12 +72,27 @@ class TrajectoryRecord:
     length_accelerations: np.ndarray
     nominal_forces: np.ndarray
     description: str = ""
+    excitation: "FourierExcitation | None" = None
+
+
+@dataclass(frozen=True)
+class FourierExcitation:
+    """What identification needs of a Fourier excitation: its fundamental (Hz), harmonics, and the
+    window [start, end) s of whole periods at full amplitude."""
+
+    fundamental_hz: float
+    harmonics: int
+    window: tuple[float, float]
 
 
 def write_trajectory(out: ArtefactWriter, record: TrajectoryRecord, preset: MachinePreset) -> None:
     for name, (units, long_name) in _TRAJECTORY_UNITS.items():
         out.dataset(name, getattr(record, name), units, long_name)
     out.attrs("/", description=record.description, sample_time=float(preset.controller.sample_time))
+    if record.excitation is not None:
+        ex = record.excitation
+        out.attrs("/excitation", fundamental_hz=ex.fundamental_hz, harmonics=ex.harmonics,
+                  window_start=ex.window[0], window_end=ex.window[1])
     write_machine_identity(out, preset)
 
 
@@ -87,12 +102,17 @@ def read_trajectory(path: Path, preset: MachinePreset) -> TrajectoryRecord:
         check_machine(path, f.attrs, preset, "trajectory")
         data = {name: _read(f, path, name) for name in _TRAJECTORY_UNITS}
         description = str(f.attrs.get("description", ""))
+        excitation = None
+        if "excitation" in f:
+            ex = f["excitation"].attrs
+            excitation = FourierExcitation(float(ex["fundamental_hz"]), int(ex["harmonics"]),
+                                           (float(ex["window_start"]), float(ex["window_end"])))
     n = len(data["time"])
     for name, array in data.items():
         expected = (n,) if name == "time" else (n, 6)
         if array.shape != expected:
             raise PkmUserError(f"{path}: dataset {name!r} has shape {array.shape}, expected {expected}")
-    return TrajectoryRecord(**data, description=description)
+    return TrajectoryRecord(**data, description=description, excitation=excitation)
 
 
 @dataclass(frozen=True)

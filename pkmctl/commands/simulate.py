@@ -28,6 +28,8 @@ def run(config_path: Path, output: Path | None, trajectory: Path | None, command
         ff_path = input_path(config_path, None, config.feedforward, "feedforward")
         feedforward = read_strut_signal(ff_path, "feedforward", "force", "N", preset, n)
         inputs.append(ff_path)
+    if config.nominal_feedforward:
+        feedforward = record.nominal_forces
     lengths = record.lengths
     if config.reference_correction is not None:
         corr_path = input_path(config_path, None, config.reference_correction, "reference_correction")
@@ -35,7 +37,7 @@ def run(config_path: Path, output: Path | None, trajectory: Path | None, command
         inputs.append(corr_path)
     ref = Reference(record.time, record.pose, record.twist, record.twist_dot, lengths, record.length_rates,
                     feedforward)
-    if config.feedback.law == "computed_force" and config.feedforward is None:
+    if config.feedback.law == "computed_force" and config.feedforward is None and not config.nominal_feedforward:
         ref = Reference(**{**ref.__dict__, "feedforward": rigid_body_feedforward(nominal_model(preset), ref)})
     plant_preset = effective_preset(preset, config.effects, config.noise_level)
     settings = RunSettings(controller=config.feedback.law, cf_bandwidth_hz=config.feedback.bandwidth_hz,
