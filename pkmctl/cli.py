@@ -170,6 +170,25 @@ def simulate_command(
     note(f"wrote {target}", quiet)
 
 
+@command("identify")
+def identify_command(
+    config: ConfigArg,
+    output: Annotated[Path | None, typer.Option("--output", "-o", help="Parameter artefact to write.")] = None,
+    quiet: Quiet = False,
+) -> None:
+    """Identify the base parameters of the rigid-body and friction model by least squares from
+    measurement artefacts, with their uncertainty, and validate them on other measurements. Writes
+    the parameter artefact and, beside it, <stem>.csv and <stem>_validation.csv.
+
+    Example: pkmctl identify configs/campaign/identify.yaml -o campaign/parameters.h5
+    """
+    from pkmctl.commands import identify
+
+    target, estimate, base = identify.run(config, output, command_line())
+    note(f"{base.count} base parameters ({base.structure.describe()}); condition number "
+         f"{estimate.condition_number:.1f}; wrote {target}", quiet)
+
+
 @command("schema", output_param=None)
 def schema_command(
     folder: Annotated[Path, typer.Argument(help="Folder for the <config>.schema.json files.")] = Path("configs/schema"),
@@ -183,6 +202,24 @@ def schema_command(
 
     for path in write_json_schemas(STAGE_CONFIGS, folder):
         typer.echo(str(path))
+
+
+@command("import-measurements")
+def import_measurements_command(
+    config: ConfigArg,
+    output: Annotated[Path | None, typer.Option("--output", "-o", help="Measurement artefact to write.")] = None,
+    csv: Annotated[Path | None, typer.Option("--csv", help="Measurement CSV (instead of the config's csv).")] = None,
+    quiet: Quiet = False,
+) -> None:
+    """Import measurements logged on a real machine from a CSV (layout: docs/measurement-csv.md) as
+    a measurement artefact, the same as simulate writes apart from the simulation's ground truth.
+
+    Example: pkmctl import-measurements configs/campaign/import_run1.yaml -o campaign/run1.h5
+    """
+    from pkmctl.commands import import_measurements
+
+    target = import_measurements.run(config, output, csv, command_line())
+    note(f"wrote {target}", quiet)
 
 
 def main() -> None:

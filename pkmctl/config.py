@@ -279,8 +279,72 @@ class SimulateConfig(Strict):
         return self
 
 
+class MeasurementInput(Strict):
+    """A measurement artefact and the trajectory artefact it ran."""
+
+    measurement: ConfigPath
+    trajectory: ConfigPath
+
+
+class ModelConfig(Strict):
+    """The identification model's structure (eqs. 1-5)."""
+
+    legs: Literal["symmetric", "per_leg"] = "symmetric"
+    cardan_friction: bool = False
+    offsets: bool = False
+
+
+class DerivativeConfig(Strict):
+    """How velocities and accelerations of the measured motion are obtained: `fourier` (a Fourier
+    series of the excitation's form, `harmonics` of its fundamental, default the design's; needs a
+    Fourier excitation) or `zero_phase` (filtered differences, cutoff `cutoff_hz` or chosen for the
+    sensor noise). Validation motions that are not Fourier excitations use the zero-phase route."""
+
+    route: Literal["fourier", "zero_phase"] = "fourier"
+    harmonics: Annotated[int, Field(ge=1, le=200)] | None = None
+    cutoff_hz: PositiveFloat | None = None
+
+
+class EstimatorConfig(Strict):
+    """Least squares (eqs. 6-7): ordinary, or weighted by each actuator's residual RMS; covariance
+    by a Newey-West sandwich with `hac_bandwidth` lags (automatic when absent, 0 for i.i.d.)."""
+
+    weights: Literal["ols", "wls"] = "ols"
+    hac_bandwidth: Annotated[int, Field(ge=0)] | None = None
+
+
+class CoulombExclusionConfig(Strict):
+    """Leave out samples where a strut moves slower than max(min_speed, factor x its speed jitter)."""
+
+    factor: NonNegFloat = 3.0
+    min_speed: NonNegFloat = 0.0
+
+
+class BaseParameterConfig(Strict):
+    """Random admissible states for the numerical base parameters, and the rank tolerance."""
+
+    seed: Annotated[int, Field(ge=0)] = 0
+    states: Annotated[int, Field(ge=50, le=100000)] = 400
+    tolerance: Annotated[float, Field(gt=0, lt=1e-2)] = 1e-8
+
+
+class IdentifyConfig(Strict):
+    """`pkmctl identify`: base parameters from measurements, validated on others."""
+
+    machine: ConfigPath
+    measurements: Annotated[list[MeasurementInput], Field(min_length=1)]
+    validation: list[MeasurementInput] = []
+    output: ConfigPath | None = None
+    model: ModelConfig = ModelConfig()
+    derivatives: DerivativeConfig = DerivativeConfig()
+    estimator: EstimatorConfig = EstimatorConfig()
+    coulomb_exclusion: CoulombExclusionConfig = CoulombExclusionConfig()
+    base: BaseParameterConfig = BaseParameterConfig()
+
+
 STAGE_CONFIGS: dict[str, type[BaseModel]] = {
     "machine": MachinePreset,
     "design-trajectory": DesignTrajectoryConfig,
     "simulate": SimulateConfig,
+    "identify": IdentifyConfig,
 }
