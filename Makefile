@@ -24,13 +24,16 @@ PKMCTL := $(SINGLE_THREAD) $(VENV)/bin/pkmctl
 C := configs/campaign
 OUT := campaign
 MACHINE := configs/machines/palida.yaml
-TRAJECTORIES := circle square validation_circle
+TRAJECTORIES := circle square validation_circle excitation
 TRAJ_FILES := $(TRAJECTORIES:%=$(OUT)/%.h5)
 SIM_FILES := $(TRAJECTORIES:%=$(OUT)/%_pd.h5)
 
-campaign: $(TRAJ_FILES) $(SIM_FILES)
+PARAMETERS := $(OUT)/parameters.h5
+
+campaign: $(TRAJ_FILES) $(SIM_FILES) $(PARAMETERS)
 	@echo "campaign artefacts in $(OUT)/:"; for f in $^; do echo "  $$f"; done
-	@echo "inspect one with: $(VENV)/bin/pkmctl inspect $(OUT)/circle_pd.h5"
+	@echo "identified parameters: $(OUT)/parameters.csv; validation: $(OUT)/parameters_validation.csv"
+	@echo "inspect any artefact with: $(VENV)/bin/pkmctl inspect $(OUT)/parameters.h5"
 
 $(OUT)/.exists:
 	mkdir -p $(OUT) && touch $@
@@ -40,6 +43,10 @@ $(TRAJ_FILES): $(OUT)/%.h5: $(C)/%.yaml $(MACHINE) | $(VENV)/.installed $(OUT)/.
 
 $(SIM_FILES): $(OUT)/%_pd.h5: $(C)/simulate_%_pd.yaml $(OUT)/%.h5 $(MACHINE) | $(VENV)/.installed $(OUT)/.exists
 	$(PKMCTL) simulate $< -t $(OUT)/$*.h5 -o $@ --quiet
+
+$(PARAMETERS): $(C)/identify.yaml $(OUT)/excitation_pd.h5 $(OUT)/excitation.h5 $(OUT)/validation_circle_pd.h5 \
+		$(OUT)/validation_circle.h5 $(MACHINE) | $(VENV)/.installed
+	$(PKMCTL) identify $< -o $@ --quiet
 
 clean-campaign:
 	rm -rf $(OUT)
