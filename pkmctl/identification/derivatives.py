@@ -24,15 +24,15 @@ of order d has the mean-square error
 
     E(fc) = int_fc^inf (2 pi f)^(2d) S(f) df + int_0^fc (2 pi f)^(2d) N0 df,
 
-and dE/dfc = (2 pi fc)^(2d) (N0 - S(fc)) = 0 gives **S(fc) = N0 for every derivative order**: the
-best cutoff is where the signal's spectrum falls to the noise floor. :func:`choose_cutoff`
-estimates that band edge f_edge from the measured spectrum (the highest frequency at which the
-spectrum stands clearly above the noise floor of ``noise_rms``, see its docstring) and returns
-``margin * f_edge``: a real Butterworth is not a brick wall, and the excitation's spectrum is made
-of lines, the top one just below f_edge, which a cutoff at f_edge would halve (filtfilt gain 1/2 at
-fc). With the default margin 1.5 and order 4 the filtfilt gain at f_edge is 1 / (1 + 1.5^-8) =
-0.975. The margin was set from the tests in tests/test_derivatives.py, where the cutoff chosen
-this way gives velocity and acceleration errors close to those of the best cutoff of a grid search.
+and dE/dfc = (2 pi fc)^(2d) (N0 - S(fc)) = 0 gives S(fc) = N0 for every derivative order: the
+best cutoff is where the signal's spectrum falls to the noise floor. A Butterworth is not a brick
+wall, and an excitation's spectrum is made of lines standing 80 dB or more above the floor, which
+a cutoff near the top line would attenuate (filtfilt gain 1/2 at fc): the best cutoff then lies
+well above the top line, the further the stronger the line. :func:`choose_cutoff` therefore
+evaluates the same error, E(fc), with the real filter's gain and the difference operators' gain,
+on the spectrum estimated from the data and the documented noise floor, and returns the fc that
+minimises it; it reduces to S(fc) = N0 for an ideal filter. In tests/test_derivatives.py the
+cutoff chosen this way gives errors within a few per cent of the best cutoff of a grid search.
 """
 from __future__ import annotations
 
@@ -53,11 +53,8 @@ __all__ = [
     "zero_phase_derivatives",
     "choose_cutoff",
     "white_noise_density",
-    "CUTOFF_MARGIN",
 ]
 
-#: Ratio of the cutoff chosen by :func:`choose_cutoff` to the band edge of the signal.
-CUTOFF_MARGIN = 1.5
 #: Relative deviation of a sample step from the median step that still counts as uniform sampling.
 UNIFORM_TOLERANCE = 1e-6
 #: A fit needs at least this many samples per basis function (coefficient) in the window.
@@ -227,7 +224,8 @@ def white_noise_density(noise_rms: float, step: float) -> float:
 
 
 def choose_cutoff(time: np.ndarray, signal: np.ndarray, noise_rms: float | np.ndarray, *,
-                  derivative: int = 2, order: int = 4, segment_seconds: float = 2.0) -> np.ndarray:
+                  derivative: int = 2, order: int = 4, segment_seconds: float = 2.0,
+                  false_alarm: float = 0.01) -> np.ndarray:
     """Cutoff (k,) in Hz per column of ``signal`` (N, k) for white sensor noise of ``noise_rms``
     (a number, or one per column, in the signal's units; quantisation q included as
     sqrt(sigma^2 + q^2 / 12)), for :func:`zero_phase_derivatives` with the same ``order``.
@@ -235,7 +233,10 @@ def choose_cutoff(time: np.ndarray, signal: np.ndarray, noise_rms: float | np.nd
     Rule: the cutoff that minimises the predicted mean-square error of the ``derivative`` (1 or
     2), given the measured spectrum and the noise floor N0 = 2 sigma^2 step. For each frequency
     bin f of a Welch estimate P(f) of the signal's spectrum, the signal's own spectrum is
-    S(f) = max(P(f) - N0, 0), and a cutoff fc with filtfilt gain G(f) = 1 / (1 + (f / fc)^(2 order))
+    S(f) = P(f) - N0 where P(f) stands clearly above the floor, and 0 elsewhere ("clearly": above
+    the level that pure noise exceeds in no bin with probability 1 - ``false_alarm``, a chi-square
+    quantile with 2K degrees of freedom for K segments; without this, the scatter of P about a
+    pure-noise floor, weighted by (2 pi f)^(2d), would pass for signal near Nyquist), and a cutoff fc with filtfilt gain G(f) = 1 / (1 + (f / fc)^(2 order))
     and the difference operator's gain r(f) (sin(2 pi f step) / step, or
     4 sin^2(pi f step) / step^2) costs
 
@@ -265,6 +266,8 @@ def choose_cutoff(time: np.ndarray, signal: np.ndarray, noise_rms: float | np.nd
     freq, psd_dd = sps.welch(dd, fs=1.0 / step, window="hann", nperseg=nperseg, noverlap=0,
                              detrend="constant", axis=0)
     freq, psd_dd = freq[1:], psd_dd[1:]  # the mean carries no derivative
+    dof = 2 * (len(dd) // nperseg)
+    factor = max(2.0, float(stats.chi2.ppf(1.0 - false_alarm / len(freq), dof)) / dof)
     df = freq[1] - freq[0] if len(freq) > 1 else freq[0]
     shaping = (2.0 * np.sin(np.pi * freq * step)) ** 4
     omega = 2.0 * np.pi * freq
@@ -280,7 +283,8 @@ def choose_cutoff(time: np.ndarray, signal: np.ndarray, noise_rms: float | np.nd
     cutoffs = np.empty(k)
     for j in range(k):
         floor = white_noise_density(sigmas[j], step)
-        spectrum = np.maximum(psd_dd[:, j] / shaping - floor, 0.0)
+        measured = psd_dd[:, j] / shaping
+        spectrum = np.where(measured > factor * floor, measured - floor, 0.0)
         risk = (lost @ spectrum + floor * passed.sum(axis=1)) * df
         cutoffs[j] = candidates[int(np.argmin(risk))]
     return cutoffs
