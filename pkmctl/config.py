@@ -314,10 +314,12 @@ class EstimatorConfig(Strict):
 
 
 class CoulombExclusionConfig(Strict):
-    """Leave out samples where a strut moves slower than max(min_speed, factor x its speed jitter)."""
+    """Leave out samples where a strut moves slower than max(min_speed, factor x its speed jitter):
+    near a velocity reversal the sign of the Coulomb force is uncertain (the speed jitters with the
+    fed-back sensor noise, and a real machine's dry friction changes sign smoothly)."""
 
     factor: NonNegFloat = 3.0
-    min_speed: NonNegFloat = 0.0
+    min_speed: NonNegFloat = 0.02
 
 
 class BaseParameterConfig(Strict):
@@ -342,9 +344,22 @@ class IdentifyConfig(Strict):
     base: BaseParameterConfig = BaseParameterConfig()
 
 
+class ImportMeasurementsConfig(Strict):
+    """`pkmctl import-measurements`: a measurement CSV of a real machine (docs/measurement-csv.md)."""
+
+    machine: ConfigPath = Field(description="machine preset YAML, relative to this config")
+    csv: ConfigPath = Field(description="measurement CSV, relative to this config")
+    output: ConfigPath | None = Field(None, description="measurement artefact to write (HDF5)")
+    time_tolerance: Annotated[float, Field(gt=0, lt=0.5)] = Field(
+        1e-6, description="relative deviation of each sample step from the machine's sample time allowed")
+    max_gap_samples: Annotated[int, Field(ge=0)] = Field(
+        0, description="missing samples allowed in one gap of the time column (0: none)")
+
+
 STAGE_CONFIGS: dict[str, type[BaseModel]] = {
     "machine": MachinePreset,
     "design-trajectory": DesignTrajectoryConfig,
     "simulate": SimulateConfig,
     "identify": IdentifyConfig,
+    "import-measurements": ImportMeasurementsConfig,
 }

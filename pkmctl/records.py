@@ -122,9 +122,9 @@ class MeasurementRecord:
     time: np.ndarray
     lengths: np.ndarray
     forces: np.ndarray
-    commanded_forces: np.ndarray
-    reference_lengths: np.ndarray
-    feedforward: np.ndarray
+    commanded_forces: np.ndarray | None = None  # optional in an imported measurement
+    reference_lengths: np.ndarray | None = None
+    feedforward: np.ndarray | None = None
     truth: dict[str, np.ndarray] | None = None
 
 
@@ -135,6 +135,7 @@ MEASURED = {
     "reference_lengths": ("m", "strut length reference of the controller"),
     "feedforward": ("N", "feedforward strut forces"),
 }
+REQUIRED_MEASURED = ("lengths", "forces")
 TRUTH = {
     "pose": ("m, m, m, rad, rad, rad", "true platform pose at the samples"),
     "twist": ("m/s, rad/s", "true platform twist at the samples"),
@@ -167,7 +168,8 @@ def read_measurement(path: Path, preset: MachinePreset, with_truth: bool = False
     with open_artefact(path, "measurement") as f:
         check_machine(path, f.attrs, preset, "measurement")
         time = _read(f, path, "time")
-        measured = {name: _read(f, path, f"measured/{name}") for name in MEASURED}
+        measured = {name: _read(f, path, f"measured/{name}") for name in MEASURED
+                    if name in REQUIRED_MEASURED or f"measured/{name}" in f}
         truth = None
         if with_truth and "truth" in f:
             truth = {name: _read(f, path, f"truth/{name}") for name in TRUTH}

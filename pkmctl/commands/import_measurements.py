@@ -13,32 +13,15 @@ import csv
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
 
 from pkmctl.artefacts import Provenance, atomic_h5
 from pkmctl.commands.common import input_path, load_stage, output_path
-from pkmctl.config import MachinePreset
+from pkmctl.config import ImportMeasurementsConfig, MachinePreset
 from pkmctl.errors import PkmUserError
 from pkmctl.records import MEASURED, write_machine_identity
 
-ConfigPath = Annotated[str, Field(min_length=1, max_length=4096)]
-
-
-class ImportMeasurementsConfig(BaseModel):
-    """`pkmctl import-measurements`: a measurement CSV of a real machine (docs/measurement-csv.md)."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    machine: ConfigPath = Field(description="machine preset YAML, relative to this config")
-    csv: ConfigPath = Field(description="measurement CSV, relative to this config")
-    output: ConfigPath | None = Field(None, description="measurement artefact to write (HDF5)")
-    time_tolerance: Annotated[float, Field(gt=0, lt=0.5)] = Field(
-        1e-6, description="relative deviation of each sample step from the machine's sample time allowed")
-    max_gap_samples: Annotated[int, Field(ge=0)] = Field(
-        0, description="missing samples allowed in one gap of the time column (0: none)")
 
 
 @dataclass(frozen=True)
