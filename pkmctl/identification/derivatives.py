@@ -89,6 +89,13 @@ class FourierFit:
     pose_ddot: np.ndarray
     residual_rms: np.ndarray
 
+    def shifted(self, shift: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The series and its derivatives at the window's sample times plus `shift` (s), each (M, k)."""
+        if _whole_samples_per_period(self.time, self.fundamental_hz, self.periods):
+            return _synthesise(self.coefficients, self.fundamental_hz, self.periods, self.time[0], shift,
+                               len(self.time))
+        return self.evaluate(self.time + shift)
+
     def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The fitted series and its first and second derivatives at any times ``t`` (s), each (len(t), k)."""
         basis, basis_dot, basis_ddot = fourier_basis(t, self.fundamental_hz, self.n_harmonics)
@@ -141,16 +148,54 @@ def fourier_fit(time: np.ndarray, pose: np.ndarray, fundamental_hz: float, n_har
             f"{SAMPLES_PER_COEFFICIENT} x {size} = {SAMPLES_PER_COEFFICIENT * size} for {size} "
             f"coefficients ({n} harmonics and a constant)")
     t = time[mask]
-    basis, basis_dot, basis_ddot = fourier_basis(t, f, n)
-    coefficients, _, rank, _ = np.linalg.lstsq(basis, pose[mask], rcond=None)
-    if rank < size:
-        raise PkmUserError(
-            f"the Fourier basis of {n} harmonics of {f:g} Hz is rank deficient ({rank} of {size}) "
-            f"on the {m} samples of the window")
-    fit = basis @ coefficients
+    if _whole_samples_per_period(t, f, periods):
+        coefficients = _dft_coefficients(t, pose[mask], f, n, periods)
+        fit, fit_dot, fit_ddot = _synthesise(coefficients, f, periods, t[0], 0.0, len(t))
+    else:
+        basis, basis_dot, basis_ddot = fourier_basis(t, f, n)
+        coefficients, _, rank, _ = np.linalg.lstsq(basis, pose[mask], rcond=None)
+        if rank < size:
+            raise PkmUserError(
+                f"the Fourier basis of {n} harmonics of {f:g} Hz is rank deficient ({rank} of {size}) "
+                f"on the {m} samples of the window")
+        fit, fit_dot, fit_ddot = basis @ coefficients, basis_dot @ coefficients, basis_ddot @ coefficients
     residual_rms = np.sqrt(np.mean((pose[mask] - fit) ** 2, axis=0))
-    return FourierFit(f, n, (t0, t_end), periods, mask, t, coefficients, fit, basis_dot @ coefficients,
-                      basis_ddot @ coefficients, residual_rms)
+    return FourierFit(f, n, (t0, t_end), periods, mask, t, coefficients, fit, fit_dot, fit_ddot, residual_rms)
+
+
+def _whole_samples_per_period(t: np.ndarray, f: float, periods: int) -> bool:
+    """True when the window's samples are uniform and hold exactly `periods` periods of a whole
+    number of samples each: then the least-squares fit is the discrete Fourier projection."""
+    step = (t[-1] - t[0]) / (len(t) - 1)
+    per_period = len(t) / periods
+    return (per_period == int(per_period) and abs(per_period * step * f - 1.0) < 1e-9
+            and np.allclose(np.diff(t), step, rtol=1e-9, atol=0.0))
+
+
+def _dft_coefficients(t: np.ndarray, values: np.ndarray, f: float, n: int, periods: int) -> np.ndarray:
+    """Least-squares coefficients (2n+1, k) in the column order of `fourier_basis`, by FFT: on a
+    grid of whole periods the basis columns are orthogonal, so each harmonic l is the DFT bin l P."""
+    m = len(t)
+    spectrum = np.fft.rfft(values, axis=0)
+    bins = np.arange(1, n + 1) * periods
+    amplitude = 2.0 * spectrum[bins] / m  # y ~ Re(C e^(i l w (t - t0)))
+    d = amplitude * np.exp(-1j * 2.0 * np.pi * f * np.arange(1, n + 1)[:, None] * t[0])
+    return np.vstack([spectrum[:1].real / m, -d.imag, d.real])
+
+
+def _synthesise(coefficients: np.ndarray, f: float, periods: int, t0: float, shift: float, m: int
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The series and its two derivatives at t0 + shift + j T (j < m, T = 1 / (f m / periods)), by
+    inverse FFT; exact for the trigonometric polynomial."""
+    n = (coefficients.shape[0] - 1) // 2
+    w = 2.0 * np.pi * f * np.arange(1, n + 1)[:, None]
+    complex_amp = (coefficients[n + 1:] - 1j * coefficients[1:n + 1]) * np.exp(1j * w * (t0 + shift))
+    out = []
+    for factor in (np.ones_like(w), 1j * w, -(w**2)):  # value, first and second derivative
+        spectrum = np.zeros((m, coefficients.shape[1]), dtype=complex)
+        spectrum[np.arange(1, n + 1) * periods] = complex_amp * factor
+        out.append(m * np.fft.ifft(spectrum, axis=0).real)
+    return out[0] + coefficients[0], out[1], out[2]
 
 
 def fourier_derivatives(time: np.ndarray, pose: np.ndarray, fundamental_hz: float, n_harmonics: int,
