@@ -34,7 +34,16 @@ __all__ = [
     "coulomb_exclusion_mask",
     "fit",
     "long_run_covariance",
+    "prewhitened_long_run_covariance",
+    "MAX_PREWHITENING_ORDER",
 ]
+
+# The prewhitening VAR is shrunk to this spectral radius (of its companion matrix) if it exceeds it.
+# (Andrews and Monahan 1992 clip the singular values of a VAR(1) at 0.97; singular values are wrong
+# here: the scores of a modulated regressor give a non-normal A with singular values above 1 and
+# eigenvalues well inside the unit circle, and 0.97 would cut a true 0.98 persistence.)
+_MAX_VAR_SPECTRAL_RADIUS = 0.999
+MAX_PREWHITENING_ORDER = 6
 
 # A parameter is named in the weakest direction when it carries at least this share of the direction's
 # squared norm (the direction is a unit vector in scaled coordinates).
@@ -68,6 +77,7 @@ class Estimate:
     error_bound            eq. 8 with the residual for the unknown error (see `fit`).
     actuator_sigma  (m,)   RMS of the residuals of each actuator.
     hac_bandwidth          the Newey-West bandwidth L (lags) used; 0 means the classical covariance.
+    prewhitening_order     order q of the VAR that prewhitened the scores (0: plain Newey-West or classical).
     dof                    m N - P.
     names                  the parameters' names.
     weights                "ols" or "wls".
@@ -83,6 +93,7 @@ class Estimate:
     error_bound: float
     actuator_sigma: np.ndarray
     hac_bandwidth: int
+    prewhitening_order: int
     dof: int
     names: tuple[str, ...]
     weights: str
@@ -104,10 +115,13 @@ def column_scaling(X: np.ndarray) -> np.ndarray:
     rows = X.reshape(-1, X.shape[-1])
     if rows.shape[0] == 0:
         raise ValueError("X has no rows")
-    # Scale by the largest entry first so that squaring cannot overflow or underflow.
+    sumsq = np.einsum("ij,ij->j", rows, rows)  # no temporary of the regressor's size
+    rms = np.sqrt(sumsq / rows.shape[0])
     peak = np.max(np.abs(rows), axis=0)
-    safe = np.where(peak > 0, peak, 1.0)
-    rms = np.sqrt(np.mean((rows / safe) ** 2, axis=0)) * safe
+    risky = (peak > 0) & ~((rms > 1e-150) & (rms < 1e150))
+    if np.any(risky):  # scale by the largest entry first so that squaring cannot overflow or underflow
+        cols = rows[:, risky] / peak[risky]
+        rms[risky] = np.sqrt(np.einsum("ij,ij->j", cols, cols) / rows.shape[0]) * peak[risky]
     return np.where(peak > 0, rms, 0.0)
 
 
@@ -178,18 +192,26 @@ def long_run_covariance(scores: np.ndarray, bandwidth: int) -> np.ndarray:
     return 0.5 * (out + out.T)
 
 
-def automatic_bandwidth(scores: np.ndarray) -> int:
-    """Newey-West bandwidth L (lags) by the AR(1) plug-in of Andrews (1991) for the Bartlett kernel.
+def automatic_bandwidth(scores: np.ndarray, rule: Literal["newey-west", "andrews"] = "newey-west", pilot: int | None = None) -> int:
+    """Newey-West bandwidth L (lags) for the Bartlett kernel, from the data; clipped to [1, max(1, N // 4)].
 
-    Each score component a is fitted an AR(1), rho_a (clipped to |rho| <= 0.999) and innovation variance
-    v_a; with unit weights,
+    Both rules estimate the MSE-optimal Bartlett bandwidth S_T = 1.1447 (alpha N)^(1/3) (Andrews'
+    bandwidth of the kernel 1 - |l| / S_T; the Newey-West lag count is L = round(S_T) - 1), alpha being
+    the squared ratio of the spectrum's first "derivative" at frequency 0 to its value there:
 
-        alpha = sum_a 4 rho_a^2 v_a^2 / ((1 - rho_a)^6 (1 + rho_a)^2)  /  sum_a v_a^2 / (1 - rho_a)^4,
-        S_T = 1.1447 (alpha N)^(1/3),
-
-    S_T being Andrews' bandwidth of the kernel 1 - |l| / S_T; the Newey-West lag count is
-    L = round(S_T) - 1, clipped to [1, max(1, N // 4)]. For white scores L = 1; for AR(1) scores with
-    rho = 0.98 and N = 4000, L is about 245.
+    "newey-west" (default; Newey and West 1994, nonparametric): per score component a, with the sample
+        autocovariances g_a(j) up to a pilot lag n,
+            s0_a = sum_{|j| <= n} g_a(j),   s1_a = sum_{|j| <= n} |j| g_a(j),
+            alpha = sum_a s1_a^2 / sum_a s0_a^2   (alpha = inf, hence L = N // 4, if the s0 vanish).
+        The pilot is n = 44 (N/100)^(2/9), clipped to [1, N // 8]: Newey and West's 4 (N/100)^(2/9)
+        times 11, so that it reaches correlation times of hundreds of samples (n = 99 for N = 4000, 182
+        for N = 60 000). Unlike an AR(1) model this sees a spectrum that vanishes at frequency 0 (noise
+        fed back through a PD loop reaches the forces differentiated): its s0 is small against s1, and
+        the bandwidth becomes long, as such a spectrum needs.
+    "andrews" (Andrews 1991, AR(1) plug-in): each component a is fitted an AR(1), rho_a (clipped to
+        |rho| <= 0.999) and innovation variance v_a; with unit weights,
+            alpha = sum_a 4 rho_a^2 v_a^2 / ((1 - rho_a)^6 (1 + rho_a)^2)  /  sum_a v_a^2 / (1 - rho_a)^4.
+        For AR(1) scores with rho = 0.98 and N = 4000, L is about 245.
     """
     s = np.asarray(scores, dtype=float)
     if s.ndim != 2:
@@ -198,21 +220,129 @@ def automatic_bandwidth(scores: np.ndarray) -> int:
     upper = max(1, n // 4)
     if n < 3:
         return 1
+    if rule == "andrews":
+        alpha = _andrews_alpha(s)
+    elif rule == "newey-west":
+        if pilot is None:
+            pilot = int(round(44.0 * (n / 100.0) ** (2.0 / 9.0)))
+        pilot = int(min(max(pilot, 1), max(1, n // 8)))
+        alpha = _newey_west_alpha(s, pilot)
+    else:
+        raise ValueError(f"rule must be 'newey-west' or 'andrews', got {rule!r}")
+    if not np.isfinite(alpha):
+        return upper
+    s_t = 1.1447 * (alpha * n) ** (1.0 / 3.0)
+    return int(min(max(round(s_t) - 1, 1), upper))
+
+
+def _andrews_alpha(s: np.ndarray) -> float:
     lead, lag = s[1:], s[:-1]
     denom = np.sum(lag * lag, axis=0)
     live = denom > 0
     if not np.any(live):
-        return 1
+        return 0.0
     rho = np.clip(np.sum(lead[:, live] * lag[:, live], axis=0) / denom[live], -0.999, 0.999)
     innovation = lead[:, live] - rho * lag[:, live]
     v = np.mean(innovation**2, axis=0)
     v = v / np.max(v) if np.max(v) > 0 else np.ones_like(v)  # alpha is scale-free; avoid overflow
     num = np.sum(4.0 * rho**2 * v**2 / ((1.0 - rho) ** 6 * (1.0 + rho) ** 2))
     den = np.sum(v**2 / (1.0 - rho) ** 4)
-    if not den > 0:
-        return 1
-    s_t = 1.1447 * (num / den * n) ** (1.0 / 3.0)
-    return int(min(max(round(s_t) - 1, 1), upper))
+    return float(num / den) if den > 0 else 0.0
+
+
+def _newey_west_alpha(s: np.ndarray, pilot: int) -> float:
+    n = s.shape[0]
+    peak = np.max(np.abs(s))
+    if not peak > 0:
+        return 0.0
+    s = s / peak  # alpha is scale-free; avoid overflow
+    m = scipy.fft.next_fast_len(n + pilot, real=True)
+    spectrum = scipy.fft.rfft(s, n=m, axis=0)
+    acov = scipy.fft.irfft(spectrum.real**2 + spectrum.imag**2, n=m, axis=0)[: pilot + 1]  # sums over t
+    j = np.arange(1, pilot + 1)[:, None]
+    s0 = acov[0] + 2.0 * np.sum(acov[1:], axis=0)
+    s1 = 2.0 * np.sum(j * acov[1:], axis=0)
+    den = float(np.sum(s0**2))
+    num = float(np.sum(s1**2))
+    if not den > 1e-300:
+        return np.inf if num > 0 else 0.0
+    return num / den
+
+
+def prewhitened_long_run_covariance(
+    scores: np.ndarray, bandwidth: int | None = None, max_order: int = MAX_PREWHITENING_ORDER
+) -> tuple[np.ndarray, int, int]:
+    """Long-run covariance (a sum over time, as `long_run_covariance`) with VAR(q) prewhitening.
+
+    Andrews and Monahan (1992), with the order chosen as in den Haan and Levin's VARHAC:
+      1. fit s_t = A_1 s_{t-1} + ... + A_q s_{t-q} + u_t by least squares for q = 0 .. max_order on the
+         common sample t = max_order .. N-1 (one Householder QR of the lagged scores serves all orders)
+         and keep the q minimising BIC = log det(Sigma_u) + log(T) q P^2 / T;
+      2. if the VAR's companion matrix has a spectral radius above 0.999, scale A_k by c^k so that it is
+         0.999 (I - sum A_k stays invertible; no direction persists more than ~1000 samples);
+      3. take the Newey-West sum S_u of the whitened u_t (t = q .. N-1) with the given bandwidth or, if
+         None, `automatic_bandwidth(u)`;
+      4. recolour: S = (I - sum_k A_k)^-1 S_u (I - sum_k A_k)^-T, scaled by N / (N - q).
+    Returns (S, bandwidth used, order q). q = 0 is the plain Newey-West sum.
+
+    Why: for strongly persistent scores (AR coefficients near 1) a plain Newey-West sum with a feasible
+    bandwidth misses a large part of the slowly decaying autocovariance (about 20 % of the variance
+    for an AR(1) with rho = 0.98 and N = 4000), and for oscillating ones (a lightly damped loop) the
+    Bartlett weights cannot follow the oscillation; the VAR captures both, and the remaining u_t need
+    few lags. max_order is lowered so that T >= 4 (q + 1) P.
+    """
+    s = np.asarray(scores, dtype=float)
+    if s.ndim != 2:
+        raise ValueError(f"scores must have shape (N, P), got {s.shape}")
+    if not isinstance(max_order, numbers.Integral) or max_order < 0:
+        raise ValueError(f"max_order must be a non-negative integer, got {max_order!r}")
+    n, p = s.shape
+    qmax = int(max_order)
+    while qmax > 0 and n - qmax < 4 * (qmax + 1) * p:
+        qmax -= 1
+    order, coef = 0, np.zeros((0, p))
+    if qmax > 0:
+        t_common = n - qmax
+        # Columns: lag 1 .. lag qmax, then the lead; nested regressions share the R factor.
+        design = np.empty((t_common, (qmax + 1) * p))
+        for k in range(1, qmax + 1):
+            design[:, (k - 1) * p : k * p] = s[qmax - k : n - k]
+        design[:, qmax * p :] = s[qmax:]
+        r = scipy.linalg.qr(design, mode="r", overwrite_a=True, check_finite=False)[0]
+        del design
+        best = None
+        for q in range(qmax + 1):
+            r_y = r[q * p : (qmax + 1) * p, qmax * p :]
+            sign, logdet = np.linalg.slogdet(r_y.T @ r_y / t_common)
+            if sign <= 0:
+                continue
+            bic = logdet + np.log(t_common) * q * p * p / t_common
+            if best is None or bic < best[0]:
+                best = (bic, q)
+        if best is not None and best[1] > 0:
+            order = best[1]
+            coef = scipy.linalg.solve_triangular(
+                r[: order * p, : order * p], r[: order * p, qmax * p :], check_finite=False
+            )  # (order P, P): s_t ~ [s_{t-1} .. s_{t-order}] @ coef
+    if order == 0:
+        used = automatic_bandwidth(s) if bandwidth is None else int(bandwidth)
+        return long_run_covariance(s, used), used, 0
+    blocks = [coef[(k - 1) * p : k * p].T for k in range(1, order + 1)]  # A_k
+    companion = np.zeros((order * p, order * p))
+    companion[:p] = np.hstack(blocks)
+    companion[p:, :-p] = np.eye((order - 1) * p)
+    radius = float(np.max(np.abs(np.linalg.eigvals(companion))))
+    if radius > _MAX_VAR_SPECTRAL_RADIUS:
+        c = _MAX_VAR_SPECTRAL_RADIUS / radius
+        blocks = [a * c ** (k + 1) for k, a in enumerate(blocks)]
+    white = s[order:].copy()
+    for k, a in enumerate(blocks, start=1):
+        white -= s[order - k : n - k] @ a.T
+    used = automatic_bandwidth(white) if bandwidth is None else int(bandwidth)
+    s_u = long_run_covariance(white, used)
+    recolour = scipy.linalg.inv(np.eye(p) - sum(blocks), check_finite=False)
+    out = recolour @ s_u @ recolour.T * (n / (n - order))
+    return 0.5 * (out + out.T), used, order
 
 
 # ----------------------------------------------------------------------------- fit
@@ -224,6 +354,7 @@ def fit(
     hac_bandwidth: int | None = None,
     names: list[str] | None = None,
     rank_tol: float = 1e-8,
+    prewhiten: bool = True,
 ) -> Estimate:
     """Least-squares estimate of p in y = X p + e, with a covariance valid for coloured, cross-correlated e.
 
@@ -242,18 +373,25 @@ def fit(
     coordinates) and S the Newey-West long-run covariance (`long_run_covariance`) of the per-sample
     scores s_t = X_t^T W e_t (P,), the m rows of sample t summed, so that correlation across actuators
     within a sample and correlation in time across samples are both accounted for. S is multiplied by
-    mN / (mN - P) (the usual degrees-of-freedom correction). hac_bandwidth:
-      None: automatic (`automatic_bandwidth`, Andrews' AR(1) plug-in on the scores, in [1, N/4]);
+    mN / (mN - P) (the usual degrees-of-freedom correction). With prewhiten (the default) the scores
+    are first whitened by a VAR whose order (0 .. 6) BIC chooses, and S is recoloured
+    (`prewhitened_long_run_covariance`, Andrews and Monahan 1992), which removes most of the
+    Newey-West bias for strongly persistent or oscillating residuals; prewhiten=False gives the plain
+    Newey-West S of the scores.
+    hac_bandwidth (applied to the whitened scores if prewhitened):
+      None: automatic (`automatic_bandwidth`: the Newey-West 1994 plug-in with a pilot reaching
+            hundreds of lags, in [1, N/4]);
       0 < L < N: Bartlett weights 1 - l/(L+1) for lags l = 0 .. L;
       0: the classical covariance s^2 B^-1, s^2 = sum(W^(1/2) e)^2 / (mN - P), valid only for
          uncorrelated, homoscedastic stacked (weighted) rows; for comparison.
 
     Condition number and bound. condition_number = sigma_max(Z) / sigma_min(Z) of the column-scaled,
     weighted regressor. error_bound is eq. 8 with the weighted residual standing in for the unknown
-    error eta:  cond(Z) * ||W^(1/2) (y - X p)||_2 / ||W^(1/2) y||_2  (2-norms over all mN rows),
-    a worst-case bound on ||diag(scale) (p_hat - p)|| / ||diag(scale) p||, the relative error in
-    scaled coordinates. It is the paper's excitation criterion and usually very pessimistic; the
-    uncertainty of each parameter is `std`.
+    error eta:  cond(Z) * ||W^(1/2) (y - X p_hat)||_2 / ||W^(1/2) y||_2  (2-norms over all mN rows),
+    for the relative error ||diag(scale) (p_hat - p)|| / ||diag(scale) p|| in scaled coordinates.
+    With the true eta it is a worst-case bound; the residual is the part of eta orthogonal to the
+    columns, not the part that moves the estimate, so this is the paper's excitation indicator, not a
+    guaranteed bound. The uncertainty of each parameter is `std`.
 
     Raises `UnexcitedParameters` if mN <= P, if a column is identically zero, or if a singular value
     of Z is below rank_tol times the largest; the message names the parameters making up the weakest
@@ -307,11 +445,17 @@ def fit(
         s2 = float(np.sum(wres**2)) / dof
         cov_q = s2 * (r_inv @ r_inv.T)
         used = 0
+        order = 0
     else:
         # Scores in scaled coordinates: Z_t^T W^(1/2) e_t = diag(1/scale) X_t^T (w^2 * e_t).
         scores = np.einsum("tip,ti->tp", X, sol.residuals * row_w**2) / sol.scale
-        used = automatic_bandwidth(scores) if hac_bandwidth is None else int(hac_bandwidth)
-        meat = long_run_covariance(scores, used) * (m * n / dof)
+        if prewhiten:
+            meat, used, order = prewhitened_long_run_covariance(scores, hac_bandwidth)
+        else:
+            order = 0
+            used = automatic_bandwidth(scores) if hac_bandwidth is None else int(hac_bandwidth)
+            meat = long_run_covariance(scores, used)
+        meat = meat * (m * n / dof)
         half = r_inv.T @ meat @ r_inv
         cov_q = r_inv @ (0.5 * (half + half.T)) @ r_inv.T
     cov = cov_q / np.outer(sol.scale, sol.scale)
@@ -333,6 +477,7 @@ def fit(
         error_bound=float(error_bound),
         actuator_sigma=_frozen(_rms(sol.residuals)),
         hac_bandwidth=used,
+        prewhitening_order=order,
         dof=dof,
         names=names_t,
         weights=weights,
@@ -353,7 +498,9 @@ class _Solution:
 def _solve(X: np.ndarray, y: np.ndarray, row_w: np.ndarray, names: tuple[str, ...], rank_tol: float) -> _Solution:
     """Row-weight, column-scale, check the rank and solve by QR of the augmented matrix [Z | b]."""
     n, m, p = X.shape
-    scale = column_scaling(X * row_w[None, :, None])
+    aug = np.empty((n * m, p + 1))
+    np.multiply(X.reshape(n * m, p), np.tile(row_w, n)[:, None], out=aug[:, :p])
+    scale = column_scaling(aug[:, :p])
     zero = np.flatnonzero(scale == 0)
     if zero.size:
         listed = ", ".join(names[j] for j in zero)
@@ -362,8 +509,7 @@ def _solve(X: np.ndarray, y: np.ndarray, row_w: np.ndarray, names: tuple[str, ..
             f"(condition number inf)",
             names=tuple(names[j] for j in zero),
         )
-    aug = np.empty((n * m, p + 1))
-    aug[:, :p] = (X * (row_w[None, :, None] / scale)).reshape(n * m, p)
+    aug[:, :p] /= scale
     aug[:, p] = (y * row_w).reshape(n * m)
     # Householder QR without forming Q: R_aug[:p, :p] = R of Z, R_aug[:p, p] = Q^T b.
     r_aug = scipy.linalg.qr(aug, mode="r", overwrite_a=True, check_finite=False)[0]
@@ -376,14 +522,21 @@ def _solve(X: np.ndarray, y: np.ndarray, row_w: np.ndarray, names: tuple[str, ..
         deficient = int(np.sum(~(sv >= rank_tol * sv[0])))
         direction = vt[-1]
         direction = direction * np.sign(direction[np.argmax(np.abs(direction))])
-        order = np.argsort(-np.abs(direction))
-        named = [j for j in order if direction[j] ** 2 >= _NAMED_SHARE][:_MAX_NAMED] or [int(order[0])]
-        terms = " ".join(f"{'+' if direction[j] >= 0 else '-'} {abs(direction[j]):.3g}*{names[j]}" for j in named)
+        # Share of each parameter in the undetermined subspace (basis-free if several directions).
+        share = np.sum(vt[-deficient:] ** 2, axis=0)
+        order = np.argsort(-share)
+        named = [int(j) for j in order if share[j] >= _NAMED_SHARE][: max(_MAX_NAMED, deficient + 1)]
+        named = named or [int(order[0])]
+        top = [int(j) for j in np.argsort(-np.abs(direction)) if direction[j] ** 2 >= _NAMED_SHARE][:_MAX_NAMED]
+        terms = " ".join(f"{'+' if direction[j] >= 0 else '-'} {abs(direction[j]):.3g}*{names[j]}" for j in top)
         terms = terms[2:] if terms.startswith("+ ") else terms
-        more = f" ({deficient} directions are below the tolerance; this is the weakest)" if deficient > 1 else ""
+        what = (
+            f"the direction {terms} (column-scaled) is not determined by the data"
+            if deficient == 1
+            else f"{deficient} directions are not determined by the data, the weakest {terms} (column-scaled)"
+        )
         raise UnexcitedParameters(
-            f"parameters not excited independently: {', '.join(names[j] for j in named)}; "
-            f"the direction {terms} (column-scaled) is not determined by the data{more}; "
+            f"parameters not excited independently: {', '.join(names[j] for j in named)}; {what}; "
             f"condition number {cond:.3g} > 1/rank_tol = {1.0 / rank_tol:.3g}. "
             f"Excite them better or merge them into base parameters.",
             names=tuple(names[j] for j in named),
