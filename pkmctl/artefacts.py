@@ -176,6 +176,15 @@ def atomic_write_csv(path: Path, frame: pd.DataFrame, index: bool = False) -> No
 
     Raises PkmUserError if a float column holds NaN or Inf.
     """
+    with staged_csv(path, frame, index):
+        pass
+
+
+@contextmanager
+def staged_csv(path: Path, frame: pd.DataFrame, index: bool = False) -> Iterator[None]:
+    """Write `frame` to a temporary CSV beside `path` now and move it onto `path` when the block
+    succeeds (nothing is written if it fails): wrap the writing of an artefact in it, so that the
+    artefact and its tables land together or not at all."""
     target = Path(path)
     for column in frame.select_dtypes(include=[np.floating, np.complexfloating]).columns:
         if not np.isfinite(frame[column].to_numpy()).all():
@@ -183,6 +192,7 @@ def atomic_write_csv(path: Path, frame: pd.DataFrame, index: bool = False) -> No
     with _atomic_target(target) as temp:
         with open(temp, "w", encoding="utf-8", newline="") as stream:
             frame.to_csv(stream, index=index, lineterminator="\n")
+        yield
 
 
 @contextmanager

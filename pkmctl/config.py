@@ -5,12 +5,12 @@ file and their own settings. Every model forbids unknown keys, so a misspelled k
 """
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Literal, Union
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from pkmctl.trajectory.spec import TrajectorySpec
+from pkmctl.trajectory.spec import CircleSpec, FourierSpec, SquareSpec
 
 PositiveFloat = Annotated[float, Field(gt=0)]
 NonNegFloat = Annotated[float, Field(ge=0)]
@@ -223,11 +223,59 @@ class MachinePreset(Strict):
 ConfigPath = Annotated[str, Field(min_length=1, max_length=4096)]
 
 
+Interval = Annotated[list[float], Field(min_length=2, max_length=2)]
+
+
+class WorkspaceBox(Strict):
+    """Ranges (m) of the platform origin's x, y and z."""
+
+    x: Interval = [-0.15, 0.15]
+    y: Interval = [-0.15, 0.15]
+    z: Interval = [0.55, 0.80]
+
+    @field_validator("x", "y", "z")
+    @classmethod
+    def _ordered(cls, value: list[float]) -> list[float]:
+        if value[0] >= value[1]:
+            raise ValueError("must be [min, max] with min < max")
+        return value
+
+
+class ExcitationSpec(Strict):
+    """An optimised Fourier excitation (eqs. 9-11): `harmonics` harmonics of `fundamental_hz` per
+    pose coordinate about an offset, minimising the condition number of the column-scaled base
+    regressor (`criterion: condition`) or maximising its log-determinant (`log_det`), inside every
+    limit of the machine, the force limit times `force_margin`, the stroke shrunk by
+    `stroke_margin` m at both ends, the platform tilt below `tilt_max_deg` and the origin inside
+    `box`. Random starts: sine and cosine coefficients uniform in +-start_amplitude / l for
+    harmonic l (m, m, m, rad, rad, rad), each scaled up to the largest feasible amplitude."""
+
+    kind: Literal["excitation"] = "excitation"
+    fundamental_hz: PositiveFloat = 0.4
+    harmonics: Annotated[int, Field(ge=1, le=20)] = 5
+    periods: Annotated[int, Field(ge=1, le=1000)] = 4
+    fade_time: PositiveFloat = 0.5
+    sample_time: PositiveFloat = 0.001
+    rest_before: NonNegFloat = 0.2
+    rest_after: NonNegFloat = 0.2
+    criterion: Literal["condition", "log_det"] = "condition"
+    force_margin: Annotated[float, Field(gt=0, le=1)] = 0.8
+    stroke_margin: NonNegFloat = 0.01
+    tilt_max_deg: Annotated[float, Field(gt=0, lt=90)] = 25.0
+    box: WorkspaceBox = WorkspaceBox()
+    start_amplitude: Annotated[list[NonNegFloat], Field(min_length=6, max_length=6)] = [0.05, 0.05, 0.05, 0.15, 0.15, 0.3]
+    starts: Annotated[int, Field(ge=1, le=1000)] = 20
+    refine: Annotated[int, Field(ge=1, le=20)] = 2
+    max_iterations: Annotated[int, Field(ge=1, le=10000)] = 60
+    grid_points: Annotated[int, Field(ge=20, le=100000)] = 200
+    seed: Annotated[int, Field(ge=0)] = 0
+
+
 class DesignTrajectoryConfig(Strict):
     """`pkmctl design-trajectory`: a task or Fourier trajectory, checked against the machine."""
 
     machine: ConfigPath = Field(description="machine preset YAML, relative to this config")
-    trajectory: TrajectorySpec
+    trajectory: Annotated[Union[CircleSpec, SquareSpec, FourierSpec, ExcitationSpec], Field(discriminator="kind")]
     output: ConfigPath | None = Field(None, description="trajectory artefact to write (HDF5)")
     force_margin: Annotated[float, Field(gt=0, le=1)] = Field(
         0.9, description="fraction of the force limit the nominal model's forces may use")
@@ -311,6 +359,9 @@ class EstimatorConfig(Strict):
 
     weights: Literal["ols", "wls"] = "ols"
     hac_bandwidth: Annotated[int, Field(ge=0)] | None = None
+    max_condition: Annotated[float, Field(gt=1)] = Field(1000.0, description=(
+        "condition number of the column-scaled regressor beyond which the data are said to leave "
+        "parameters unexcited (the weakest combination is named) instead of being solved"))
 
 
 class CoulombExclusionConfig(Strict):

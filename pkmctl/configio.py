@@ -63,6 +63,19 @@ def load_config(
         raise PkmConfigError(_located_errors(err, tree, prefix, str(path), overridden)) from None
 
 
+def locate(config_path: Path, key: str) -> str:
+    """`FILE:LINE:COL` of the dotted `key` (`measurements[0].trajectory`) in a config that loaded
+    before, for errors found after validation (a missing input, an input of the wrong form)."""
+    loc: list[str | int] = []
+    for part in re.findall(r"[^.\[\]]+|\[\d+\]", key):
+        loc.append(int(part[1:-1]) if part.startswith("[") else part)
+    try:
+        line, col = _position(_read_yaml(Path(config_path)), tuple(loc))
+    except PkmConfigError:
+        return str(config_path)
+    return f"{config_path}:{line}:{col}"
+
+
 def resolve_path(config_path: Path, value: str | os.PathLike) -> Path:
     """A path written in a config, taken relative to the config file's folder (absolute stays)."""
     candidate = Path(value).expanduser()

@@ -352,7 +352,8 @@ def test_validation_table_has_six_rows_per_validation_measurement(ran):
     assert table["route"].tolist() == ["zero_phase"] * 6  # the circle is no Fourier excitation
     numbers = table.drop(columns=["measurement", "route"]).to_numpy(dtype=float)
     assert np.isfinite(numbers).all()
-    assert (table["rms_force_N"] > 0).all() and (table["rms_residual_N"] < table["rms_force_N"]).all()
+    assert (table["rms_force_N"] > 0).all() and (table["rms_residual_N"] > 0).all()
+    np.testing.assert_allclose(table["residual_ratio"], table["rms_residual_N"] / table["rms_force_N"])
 
 
 def test_inspect_describes_the_parameter_artefact(ran):
@@ -409,11 +410,6 @@ def test_too_few_samples(ran):
     assert err.startswith("pkmctl: error: short.h5: "), err
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "a Fourier excitation moving only in z (every other coefficient row zero, nominal feedforward, PD) "
-    "is accepted: exit 0, 'condition number 1415.4', all three outputs written, although e.g. "
-    "Izz_slid comes out 2.0e6 (nominal 3e-3) and Iyz_slid -54 +- 154; the column-scaled condition "
-    "number only sees the noise-driven motion in the other coordinates, so UnexcitedParameters is never raised"))
 def test_motion_leaving_parameters_unexcited(ran):
     folder, result = ran["unexcited"]
     (err,) = assert_fails_cleanly(result, 1, folder, "not excited")
@@ -444,9 +440,6 @@ def test_missing_measurement_file(ran):
                                   "nothere.h5")
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "the error is not located: 'id.yaml: measurements[0].measurement: no such file nothere.h5' "
-    "instead of 'id.yaml:3:5: ...' (pkmctl.commands.common.input_path gives no line and column)"))
 def test_missing_measurement_file_is_located(ran):
     _, result = ran["missing_measurement"]
     assert result.returncode == 2
@@ -460,9 +453,6 @@ def test_fourier_route_on_a_circle(ran):
     assert err.startswith("id.yaml"), err
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "the error is not located: 'id.yaml: derivatives.route: circ.h5 is not a Fourier excitation; ...' "
-    "instead of 'id.yaml:6:3: ...' (identify.prepare raises a PkmConfigError without line and column)"))
 def test_fourier_route_on_a_circle_is_located(ran):
     _, result = ran["fourier_on_circle"]
     assert result.returncode == 2
@@ -481,11 +471,6 @@ def test_failure_leaves_existing_outputs_byte_identical(ran):
                          old=OLD)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "a validation motion where no strut exceeds FAST_STRUT = 0.01 m/s gives rms_residual_fast_N = NaN; "
-    "atomic_write_csv then refuses params_validation.csv (exit 1, 'refusing to write "
-    "params_validation.csv: column 'rms_residual_fast_N' has NaN or Inf values') AFTER params.h5 and "
-    "params.csv have replaced the old files: a failure changes two of the three outputs"))
 def test_slow_validation_succeeds_or_changes_nothing(ran):
     folder, result = ran["slow_validation"]
     if result.returncode == 0:

@@ -8,7 +8,7 @@ from pathlib import Path
 from pydantic import BaseModel
 
 from pkmctl.config import MachinePreset
-from pkmctl.configio import load_config, resolve_path
+from pkmctl.configio import load_config, locate, resolve_path
 from pkmctl.errors import PkmConfigError
 
 
@@ -17,7 +17,7 @@ def load_stage(config_path: Path, model: type[BaseModel]) -> tuple[BaseModel, Ma
     config = load_config(config_path, model)
     machine_path = resolve_path(config_path, config.machine)
     if not machine_path.is_file():
-        raise PkmConfigError(f"{config_path}: machine: no such file {machine_path}")
+        raise PkmConfigError(f"{locate(config_path, 'machine')}: machine: no such file {machine_path}")
     return config, load_config(machine_path, MachinePreset), machine_path
 
 
@@ -34,7 +34,7 @@ def input_path(config_path: Path, option: Path | None, configured: str, key: str
     """An input artefact: the command-line option, else the config's value; it must exist."""
     path = option if option is not None else resolve_path(config_path, configured)
     if not path.is_file():
-        where = f"command line (--{key})" if option is not None else f"{config_path}: {key}"
+        where = f"command line (--{key})" if option is not None else f"{locate(config_path, key)}: {key}"
         raise PkmConfigError(f"{where}: no such file {path}")
     return path
 

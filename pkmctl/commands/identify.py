@@ -6,14 +6,16 @@ Reads only what a real machine measures: never a simulation's `truth/` group.
 """
 from __future__ import annotations
 
+from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from pkmctl.artefacts import Provenance, atomic_h5, atomic_write_csv
+from pkmctl.artefacts import Provenance, atomic_h5, staged_csv
 from pkmctl.commands.common import input_path, load_stage, output_path
+from pkmctl.configio import locate
 from pkmctl.config import IdentifyConfig, MachinePreset, MeasurementInput
 from pkmctl.errors import PkmConfigError, PkmUserError
 from pkmctl.identification.base import BaseParameters, base_parameters
@@ -53,8 +55,8 @@ def prepare(config_path: Path, config: IdentifyConfig, preset: MachinePreset, mo
     route = config.derivatives.route
     if route == "fourier" and traj.excitation is None:
         if not validation:
-            raise PkmConfigError(f"{config_path}: derivatives.route: {traj_path} is not a Fourier excitation; "
-                                 "use route zero_phase for it")
+            raise PkmConfigError(f"{locate(config_path, 'derivatives.route')}: derivatives.route: {traj_path} "
+                                 "is not a Fourier excitation; use route zero_phase for it")
         route = "zero_phase"
     min_samples = 2 * base.count
     if len(meas.time) < min_samples:
@@ -97,7 +99,8 @@ def run(config_path: Path, output: Path | None, command_line: list[str]) -> tupl
         rows_x.append(data.regressor[keep])
         rows_y.append(data.motion.forces[keep])
     estimate = fit(np.concatenate(rows_x), np.concatenate(rows_y), weights=config.estimator.weights,
-                   hac_bandwidth=config.estimator.hac_bandwidth, names=base.names)
+                   hac_bandwidth=config.estimator.hac_bandwidth, names=base.names,
+                   rank_tol=1.0 / config.estimator.max_condition)
     nominal_base = base.from_standard(standard_parameters(model, structure))
     validation = []
     for k, item in enumerate(config.validation):
@@ -118,7 +121,7 @@ def validation_rows(data: Dataset, params: np.ndarray, nominal_base: np.ndarray)
     rows = []
     for i in range(6):
         fast = np.abs(data.motion.rates[:, i]) > FAST_STRUT
-        rms = lambda x: float(np.sqrt(np.mean(x**2))) if x.size else float("nan")  # noqa: E731
+        rms = lambda x: float(np.sqrt(np.mean(x**2))) if x.size else ""  # noqa: E731  (no samples: empty cell)
         force_rms = rms(measured[:, i])
         rows.append({
             "measurement": data.label, "route": data.motion.route, "actuator": i + 1,
@@ -135,11 +138,20 @@ def validation_rows(data: Dataset, params: np.ndarray, nominal_base: np.ndarray)
 
 def write_outputs(target: Path, command_line: list[str], provenance: Provenance, preset: MachinePreset,
                   base: BaseParameters, estimate: Estimate, nominal_base: np.ndarray, validation: list[dict]) -> None:
-    """The parameter artefact, then its CSV tables beside it (each written atomically)."""
+    """The parameter artefact and its CSV tables beside it, all or none of them."""
     table = pd.DataFrame({
         "name": base.names, "value": estimate.params, "std": estimate.std, "relative_std": estimate.relative_std,
         "unit": base.units, "nominal_value": nominal_base, "definition": base.definitions()})
     stem = target.with_suffix("")
+    with ExitStack() as tables:
+        tables.enter_context(staged_csv(stem.with_name(stem.name + ".csv"), table))
+        if validation:
+            tables.enter_context(staged_csv(stem.with_name(stem.name + "_validation.csv"), pd.DataFrame(validation)))
+        write_parameter_artefact(target, command_line, provenance, preset, base, estimate, nominal_base)
+
+
+def write_parameter_artefact(target: Path, command_line: list[str], provenance: Provenance, preset: MachinePreset,
+                             base: BaseParameters, estimate: Estimate, nominal_base: np.ndarray) -> None:
     with atomic_h5(target, "parameters", command_line, provenance) as out:
         out.dataset("names", np.array(base.names), "", "base parameter names")
         out.dataset("units", np.array(base.units), "", "unit of each base parameter")
@@ -163,6 +175,3 @@ def write_outputs(target: Path, command_line: list[str], provenance: Provenance,
                   cardan_friction=base.structure.cardan_friction, offsets=base.structure.offsets,
                   base_count=base.count, rank_gap=base.rank_gap)
         write_machine_identity(out, preset)
-    atomic_write_csv(stem.with_name(stem.name + ".csv"), table)
-    if validation:
-        atomic_write_csv(stem.with_name(stem.name + "_validation.csv"), pd.DataFrame(validation))

@@ -2,8 +2,8 @@
 
 Forward kinematics of the Hall readings gives poses; their velocities and accelerations come from
 one of two routes:
-- "fourier": a least-squares Fourier series of the excitation's form (its fundamental, harmonics
-  up to 80 Hz by default) over its whole periods, differentiated analytically (eq. 10);
+- "fourier": a least-squares Fourier series of the excitation's form (its fundamental, `harmonics`
+  harmonics) over its whole periods, differentiated analytically (eq. 10);
 - "zero_phase": a forward-backward Butterworth low-pass and central differences, the cutoff chosen
   for the sensor noise.
 A force held over [t_k, t_k + T) (its mean is what the current sensor reports) belongs to the model
@@ -19,8 +19,6 @@ from pkmctl.identification.derivatives import fourier_fit, zero_phase_derivative
 from pkmctl.machine.kinematics import forward_kinematics, inverse_kinematics, pose_rates_to_twist
 from pkmctl.machine.model import MachineModel
 from pkmctl.records import FourierExcitation
-
-RESPONSE_BAND_HZ = 80.0  # Hz: the strut-space modes of the default machine reach 52 Hz
 
 
 @dataclass(frozen=True)
@@ -47,21 +45,14 @@ def pose_noise_rms(model: MachineModel, length_noise: float) -> np.ndarray:
     return np.sqrt(np.sum(jinv**2, axis=1)) * length_noise
 
 
-def default_harmonics(excitation: FourierExcitation, step: float) -> int:
-    """Harmonics of the fundamental up to RESPONSE_BAND_HZ (below Nyquist), at least the design's:
-    the closed loop answers the excitation with motion far above its own harmonics (friction
-    reversals, the motors' force ripple over position), and a fit that cannot hold it biases the
-    parameters."""
-    top = min(RESPONSE_BAND_HZ, 0.45 / step)
-    return max(excitation.harmonics, int(top / excitation.fundamental_hz))
-
-
 def estimate_motion(model: MachineModel, time: np.ndarray, lengths: np.ndarray, forces: np.ndarray,
                     route: str, *, excitation: FourierExcitation | None = None, harmonics: int | None = None,
                     cutoff_hz: float | None = None, length_noise: float = 0.0) -> MotionEstimate:
     """The motion of a measurement by `route` (see the module docstring).
 
-    The Fourier route needs `excitation` and uses `harmonics` (default: `default_harmonics`);
+    The Fourier route needs `excitation` and uses `harmonics` (default: the excitation's own; more
+    harmonics hold more of the closed loop's response to unmodelled effects, such as the motors'
+    force ripple, but feed more sensor noise into the regressor, which biases the estimate);
     the zero-phase route uses `cutoff_hz`, or one chosen for `length_noise` (m RMS)."""
     step = float(time[1] - time[0])
     poses = forward_kinematics(lengths, model, model.home_pose)
@@ -69,7 +60,7 @@ def estimate_motion(model: MachineModel, time: np.ndarray, lengths: np.ndarray, 
         if excitation is None:
             raise ValueError("the Fourier route needs the excitation's fundamental and window")
         fit = fourier_fit(time, poses, excitation.fundamental_hz,
-                          harmonics or default_harmonics(excitation, step), excitation.window)
+                          harmonics or excitation.harmonics, excitation.window)
         rows = np.flatnonzero(fit.mask)
         t_eval = time[rows] + 0.5 * step
         pose, pose_dot, pose_ddot = fit.shifted(0.5 * step)
