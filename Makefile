@@ -24,7 +24,7 @@ PKMCTL := $(SINGLE_THREAD) $(VENV)/bin/pkmctl
 C := configs/campaign
 OUT := campaign
 MACHINE := configs/machines/palida.yaml
-TRAJECTORIES := circle square validation_circle excitation
+TRAJECTORIES := circle square validation_circle excitation_optimal
 TRAJ_FILES := $(TRAJECTORIES:%=$(OUT)/%.h5)
 SIM_FILES := $(TRAJECTORIES:%=$(OUT)/%_pd.h5)
 
@@ -44,7 +44,7 @@ $(TRAJ_FILES): $(OUT)/%.h5: $(C)/%.yaml $(MACHINE) | $(VENV)/.installed $(OUT)/.
 $(SIM_FILES): $(OUT)/%_pd.h5: $(C)/simulate_%_pd.yaml $(OUT)/%.h5 $(MACHINE) | $(VENV)/.installed $(OUT)/.exists
 	$(PKMCTL) simulate $< -t $(OUT)/$*.h5 -o $@ --quiet
 
-$(PARAMETERS): $(C)/identify.yaml $(OUT)/excitation_pd.h5 $(OUT)/excitation.h5 $(OUT)/validation_circle_pd.h5 \
+$(PARAMETERS): $(C)/identify.yaml $(OUT)/excitation_optimal_pd.h5 $(OUT)/excitation_optimal.h5 $(OUT)/validation_circle_pd.h5 \
 		$(OUT)/validation_circle.h5 $(MACHINE) | $(VENV)/.installed
 	$(PKMCTL) identify $< -o $@ --quiet
 

@@ -48,6 +48,12 @@ def command_line() -> list[str]:
     return ["pkmctl", *sys.argv[1:]]
 
 
+def show_line(text: str) -> None:
+    """Overwrite the current progress line on stderr."""
+    sys.stderr.write(f"\r\033[K{text}")
+    sys.stderr.flush()
+
+
 def note(message: str, quiet: bool = False) -> None:
     """A diagnostic line on stderr, unless `quiet`."""
     if not quiet:
@@ -137,14 +143,18 @@ def design_trajectory_command(
     output: Annotated[Path | None, typer.Option("--output", "-o", help="Trajectory artefact to write.")] = None,
     quiet: Quiet = False,
 ) -> None:
-    """Sample a task (circle, square) or Fourier trajectory at the controller rate, check it against
+    """Sample a task (circle, square) or Fourier trajectory at the controller rate, or optimise an
+    excitation (kind: excitation) for the condition number of the base regressor; check it against
     every limit of the machine, and write the trajectory artefact.
 
     Example: pkmctl design-trajectory configs/campaign/circle.yaml -o campaign/circle.h5
     """
     from pkmctl.commands import design_trajectory
+    from pkmctl.commands.common import progress_printer
 
-    target = design_trajectory.run(config, output, command_line())
+    show = progress_printer(1, "design-trajectory", quiet)
+    target = design_trajectory.run(config, output, command_line(),
+                                   (lambda text: show_line(text)) if show else None)
     note(f"wrote {target}", quiet)
 
 

@@ -1,4 +1,4 @@
-# A Fourier excitation trajectory (eq. 10) for identification: three harmonics of 0.4 Hz on all six
+# A hand-chosen Fourier excitation trajectory (eq. 10), used by the tests: three harmonics of 0.4 Hz on all six
 # pose coordinates, four whole periods between smooth fades. Hand-chosen coefficients that stay
 # inside the workspace; the optimised design (condition number of the regressor) replaces them
 # once `design-trajectory` has `kind: excitation`. Rows x, y, z (m), roll, pitch, yaw (rad).

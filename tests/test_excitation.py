@@ -1,0 +1,59 @@
+"""Optimal excitation design: feasible on the final trajectory, better than random designs, and a
+clear error for an impossible constraint set."""
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from ruamel.yaml import YAML
+
+from pkmctl.commands import design_trajectory
+from pkmctl.errors import PkmUserError
+from pkmctl.machine.motion import check_motion
+from pkmctl.records import read_trajectory
+
+ROOT = Path(__file__).resolve().parents[1]
+SMALL = {"kind": "excitation", "fundamental_hz": 0.5, "harmonics": 2, "periods": 2, "starts": 6, "refine": 1,
+         "max_iterations": 8, "grid_points": 60, "seed": 1}
+
+
+def design(folder: Path, **changes) -> Path:
+    shutil.copy(ROOT / "configs/machines/palida.yaml", folder / "palida.yaml")
+    YAML(typ="safe", pure=True).dump({"machine": "palida.yaml", "trajectory": {**SMALL, **changes}},
+                                     folder / "design.yaml")
+    return design_trajectory.run(folder / "design.yaml", folder / "exc.h5", ["test"])
+
+
+@pytest.fixture(scope="module")
+def designed(tmp_path_factory):
+    return design(tmp_path_factory.mktemp("excitation"))
+
+
+def test_design_is_feasible_at_the_sample_rate_and_beats_random_designs(designed, preset):
+    record = read_trajectory(designed, preset)
+    check_motion(preset, record, 0.9)  # raises if any limit is crossed on the 1 kHz samples
+    assert record.excitation is not None and record.excitation.harmonics == 2
+    summary = pd.read_csv(designed.with_name("exc_design_summary.csv")).set_index("quantity")["value"]
+    margins = summary[[q for q in summary.index if q.startswith("margin_")]]
+    assert (margins >= 0).all(), margins
+    assert summary["condition_number"] < summary["random_feasible_median_condition_number"]
+    history = pd.read_csv(designed.with_name("exc_design.csv"))
+    assert len(history) >= 1 and np.isfinite(history["condition_number"]).all()
+
+
+def test_design_is_reproducible(designed, tmp_path, preset):
+    again = read_trajectory(design(tmp_path), preset)
+    np.testing.assert_array_equal(read_trajectory(designed, preset).pose, again.pose)
+
+
+@pytest.mark.parametrize(("changes", "named"), [
+    ({"force_margin": 0.02}, "force"),                    # the weight alone needs more than 4 N
+    ({"box": {"x": [-0.1, 0.1], "y": [-0.1, 0.1], "z": [1.2, 1.3]}}, "box_z"),  # box outside the stroke
+])
+def test_impossible_constraints_are_named(tmp_path, changes, named):
+    with pytest.raises(PkmUserError, match=named):
+        design(tmp_path, **changes)
+    assert not (tmp_path / "exc.h5").exists()
