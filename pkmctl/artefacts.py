@@ -31,6 +31,7 @@ import pydantic
 from pkmctl import __version__
 from pkmctl.configio import config_to_canonical_yaml, sha256_text
 from pkmctl.errors import PkmUserError
+from pkmctl.signals import raise_if_interrupted
 
 SCHEMA_VERSION = "1.0"
 KIND_VERSIONS = {kind: SCHEMA_VERSION for kind in ("trajectory", "measurement", "feedforward", "correction", "parameters")}
@@ -317,6 +318,7 @@ def _atomic_target(target: Path) -> Iterator[Path]:
         except OSError as err:
             raise PkmUserError(f"cannot write {target}: folder {folder} is not writable ({err.strerror})") from None
         yield temp
+        raise_if_interrupted()
         descriptor = os.open(temp, os.O_RDONLY)
         try:
             os.fsync(descriptor)

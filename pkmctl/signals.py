@@ -8,6 +8,17 @@ from contextlib import contextmanager
 from pkmctl.errors import PkmInterrupted
 
 _SIGNALS = (signal.SIGTERM, signal.SIGINT)
+# Signals received inside `graceful_signals`. The handler's exception can be swallowed when the
+# signal lands in a callback from C (numba's compiler calls back into Python through ctypes, and
+# ctypes only prints such exceptions), so writers check this before they commit a file.
+_PENDING: list[int] = []
+
+
+def raise_if_interrupted() -> None:
+    """Raise `PkmInterrupted` if a signal arrived inside `graceful_signals` (even one whose
+    exception was swallowed); call it before an output is committed."""
+    if _PENDING:
+        raise PkmInterrupted(_PENDING[0])
 
 
 @contextmanager
@@ -26,12 +37,15 @@ def graceful_signals() -> Iterator[None]:
         nonlocal interrupted
         if not interrupted:
             interrupted = True
+            _PENDING.append(signum)
             raise PkmInterrupted(signum)
 
     # A signal ignored by whoever started us (say `nohup`) stays ignored.
     previous = {sig: signal.signal(sig, handler) for sig in _SIGNALS if signal.getsignal(sig) is not signal.SIG_IGN}
+    _PENDING.clear()
     try:
         yield
     finally:
+        _PENDING.clear()
         for sig, old in previous.items():
             signal.signal(sig, signal.SIG_DFL if old is None else old)  # None: a handler not set from Python

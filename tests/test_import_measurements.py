@@ -227,7 +227,7 @@ BAD = {
 }
 CONFIG_BAD = {
     "unknown key": (config_text(extra="time_tolerence: 1e-3\n"), 2, ["import.yaml:3:1", "time_tolerence", "unknown key"]),
-    "missing csv": (config_text("nowhere.csv"), 2, ["import.yaml: csv: no such file nowhere.csv"]),
+    "missing csv": (config_text("nowhere.csv"), 2, ["import.yaml:2:1: csv: no such file nowhere.csv"]),
     "bad tolerance": (config_text(extra="time_tolerance: 0\n"), 2, ["import.yaml:3", "time_tolerance"]),
     "negative gap": (config_text(extra="max_gap_samples: -1\n"), 2, ["import.yaml:3", "max_gap_samples"]),
 }

@@ -17,6 +17,7 @@ from pkmctl.machine.dynamics import inverse_dynamics, mass_matrix_and_bias, pack
 from pkmctl.machine.kinematics import inverse_kinematics, workspace_violations
 from pkmctl.machine.model import MachineModel, nominal_model, truth_model
 from pkmctl.plant import kernel
+from pkmctl.signals import raise_if_interrupted
 
 EFFECTS = ("coulomb", "leg_spread", "stribeck", "force_ripple", "current_loop", "cardan_friction",
            "cable_drag", "random_force")
@@ -193,6 +194,7 @@ def simulate_closed_loop(preset: MachinePreset, ref: Reference, settings: RunSet
         status, sample = kernel.closed_loop(*args, start, min(start + chunk, n), *outs)
         if status != kernel.STATUS_OK:
             break
+        raise_if_interrupted()
         if progress is not None:
             progress(sample)
     t_fail = sample * h

@@ -1,0 +1,96 @@
+"""Excitation design figures (issue 4).
+
+Run: OPENBLAS_NUM_THREADS=1 NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/bench_excitation.py
+Prints: the time of the default design (configs/campaign/excitation_optimal.yaml) split into the
+random starts and the SLSQP refinement; its condition number next to the median of 20 random
+feasible designs (coefficients uniform in the start box, same n and fundamental, each scaled up to
+the largest feasible amplitude) and to the circle and square task trajectories; the binding
+constraint; and, for the optimised and three random designs, the median and largest relative
+standard deviation of the identified base parameters (nominal noise, every plant effect on).
+"""
+from __future__ import annotations
+
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from ruamel.yaml import YAML
+
+from pkmctl.commands import design_trajectory, identify, simulate
+from pkmctl.config import DesignTrajectoryConfig, MachinePreset
+from pkmctl.configio import load_config
+from pkmctl.identification import excitation as ex
+from pkmctl.identification.regressor import regressor
+from pkmctl.machine.kinematics import pose_rates_to_twist
+from pkmctl.trajectory import FourierSpec, generate
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def task_condition(problem, spec) -> float:
+    samples = generate(spec)
+    twist, twist_dot = pose_rates_to_twist(samples.pose, samples.pose_dot, samples.pose_ddot)
+    moving = np.abs(twist).max(axis=1) > 1e-6
+    a = problem.base.base_regressor(regressor(problem.model, problem.base.structure, samples.pose[moving],
+                                              twist[moving], twist_dot[moving])).reshape(-1, problem.base.count)
+    s = np.linalg.svd(a / np.sqrt(np.mean(a**2, axis=0)), compute_uv=False)
+    return float(s[0] / s[-1])
+
+
+def identified_std(folder: Path, spec: FourierSpec, name: str) -> tuple[float, float]:
+    yaml = YAML(typ="safe", pure=True)
+    yaml.dump({"machine": "palida.yaml", "trajectory": spec.model_dump()}, folder / f"{name}.yaml")
+    design_trajectory.run(folder / f"{name}.yaml", folder / f"{name}.h5", ["bench"])
+    yaml.dump({"machine": "palida.yaml", "trajectory": f"{name}.h5", "seed": 1, "nominal_feedforward": True},
+              folder / f"sim_{name}.yaml")
+    simulate.run(folder / f"sim_{name}.yaml", folder / f"{name}_pd.h5", None, ["bench"], True)
+    yaml.dump({"machine": "palida.yaml", "measurements": [{"measurement": f"{name}_pd.h5", "trajectory": f"{name}.h5"}]},
+              folder / f"id_{name}.yaml")
+    _, estimate, _ = identify.run(folder / f"id_{name}.yaml", folder / f"p_{name}.h5", ["bench"])
+    rel = estimate.relative_std[np.isfinite(estimate.relative_std)]
+    return float(np.median(rel)), float(rel.max())
+
+
+def main() -> None:
+    path = ROOT / "configs/campaign/excitation_optimal.yaml"
+    config = load_config(path, DesignTrajectoryConfig)
+    preset = load_config(ROOT / "configs/machines/palida.yaml", MachinePreset)
+    spec = config.trajectory
+    t0 = time.perf_counter()
+    problem = design_trajectory.excitation_problem(preset, spec)
+    t1 = time.perf_counter()
+    result = ex.optimise(problem)
+    t2 = time.perf_counter()
+    final, _ = design_trajectory.feasible_at_sample_rate(preset, spec, result.spec, config.force_margin)
+    t3 = time.perf_counter()
+    evaluations = spec.starts * 31
+    print(f"design n = {spec.harmonics}: {t3 - t0:.1f} s in all (base parameters {t1 - t0:.1f} s, starts and "
+          f"SLSQP {t2 - t1:.1f} s, final check at the sample rate {t3 - t2:.1f} s; about {evaluations} "
+          f"evaluations for the {spec.starts} random starts)")
+    random = result.random_condition_numbers
+    cond = ex.condition_number(problem, final)
+    print(f"condition number: optimised {cond:.2f}; random feasible designs median {np.median(random):.2f} "
+          f"(of {random.size}; {np.median(random) / cond:.1f} times the optimised); ", end="")
+    tasks = {name: load_config(ROOT / f"configs/campaign/{name}.yaml", DesignTrajectoryConfig).trajectory
+             for name in ("circle", "square")}
+    print(", ".join(f"{name} {task_condition(problem, task):.1f}" for name, task in tasks.items()))
+    print(f"binding constraint: {ex.MARGIN_NAMES[int(np.argmin(result.margins))]}")
+    rng = np.random.default_rng(np.random.SeedSequence(spec.seed))
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        shutil.copy(ROOT / "configs/machines/palida.yaml", folder / "palida.yaml")
+        med, top = identified_std(folder, final, "optimal")
+        print(f"identified relative std, optimised design: median {med:.3f}, largest {top:.2f}")
+        for k in range(3):
+            theta, _ = ex.scale_to_feasible(problem, ex.random_design(problem, rng))
+            candidate, _ = design_trajectory.feasible_at_sample_rate(preset, spec, ex.fourier_spec(problem, theta),
+                                                                     config.force_margin)
+            med, top = identified_std(folder, candidate, f"random{k}")
+            print(f"identified relative std, random design {k}: median {med:.3f}, largest {top:.2f} "
+                  f"(condition number {ex.condition_number(problem, candidate):.1f})")
+
+
+if __name__ == "__main__":
+    main()
