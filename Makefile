@@ -29,10 +29,12 @@ TRAJ_FILES := $(TRAJECTORIES:%=$(OUT)/%.h5)
 SIM_FILES := $(TRAJECTORIES:%=$(OUT)/%_pd.h5)
 
 PARAMETERS := $(OUT)/parameters.h5
+TRACKING := $(OUT)/tracking.h5
 
-campaign: $(TRAJ_FILES) $(SIM_FILES) $(PARAMETERS)
+campaign: $(TRAJ_FILES) $(SIM_FILES) $(PARAMETERS) $(TRACKING)
 	@echo "campaign artefacts in $(OUT)/:"; for f in $^; do echo "  $$f"; done
 	@echo "identified parameters: $(OUT)/parameters.csv; validation: $(OUT)/parameters_validation.csv"
+	@echo "tracking with and without feedforward: $(OUT)/tracking.csv"
 	@echo "inspect any artefact with: $(VENV)/bin/pkmctl inspect $(OUT)/parameters.h5"
 
 $(OUT)/.exists:
@@ -47,6 +49,9 @@ $(SIM_FILES): $(OUT)/%_pd.h5: $(C)/simulate_%_pd.yaml $(OUT)/%.h5 $(MACHINE) | $
 $(PARAMETERS): $(C)/identify.yaml $(OUT)/excitation_optimal_pd.h5 $(OUT)/excitation_optimal.h5 $(OUT)/validation_circle_pd.h5 \
 		$(OUT)/validation_circle.h5 $(MACHINE) | $(VENV)/.installed
 	$(PKMCTL) identify $< -o $@ --quiet
+
+$(TRACKING): $(C)/evaluate_feedforward.yaml $(PARAMETERS) $(OUT)/validation_circle.h5 $(MACHINE) | $(VENV)/.installed
+	$(PKMCTL) evaluate-feedforward $< -o $@ --quiet
 
 clean-campaign:
 	rm -rf $(OUT)

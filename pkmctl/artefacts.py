@@ -34,7 +34,8 @@ from pkmctl.errors import PkmUserError
 from pkmctl.signals import raise_if_interrupted
 
 SCHEMA_VERSION = "1.0"
-KIND_VERSIONS = {kind: SCHEMA_VERSION for kind in ("trajectory", "measurement", "feedforward", "correction", "parameters")}
+KIND_VERSIONS = {kind: SCHEMA_VERSION for kind in ("trajectory", "measurement", "feedforward", "correction", "parameters",
+                                                          "tracking")}
 ROOT_ATTRS = ("pkmctl_schema", "schema_version", "pkmctl_version", "command_line", "created_by")
 PACKAGES = ("numpy", "scipy", "numba", "h5py", "pydantic")
 _SHORT = 60

@@ -199,6 +199,40 @@ def identify_command(
          f"{estimate.condition_number:.1f}; wrote {target}", quiet)
 
 
+@command("feedforward")
+def feedforward_command(
+    config: ConfigArg,
+    output: Annotated[Path | None, typer.Option("--output", "-o", help="Feedforward artefact to write.")] = None,
+    quiet: Quiet = False,
+) -> None:
+    """Compute the strut forces that the identified model predicts along a trajectory (rigid body
+    only, rigid body and friction, or the nominal CAD parameters), for `simulate` to feed forward.
+
+    Example: pkmctl feedforward configs/campaign/feedforward.yaml -o campaign/validation_circle_ff.h5
+    """
+    from pkmctl.commands import feedforward
+
+    note(f"wrote {feedforward.run(config, output, command_line())}", quiet)
+
+
+@command("evaluate-feedforward")
+def evaluate_feedforward_command(
+    config: ConfigArg,
+    output: Annotated[Path | None, typer.Option("--output", "-o", help="Tracking artefact to write.")] = None,
+    quiet: Quiet = False,
+) -> None:
+    """Simulate one trajectory with PD only and with each feedforward variant, and write the
+    tracking errors per strut and of the Cartesian path (<stem>.csv beside the artefact).
+
+    Example: pkmctl evaluate-feedforward configs/campaign/evaluate_feedforward.yaml -o campaign/tracking.h5
+    """
+    from pkmctl.commands import evaluate_feedforward
+
+    target, table = evaluate_feedforward.run(config, output, command_line(), quiet)
+    path = table[table.strut == "path"].set_index("variant")["rms_true_m"]
+    note("RMS path error: " + ", ".join(f"{v} {1e6 * e:.0f} um" for v, e in path.items()) + f"; wrote {target}", quiet)
+
+
 @command("schema", output_param=None)
 def schema_command(
     folder: Annotated[Path, typer.Argument(help="Folder for the <config>.schema.json files.")] = Path("configs/schema"),

@@ -407,10 +407,46 @@ class ImportMeasurementsConfig(Strict):
         0, description="missing samples allowed in one gap of the time column (0: none)")
 
 
+FeedforwardVariant = Literal["rigid_body", "rigid_body_friction", "nominal"]
+
+
+class FeedforwardConfig(Strict):
+    """`pkmctl feedforward`: strut forces of the identified model along a desired motion."""
+
+    machine: ConfigPath
+    trajectory: ConfigPath
+    parameters: ConfigPath = Field(description="parameter artefact written by identify")
+    output: ConfigPath | None = None
+    variant: FeedforwardVariant = Field("rigid_body_friction", description=(
+        "rigid_body (friction and offsets left out), rigid_body_friction, or nominal (the preset's CAD "
+        "base parameters, for comparison)"))
+    sign_smoothing_velocity: NonNegFloat = Field(0.0, description=(
+        "m/s; the Coulomb term uses tanh(l_dot / this) instead of sign(l_dot) when > 0"))
+
+
+class EvaluateFeedforwardConfig(Strict):
+    """`pkmctl evaluate-feedforward`: simulate one trajectory with PD only and with each feedforward
+    variant, and tabulate the tracking errors. `exact` feeds forward the base parameters of the
+    plant's mean leg with its nominal friction, which only a simulation knows."""
+
+    machine: ConfigPath
+    trajectory: ConfigPath
+    parameters: ConfigPath
+    output: ConfigPath | None = None
+    seed: Annotated[int, Field(ge=0)] = 0
+    variants: Annotated[list[Literal["pd", "rigid_body", "rigid_body_friction", "nominal", "exact"]],
+                        Field(min_length=1)] = ["pd", "rigid_body", "rigid_body_friction", "nominal", "exact"]
+    sign_smoothing_velocity: NonNegFloat = 0.0
+    noise_level: NonNegFloat | None = None
+    effects: dict[EffectName, bool] = Field(default_factory=dict)
+
+
 STAGE_CONFIGS: dict[str, type[BaseModel]] = {
     "machine": MachinePreset,
     "design-trajectory": DesignTrajectoryConfig,
     "simulate": SimulateConfig,
     "identify": IdentifyConfig,
     "import-measurements": ImportMeasurementsConfig,
+    "feedforward": FeedforwardConfig,
+    "evaluate-feedforward": EvaluateFeedforwardConfig,
 }

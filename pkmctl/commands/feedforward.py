@@ -1,0 +1,68 @@
+"""`pkmctl feedforward`: the identified model's strut forces along a trajectory, as an artefact
+that `simulate` feeds forward (dataset `force`, (N, 6) N)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from pkmctl.artefacts import Provenance, atomic_h5, open_artefact, read_dataset
+from pkmctl.commands.common import input_path, load_stage, output_path
+from pkmctl.config import FeedforwardConfig, MachinePreset
+from pkmctl.control.feedforward import IdentifiedModel, feedforward_forces
+from pkmctl.errors import PkmUserError
+from pkmctl.identification.regressor import ModelStructure
+from pkmctl.machine.model import nominal_model
+from pkmctl.records import TrajectoryRecord, check_machine, read_trajectory, write_machine_identity
+
+
+def read_identified(path: Path, preset: MachinePreset) -> IdentifiedModel:
+    """The model of a parameter artefact made for `preset`, its structure checked for consistency."""
+    with open_artefact(path, "parameters") as f:
+        check_machine(path, f.attrs, preset, "parameter artefact")
+        structure = ModelStructure(per_leg=bool(f.attrs["per_leg"]), cardan_friction=bool(f.attrs["cardan_friction"]),
+                                   offsets=bool(f.attrs["offsets"]))
+        names = [str(n) for n in read_dataset(f, "names")]
+        standard_names = [str(n) for n in read_dataset(f, "standard/names")]
+        base_columns = np.asarray(read_dataset(f, "standard/base_columns"), dtype=int)
+        model = IdentifiedModel(structure, names, base_columns,
+                                np.asarray(read_dataset(f, "standard/dependent_columns"), dtype=int),
+                                np.asarray(read_dataset(f, "standard/grouping")),
+                                np.asarray(read_dataset(f, "estimate")), np.asarray(read_dataset(f, "nominal")))
+    if standard_names != structure.names() or [standard_names[c] for c in base_columns] != names or (
+            len(model.estimate) != len(names)):
+        raise PkmUserError(f"{path}: its parameters do not match the model structure it names "
+                           f"({structure.describe()}); it was made by another pkmctl model")
+    return model
+
+
+def compute(preset: MachinePreset, record: TrajectoryRecord, identified: IdentifiedModel, variant: str,
+            sign_smoothing: float) -> np.ndarray:
+    """Feedforward forces (N, 6) N; refuses forces beyond the actuator limit, naming where."""
+    forces = feedforward_forces(nominal_model(preset), identified, identified.values(variant), record.pose,
+                                record.twist, record.twist_dot, sign_smoothing)
+    limit = preset.limits.force_max
+    excess = np.abs(forces) > limit
+    if excess.any():
+        n, strut = np.argwhere(excess)[0]
+        raise PkmUserError(f"the feedforward needs {forces[n, strut]:.1f} N on strut {strut + 1} at sample {n} "
+                           f"(t = {record.time[n]:.4f} s), beyond the {limit:g} N force limit "
+                           f"({int(excess.sum())} strut-samples in all)")
+    return forces
+
+
+def run(config_path: Path, output: Path | None, command_line: list[str]) -> Path:
+    config, preset, machine_path = load_stage(config_path, FeedforwardConfig)
+    target = output_path(config_path, output, config.output)
+    traj_path = input_path(config_path, None, config.trajectory, "trajectory")
+    params_path = input_path(config_path, None, config.parameters, "parameters")
+    record = read_trajectory(traj_path, preset)
+    identified = read_identified(params_path, preset)
+    forces = compute(preset, record, identified, config.variant, config.sign_smoothing_velocity)
+    provenance = Provenance.from_config(config, inputs=[machine_path, traj_path, params_path])
+    with atomic_h5(target, "feedforward", command_line, provenance) as out:
+        out.dataset("time", record.time, "s", "sample times of the trajectory")
+        out.dataset("force", forces, "N", f"feedforward strut forces ({config.variant})")
+        out.attrs("/", variant=config.variant, model_structure=identified.structure.describe())
+        write_machine_identity(out, preset)
+    return target

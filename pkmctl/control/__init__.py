@@ -1,0 +1,1 @@
+"""Control: model-based feedforward (and, later, learning control)."""

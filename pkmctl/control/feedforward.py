@@ -1,0 +1,66 @@
+"""Model-based feedforward: the strut forces the identified model predicts for a desired motion.
+
+F_ff = A_base(x_d, theta_dot_d, theta_ddot_d) p, with the desired motion's analytic velocities and
+accelerations (no differentiation of measurements). Variants: `rigid_body` (the friction and offset
+parameters set to zero), `rigid_body_friction` (all parameters), `nominal` (the preset's CAD base
+parameters). The Coulomb sign is sign(l_dot_d), or tanh(l_dot_d / v) with a smoothing velocity v.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from pkmctl.identification.regressor import ModelStructure, regressor, standard_parameters
+from pkmctl.machine.model import MachineModel, nominal_model
+
+VARIANTS = ("rigid_body", "rigid_body_friction", "nominal")
+FRICTION_PREFIXES = ("fv_", "fc_", "f0_")
+
+
+@dataclass(frozen=True)
+class IdentifiedModel:
+    """What feedforward needs of a parameter artefact: structure, base columns, values."""
+
+    structure: ModelStructure
+    names: list[str]
+    base_columns: np.ndarray  # (B,) indices into the standard parameters
+    dependent_columns: np.ndarray  # (D,) standard parameters regrouped into the base ones
+    grouping: np.ndarray  # (B, D): base = standard[base_columns] + grouping @ standard[dependent_columns]
+    estimate: np.ndarray  # (B,)
+    nominal: np.ndarray  # (B,) the preset's CAD base parameters
+
+    def from_standard(self, standard: np.ndarray) -> np.ndarray:
+        return standard[self.base_columns] + self.grouping @ standard[self.dependent_columns]
+
+    def values(self, variant: str) -> np.ndarray:
+        if variant == "nominal":
+            return self.nominal
+        params = self.estimate.copy()
+        if variant == "rigid_body":
+            params[[i for i, n in enumerate(self.names) if n.startswith(FRICTION_PREFIXES)]] = 0.0
+        return params
+
+
+def feedforward_forces(model: MachineModel, identified: IdentifiedModel, params: np.ndarray, pose: np.ndarray,
+                       twist: np.ndarray, twist_dot: np.ndarray, sign_smoothing: float = 0.0) -> np.ndarray:
+    """Strut forces (N, 6) N of the base parameters `params` along a desired motion (N, 6) each."""
+    a_std = regressor(model, identified.structure, pose, twist, twist_dot)
+    if sign_smoothing > 0:
+        structure = identified.structure
+        first_fc = structure.n_rigid + 6
+        for i in range(6):  # replace sign(l_dot) by tanh(l_dot / v) in the Coulomb columns
+            rates = a_std[:, i, structure.n_rigid + i]
+            a_std[:, i, first_fc + i] = np.tanh(rates / sign_smoothing)
+    return a_std[..., identified.base_columns] @ params
+
+
+def mean_leg_base_parameters(truth: MachineModel, identified: IdentifiedModel, preset) -> np.ndarray:
+    """Base parameters of the identification model that fits a truth plant best by construction:
+    its legs replaced by their mean (masses, COM offsets, inertias) and the nominal friction. Only
+    a simulation knows these; they measure how close identified parameters come."""
+    legs = {name: np.repeat(getattr(truth, name).mean(axis=0, keepdims=True), 6, axis=0)
+            for name in ("stator_mass", "stator_com", "stator_inertia", "slider_mass", "slider_com", "slider_inertia")}
+    mean = replace(nominal_model(preset), **legs)
+    cardan = preset.truth.cardan_friction.viscous if identified.structure.cardan_friction else 0.0
+    return identified.from_standard(standard_parameters(mean, identified.structure, cardan))

@@ -1,0 +1,30 @@
+"""Tracking errors of a closed-loop run against its desired motion (SI units)."""
+from __future__ import annotations
+
+import numpy as np
+
+from pkmctl.machine.kinematics import forward_kinematics
+from pkmctl.machine.model import MachineModel
+
+CONSTANT_SPEED_TOLERANCE = 0.01  # relative: the constant-velocity phase is within 1 % of the top speed
+
+
+def motion_phases(twist: np.ndarray, length_rates: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(moving, constant_velocity) masks (N,): where any strut moves, and where the platform's path
+    speed stays within 1 % of its largest value (the circle's laps; a motion without a plateau
+    has only its peak)."""
+    moving = np.abs(length_rates).max(axis=1) > 1e-9
+    speed = np.linalg.norm(twist[:, :3], axis=1)
+    constant = moving & (speed >= (1 - CONSTANT_SPEED_TOLERANCE) * speed.max()) if speed.max() > 0 else moving
+    return moving, constant
+
+
+def path_error(model: MachineModel, measured_lengths: np.ndarray, desired_pose: np.ndarray) -> np.ndarray:
+    """Cartesian path error (N,) m: distance between the platform origin from forward kinematics of
+    the measured lengths and the desired one."""
+    pose = forward_kinematics(measured_lengths, model, desired_pose)
+    return np.linalg.norm(pose[:, :3] - desired_pose[:, :3], axis=1)
+
+
+def rms(x: np.ndarray, axis: int = 0) -> np.ndarray:
+    return np.sqrt(np.mean(np.square(x), axis=axis))
