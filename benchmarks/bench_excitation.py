@@ -29,14 +29,17 @@ from pkmctl.trajectory import FourierSpec, generate
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def task_condition(problem, spec) -> float:
+def task_condition(problem, spec) -> tuple[float, int, float]:
     samples = generate(spec)
     twist, twist_dot = pose_rates_to_twist(samples.pose, samples.pose_dot, samples.pose_ddot)
     moving = np.abs(twist).max(axis=1) > 1e-6
     a = problem.base.base_regressor(regressor(problem.model, problem.base.structure, samples.pose[moving],
                                               twist[moving], twist_dot[moving])).reshape(-1, problem.base.count)
-    s = np.linalg.svd(a / np.sqrt(np.mean(a**2, axis=0)), compute_uv=False)
-    return float(s[0] / s[-1])
+    scale = np.sqrt(np.mean(a**2, axis=0))
+    excited = scale > 1e-12 * scale.max()
+    s = np.linalg.svd(a[:, excited] / scale[excited], compute_uv=False)
+    unexcited = int((~excited).sum())
+    return (float("inf") if unexcited else float(s[0] / s[-1])), unexcited, float(s[0] / s[-1])
 
 
 def identified_std(folder: Path, spec: FourierSpec, name: str) -> tuple[float, float]:
@@ -72,10 +75,14 @@ def main() -> None:
     random = result.random_condition_numbers
     cond = ex.condition_number(problem, final)
     print(f"condition number: optimised {cond:.2f}; random feasible designs median {np.median(random):.2f} "
-          f"(of {random.size}; {np.median(random) / cond:.1f} times the optimised); ", end="")
+          f"(of {random.size}; {np.median(random) / cond:.1f} times the optimised)")
     tasks = {name: load_config(ROOT / f"configs/campaign/{name}.yaml", DesignTrajectoryConfig).trajectory
              for name in ("circle", "square")}
-    print(", ".join(f"{name} {task_condition(problem, task):.1f}" for name, task in tasks.items()))
+    for name, task in tasks.items():
+        cond_all, unexcited, cond_rest = task_condition(problem, task)
+        print(f"{name} {cond_all:.1f} ({unexcited} base parameters not excited; {cond_rest:.1f} over the rest)",
+              end="; ")
+    print()
     print(f"binding constraint: {ex.MARGIN_NAMES[int(np.argmin(result.margins))]}")
     rng = np.random.default_rng(np.random.SeedSequence(spec.seed))
     with tempfile.TemporaryDirectory() as tmp:

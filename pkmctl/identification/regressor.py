@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from pkmctl.machine.dynamics import _axpy, _cross, _dot, _row, _scale, _vec, pack, rotation
+from pkmctl.machine.dynamics import _axpy, _cross, _dot, _row, _scale, _vec, leg_kinematics, pack, rotation
 from pkmctl.machine.model import MachineModel
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")
@@ -230,32 +230,11 @@ def _regressor_kernel(params, pose, twist, twist_dot, per_leg, cardan, offsets, 
             p = (pos[0] + r_vec[0], pos[1] + r_vec[1], pos[2] + r_vec[2])
             pdot = (v[0] + w_r[0], v[1] + w_r[1], v[2] + w_r[2])
             pddot = _axpy(_axpy(vdot, 1.0, _cross(alpha, r_vec)), 1.0, _cross(omega, w_r))
-            a = _row(base, i)
-            x0 = _row(x0s, i)
-            d = (p[0] - a[0], p[1] - a[1], p[2] - a[2])
-            length = np.sqrt(_dot(d, d))
-            inv_l = 1.0 / length
-            u = _scale(inv_l, d)
-            ldot = _dot(u, pdot)
+            (length, inv_l, u, ldot, udot, lddot, uddot, c, den, kk, w_leg, a_leg, x1, y1,
+             x0u) = leg_kinematics(_row(base, i), _row(x0s, i), p, pdot, pddot)
             ldots[i] = ldot
-            udot = _scale(inv_l, _axpy(pdot, -ldot, u))
-            lddot = _dot(udot, pdot) + _dot(u, pddot)
-            uddot = _scale(inv_l, _axpy(_axpy(pddot, -lddot, u), -2.0 * ldot, udot))
-            c = _dot(x0, u)
-            den = 1.0 - c * c
-            w_perp = _cross(u, udot)
-            kk = _dot(x0, w_perp)
-            sp = c * kk / den
-            a_perp = _cross(u, uddot)
-            sdot = (_dot(x0, udot) * kk + c * _dot(x0, a_perp)) / den + 2.0 * c * c * _dot(x0, udot) * kk / (den * den)
-            w_leg = _axpy(w_perp, sp, u)
-            a_leg = _axpy(_axpy(a_perp, sdot, u), sp, udot)
-            y1 = _cross(u, x0)
-            y1 = _scale(1.0 / np.sqrt(_dot(y1, y1)), y1)
-            x1 = _cross(y1, u)
             for k in range(3):
                 frame[k, 0], frame[k, 1], frame[k, 2] = x1[k], y1[k], u[k]
-            x0u = _cross(x0, u)
             wb, ab = _to_body(frame, w_leg), _to_body(frame, a_leg)
             for body in range(2):  # 0: stator about the cardan centre, 1: slider about the tip
                 acc = _axpy(pddot, -1.0, grav) if body == 1 else _scale(-1.0, grav)

@@ -113,14 +113,12 @@ def _euler_wrench(inertia_w, omega, alpha):
 
 
 @nb.njit(**_JIT)
-def leg_tip_force(params, i, p, pdot, pddot, cardan_viscous, want_mass, mass3, blk):
-    """Force q at the platform joint of leg i that the leg's bodies demand (inertia, gravity,
-    cardan viscous friction) for the tip motion p, pdot, pddot (3-tuples, m, m/s, m/s^2); its power
-    is q . pdot. If want_mass, mass3 (3, 3) receives the leg's mass matrix with respect to pddot.
-    blk (2, 3, 3): scratch. Returns (q, strut length m)."""
-    a, x0, grav = _row(params[0], i), _row(params[2], i), _vec(params[3])
-    m_s, e_s, inr_s = params[7][i], params[8][i], params[9]
-    m_l, e_l, inr_l = params[10][i], params[11][i], params[12]
+def leg_kinematics(a, x0, p, pdot, pddot):
+    """Kinematics of the leg from cardan centre a to platform joint p (3-tuples; x0 the first hinge
+    axis) for the joint's motion p, pdot, pddot: (length, 1/length, u, l_dot, u_dot, l_ddot,
+    u_ddot, c = x0 . u, 1 - c^2, k = x0 . (u x u_dot), omega_leg, alpha_leg, x1, y1, x0 x u), the
+    leg's angular velocity and acceleration including the spin the cardan imposes, and its frame
+    [x1 y1 u] (see the module docstring)."""
     d = (p[0] - a[0], p[1] - a[1], p[2] - a[2])
     length = np.sqrt(_dot(d, d))
     inv_l = 1.0 / length
@@ -129,7 +127,6 @@ def leg_tip_force(params, i, p, pdot, pddot, cardan_viscous, want_mass, mass3, b
     udot = _scale(inv_l, _axpy(pdot, -ldot, u))
     lddot = _dot(udot, pdot) + _dot(u, pddot)
     uddot = _scale(inv_l, _axpy(_axpy(pddot, -lddot, u), -2.0 * ldot, udot))
-    # Leg angular velocity and acceleration, with the spin imposed by the cardan.
     c = _dot(x0, u)
     den = 1.0 - c * c
     w_perp = _cross(u, udot)
@@ -137,14 +134,27 @@ def leg_tip_force(params, i, p, pdot, pddot, cardan_viscous, want_mass, mass3, b
     s = c * kk / den
     a_perp = _cross(u, uddot)
     cdot = _dot(x0, udot)
-    kdot = _dot(x0, a_perp)
-    sdot = (cdot * kk + c * kdot) / den + 2.0 * c * c * cdot * kk / (den * den)
+    sdot = (cdot * kk + c * _dot(x0, a_perp)) / den + 2.0 * c * c * cdot * kk / (den * den)
     omega = _axpy(w_perp, s, u)
     alpha = _axpy(_axpy(a_perp, sdot, u), s, udot)
-    # Body frame [x1 y1 u] and world inertia of stator + slider (they share omega and alpha).
     y1 = _cross(u, x0)
     y1 = _scale(1.0 / np.sqrt(_dot(y1, y1)), y1)
     x1 = _cross(y1, u)
+    return length, inv_l, u, ldot, udot, lddot, uddot, c, den, kk, omega, alpha, x1, y1, _cross(x0, u)
+
+
+@nb.njit(**_JIT)
+def leg_tip_force(params, i, p, pdot, pddot, cardan_viscous, want_mass, mass3, blk):
+    """Force q at the platform joint of leg i that the leg's bodies demand (inertia, gravity,
+    cardan viscous friction) for the tip motion p, pdot, pddot (3-tuples, m, m/s, m/s^2); its power
+    is q . pdot. If want_mass, mass3 (3, 3) receives the leg's mass matrix with respect to pddot.
+    blk (2, 3, 3): scratch. Returns (q, strut length m)."""
+    grav = _vec(params[3])
+    m_s, e_s, inr_s = params[7][i], params[8][i], params[9]
+    m_l, e_l, inr_l = params[10][i], params[11][i], params[12]
+    (length, inv_l, u, ldot, udot, lddot, uddot, c, den, kk, omega, alpha, x1, y1,
+     x0u) = leg_kinematics(_row(params[0], i), _row(params[2], i), p, pdot, pddot)
+    # Body frame [x1 y1 u] and world inertia of stator + slider (they share omega and alpha).
     frame, inertia_w = blk[0], blk[1]
     for k in range(3):
         frame[k, 0], frame[k, 1], frame[k, 2] = x1[k], y1[k], u[k]
@@ -161,7 +171,6 @@ def leg_tip_force(params, i, p, pdot, pddot, cardan_viscous, want_mass, mass3, b
     f_l = _scale(m_l, _axpy(acc_l, -1.0, grav))
     # q = K_s^T f_s + K_l^T f_l + W^T n, with K_s = (e_s/l) P, K_l = u u^T + rho P,
     # W^T n = (n x u + c/(1-c^2) (u . n) (x0 x u)) / l.
-    x0u = _cross(x0, u)
     fs_u, fl_u, nu = _dot(f_s, u), _dot(f_l, u), _dot(n_tot, u)
     wtn = _scale(inv_l, _axpy(_cross(n_tot, u), c / den * nu, x0u))
     q = _add(_add(_scale(e_s * inv_l, _axpy(f_s, -fs_u, u)), _axpy(_scale(fl_u, u), rho, _axpy(f_l, -fl_u, u))), wtn)
