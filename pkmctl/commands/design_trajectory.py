@@ -79,8 +79,8 @@ def feasible_at_sample_rate(preset: MachinePreset, excitation: ExcitationSpec, s
                 return spec, record
             except PkmUserError:
                 pass
-        spec = spec.model_copy(update={"a": (np.asarray(spec.a) * 0.99).tolist(),
-                                       "b": (np.asarray(spec.b) * 0.99).tolist()})
+        spec = FourierSpec.model_validate({**spec.model_dump(), "a": (np.asarray(spec.a) * 0.99).tolist(),
+                                           "b": (np.asarray(spec.b) * 0.99).tolist()})
     check_motion(preset, record, force_margin)  # raises with the violated limit
     raise PkmUserError("the optimised excitation leaves the box or tilt limit at the sample rate")
 
