@@ -41,6 +41,13 @@ app = typer.Typer(
 ConfigArg = Annotated[Path, typer.Argument(help="YAML config of the command.", show_default=False)]
 OutputOpt = Annotated[Path, typer.Option("--output", "-o", help="Artefact to write.")]
 Quiet = Annotated[bool, typer.Option("--quiet", "-q", help="No progress or diagnostics on stderr.")]
+Strict = Annotated[bool, typer.Option("--strict", help="Fail, instead of warning, when an input artefact's own "
+                                      "recorded inputs have changed since it was made (stale data).")]
+
+
+def warner(quiet: bool):
+    """Where stage runners send warnings: stderr, unless quiet."""
+    return None if quiet else (lambda message: note(message))
 
 
 def command_line() -> list[str]:
@@ -164,6 +171,7 @@ def simulate_command(
     output: Annotated[Path | None, typer.Option("--output", "-o", help="Measurement artefact to write.")] = None,
     trajectory: Annotated[Path | None, typer.Option("--trajectory", "-t", help="Trajectory artefact to run.")] = None,
     quiet: Quiet = False,
+    strict: Strict = False,
 ) -> None:
     """Simulate the closed loop of the embedded hexapod on a trajectory: sampled PD or computed-force
     feedback, optional feedforward and reference correction, sensors with noise; writes what the
@@ -173,7 +181,8 @@ def simulate_command(
     """
     from pkmctl.commands import simulate
 
-    target, saturated = simulate.run(config, output, trajectory, command_line(), quiet)
+    target, saturated = simulate.run(config, output, trajectory, command_line(), quiet, strict=strict,
+                                     warn=warner(quiet))
     if saturated.any():
         note(f"force command saturated on {int(saturated.sum())} strut-samples "
              f"(per strut: {saturated.astype(int).tolist()})", quiet)
@@ -185,6 +194,7 @@ def identify_command(
     config: ConfigArg,
     output: Annotated[Path | None, typer.Option("--output", "-o", help="Parameter artefact to write.")] = None,
     quiet: Quiet = False,
+    strict: Strict = False,
 ) -> None:
     """Identify the base parameters of the rigid-body and friction model by least squares from
     measurement artefacts, with their uncertainty, and validate them on other measurements. Writes
@@ -194,7 +204,7 @@ def identify_command(
     """
     from pkmctl.commands import identify
 
-    target, estimate, base = identify.run(config, output, command_line())
+    target, estimate, base = identify.run(config, output, command_line(), strict=strict, warn=warner(quiet))
     note(f"{base.count} base parameters ({base.structure.describe()}); condition number "
          f"{estimate.condition_number:.1f}; wrote {target}", quiet)
 
@@ -204,6 +214,7 @@ def feedforward_command(
     config: ConfigArg,
     output: Annotated[Path | None, typer.Option("--output", "-o", help="Feedforward artefact to write.")] = None,
     quiet: Quiet = False,
+    strict: Strict = False,
 ) -> None:
     """Compute the strut forces that the identified model predicts along a trajectory (rigid body
     only, rigid body and friction, or the nominal CAD parameters), for `simulate` to feed forward.
@@ -212,7 +223,7 @@ def feedforward_command(
     """
     from pkmctl.commands import feedforward
 
-    note(f"wrote {feedforward.run(config, output, command_line())}", quiet)
+    note(f"wrote {feedforward.run(config, output, command_line(), strict=strict, warn=warner(quiet))}", quiet)
 
 
 @command("evaluate-feedforward")
@@ -220,6 +231,7 @@ def evaluate_feedforward_command(
     config: ConfigArg,
     output: Annotated[Path | None, typer.Option("--output", "-o", help="Tracking artefact to write.")] = None,
     quiet: Quiet = False,
+    strict: Strict = False,
 ) -> None:
     """Simulate one trajectory with PD only and with each feedforward variant, and write the
     tracking errors per strut and of the Cartesian path (<stem>.csv beside the artefact).
@@ -228,7 +240,8 @@ def evaluate_feedforward_command(
     """
     from pkmctl.commands import evaluate_feedforward
 
-    target, table = evaluate_feedforward.run(config, output, command_line(), quiet)
+    target, table = evaluate_feedforward.run(config, output, command_line(), quiet, strict=strict,
+                                             warn=warner(quiet))
     path = table[table.strut == "path"].set_index("variant")["rms_true_m"]
     note("RMS path error: " + ", ".join(f"{v} {1e6 * e:.0f} um" for v, e in path.items()) + f"; wrote {target}", quiet)
 

@@ -9,7 +9,8 @@ from pydantic import BaseModel
 
 from pkmctl.config import MachinePreset
 from pkmctl.configio import load_config, locate, resolve_path
-from pkmctl.errors import PkmConfigError
+from pkmctl.artefacts import KIND_VERSIONS, check_inputs_current, open_artefact
+from pkmctl.errors import PkmConfigError, PkmUserError
 
 
 def load_stage(config_path: Path, model: type[BaseModel]) -> tuple[BaseModel, MachinePreset, Path]:
@@ -50,3 +51,21 @@ def progress_printer(total: int, label: str, quiet: bool) -> Callable[[int], Non
         sys.stderr.flush()
 
     return show
+
+
+def check_inputs(paths: list[Path], strict: bool, warn: Callable[[str], None] | None) -> None:
+    """For every artefact in `paths`, compare the inputs it recorded with the files now on disk
+    (relative paths from the current folder, where the campaign runs). A changed input is stale
+    data: a warning, or with `strict` an error; an input no longer on disk is a warning only."""
+    stale, missing = [], []
+    for path in paths:
+        if path.suffix.lower() not in (".h5", ".hdf5"):
+            continue
+        with open_artefact(path, tuple(KIND_VERSIONS)) as artefact:
+            for line in check_inputs_current(artefact):
+                (stale if line.endswith("changed since this artefact was made") else missing).append(line)
+    if stale and strict:
+        raise PkmUserError("stale input (--strict): " + "; ".join(stale))
+    for line in stale + missing:
+        if warn is not None:
+            warn(f"warning: {line}")

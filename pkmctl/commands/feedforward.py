@@ -2,12 +2,13 @@
 that `simulate` feeds forward (dataset `force`, (N, 6) N)."""
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
 from pkmctl.artefacts import Provenance, atomic_h5, open_artefact, read_dataset
-from pkmctl.commands.common import input_path, load_stage, output_path
+from pkmctl.commands.common import check_inputs, input_path, load_stage, output_path
 from pkmctl.config import FeedforwardConfig, MachinePreset
 from pkmctl.control.feedforward import IdentifiedModel, feedforward_forces
 from pkmctl.errors import PkmUserError
@@ -51,13 +52,15 @@ def compute(preset: MachinePreset, record: TrajectoryRecord, identified: Identif
     return forces
 
 
-def run(config_path: Path, output: Path | None, command_line: list[str]) -> Path:
+def run(config_path: Path, output: Path | None, command_line: list[str], *, strict: bool = False,
+        warn: Callable[[str], None] | None = None) -> Path:
     config, preset, machine_path = load_stage(config_path, FeedforwardConfig)
     target = output_path(config_path, output, config.output)
     traj_path = input_path(config_path, None, config.trajectory, "trajectory")
     params_path = input_path(config_path, None, config.parameters, "parameters")
     record = read_trajectory(traj_path, preset)
     identified = read_identified(params_path, preset)
+    check_inputs([traj_path, params_path], strict, warn)
     forces = compute(preset, record, identified, config.variant, config.sign_smoothing_velocity)
     provenance = Provenance.from_config(config, inputs=[machine_path, traj_path, params_path])
     with atomic_h5(target, "feedforward", command_line, provenance) as out:

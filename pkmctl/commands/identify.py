@@ -6,6 +6,7 @@ Reads only what a real machine measures: never a simulation's `truth/` group.
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from pkmctl.artefacts import Provenance, atomic_h5, staged_csv
-from pkmctl.commands.common import input_path, load_stage, output_path
+from pkmctl.commands.common import check_inputs, input_path, load_stage, output_path
 from pkmctl.configio import locate
 from pkmctl.config import IdentifyConfig, MachinePreset, MeasurementInput
 from pkmctl.errors import PkmConfigError, PkmUserError
@@ -81,7 +82,8 @@ def speed_jitter(preset: MachinePreset, data: Dataset, time: np.ndarray, lengths
     return np.sqrt(np.mean((rates[data.motion.rows] - data.motion.rates) ** 2, axis=0))
 
 
-def run(config_path: Path, output: Path | None, command_line: list[str]) -> tuple[Path, Estimate, BaseParameters]:
+def run(config_path: Path, output: Path | None, command_line: list[str], *, strict: bool = False,
+        warn: Callable[[str], None] | None = None) -> tuple[Path, Estimate, BaseParameters]:
     config, preset, machine_path = load_stage(config_path, IdentifyConfig)
     target = output_path(config_path, output, config.output)
     structure = structure_of(config)
@@ -107,6 +109,7 @@ def run(config_path: Path, output: Path | None, command_line: list[str]) -> tupl
         data, _, paths = prepare(config_path, config, preset, model, base, item, f"validation[{k}]", True)
         inputs += paths
         validation += validation_rows(data, estimate.params, nominal_base)
+    check_inputs(inputs, strict, warn)
     provenance = Provenance.from_config(config, inputs=inputs)
     write_outputs(target, command_line, provenance, preset, base, estimate, nominal_base, validation)
     return target, estimate, base

@@ -1,12 +1,13 @@
 """`pkmctl simulate`: the closed loop of the truth plant on a trajectory artefact."""
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
 from pkmctl.artefacts import Provenance, atomic_h5
-from pkmctl.commands.common import input_path, load_stage, output_path, progress_printer
+from pkmctl.commands.common import check_inputs, input_path, load_stage, output_path, progress_printer
 from pkmctl.config import SimulateConfig
 from pkmctl.machine.model import nominal_model
 from pkmctl.plant.simulate import (Reference, RunSettings, effective_preset, rigid_body_feedforward,
@@ -15,7 +16,7 @@ from pkmctl.records import read_strut_signal, read_trajectory, write_measurement
 
 
 def run(config_path: Path, output: Path | None, trajectory: Path | None, command_line: list[str],
-        quiet: bool) -> tuple[Path, np.ndarray]:
+        quiet: bool, *, strict: bool = False, warn: Callable[[str], None] | None = None) -> tuple[Path, np.ndarray]:
     """Returns the artefact written and the saturation count per strut."""
     config, preset, machine_path = load_stage(config_path, SimulateConfig)
     target = output_path(config_path, output, config.output)
@@ -39,6 +40,7 @@ def run(config_path: Path, output: Path | None, trajectory: Path | None, command
                     feedforward)
     if config.feedback.law == "computed_force" and config.feedforward is None and not config.nominal_feedforward:
         ref = Reference(**{**ref.__dict__, "feedforward": rigid_body_feedforward(nominal_model(preset), ref)})
+    check_inputs(inputs, strict, warn)
     plant_preset = effective_preset(preset, config.effects, config.noise_level)
     settings = RunSettings(controller=config.feedback.law, cf_bandwidth_hz=config.feedback.bandwidth_hz,
                            cf_damping=config.feedback.damping, min_substeps=config.integrator.substeps,
