@@ -1,0 +1,417 @@
+"""Faults injected into every stage of writing, for every command that writes: nothing is lost.
+
+Each writing command runs in-process (`pkmctl.cli.app` through typer's CliRunner) with one fault:
+
+- `tmp-create#k`: creating the k-th temporary file (`.<name>.<random>.tmp`) fails with ENOSPC
+  (`os.open` as pkmctl.artefacts sees it);
+- `dataset@N`: `ArtefactWriter.dataset` raises OSError(ENOSPC) on its call N (N = 0, 1, the middle
+  and the last; a point that coincides with an earlier one is skipped);
+- `fsync`: flushing the finished temporary file fails with EIO;
+- `check`: checking the finished artefact (`_check_written`) fails with EIO;
+- `replace#k`: the k-th rename of a temporary file onto its output fails with ENOSPC;
+- `to_csv#k`: writing the k-th CSV table (`pandas.DataFrame.to_csv`) fails with ENOSPC.
+
+Before each run every output of the command (the .h5 and any CSV tables beside it) holds OLD bytes;
+after the failed run the folder must hold exactly what it held before (every old output byte-identical,
+no new output, no `.*.tmp` file), and the command must report an error: exit code 1, either a
+PkmError mapped to one `pkmctl: error: ...` line, or the injected OSError itself escaping (which the
+console script shows as a traceback). The second half of the file asks for the better outcome, a
+disk-full or I/O error reported as one clean line, and marks where it is not met.
+
+Known defects are `xfail(strict=True)` with the reason; see KNOWN_DEFECTS.
+"""
+from __future__ import annotations
+
+import errno
+import os
+import re
+import shutil
+import subprocess
+import sys
+import textwrap
+from collections.abc import Callable
+from pathlib import Path
+from unittest import mock
+
+import h5py
+import numpy as np
+import pandas as pd
+import pytest
+from ruamel.yaml import YAML
+from typer.testing import CliRunner
+
+import pkmctl.artefacts as artefacts
+from pkmctl.cli import app
+from pkmctl.errors import PkmError
+
+REPO = Path(__file__).resolve().parents[1]
+PRESET = REPO / "configs" / "machines" / "palida.yaml"
+PKMCTL = Path(sys.executable).parent / "pkmctl"
+ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1", OMP_NUM_THREADS="1")
+YAML_OUT = YAML(typ="safe", pure=True)
+TEMP = re.compile(r"^\..+\.[0-9a-f]{12}\.tmp$")  # the temporary files of pkmctl.artefacts._atomic_target
+
+CIRCLE = {"kind": "circle", "centre": [0.0, 0.0, 0.65], "radius": 0.02, "path_speed": 0.1, "laps": 1,
+          "ramp_time": 0.2}  # about 2 s
+# A tiny optimal-excitation design (like tests/test_excitation.py's SMALL, smaller still): about 0.4 s.
+TINY_EXCITATION = {"kind": "excitation", "fundamental_hz": 0.5, "harmonics": 1, "periods": 1, "starts": 2,
+                   "refine": 1, "max_iterations": 3, "grid_points": 30, "seed": 1}
+
+
+def dump(path: Path, data: dict) -> Path:
+    YAML_OUT.dump(data, path)
+    return path
+
+
+def invoke(*args: object):
+    return CliRunner().invoke(app, [str(a) for a in args])
+
+
+def must(result) -> None:
+    assert result.exit_code == 0, (result.exit_code, result.stderr, result.exception)
+
+
+@pytest.fixture(scope="module")
+def inputs(tmp_path_factory) -> Path:
+    """The inputs of every command, made in-process: a circle, the campaign excitation with 2 periods,
+    their measurements, parameters identified from them, and a measurement CSV of the circle run."""
+    folder = tmp_path_factory.mktemp("inputs")
+    shutil.copyfile(PRESET, folder / "palida.yaml")
+    excitation = YAML(typ="safe").load(REPO / "configs/campaign/excitation.yaml")["trajectory"]
+    excitation["periods"] = 2
+    for name, spec in (("exc", excitation), ("circ", CIRCLE)):
+        must(invoke("design-trajectory", dump(folder / f"{name}.yaml", {"machine": "palida.yaml", "trajectory": spec}),
+                    "-o", folder / f"{name}.h5", "-q"))
+    must(invoke("simulate", dump(folder / "sim_exc.yaml", {"machine": "palida.yaml", "trajectory": "exc.h5", "seed": 11,
+                                                          "nominal_feedforward": True}), "-o", folder / "exc_pd.h5", "-q"))
+    must(invoke("simulate", dump(folder / "sim_circ.yaml", {"machine": "palida.yaml", "trajectory": "circ.h5", "seed": 1}),
+                "-o", folder / "circ_pd.h5", "-q"))
+    must(invoke("identify", dump(folder / "id.yaml", {
+        "machine": "palida.yaml", "measurements": [{"measurement": "exc_pd.h5", "trajectory": "exc.h5"}]}),
+        "-o", folder / "params.h5", "-q"))
+    with h5py.File(folder / "circ_pd.h5") as f:
+        columns = [f["time"][()][:, None], f["measured/lengths"][()], f["measured/forces"][()]]
+    names = ["time_s"] + [f"length_{i}_m" for i in range(1, 7)] + [f"force_{i}_N" for i in range(1, 7)]
+    rows = [",".join(repr(float(x)) for x in row) for row in np.hstack(columns)]
+    (folder / "run.csv").write_text("\n".join([",".join(names), *rows]) + "\n", encoding="utf-8")
+    return folder
+
+
+# name: (subcommand, config (with {inputs} the absolute input folder), outputs besides out.h5)
+COMMANDS: dict[str, tuple[str, Callable[[Path], dict], tuple[str, ...]]] = {
+    "design-trajectory": ("design-trajectory", lambda i: {"machine": str(i / "palida.yaml"), "trajectory": CIRCLE},
+                          ()),
+    "design-excitation": ("design-trajectory",
+                          lambda i: {"machine": str(i / "palida.yaml"), "trajectory": TINY_EXCITATION},
+                          ("out_design.csv", "out_design_summary.csv")),
+    "simulate": ("simulate", lambda i: {"machine": str(i / "palida.yaml"), "trajectory": str(i / "circ.h5"), "seed": 1},
+                 ()),
+    "identify": ("identify", lambda i: {"machine": str(i / "palida.yaml"),
+                                        "measurements": [{"measurement": str(i / "exc_pd.h5"),
+                                                          "trajectory": str(i / "exc.h5")}],
+                                        "validation": [{"measurement": str(i / "circ_pd.h5"),
+                                                        "trajectory": str(i / "circ.h5")}]},
+                 ("out.csv", "out_validation.csv")),
+    "import-measurements": ("import-measurements", lambda i: {"machine": str(i / "palida.yaml"),
+                                                              "csv": str(i / "run.csv")}, ()),
+    "feedforward": ("feedforward", lambda i: {"machine": str(i / "palida.yaml"), "trajectory": str(i / "circ.h5"),
+                                              "parameters": str(i / "params.h5")}, ()),
+    "evaluate-feedforward": ("evaluate-feedforward",
+                             lambda i: {"machine": str(i / "palida.yaml"), "trajectory": str(i / "circ.h5"),
+                                        "parameters": str(i / "params.h5"), "variants": ["pd", "rigid_body"]},
+                             ("out.csv",)),
+}
+
+
+def outputs_of(name: str) -> tuple[str, ...]:
+    return ("out.h5", *COMMANDS[name][2])
+
+
+def csv_count(name: str) -> int:
+    return sum(output.endswith(".csv") for output in outputs_of(name))
+
+
+def fault_points(name: str) -> list[str]:
+    n = len(outputs_of(name))
+    return ([f"tmp-create#{k}" for k in range(n)] + ["dataset@0", "dataset@1", "dataset@mid", "dataset@last",
+                                                     "fsync", "check"]
+            + [f"replace#{k}" for k in range(n)] + [f"to_csv#{k}" for k in range(csv_count(name))])
+
+
+_H5_FIRST = "the .h5 is committed (os.replace) before"
+KNOWN_DEFECTS = {
+    ("design-excitation", "tmp-create#1"): f"{_H5_FIRST} the design tables are staged (atomic_write_csv after atomic_h5): "
+                                           "new out.h5 beside the old out_design*.csv",
+    ("design-excitation", "tmp-create#2"): f"{_H5_FIRST} the design tables are staged: new out.h5 and out_design.csv "
+                                           "beside the old out_design_summary.csv",
+    ("design-excitation", "replace#1"): f"{_H5_FIRST} the design tables: new out.h5 beside the old out_design*.csv",
+    ("design-excitation", "replace#2"): f"{_H5_FIRST} the design tables: new out.h5 and out_design.csv beside the "
+                                        "old out_design_summary.csv",
+    ("design-excitation", "to_csv#0"): f"{_H5_FIRST} the design tables are written: new out.h5 beside the old "
+                                       "out_design*.csv",
+    ("design-excitation", "to_csv#1"): f"{_H5_FIRST} the design tables are written: new out.h5 and out_design.csv "
+                                       "beside the old out_design_summary.csv",
+    ("identify", "replace#1"): "staged CSVs are renamed one by one after the .h5: a failed rename of "
+                               "out_validation.csv leaves the new out.h5 beside the old CSVs",
+    ("identify", "replace#2"): "staged CSVs are renamed one by one after the .h5: a failed rename of out.csv "
+                               "leaves the new out.h5 and out_validation.csv beside the old out.csv",
+    ("evaluate-feedforward", "replace#1"): "the staged out.csv is renamed after the .h5: a failed rename leaves "
+                                           "the new out.h5 beside the old out.csv",
+}
+
+CASES = [pytest.param(name, point, id=f"{name}-{point}",
+                      marks=[pytest.mark.xfail(strict=True, reason=KNOWN_DEFECTS[name, point])]
+                      if (name, point) in KNOWN_DEFECTS else [])
+         for name in COMMANDS for point in fault_points(name)]
+
+TRIED: list[tuple[str, str]] = []  # (command, resolved fault point) of every faulty run
+OUTCOMES: dict[tuple[str, str], str] = {}  # what the CLI made of the fault
+
+
+class OsProxy:
+    """`os` as pkmctl.artefacts sees it, with some functions replaced."""
+
+    def __init__(self, **overrides: Callable):
+        self.__dict__.update(overrides)
+
+    def __getattr__(self, name: str):
+        return getattr(os, name)
+
+
+class Fault:
+    """One injected fault: `fired` counts how often it struck; `error` is the exception raised."""
+
+    def __init__(self, kind: str, index: int, code: int = errno.ENOSPC):
+        self.kind, self.index, self.fired, self.calls = kind, index, 0, 0
+        self.error = OSError(code, os.strerror(code))
+
+    def strike(self) -> bool:
+        """Count a call; True on the call that must fail."""
+        hit = self.calls == self.index
+        self.calls += 1
+        if hit:
+            self.fired += 1
+        return hit
+
+    def install(self, monkeypatch: pytest.MonkeyPatch) -> None:
+        kind = self.kind
+        if kind in ("tmp-create", "fsync", "replace"):
+            real_open, real_fsync, real_replace = os.open, os.fsync, os.replace
+
+            def fake_open(path, flags, *args, **kwargs):
+                if flags & os.O_CREAT and TEMP.match(Path(path).name) and self.strike():
+                    raise OSError(self.error.errno, self.error.strerror, str(path))
+                return real_open(path, flags, *args, **kwargs)
+
+            def fake_fsync(descriptor):
+                if self.strike():
+                    raise self.error
+                return real_fsync(descriptor)
+
+            def fake_replace(source, target, *args, **kwargs):
+                if TEMP.match(Path(source).name) and self.strike():
+                    raise self.error
+                return real_replace(source, target, *args, **kwargs)
+
+            override = {"tmp-create": {"open": fake_open}, "fsync": {"fsync": fake_fsync},
+                        "replace": {"replace": fake_replace}}[kind]
+            monkeypatch.setattr(artefacts, "os", OsProxy(**override))
+        elif kind == "dataset":
+            real_dataset = artefacts.ArtefactWriter.dataset
+
+            def fake_dataset(writer, *args, **kwargs):
+                if self.strike():
+                    raise self.error
+                return real_dataset(writer, *args, **kwargs)
+
+            monkeypatch.setattr(artefacts.ArtefactWriter, "dataset", fake_dataset)
+        elif kind == "check":
+            def fake_check(temp):
+                self.strike()
+                raise self.error
+
+            monkeypatch.setattr(artefacts, "_check_written", fake_check)
+        elif kind == "to_csv":
+            real_to_csv = pd.DataFrame.to_csv
+
+            def fake_to_csv(frame, *args, **kwargs):
+                if self.strike():
+                    raise self.error
+                return real_to_csv(frame, *args, **kwargs)
+
+            monkeypatch.setattr(pd.DataFrame, "to_csv", fake_to_csv)
+        else:  # pragma: no cover
+            raise ValueError(kind)
+
+
+def stage(folder: Path, inputs: Path, name: str) -> list[str]:
+    """The config of command `name` in `folder`; returns the argv."""
+    subcommand, config, _ = COMMANDS[name]
+    dump(folder / "config.yaml", config(inputs))
+    return [subcommand, str(folder / "config.yaml"), "-o", str(folder / "out.h5"), "-q"]
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
+
+
+@pytest.fixture(scope="module")
+def good(inputs, tmp_path_factory) -> dict[str, int]:
+    """A good run of every command: it writes exactly the outputs listed; returns its dataset calls."""
+    counts = {}
+    real_dataset = artefacts.ArtefactWriter.dataset
+    for name in COMMANDS:
+        folder = tmp_path_factory.mktemp(name)
+        argv = stage(folder, inputs, name)
+        calls = []
+
+        def counting(writer, *args, **kwargs):
+            calls.append(args[0])
+            return real_dataset(writer, *args, **kwargs)
+
+        with mock.patch.object(artefacts.ArtefactWriter, "dataset", counting):
+            must(invoke(*argv))
+        assert sorted(p.name for p in folder.iterdir()) == sorted(["config.yaml", *outputs_of(name)]), name
+        counts[name] = len(calls)
+    return counts
+
+
+def resolve(point: str, datasets: int) -> tuple[str, int]:
+    """(kind, index) of a fault point; dataset@mid and @last by the good run's count of datasets."""
+    kind, _, where = re.split(r"([#@])", point) if re.search(r"[#@]", point) else (point, "", "0")
+    index = {"mid": datasets // 2, "last": datasets - 1}.get(where)
+    return kind, int(where) if index is None else index
+
+
+def run_with_fault(folder: Path, inputs: Path, name: str, kind: str, index: int, code: int = errno.ENOSPC):
+    argv = stage(folder, inputs, name)
+    for output in outputs_of(name):
+        (folder / output).write_bytes(f"OLD {output} of an earlier run\n".encode())
+    before = snapshot(folder)
+    fault = Fault(kind, index, code)
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        fault.install(monkeypatch)
+        result = invoke(*argv)
+    return result, fault, before
+
+
+def describe(result, fault: Fault) -> str:
+    if result.exception is fault.error:
+        return f"the injected {type(fault.error).__name__} escapes (exit {result.exit_code}; a traceback in the console script)"
+    err = [line for line in result.stderr.splitlines() if line.strip()]
+    return f"PkmError -> exit {result.exit_code}, {len(err)} stderr line(s): {' | '.join(err)}"
+
+
+@pytest.mark.parametrize(("name", "point"), CASES)
+def test_a_failed_write_leaves_every_old_output_and_no_temporary_file(inputs, good, tmp_path, name, point):
+    kind, index = resolve(point, good[name])
+    if kind == "dataset":
+        earlier = [p for p in ("dataset@0", "dataset@1", "dataset@mid") if p != point
+                   and fault_points(name).index(p) < fault_points(name).index(point)
+                   and resolve(p, good[name]) == (kind, index)]
+        if earlier:
+            pytest.skip(f"{point} is dataset call {index}, the same fault point as {earlier[0]}")
+    result, fault, before = run_with_fault(tmp_path, inputs, name, kind, index)
+    TRIED.append((name, f"{kind}:{index}"))
+    context = f"{name} with {point}: exit {result.exit_code}, exception {result.exception!r}\nstderr: {result.stderr}"
+    assert fault.fired == 1, f"the fault did not strike (calls {fault.calls})\n{context}"
+    OUTCOMES[name, point] = describe(result, fault)
+
+    after = snapshot(tmp_path)
+    temps = [n for n in after if TEMP.match(n)]
+    assert temps == [], f"temporary files left: {temps}\n{context}"
+    appeared = sorted(set(after) - set(before))
+    assert appeared == [], f"new files appeared: {appeared}\n{context}"
+    changed = [n for n in before if after.get(n) != before[n]]
+    assert changed == [], f"old outputs changed or removed: {changed}\n{context}"
+
+    assert result.exit_code != 0, context
+    assert result.stdout == "", context
+    if result.exception is not fault.error:  # not the OSError itself: then a PkmError mapped to one line
+        assert isinstance(result.exception, SystemExit) and result.exit_code == PkmError.exit_code, context
+        err = [line for line in result.stderr.splitlines() if line.strip()]
+        assert len(err) == 1 and err[0].startswith("pkmctl: error: "), context
+        assert fault.error.strerror in err[0], context
+
+
+# --- a disk-full or I/O error is one clean line --------------------------------------------------------
+# `pkmctl.cli.run_command` maps only PkmError; an OSError raised while the artefact is written, checked,
+# flushed or renamed (or a CSV table written) escapes as a traceback. One command per writer suffices:
+# the mapping is shared by every command.
+
+CLEAN = [("simulate", "tmp-create#0"), ("simulate", "dataset@0"), ("simulate", "fsync"), ("simulate", "check"),
+         ("simulate", "replace#0"), ("identify", "to_csv#0")]
+TRACEBACK = ("an OSError ({what}) is not a PkmError: pkmctl.cli.run_command does not map it, so the console "
+             "script prints a Python traceback (exit 1) instead of one 'pkmctl: error: ...' line")
+WHAT = {"dataset": "ENOSPC from ArtefactWriter.dataset", "fsync": "EIO from os.fsync of the temporary file",
+        "check": "EIO from _check_written", "replace": "ENOSPC from os.replace", "to_csv": "ENOSPC from DataFrame.to_csv"}
+
+
+@pytest.mark.parametrize(("name", "point"), [
+    pytest.param(name, point, id=f"{name}-{point}",
+                 marks=[] if point.startswith("tmp-create") else
+                 [pytest.mark.xfail(strict=True, reason=TRACEBACK.format(what=WHAT[point.split("#")[0].split("@")[0]]))])
+    for name, point in CLEAN])
+def test_disk_full_is_reported_in_one_line_with_exit_1(inputs, good, tmp_path, name, point):
+    kind, index = resolve(point, good[name])
+    code = errno.EIO if kind in ("fsync", "check") else errno.ENOSPC
+    result, fault, _ = run_with_fault(tmp_path, inputs, name, kind, index, code)
+    assert fault.fired == 1
+    context = f"exit {result.exit_code}, exception {result.exception!r}\nstderr: {result.stderr}"
+    err = [line for line in result.stderr.splitlines() if line.strip()]
+    assert result.exception is not fault.error, f"the OSError escaped the command\n{context}"
+    assert result.exit_code == 1, context
+    assert len(err) == 1 and err[0].startswith("pkmctl: error: "), context
+    assert "out." in err[0] and os.strerror(code) in err[0], context
+
+
+INJECT = textwrap.dedent("""
+    import errno, os, sys
+    import pkmctl.artefacts as artefacts
+    from pkmctl.cli import main
+
+    class Proxy:
+        def __getattr__(self, name):
+            return getattr(os, name)
+
+        @staticmethod
+        def replace(source, target):
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    artefacts.os = Proxy()
+    sys.argv = ["pkmctl", *sys.argv[1:]]
+    main()
+""")
+
+
+@pytest.mark.xfail(strict=True, reason="console script: ENOSPC from os.replace while committing out.h5 prints a "
+                                       "traceback ending in 'OSError: [Errno 28] No space left on device' (exit 1) "
+                                       "instead of one 'pkmctl: error: ...' line")
+def test_console_script_reports_a_full_disk_without_a_traceback(inputs, tmp_path):
+    """The same as above through the real entry point (`pkmctl.cli.main`), in a child process."""
+    argv = stage(tmp_path, inputs, "simulate")
+    (tmp_path / "out.h5").write_bytes(b"OLD out.h5\n")
+    result = subprocess.run([sys.executable, "-c", INJECT, *argv], cwd=tmp_path, capture_output=True, text=True,
+                            env=ENV, timeout=120)
+    assert (tmp_path / "out.h5").read_bytes() == b"OLD out.h5\n"
+    assert [p.name for p in tmp_path.iterdir() if TEMP.match(p.name)] == []
+    assert result.returncode == 1, result.stderr
+    assert "Traceback" not in result.stderr, result.stderr
+    err = [line for line in result.stderr.splitlines() if line.strip()]
+    assert len(err) == 1 and err[0].startswith("pkmctl: error: ") and "No space left on device" in err[0], err
+
+
+# --- summary --------------------------------------------------------------------------------------------
+
+PLANNED = 68  # distinct (command, fault point): 8 + 14 + 8 + 14 + 7 + 6 + 11
+
+
+def test_summary_of_fault_points_tried():
+    if not TRIED:
+        pytest.skip("no fault-injection case ran")
+    distinct = sorted(set(TRIED))
+    print(f"\nfault injection: {len(distinct)} distinct fault points over {len(COMMANDS)} writing commands")
+    for (name, point), outcome in sorted(OUTCOMES.items()):
+        marker = " [known defect]" if (name, point) in KNOWN_DEFECTS else ""
+        print(f"  {name:22s} {point:14s} {outcome}{marker}")
+    assert len(distinct) >= PLANNED, distinct
