@@ -35,7 +35,7 @@ from pkmctl.signals import raise_if_interrupted
 
 SCHEMA_VERSION = "1.0"
 KIND_VERSIONS = {kind: SCHEMA_VERSION for kind in ("trajectory", "measurement", "feedforward", "correction", "parameters",
-                                                          "tracking")}
+                                                          "tracking", "ilc")}
 ROOT_ATTRS = ("pkmctl_schema", "schema_version", "pkmctl_version", "command_line", "created_by")
 PACKAGES = ("numpy", "scipy", "numba", "h5py", "pydantic")
 _SHORT = 60
@@ -178,15 +178,6 @@ def atomic_write_csv(path: Path, frame: pd.DataFrame, index: bool = False) -> No
 
     Raises PkmUserError if a float column holds NaN or Inf.
     """
-    with staged_csv(path, frame, index):
-        pass
-
-
-@contextmanager
-def staged_csv(path: Path, frame: pd.DataFrame, index: bool = False) -> Iterator[None]:
-    """Write `frame` to a temporary CSV beside `path` now and move it onto `path` when the block
-    succeeds (nothing is written if it fails): wrap the writing of an artefact in it, so that the
-    artefact and its tables land together or not at all."""
     target = Path(path)
     for column in frame.select_dtypes(include=[np.floating, np.complexfloating]).columns:
         if not np.isfinite(frame[column].to_numpy()).all():
@@ -194,7 +185,52 @@ def staged_csv(path: Path, frame: pd.DataFrame, index: bool = False) -> Iterator
     with _atomic_target(target) as temp:
         with open(temp, "w", encoding="utf-8", newline="") as stream:
             frame.to_csv(stream, index=index, lineterminator="\n")
+
+
+# Open output groups: the (temporary, target) pairs written inside `output_group`, committed together.
+_GROUPS: list[list[tuple[Path, Path]]] = []
+
+
+@contextmanager
+def output_group() -> Iterator[None]:
+    """Files written atomically inside the block (artefacts, CSV tables) land together when it
+    succeeds, or none of them: each is staged as a temporary file, and the renames at the end are
+    undone (the previous files restored from hard links) if one of them fails."""
+    staged: list[tuple[Path, Path]] = []
+    _GROUPS.append(staged)
+    try:
         yield
+        raise_if_interrupted()
+        _commit(staged)
+    finally:
+        _GROUPS.pop()
+        for temp, _ in staged:
+            temp.unlink(missing_ok=True)
+
+
+def _commit(pairs: list[tuple[Path, Path]]) -> None:
+    """Move every temporary file onto its target; on a failure restore the targets as they were."""
+    backups: dict[Path, Path] = {}
+    done: list[Path] = []
+    try:
+        for _, target in pairs:
+            if target.exists():
+                backup = target.parent / f".{target.name}.{secrets.token_hex(6)}.bak"
+                os.link(target, backup)
+                backups[target] = backup
+        for temp, target in pairs:
+            os.replace(temp, target)
+            done.append(target)
+    except BaseException:
+        for target in done:
+            if target in backups:
+                os.replace(backups.pop(target), target)
+            else:
+                target.unlink(missing_ok=True)
+        raise
+    finally:
+        for backup in backups.values():
+            backup.unlink(missing_ok=True)
 
 
 @contextmanager
@@ -312,12 +348,12 @@ def _atomic_target(target: Path) -> Iterator[Path]:
         raise PkmUserError(f"cannot write {target}: folder {folder} does not exist")
     if not os.access(folder, os.W_OK | os.X_OK):
         raise PkmUserError(f"cannot write {target}: folder {folder} is not writable")
-    temp = folder / f".{target.name}.{secrets.token_hex(6)}.tmp"
+    temp: Path | None = folder / f".{target.name}.{secrets.token_hex(6)}.tmp"
     try:  # created inside the try, so a signal right after creation still removes it
         try:
             os.close(os.open(temp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
         except OSError as err:
-            raise PkmUserError(f"cannot write {target}: folder {folder} is not writable ({err.strerror})") from None
+            raise PkmUserError(f"cannot write {target}: {err.strerror}") from None
         yield temp
         raise_if_interrupted()
         descriptor = os.open(temp, os.O_RDONLY)
@@ -325,9 +361,14 @@ def _atomic_target(target: Path) -> Iterator[Path]:
             os.fsync(descriptor)
         finally:
             os.close(descriptor)
-        os.replace(temp, target)
+        if _GROUPS:  # committed with the rest of its group
+            _GROUPS[-1].append((temp, target))
+            temp = None
+        else:
+            _commit([(temp, target)])
     finally:
-        temp.unlink(missing_ok=True)
+        if temp is not None:
+            temp.unlink(missing_ok=True)
 
 
 def _write_header(file: h5py.File, kind: str, line: str, created_by: str, provenance: Provenance) -> None:

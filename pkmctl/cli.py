@@ -90,6 +90,11 @@ def run_command(func: Callable[[], T], output: Path | None = None) -> T:
     except PkmError as error:
         report_error(error, output)
         raise typer.Exit(error.exit_code) from None
+    except OSError as error:  # the disk or the file system, not a bug: say so in one line
+        where = f" ({error.filename})" if error.filename else ""
+        typer.echo(f"pkmctl: error: {error.strerror or error}{where}"
+                   + (f"; {output} was not written" if output else ""), err=True)
+        raise typer.Exit(1) from None
 
 
 def command(name: str | None = None, output_param: str | None = "output") -> Callable[[Callable], Callable]:
@@ -244,6 +249,30 @@ def evaluate_feedforward_command(
                                              warn=warner(quiet))
     path = table[table.strut == "path"].set_index("variant")["rms_true_m"]
     note("RMS path error: " + ", ".join(f"{v} {1e6 * e:.0f} um" for v, e in path.items()) + f"; wrote {target}", quiet)
+
+
+@command("ilc-run")
+def ilc_run_command(
+    config: ConfigArg,
+    output: Annotated[Path | None, typer.Option("--output", "-o", help="ILC artefact to write.")] = None,
+    quiet: Quiet = False,
+    strict: Strict = False,
+) -> None:
+    """Iterative learning control on the simulated hexapod: measure the closed loop's 6 x 6 response,
+    tune phase-lead or contraction-mapping learning, refuse a design that fails the coupled
+    convergence gate, run the trials, and write every trial (<stem>.csv: e_RMS per trial and strut).
+
+    Example: pkmctl ilc-run configs/campaign/ilc_circle_phase_lead.yaml -o campaign/ilc_circle_pl.h5
+    """
+    from pkmctl.commands import ilc_run
+    from pkmctl.commands.common import progress_printer
+
+    show = progress_printer(1, "ilc-run", quiet)
+    target, design, trials = ilc_run.run(config, output, command_line(), strict=strict, warn=warner(quiet),
+                                         progress=(lambda text: show_line(text)) if show else None)
+    note(f"{design.law}: coupled convergence factor {design.factor:.3f} at {design.factor_freq_hz:.1f} Hz; "
+         f"e_RMS {1e6 * trials.e_rms_true[0].max():.1f} -> {1e6 * trials.e_rms_true[-1].max():.1f} um; "
+         f"wrote {target}", quiet)
 
 
 @command("schema", output_param=None)

@@ -138,26 +138,9 @@ def fault_points(name: str) -> list[str]:
             + [f"replace#{k}" for k in range(n)] + [f"to_csv#{k}" for k in range(csv_count(name))])
 
 
-_H5_FIRST = "the .h5 is committed (os.replace) before"
-KNOWN_DEFECTS = {
-    ("design-excitation", "tmp-create#1"): f"{_H5_FIRST} the design tables are staged (atomic_write_csv after atomic_h5): "
-                                           "new out.h5 beside the old out_design*.csv",
-    ("design-excitation", "tmp-create#2"): f"{_H5_FIRST} the design tables are staged: new out.h5 and out_design.csv "
-                                           "beside the old out_design_summary.csv",
-    ("design-excitation", "replace#1"): f"{_H5_FIRST} the design tables: new out.h5 beside the old out_design*.csv",
-    ("design-excitation", "replace#2"): f"{_H5_FIRST} the design tables: new out.h5 and out_design.csv beside the "
-                                        "old out_design_summary.csv",
-    ("design-excitation", "to_csv#0"): f"{_H5_FIRST} the design tables are written: new out.h5 beside the old "
-                                       "out_design*.csv",
-    ("design-excitation", "to_csv#1"): f"{_H5_FIRST} the design tables are written: new out.h5 and out_design.csv "
-                                       "beside the old out_design_summary.csv",
-    ("identify", "replace#1"): "staged CSVs are renamed one by one after the .h5: a failed rename of "
-                               "out_validation.csv leaves the new out.h5 beside the old CSVs",
-    ("identify", "replace#2"): "staged CSVs are renamed one by one after the .h5: a failed rename of out.csv "
-                               "leaves the new out.h5 and out_validation.csv beside the old out.csv",
-    ("evaluate-feedforward", "replace#1"): "the staged out.csv is renamed after the .h5: a failed rename leaves "
-                                           "the new out.h5 beside the old out.csv",
-}
+# Fault points that once left a mix of old and new outputs (fixed by artefacts.output_group):
+# none are known now; an entry here marks a case xfail(strict=True) with its reason.
+KNOWN_DEFECTS: dict[tuple[str, str], str] = {}
 
 CASES = [pytest.param(name, point, id=f"{name}-{point}",
                       marks=[pytest.mark.xfail(strict=True, reason=KNOWN_DEFECTS[name, point])]
@@ -341,17 +324,8 @@ def test_a_failed_write_leaves_every_old_output_and_no_temporary_file(inputs, go
 
 CLEAN = [("simulate", "tmp-create#0"), ("simulate", "dataset@0"), ("simulate", "fsync"), ("simulate", "check"),
          ("simulate", "replace#0"), ("identify", "to_csv#0")]
-TRACEBACK = ("an OSError ({what}) is not a PkmError: pkmctl.cli.run_command does not map it, so the console "
-             "script prints a Python traceback (exit 1) instead of one 'pkmctl: error: ...' line")
-WHAT = {"dataset": "ENOSPC from ArtefactWriter.dataset", "fsync": "EIO from os.fsync of the temporary file",
-        "check": "EIO from _check_written", "replace": "ENOSPC from os.replace", "to_csv": "ENOSPC from DataFrame.to_csv"}
 
-
-@pytest.mark.parametrize(("name", "point"), [
-    pytest.param(name, point, id=f"{name}-{point}",
-                 marks=[] if point.startswith("tmp-create") else
-                 [pytest.mark.xfail(strict=True, reason=TRACEBACK.format(what=WHAT[point.split("#")[0].split("@")[0]]))])
-    for name, point in CLEAN])
+@pytest.mark.parametrize(("name", "point"), [pytest.param(name, point, id=f"{name}-{point}") for name, point in CLEAN])
 def test_disk_full_is_reported_in_one_line_with_exit_1(inputs, good, tmp_path, name, point):
     kind, index = resolve(point, good[name])
     code = errno.EIO if kind in ("fsync", "check") else errno.ENOSPC
@@ -384,9 +358,6 @@ INJECT = textwrap.dedent("""
 """)
 
 
-@pytest.mark.xfail(strict=True, reason="console script: ENOSPC from os.replace while committing out.h5 prints a "
-                                       "traceback ending in 'OSError: [Errno 28] No space left on device' (exit 1) "
-                                       "instead of one 'pkmctl: error: ...' line")
 def test_console_script_reports_a_full_disk_without_a_traceback(inputs, tmp_path):
     """The same as above through the real entry point (`pkmctl.cli.main`), in a child process."""
     argv = stage(tmp_path, inputs, "simulate")

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pkmctl.artefacts import Provenance, atomic_h5, atomic_write_csv
+from pkmctl.artefacts import Provenance, atomic_h5, atomic_write_csv, output_group
 from pkmctl.commands.common import load_stage, output_path
 from pkmctl.config import DesignTrajectoryConfig, ExcitationSpec, MachinePreset
 from pkmctl.errors import PkmConfigError, PkmUserError
@@ -53,6 +53,15 @@ def run(config_path: Path, output: Path | None, command_line: list[str],
                                                               periodic_window(spec)))
     check_motion(preset, record, config.force_margin)
     provenance = Provenance.from_config(config, inputs=[machine_path])
+    with output_group():
+        if design is not None:
+            write_design_tables(target, design, final_margins(preset, config.trajectory, record))
+        write_artefact(target, command_line, provenance, preset, record, spec, design)
+    return target
+
+
+def write_artefact(target: Path, command_line: list[str], provenance: Provenance, preset: MachinePreset,
+                   record: TrajectoryRecord, spec, design: DesignResult | None) -> None:
     with atomic_h5(target, "trajectory", command_line, provenance) as out:
         write_trajectory(out, record, preset)
         if design is not None:
@@ -62,9 +71,6 @@ def run(config_path: Path, output: Path | None, command_line: list[str],
             out.attrs("/design", condition_number=design.condition_number,
                       random_median_condition_number=float(np.median(design.random_condition_numbers))
                       if design.random_condition_numbers.size else -1.0)
-    if design is not None:
-        write_design_tables(target, design, final_margins(preset, config.trajectory, record))
-    return target
 
 
 def feasible_at_sample_rate(preset: MachinePreset, excitation: ExcitationSpec, spec: FourierSpec,

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pkmctl.artefacts import Provenance, atomic_h5, staged_csv
+from pkmctl.artefacts import Provenance, atomic_h5, atomic_write_csv, output_group
 from pkmctl.commands.common import check_inputs, input_path, load_stage, output_path, progress_printer
 from pkmctl.commands.feedforward import compute, read_identified
 from pkmctl.config import EvaluateFeedforwardConfig
@@ -59,7 +59,8 @@ def run(config_path: Path, output: Path | None, command_line: list[str], quiet: 
     table = pd.DataFrame(rows)
     provenance = Provenance.from_config(config, seed_entropy=config.seed, inputs=[machine_path, traj_path, params_path])
     stem = target.with_suffix("")
-    with staged_csv(stem.with_name(stem.name + ".csv"), table):
+    with output_group():
+        atomic_write_csv(stem.with_name(stem.name + ".csv"), table)
         with atomic_h5(target, "tracking", command_line, provenance) as out:
             out.dataset("time", record.time, "s", "sample times")
             out.dataset("moving", moving.astype(np.uint8), "1", "1 where the desired motion moves")

@@ -7,14 +7,13 @@ Reads only what a real machine measures: never a simulation's `truth/` group.
 from __future__ import annotations
 
 from collections.abc import Callable
-from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from pkmctl.artefacts import Provenance, atomic_h5, staged_csv
+from pkmctl.artefacts import Provenance, atomic_h5, atomic_write_csv, output_group
 from pkmctl.commands.common import check_inputs, input_path, load_stage, output_path
 from pkmctl.configio import locate
 from pkmctl.config import IdentifyConfig, MachinePreset, MeasurementInput
@@ -146,10 +145,10 @@ def write_outputs(target: Path, command_line: list[str], provenance: Provenance,
         "name": base.names, "value": estimate.params, "std": estimate.std, "relative_std": estimate.relative_std,
         "unit": base.units, "nominal_value": nominal_base, "definition": base.definitions()})
     stem = target.with_suffix("")
-    with ExitStack() as tables:
-        tables.enter_context(staged_csv(stem.with_name(stem.name + ".csv"), table))
+    with output_group():
+        atomic_write_csv(stem.with_name(stem.name + ".csv"), table)
         if validation:
-            tables.enter_context(staged_csv(stem.with_name(stem.name + "_validation.csv"), pd.DataFrame(validation)))
+            atomic_write_csv(stem.with_name(stem.name + "_validation.csv"), pd.DataFrame(validation))
         write_parameter_artefact(target, command_line, provenance, preset, base, estimate, nominal_base)
 
 
