@@ -441,6 +441,91 @@ class EvaluateFeedforwardConfig(Strict):
     effects: dict[EffectName, bool] = Field(default_factory=dict)
 
 
+class PhaseLeadConfig(Strict):
+    """Phase-lead ILC (eqs. 20-22), tuned from the measured response: gain 1/|G(0)| unless given,
+    the lead in `leads` that maximises the frequency where the Nyquist plot leaves the unit circle
+    centred at +1, cutoff at half that frequency, a zero-phase Butterworth of `order`. `design`:
+    `per_strut` (the paper's) or `coupled` (one cutoff for all struts, lowered until the coupled
+    convergence factor is below 1 up to it). `form`: filter the error (`error`, the paper's) or the
+    whole update (`q_filter`)."""
+
+    gain: PositiveFloat | None = None
+    leads: Annotated[list[Annotated[int, Field(ge=0, le=200)]], Field(min_length=2, max_length=2)] = [0, 30]
+    design: Literal["per_strut", "coupled"] = "coupled"
+    form: Literal["error", "q_filter"] = "error"
+    order: Annotated[int, Field(ge=1, le=20)] = 10
+    cutoff_hz: PositiveFloat | None = None
+
+
+class OrderRange(Strict):
+    """Ranges [min, max] of the ARMAX orders and delay searched by BIC."""
+
+    na: Annotated[list[Annotated[int, Field(ge=1, le=10)]], Field(min_length=2, max_length=2)] = [2, 4]
+    nb: Annotated[list[Annotated[int, Field(ge=1, le=10)]], Field(min_length=2, max_length=2)] = [1, 3]
+    nc: Annotated[list[Annotated[int, Field(ge=0, le=10)]], Field(min_length=2, max_length=2)] = [0, 1]
+    delay: Annotated[list[Annotated[int, Field(ge=1, le=20)]], Field(min_length=2, max_length=2)] = [1, 2]
+
+
+class ContractionConfig(Strict):
+    """Contraction-mapping ILC (eqs. 23-28): L = Phi P^T, Phi = gain_fraction x 2 / ||P||^2, with P
+    per strut from ARMAX impulse responses (`design: per_strut`, orders chosen by BIC within
+    `orders`), or the full 6 x 6 strut-to-strut impulse responses estimated as FIR filters of
+    `impulse_length` taps from the same multisine data (`design: coupled`)."""
+
+    design: Literal["per_strut", "coupled"] = "coupled"
+    gain_fraction: Annotated[float, Field(gt=0)] = 0.5
+    band_hz: PositiveFloat = Field(50.0, description=(
+        "top of the learning band for the gate: above it |P| is small and 1 - Phi |P|^2 tends to 1"))
+    orders: OrderRange = OrderRange()
+    impulse_length: Annotated[int, Field(ge=10, le=100000)] = 300
+    min_simulation_fit: Annotated[float, Field(ge=0, le=100)] = 50.0
+    force: bool = Field(False, description="allow a gain beyond the bound 2 / ||P||^2")
+
+
+class PlantMeasurementConfig(Strict):
+    """Multisine excitation for the measured 6 x 6 response (one strut at a time)."""
+
+    period_s: PositiveFloat = 1.0
+    top_hz: PositiveFloat = 450.0
+    rms: PositiveFloat = 2e-5
+    seed: Annotated[int, Field(ge=0)] = 0
+
+
+class GateConfig(Strict):
+    """Refuse a design whose coupled convergence factor (largest spectral radius of I - G L over
+    frequency) reaches 1 inside its learning band, unless forced."""
+
+    force: bool = False
+
+
+class IlcConfig(Strict):
+    """`pkmctl ilc-run`: iterative learning control of the strut references over `trials` trials."""
+
+    machine: ConfigPath
+    trajectory: ConfigPath
+    output: ConfigPath | None = None
+    seed: Annotated[int, Field(ge=0)] = Field(0, description="trial j uses noise seed seed + j")
+    trials: Annotated[int, Field(ge=1, le=10000)] = 20
+    law: Literal["phase_lead", "contraction_mapping"] = "phase_lead"
+    feedback: FeedbackConfig = FeedbackConfig()
+    nominal_feedforward: bool = True
+    feedforward: ConfigPath | None = None
+    phase_lead: PhaseLeadConfig = PhaseLeadConfig()
+    contraction: ContractionConfig = ContractionConfig()
+    measurement: PlantMeasurementConfig = PlantMeasurementConfig()
+    gate: GateConfig = GateConfig()
+    divergence_factor: Annotated[float, Field(gt=1)] = 3.0
+    stroke_margin: NonNegFloat = 0.005
+    noise_level: NonNegFloat | None = None
+    effects: dict[EffectName, bool] = Field(default_factory=dict)
+
+    @model_validator(mode="after")
+    def _one_feedforward(self) -> "IlcConfig":
+        if self.nominal_feedforward and self.feedforward is not None:
+            raise ValueError("give either feedforward (an artefact) or nominal_feedforward: true, not both")
+        return self
+
+
 STAGE_CONFIGS: dict[str, type[BaseModel]] = {
     "machine": MachinePreset,
     "design-trajectory": DesignTrajectoryConfig,
@@ -449,4 +534,5 @@ STAGE_CONFIGS: dict[str, type[BaseModel]] = {
     "import-measurements": ImportMeasurementsConfig,
     "feedforward": FeedforwardConfig,
     "evaluate-feedforward": EvaluateFeedforwardConfig,
+    "ilc-run": IlcConfig,
 }

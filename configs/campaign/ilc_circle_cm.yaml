@@ -1,0 +1,12 @@
+# ILC on the learning circle of DESIGN.md section 5 (contraction_mapping), decentralised PD with the nominal
+# feedforward, every truth effect on, nominal noise; 20 trials.
+machine: ../machines/palida.yaml
+trajectory: ../../campaign/circle.h5
+output: ../../campaign/ilc_circle_cm.h5
+seed: 100
+trials: 20
+law: contraction_mapping
+feedback: {law: pd}
+nominal_feedforward: true
+phase_lead: {design: coupled, form: error}
+contraction: {gain_fraction: 0.5}

@@ -1,0 +1,101 @@
+"""`pkmctl ilc-run`: measure the closed loop, tune the learning law, gate it on the coupled
+convergence factor, run the trials, and write every trial (HDF5 kind "ilc", and `<stem>.csv` with
+one row per trial and actuator). A diverging run stops, leaves the target untouched, and writes the
+trials done so far to `<stem>_diverged.h5`, which its message names."""
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from pkmctl.artefacts import Provenance, atomic_h5, atomic_write_csv, output_group
+from pkmctl.commands.common import check_inputs, input_path, load_stage, output_path
+from pkmctl.config import IlcConfig
+from pkmctl.control.learning import LearningDesign, TrialRecord, design_contraction, design_phase_lead, gate, run_trials
+from pkmctl.control.plant_measurement import FrequencyResponse, measure_response
+from pkmctl.errors import PkmUserError
+from pkmctl.plant.simulate import Reference, RunSettings, effective_preset, rigid_body_feedforward
+from pkmctl.machine.model import nominal_model
+from pkmctl.records import read_strut_signal, read_trajectory, write_machine_identity
+
+
+def run(config_path: Path, output: Path | None, command_line: list[str], *, strict: bool = False,
+        warn: Callable[[str], None] | None = None, progress: Callable[[str], None] | None = None
+        ) -> tuple[Path, LearningDesign, TrialRecord]:
+    config, preset, machine_path = load_stage(config_path, IlcConfig)
+    target = output_path(config_path, output, config.output)
+    traj_path = input_path(config_path, None, config.trajectory, "trajectory")
+    record = read_trajectory(traj_path, preset)
+    inputs = [machine_path, traj_path]
+    n = len(record.time)
+    forces = np.zeros((n, 6))
+    if config.nominal_feedforward:
+        forces = record.nominal_forces
+    elif config.feedforward is not None:
+        ff_path = input_path(config_path, None, config.feedforward, "feedforward")
+        forces = read_strut_signal(ff_path, "feedforward", "force", "N", preset, n)
+        inputs.append(ff_path)
+    check_inputs(inputs, strict, warn)
+    ref = Reference(record.time, record.pose, record.twist, record.twist_dot, record.lengths, record.length_rates,
+                    forces)
+    if config.feedback.law == "computed_force" and not config.nominal_feedforward and config.feedforward is None:
+        ref = Reference(**{**ref.__dict__, "feedforward": rigid_body_feedforward(nominal_model(preset), ref)})
+    plant = effective_preset(preset, config.effects, config.noise_level)
+    m = config.measurement
+    settings = RunSettings(controller=config.feedback.law, cf_bandwidth_hz=config.feedback.bandwidth_hz,
+                           cf_damping=config.feedback.damping, seed=config.seed)
+    fr = measure_response(plant, ref, settings, period_s=m.period_s, top_hz=m.top_hz, rms=m.rms, seed=m.seed,
+                          progress=progress)
+    design = design_phase_lead(config, fr) if config.law == "phase_lead" else design_contraction(config, fr, n)
+    gate(design, config.gate.force)
+    show = (lambda j, rms: progress(f"trial {j + 1}/{config.trials}: e_RMS {1e6 * rms.max():.1f} um")) \
+        if progress else None
+    trials = run_trials(plant, ref, design, config, show)
+    provenance = Provenance.from_config(config, seed_entropy=config.seed, inputs=inputs)
+    if trials.diverged:
+        partial = target.with_name(target.stem + "_diverged" + target.suffix)
+        write(partial, command_line, provenance, preset, record.time, fr, design, trials)
+        raise PkmUserError(
+            f"learning diverged: e_RMS reached {1e6 * trials.e_rms_measured[-1].max():.1f} um in trial "
+            f"{len(trials.e_rms_measured) - 1}, more than {config.divergence_factor:g} times trial 0's "
+            f"{1e6 * trials.e_rms_measured[0].max():.1f} um; {target} was not written, the trials done are in {partial}")
+    write(target, command_line, provenance, preset, record.time, fr, design, trials)
+    return target, design, trials
+
+
+def trial_table(trials: TrialRecord) -> pd.DataFrame:
+    rows = [{"trial": j, "actuator": i + 1, "e_rms_true_m": float(trials.e_rms_true[j, i]),
+             "e_rms_measured_m": float(trials.e_rms_measured[j, i]), "noise_floor_m": float(trials.noise_floor[i])}
+            for j in range(len(trials.e_rms_true)) for i in range(6)]
+    return pd.DataFrame(rows)
+
+
+def write(target: Path, command_line: list[str], provenance: Provenance, preset, time: np.ndarray,
+          fr: FrequencyResponse, design: LearningDesign, trials: TrialRecord) -> None:
+    stem = target.with_suffix("")
+    with output_group():
+        atomic_write_csv(stem.with_name(stem.name + ".csv"), trial_table(trials))
+        with atomic_h5(target, "ilc", command_line, provenance) as out:
+            out.dataset("time", time, "s", "sample times of a trial")
+            out.dataset("trials/correction", trials.corrections, "m", "strut reference correction of each trial")
+            out.dataset("trials/error_measured", trials.errors_measured, "m", "desired minus measured strut length")
+            out.dataset("trials/error_true", trials.errors_true, "m", "desired minus true strut length")
+            out.dataset("e_rms_measured", trials.e_rms_measured, "m", "eq. 29 per trial and strut, measured")
+            out.dataset("e_rms_true", trials.e_rms_true, "m", "eq. 29 per trial and strut, true")
+            out.dataset("noise_floor", trials.noise_floor, "m", "eq. 29 of two runs without learning, per strut")
+            out.dataset("plant/freqs", fr.freqs, "Hz", "frequencies of the measured response")
+            out.dataset("plant/response_real", fr.response.real, "1", "G (F, output, input), real part")
+            out.dataset("plant/response_imag", fr.response.imag, "1", "G (F, output, input), imaginary part")
+            out.dataset("plant/coherence", fr.coherence, "1", "quality of each response entry")
+            out.dataset("design/gains", design.gains, "1", "learning gain per strut")
+            out.dataset("design/rho", design.rho, "1", "spectral radius of I - G L per frequency")
+            if design.phase_lead is not None:
+                out.dataset("design/leads", np.array([d.lead for d in design.phase_lead]), "1", "lead in samples")
+                out.dataset("design/cutoffs", np.array([d.cutoff_hz for d in design.phase_lead]), "Hz", "filter cutoff")
+            if design.impulse is not None:
+                out.dataset("design/impulse", design.impulse, "1", "P: ARMAX impulse response per strut")
+            out.attrs("/", law=design.law, coupled_factor=design.factor, coupled_factor_freq_hz=design.factor_freq_hz,
+                      per_strut_factor=design.per_strut_factor, band_hz=design.band_hz, diverged=trials.diverged)
+            write_machine_identity(out, preset)
