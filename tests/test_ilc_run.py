@@ -1,0 +1,87 @@
+"""ilc-run on the simulated hexapod: a design that passes the coupled gate learns; the paper's
+per-strut phase lead is refused under decentralised PD; a forced diverging design stops cleanly."""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pandas as pd
+import pytest
+from ruamel.yaml import YAML
+
+ROOT = Path(__file__).resolve().parents[1]
+PKMCTL = str(Path(sys.executable).parent / "pkmctl")
+CIRCLE = {"kind": "circle", "centre": [0.0, 0.0, 0.65], "radius": 0.1, "path_speed": 0.3, "laps": 1, "ramp_time": 0.3}
+
+
+def pkmctl(folder: Path, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([PKMCTL, *args], cwd=folder, capture_output=True, text=True, timeout=600,
+                          env={**os.environ, "COLUMNS": "200"})
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("ilc")
+    shutil.copy(ROOT / "configs/machines/palida.yaml", folder / "palida.yaml")
+    YAML(typ="safe", pure=True).dump({"machine": "palida.yaml", "trajectory": CIRCLE}, folder / "task.yaml")
+    assert pkmctl(folder, "design-trajectory", "task.yaml", "-o", "task.h5").returncode == 0
+    return folder
+
+
+def config(folder: Path, name: str, **changes) -> str:
+    data = {"machine": "palida.yaml", "trajectory": "task.h5", "seed": 5, "trials": 6, "law": "phase_lead",
+            "feedback": {"law": "pd"}, "nominal_feedforward": True, **changes}
+    YAML(typ="safe", pure=True).dump(data, folder / f"{name}.yaml")
+    return f"{name}.yaml"
+
+
+@pytest.mark.parametrize("law", ["phase_lead", "contraction_mapping"])
+def test_a_design_that_passes_the_gate_learns(folder, law):
+    result = pkmctl(folder, "ilc-run", config(folder, law, law=law), "-o", f"{law}.h5")
+    assert result.returncode == 0, result.stderr
+    table = pd.read_csv(folder / f"{law}.csv")
+    worst = table.groupby("trial").e_rms_true_m.max()
+    floor = table.noise_floor_m.max()
+    assert worst.iloc[-1] < 0.75 * worst.iloc[0], worst.tolist()
+    assert worst.iloc[-1] < 2.0 * floor, (worst.tolist(), floor)
+    with h5py.File(folder / f"{law}.h5") as f:
+        assert f.attrs["coupled_factor"] < 1.0
+        assert f["trials/correction"].shape == (6, len(f["time"]), 6)
+        assert f["trials/correction"].attrs["units"] == "m"
+
+
+def test_the_per_strut_phase_lead_is_refused_by_the_coupled_gate(folder):
+    result = pkmctl(folder, "ilc-run", config(folder, "per_strut", phase_lead={"design": "per_strut"}), "-o", "ps.h5")
+    assert result.returncode == 1
+    assert "does not pass the coupled-convergence gate" in result.stderr and "per strut alone" in result.stderr
+    assert "Traceback" not in result.stderr and not (folder / "ps.h5").exists()
+
+
+def test_a_forced_diverging_design_stops_and_keeps_its_trials_apart(folder):
+    (folder / "div.h5").write_bytes(b"OLD")
+    name = config(folder, "diverge", trials=40, divergence_factor=1.5, phase_lead={"design": "per_strut"},
+                  gate={"force": True})
+    result = pkmctl(folder, "ilc-run", name, "-o", "div.h5")
+    assert result.returncode == 1, result.stderr
+    assert "learning diverged" in result.stderr and "div_diverged.h5" in result.stderr
+    assert (folder / "div.h5").read_bytes() == b"OLD"
+    with h5py.File(folder / "div_diverged.h5") as f:
+        rms = f["e_rms_measured"][()]
+        assert rms.shape[0] < 40 and rms[-1].max() > 1.5 * rms[0].max()
+        assert np.isfinite(rms).all()
+
+
+@pytest.mark.parametrize(("changes", "message"), [
+    ({"law": "contraction_mapping", "contraction": {"gain_fraction": 1.5, "design": "per_strut"}}, "bound"),
+    ({"phase_lead": {"cutoff_hz": 800.0}}, "Nyquist"),
+])
+def test_bad_learning_settings_are_refused(folder, changes, message):
+    result = pkmctl(folder, "ilc-run", config(folder, "bad", **changes), "-o", "bad.h5")
+    assert result.returncode in (1, 2), result.stderr
+    assert message in result.stderr and "Traceback" not in result.stderr
+    assert not (folder / "bad.h5").exists()
