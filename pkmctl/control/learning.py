@@ -177,9 +177,9 @@ def gate(design: LearningDesign, force: bool) -> None:
         raise PkmUserError(
             f"the {design.law} design does not pass the coupled-convergence gate: the largest spectral radius "
             f"of I - G L is {design.factor:.3g} at {design.factor_freq_hz:.1f} Hz inside its learning band "
-            f"(up to {design.band_hz:.1f} Hz; per strut alone {design.per_strut_factor:.3g}); designs that pass: "
-            "phase_lead with design: coupled, or computed-force feedback (feedback: {law: computed_force}); "
-            "or set gate: {force: true}")
+            f"(up to {design.band_hz:.1f} Hz; per strut alone {design.per_strut_factor:.3g}); designs that passed "
+            "the gate on the default machine: phase_lead and contraction_mapping with design: coupled, and "
+            "computed-force feedback (feedback: {law: computed_force}); or set gate: {force: true}")
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,66 @@
+"""Learning-control figures (issue 6): the 20-trial studies of configs/studies/ and the speed of
+one learning update.
+
+Run after `make campaign`: OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/study_ilc.py [NAME ...]
+For each study: the coupled convergence factor (and where it peaks), e_RMS of trial 0 and of the last
+trial on the true lengths, the noise floor, and their ratios; a study refused by the gate says so.
+Then the time of one update for 10 000 samples on 6 actuators for both laws (median of 5).
+"""
+from __future__ import annotations
+
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pkmctl.commands import ilc_run
+from pkmctl.errors import PkmUserError
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT = [f"{task}_{law}_{loop}" for task in ("circle", "square") for law in ("pl", "cm")
+           for loop in ("decentralised", "decentralised_ff", "centralised")] + [
+    f"{task}_{law}_paper_per_strut" for task in ("circle", "square") for law in ("pl", "cm")]
+
+
+def study(name: str) -> None:
+    path = ROOT / "configs/studies" / f"{name}.yaml"
+    t0 = time.perf_counter()
+    try:
+        _, design, trials = ilc_run.run(path, None, ["study"])
+    except PkmUserError as error:
+        print(f"{name}: refused: {error}")
+        return
+    first, last, floor = (1e6 * trials.e_rms_true[0].max(), 1e6 * trials.e_rms_true[-1].max(),
+                          1e6 * trials.noise_floor.max())
+    print(f"{name}: factor {design.factor:.3f} at {design.factor_freq_hz:.1f} Hz (per strut alone "
+          f"{design.per_strut_factor:.3f}); e_RMS trial 0 {first:.1f} um, trial {len(trials.e_rms_true) - 1} "
+          f"{last:.1f} um, floor {floor:.1f} um: {last / floor:.2f} x floor, {last / first:.3f} x trial 0 "
+          f"({time.perf_counter() - t0:.1f} s)", flush=True)
+
+
+def update_speed() -> None:
+    from pkmctl.control import frequency, ilc
+    from pkmctl.control.learning import mimo_apply
+
+    rng = np.random.default_rng(0)
+    u, e = rng.standard_normal((10_000, 6)), rng.standard_normal((10_000, 6))
+    f = np.linspace(1, 200, 200)
+    g = 1 / (1 + 1j * f / 30)
+    designs = [frequency.phase_lead_design(f, g, 1e-3)] * 6
+    h = rng.standard_normal((6, 6, 300)) * 0.01
+    for label, step in (("phase lead", lambda: ilc.phase_lead_update(u, e, designs, 1e-3)),
+                        ("contraction mapping (6 x 6 FIR, 300 taps)", lambda: u + 0.2 * mimo_apply(h, e, True))):
+        times = []
+        for _ in range(5):
+            t0 = time.perf_counter()
+            step()
+            times.append(time.perf_counter() - t0)
+        print(f"one {label} update, 10 000 samples x 6: median {1e3 * statistics.median(times):.1f} ms")
+
+
+if __name__ == "__main__":
+    for name in sys.argv[1:] or DEFAULT:
+        study(name)
+    update_speed()

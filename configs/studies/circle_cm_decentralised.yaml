@@ -1,0 +1,14 @@
+# contraction_mapping on the circle, decentralised loop, 20 trials
+# A study of the paper's learning control (DESIGN.md section 5); run it with
+#   pkmctl ilc-run configs/studies/circle_cm_decentralised.yaml
+# after `make campaign` has made the task trajectories. Every truth effect on.
+machine: ../machines/palida.yaml
+trajectory: ../../campaign/circle.h5
+output: ../../campaign/studies/circle_cm_decentralised.h5
+seed: 200
+trials: 20
+law: contraction_mapping
+feedback: {law: pd}
+nominal_feedforward: false
+phase_lead: {design: coupled}
+contraction: {design: coupled}

@@ -1,0 +1,14 @@
+# long-term study: 200 trials of phase_lead on the circle
+# A study of the paper's learning control (DESIGN.md section 5); run it with
+#   pkmctl ilc-run configs/studies/long_circle_pl.yaml
+# after `make campaign` has made the task trajectories. Every truth effect on.
+machine: ../machines/palida.yaml
+trajectory: ../../campaign/circle.h5
+output: ../../campaign/studies/long_circle_pl.h5
+seed: 400
+trials: 200
+law: phase_lead
+feedback: {law: pd}
+nominal_feedforward: true
+phase_lead: {design: coupled}
+contraction: {design: coupled}
