@@ -30,11 +30,13 @@ SIM_FILES := $(TRAJECTORIES:%=$(OUT)/%_pd.h5)
 
 PARAMETERS := $(OUT)/parameters.h5
 TRACKING := $(OUT)/tracking.h5
+ILC_RUNS := $(OUT)/ilc_circle_pl.h5 $(OUT)/ilc_circle_cm.h5
 
-campaign: $(TRAJ_FILES) $(SIM_FILES) $(PARAMETERS) $(TRACKING)
+campaign: $(TRAJ_FILES) $(SIM_FILES) $(PARAMETERS) $(TRACKING) $(ILC_RUNS)
 	@echo "campaign artefacts in $(OUT)/:"; for f in $^; do echo "  $$f"; done
 	@echo "identified parameters: $(OUT)/parameters.csv; validation: $(OUT)/parameters_validation.csv"
 	@echo "tracking with and without feedforward: $(OUT)/tracking.csv"
+	@echo "learning control, e_RMS per trial: $(OUT)/ilc_circle_pl.csv, $(OUT)/ilc_circle_cm.csv"
 	@echo "inspect any artefact with: $(VENV)/bin/pkmctl inspect $(OUT)/parameters.h5"
 
 $(OUT)/.exists:
@@ -52,6 +54,9 @@ $(PARAMETERS): $(C)/identify.yaml $(OUT)/excitation_optimal_pd.h5 $(OUT)/excitat
 
 $(TRACKING): $(C)/evaluate_feedforward.yaml $(PARAMETERS) $(OUT)/validation_circle.h5 $(MACHINE) | $(VENV)/.installed
 	$(PKMCTL) evaluate-feedforward $< -o $@ --quiet
+
+$(ILC_RUNS): $(OUT)/ilc_%.h5: $(C)/ilc_%.yaml $(OUT)/circle.h5 $(MACHINE) | $(VENV)/.installed
+	$(PKMCTL) ilc-run $< -o $@ --quiet
 
 clean-campaign:
 	rm -rf $(OUT)
