@@ -94,6 +94,10 @@ def write(target: Path, command_line: list[str], provenance: Provenance, preset,
             if design.phase_lead is not None:
                 out.dataset("design/leads", np.array([d.lead for d in design.phase_lead]), "1", "lead in samples")
                 out.dataset("design/cutoffs", np.array([d.cutoff_hz for d in design.phase_lead]), "Hz", "filter cutoff")
+                nyquist = np.array([d.nyquist for d in design.phase_lead])  # (6, F) for the report's Figure 8
+                out.dataset("design/nyquist_real", nyquist.real, "1", "Phi e^{j(1+l)wT} G_ii per strut, real part")
+                out.dataset("design/nyquist_imag", nyquist.imag, "1", "Phi e^{j(1+l)wT} G_ii per strut, imaginary part")
+                out.dataset("design/nyquist_freqs", design.phase_lead[0].freqs_hz, "Hz", "frequencies of the Nyquist data")
             if design.impulse is not None:
                 out.dataset("design/impulse", design.impulse, "1", "P: ARMAX impulse response per strut")
             out.attrs("/", law=design.law, coupled_factor=design.factor, coupled_factor_freq_hz=design.factor_freq_hz,
