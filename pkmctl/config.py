@@ -19,7 +19,7 @@ Matrix3 = Annotated[list[Vec3], Field(min_length=3, max_length=3)]
 
 
 class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 def _check_inertia(value: list[list[float]]) -> list[list[float]]:

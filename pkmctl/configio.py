@@ -147,6 +147,8 @@ def _read_yaml(path: Path) -> CommentedMap:
         raise PkmConfigError(f"{path}: YAML error: {_short(str(err))}") from None
     except RecursionError:
         raise PkmConfigError(f"{path}: YAML nested too deeply") from None
+    except ValueError as err:  # a scalar the constructor cannot convert (an integer of > 4300 digits)
+        raise PkmConfigError(f"{path}:1:1: a value cannot be read: {_short(str(err))}") from None
     if tree is None:
         raise PkmConfigError(f"{path}:1:1: the config is empty")
     if not isinstance(tree, CommentedMap):
@@ -276,9 +278,27 @@ def _written_loc(tree: CommentedMap, loc: _Loc) -> _Loc:
     return tuple(written)
 
 
+PATH_LIMIT = 200  # characters of a key path shown in a message; a longer one keeps its end
+MESSAGE_LIMIT = 300  # characters of a message after the key path
+
+
 def _labelled(loc: _Loc, message: str) -> str:
-    """`key.path: message`, or the bare message for the top level (a whole-model check)."""
-    return f"{_dotted(loc)}: {message}" if loc else message
+    """`key.path: message`, or the bare message for the top level (a whole-model check); both cut
+    and cleaned so that hostile input is never echoed unbounded or across lines."""
+    message = _printable(message)
+    if len(message) > MESSAGE_LIMIT:
+        message = message[: MESSAGE_LIMIT - 3] + "..."
+    if not loc:
+        return message
+    path = _dotted(loc)
+    if len(path) > PATH_LIMIT:
+        path = "..." + path[-(PATH_LIMIT - 3):]
+    return f"{path}: {message}"
+
+
+def _printable(text: str) -> str:
+    """`text` on one line: control characters and line breaks shown as escapes."""
+    return "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in text)
 
 
 def _dotted(loc: _Loc) -> str:

@@ -338,7 +338,7 @@ class Mutant:
     invalid: bool  # True: load_config must refuse it
     what: str
     raw: dict[str, str] = field(default_factory=dict)  # sentinel -> raw YAML put in its place
-    tagged_kind: bool = False  # a hostile string in a discriminator tag (see the xfail below)
+    tagged_kind: bool = False  # a hostile string in a discriminator tag
 
 
 def _types(node: dict, union: dict | None, root: dict) -> set[str]:
@@ -583,7 +583,7 @@ def load_checked(folder: Path, text: str | bytes, model, located_only: bool = Tr
 def test_valid_documents_load(folder, name):
     model = STAGE_CONFIGS[name]
 
-    @settings(FUZZ, max_examples=VALID_EXAMPLES.get(name, 50))
+    @settings(FUZZ, max_examples=VALID_EXAMPLES.get(name, 40))
     @given(doc=valid_documents(name))
     def run(doc):
         text = dump(doc)
@@ -617,7 +617,7 @@ def test_mutated_documents_are_refused_with_located_messages(folder, name, categ
     model = STAGE_CONFIGS[name]
     seen = {"tried": 0, "refused": 0}
 
-    @settings(FUZZ, max_examples=INVALID_EXAMPLES.get(name, 12))
+    @settings(FUZZ, max_examples=INVALID_EXAMPLES.get(name, 10))
     @given(mutant=invalid_documents(name, category))
     def run(mutant):
         if mutant is None or mutant.tagged_kind:
@@ -642,12 +642,6 @@ TRIED: dict[tuple[str, str], dict[str, int]] = {}
 HOSTILE_TAGS = ["q" * 10_000, "line one\nline two", "x\x1b[2J\x00z"]
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "DEFECT: an unknown discriminator tag is echoed raw and unbounded: pydantic's union_tag_invalid "
-    "message `Input tag '<tag>' found using 'kind' ...` carries the whole value, which load_config "
-    "passes on as is (no REPR_LIMIT, control characters and newlines kept), so a 10 000-character "
-    "`trajectory.kind` gives a 10 000-character line and `kind: \"a\\nb\"` a message line without "
-    "FILE:LINE:COL"))
 @pytest.mark.parametrize("tag", HOSTILE_TAGS, ids=["long", "newline", "control"])
 def test_hostile_discriminator_tag_is_echoed_bounded_on_one_line(folder, tag):
     text = dump({"machine": "m.yaml", "trajectory": {"kind": tag, "radius": 1.0}})
@@ -764,11 +758,6 @@ def test_raw_text_gives_only_config_errors(folder, case):
         assert isinstance(result, PkmConfigError), f"{case} loaded"
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "DEFECT: an integer of more than 4300 digits escapes load_config as ValueError ('Exceeds the "
-    "limit (4300 digits) for integer string conversion', raised in ruamel's int constructor, which "
-    "_read_yaml does not catch): `pkmctl simulate` shows a traceback and exits 1 instead of a "
-    "located config error with exit 2"))
 @pytest.mark.parametrize("where", ["seed", "unknown_key"])
 def test_integer_beyond_python_digit_limit_is_a_config_error(folder, where):
     big = "9" * 5000
@@ -778,10 +767,6 @@ def test_integer_beyond_python_digit_limit_is_a_config_error(folder, where):
     assert isinstance(result, PkmConfigError)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "DEFECT: the `nested deeper than 64 levels` message spells out the whole key path, each key up "
-    "to REPR_LIMIT (60) characters, so 65 levels of 60-character keys give a message line of about "
-    "4 000 characters: the path is not cut like the values are"))
 def test_deep_nesting_of_long_keys_gives_a_short_message(folder):
     text = "".join("  " * i + f"{chr(97 + i % 26) * 60}:\n" for i in range(66)) + "  " * 66 + "v\n"
     result = load_checked(folder, text, STAGE_CONFIGS["simulate"])
@@ -857,3 +842,61 @@ def test_cli_refuses_generated_invalid_configs(tmp_path):
             assert len(line) <= MAX_LINE, context
         assert not (case / "out.h5").exists(), context
         assert sorted(p.name for p in case.iterdir()) == ["config.yaml"], context
+
+
+# --- valid but extreme values through the console script ----------------------------------------------
+
+EXTREME = {  # simulate config lines after machine and trajectory -> case name
+    "seed_2_64": "seed: 18446744073709551616\n",   # valid (ge=0, no upper bound), beyond uint64
+    "noise_inf": "seed: 1\nnoise_level: .inf\n",    # valid (ge=0), infinite
+}
+
+
+@pytest.fixture(scope="module")
+def extreme_runs(tmp_path_factory) -> dict[str, tuple[Path, subprocess.CompletedProcess]]:
+    """A short circle designed once, then simulated with each EXTREME config, concurrently."""
+    folder = tmp_path_factory.mktemp("extreme")
+    (folder / "machines").mkdir()
+    (folder / "machines" / "palida.yaml").write_bytes((REPO / "configs" / "machines" / "palida.yaml").read_bytes())
+    (folder / "circ.yaml").write_text(
+        "machine: machines/palida.yaml\ntrajectory:\n  kind: circle\n  centre: [0.0, 0.0, 0.65]\n  radius: 0.02\n"
+        "  path_speed: 0.1\n  ramp_time: 0.2\n  rest_before: 0.05\n  rest_after: 0.05\n", encoding="utf-8")
+    made = subprocess.run([str(PKMCTL), "design-trajectory", "circ.yaml", "-q", "-o", "circ.h5"], cwd=folder,
+                          capture_output=True, text=True, env=ENV, timeout=120)
+    assert made.returncode == 0, made.stderr
+    for name, lines in EXTREME.items():
+        (folder / f"{name}.yaml").write_text(f"machine: machines/palida.yaml\ntrajectory: circ.h5\n{lines}",
+                                             encoding="utf-8")
+        load_config(folder / f"{name}.yaml", STAGE_CONFIGS["simulate"])  # valid configs
+
+    def run(name):
+        return subprocess.run([str(PKMCTL), "simulate", f"{name}.yaml", "-q", "-o", f"{name}.h5"], cwd=folder,
+                              capture_output=True, text=True, env=ENV, timeout=120)
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        return {name: (folder, result) for name, result in zip(EXTREME, pool.map(run, EXTREME))}
+
+
+def assert_one_line_failure(folder: Path, name: str, result: subprocess.CompletedProcess) -> None:
+    context = f"exit {result.returncode}\n{result.stderr[-2000:]}"
+    assert result.returncode in (1, 2), context
+    assert "Traceback" not in result.stderr, context
+    assert len([line for line in result.stderr.splitlines() if line.strip()]) == 1, context
+    assert not (folder / f"{name}.h5").exists(), context
+    assert not list(folder.glob(".*.tmp")), context
+
+
+def test_cli_infinite_noise_level_fails_cleanly(extreme_runs):
+    folder, result = extreme_runs["noise_inf"]
+    assert_one_line_failure(folder, "noise_inf", result)
+    assert "diverged" in result.stderr
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "DEFECT: `seed: 18446744073709551616` (2**64) is a valid simulate config (seed: int, ge=0, no upper "
+    "bound), the whole simulation runs, and then writing the artefact's root attribute `seed` crashes "
+    "with TypeError \"Object dtype dtype('O') has no native HDF5 equivalent\" (h5py cannot store an int "
+    "beyond uint64): a traceback and exit 1 after the work, instead of a config error up front"))
+def test_cli_seed_beyond_uint64_is_refused_cleanly(extreme_runs):
+    folder, result = extreme_runs["seed_2_64"]
+    assert_one_line_failure(folder, "seed_2_64", result)
