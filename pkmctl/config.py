@@ -38,6 +38,13 @@ def _check_inertia(value: list[list[float]]) -> list[list[float]]:
     return value
 
 
+def _check_ordered(value: list[float]) -> list[float]:
+    """An interval [min, max] with min < max."""
+    if value[0] >= value[1]:
+        raise ValueError("must be [min, max] with min < max")
+    return value
+
+
 class GeometryConfig(Strict):
     """Joint layout: pairs of points on two circles (radii in m, angles in deg)."""
 
@@ -87,12 +94,7 @@ class LimitsConfig(Strict):
     acceleration_max: PositiveFloat
     jacobian_condition_max: Annotated[float, Field(gt=1)]
 
-    @field_validator("stroke")
-    @classmethod
-    def _ordered(cls, value: list[float]) -> list[float]:
-        if value[0] >= value[1]:
-            raise ValueError("stroke must be [min, max] with min < max")
-        return value
+    _ordered = field_validator("stroke")(_check_ordered)
 
 
 class FrictionConfig(Strict):
@@ -233,12 +235,7 @@ class WorkspaceBox(Strict):
     y: Interval = [-0.15, 0.15]
     z: Interval = [0.55, 0.80]
 
-    @field_validator("x", "y", "z")
-    @classmethod
-    def _ordered(cls, value: list[float]) -> list[float]:
-        if value[0] >= value[1]:
-            raise ValueError("must be [min, max] with min < max")
-        return value
+    _ordered = field_validator("x", "y", "z")(_check_ordered)
 
 
 class ExcitationSpec(Strict):

@@ -14,25 +14,21 @@ import numpy as np
 import pandas as pd
 
 from pkmctl.artefacts import Provenance, atomic_h5, atomic_write_csv, output_group
-from pkmctl.commands.common import check_inputs, input_path, load_stage, output_path, progress_printer
-from pkmctl.commands.feedforward import compute, read_identified
+from pkmctl.commands.common import load_stage, output_path, progress_printer
+from pkmctl.commands.feedforward import compute, load_inputs
 from pkmctl.config import EvaluateFeedforwardConfig
 from pkmctl.control.feedforward import mean_leg_base_parameters, feedforward_forces
 from pkmctl.control.tracking import motion_phases, path_error, rms
 from pkmctl.machine.model import nominal_model, truth_model
 from pkmctl.plant.simulate import Reference, RunSettings, effective_preset, simulate_closed_loop
-from pkmctl.records import read_trajectory, write_machine_identity
+from pkmctl.records import write_machine_identity
 
 
 def run(config_path: Path, output: Path | None, command_line: list[str], quiet: bool, *, strict: bool = False,
         warn: Callable[[str], None] | None = None) -> tuple[Path, pd.DataFrame]:
     config, preset, machine_path = load_stage(config_path, EvaluateFeedforwardConfig)
     target = output_path(config_path, output, config.output)
-    traj_path = input_path(config_path, None, config.trajectory, "trajectory")
-    params_path = input_path(config_path, None, config.parameters, "parameters")
-    record = read_trajectory(traj_path, preset)
-    identified = read_identified(params_path, preset)
-    check_inputs([traj_path, params_path], strict, warn)
+    (traj_path, params_path), record, identified = load_inputs(config_path, config, preset, strict, warn)
     plant = effective_preset(preset, config.effects, config.noise_level)
     model = nominal_model(preset)
     moving, constant = motion_phases(record.twist, record.length_rates)

@@ -52,15 +52,22 @@ def compute(preset: MachinePreset, record: TrajectoryRecord, identified: Identif
     return forces
 
 
-def run(config_path: Path, output: Path | None, command_line: list[str], *, strict: bool = False,
-        warn: Callable[[str], None] | None = None) -> Path:
-    config, preset, machine_path = load_stage(config_path, FeedforwardConfig)
-    target = output_path(config_path, output, config.output)
+def load_inputs(config_path: Path, config, preset: MachinePreset, strict: bool,
+                warn: Callable[[str], None] | None) -> tuple[list[Path], TrajectoryRecord, IdentifiedModel]:
+    """The trajectory and parameter artefacts a config names (paths, record, model), checked."""
     traj_path = input_path(config_path, None, config.trajectory, "trajectory")
     params_path = input_path(config_path, None, config.parameters, "parameters")
     record = read_trajectory(traj_path, preset)
     identified = read_identified(params_path, preset)
     check_inputs([traj_path, params_path], strict, warn)
+    return [traj_path, params_path], record, identified
+
+
+def run(config_path: Path, output: Path | None, command_line: list[str], *, strict: bool = False,
+        warn: Callable[[str], None] | None = None) -> Path:
+    config, preset, machine_path = load_stage(config_path, FeedforwardConfig)
+    target = output_path(config_path, output, config.output)
+    (traj_path, params_path), record, identified = load_inputs(config_path, config, preset, strict, warn)
     forces = compute(preset, record, identified, config.variant, config.sign_smoothing_velocity)
     provenance = Provenance.from_config(config, inputs=[machine_path, traj_path, params_path])
     with atomic_h5(target, "feedforward", command_line, provenance) as out:

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from pkmctl.machine.dynamics import _axpy, _cross, _dot, _row, _scale, _vec, leg_kinematics, pack, rotation
+from pkmctl.machine.dynamics import _axpy, _cross, _dot, _matvec, _row, _scale, _vec, leg_kinematics, pack, rotation
 from pkmctl.machine.model import MachineModel
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")
@@ -140,13 +140,6 @@ def _body_columns(acc, omega, alpha, out_f, out_n):
 
 
 @nb.njit(inline="always")
-def _to_world(frame, v):
-    return (frame[0, 0] * v[0] + frame[0, 1] * v[1] + frame[0, 2] * v[2],
-            frame[1, 0] * v[0] + frame[1, 1] * v[1] + frame[1, 2] * v[2],
-            frame[2, 0] * v[0] + frame[2, 1] * v[1] + frame[2, 2] * v[2])
-
-
-@nb.njit(inline="always")
 def _to_body(frame, v):
     return (frame[0, 0] * v[0] + frame[1, 0] * v[1] + frame[2, 0] * v[2],
             frame[0, 1] * v[0] + frame[1, 1] * v[1] + frame[2, 1] * v[2],
@@ -219,13 +212,13 @@ def _regressor_kernel(params, pose, twist, twist_dot, per_leg, cardan, offsets, 
         # Platform, about its origin.
         _body_columns(_to_body(rot, _axpy(vdot, -1.0, grav)), _to_body(rot, omega), _to_body(rot, alpha), bf, bn)
         for k in range(10):
-            f = _to_world(rot, (bf[k, 0], bf[k, 1], bf[k, 2]))
-            n = _to_world(rot, (bn[k, 0], bn[k, 1], bn[k, 2]))
+            f = _matvec(rot, (bf[k, 0], bf[k, 1], bf[k, 2]))
+            n = _matvec(rot, (bn[k, 0], bn[k, 1], bn[k, 2]))
             for j in range(3):
                 q_cols[j, k] += f[j]
                 q_cols[3 + j, k] += n[j]
         for i in range(6):
-            r_vec = _to_world(rot, _row(plat_pts, i))
+            r_vec = _matvec(rot, _row(plat_pts, i))
             w_r = _cross(omega, r_vec)
             p = (pos[0] + r_vec[0], pos[1] + r_vec[1], pos[2] + r_vec[2])
             pdot = (v[0] + w_r[0], v[1] + w_r[1], v[2] + w_r[2])
@@ -241,11 +234,11 @@ def _regressor_kernel(params, pose, twist, twist_dot, per_leg, cardan, offsets, 
                 _body_columns(_to_body(frame, acc), wb, ab, bf, bn)
                 col0 = 10 + (20 * i if per_leg else 0) + 10 * body
                 for k in range(10):
-                    nw = _to_world(frame, (bn[k, 0], bn[k, 1], bn[k, 2]))
+                    nw = _matvec(frame, (bn[k, 0], bn[k, 1], bn[k, 2]))
                     # W^T n = (n x u + c/(1-c^2) (u . n) (x0 x u)) / l
                     q = _scale(inv_l, _axpy(_cross(nw, u), c / den * _dot(u, nw), x0u))
                     if body == 1:
-                        q = _axpy(q, 1.0, _to_world(frame, (bf[k, 0], bf[k, 1], bf[k, 2])))
+                        q = _axpy(q, 1.0, _matvec(frame, (bf[k, 0], bf[k, 1], bf[k, 2])))
                     rq = _cross(r_vec, q)
                     for j in range(3):
                         q_cols[j, col0 + k] += q[j]
