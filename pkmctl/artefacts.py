@@ -126,7 +126,8 @@ class ArtefactWriter:
         elif not units:
             raise ValueError(f"dataset {name!r}: numeric data needs units ('1' if dimensionless)")
         self._refuse_nonfinite(f"dataset {name!r}", array)
-        dataset = self.file.create_dataset(name, data=array, track_times=False)
+        checksum = array.ndim > 0 and array.size > 0 and array.dtype.kind in "biuf"  # Fletcher32: a flipped bit is an error
+        dataset = self.file.create_dataset(name, data=array, track_times=False, fletcher32=checksum)
         dataset.attrs["units"] = units
         if long_name:
             dataset.attrs["long_name"] = long_name
@@ -249,6 +250,14 @@ def open_artefact(path: Path, expected_kind: str | tuple[str, ...]) -> Iterator[
             )
         _check_version(path, header)
         yield file
+
+
+def _raised_by_h5py(err: BaseException) -> bool:
+    """True if the innermost frame of the exception's traceback is h5py's (or its C extension's)."""
+    tb = err.__traceback__
+    while tb is not None and tb.tb_next is not None:
+        tb = tb.tb_next
+    return tb is not None and "h5py" in tb.tb_frame.f_code.co_filename
 
 
 def read_header(path: Path) -> ArtefactHeader:
@@ -432,7 +441,12 @@ def _open_h5(path: Path) -> Iterator[h5py.File]:
     except OSError:
         raise PkmUserError(f"{path} is not an HDF5 file (or it is truncated or corrupt)") from None
     with file:
-        yield file
+        try:
+            yield file
+        except (OSError, RuntimeError, KeyError, ValueError) as err:
+            if not _raised_by_h5py(err):
+                raise
+            raise PkmUserError(f"{path}: the file is corrupt ({_short(str(err))})") from None
 
 
 def _header(path: Path, file: h5py.File) -> ArtefactHeader:

@@ -13,6 +13,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from pkmctl.trajectory.spec import CircleSpec, FourierSpec, SquareSpec
 
 PositiveFloat = Annotated[float, Field(gt=0)]
+Seed = Annotated[int, Field(ge=0, lt=2**63)]  # stored as a 64-bit attribute in artefacts
 NonNegFloat = Annotated[float, Field(ge=0)]
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 Matrix3 = Annotated[list[Vec3], Field(min_length=3, max_length=3)]
@@ -153,7 +154,7 @@ class RandomForceConfig(Switch):
 class TruthConfig(Strict):
     """Effects of the truth plant beyond the identification model; each behind its switch."""
 
-    seed: Annotated[int, Field(ge=0)]
+    seed: Seed
     leg_spread: LegSpreadConfig
     stribeck: StribeckConfig
     force_ripple: RippleConfig
@@ -265,7 +266,7 @@ class ExcitationSpec(Strict):
     refine: Annotated[int, Field(ge=1, le=20)] = 2
     max_iterations: Annotated[int, Field(ge=1, le=10000)] = 60
     grid_points: Annotated[int, Field(ge=20, le=100000)] = 200
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Seed = 0
 
 
 class DesignTrajectoryConfig(Strict):
@@ -306,7 +307,7 @@ class SimulateConfig(Strict):
     machine: ConfigPath
     trajectory: ConfigPath
     output: ConfigPath | None = None
-    seed: Annotated[int, Field(ge=0)] = Field(description="seed of the sensor noise and random force")
+    seed: Seed = Field(description="seed of the sensor noise and random force")
     feedback: FeedbackConfig = FeedbackConfig()
     feedforward: ConfigPath | None = Field(None, description="feedforward artefact (strut forces)")
     nominal_feedforward: bool = Field(False, description=(
@@ -373,7 +374,7 @@ class CoulombExclusionConfig(Strict):
 class BaseParameterConfig(Strict):
     """Random admissible states for the numerical base parameters, and the rank tolerance."""
 
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Seed = 0
     states: Annotated[int, Field(ge=50, le=100000)] = 400
     tolerance: Annotated[float, Field(gt=0, lt=1e-2)] = 1e-8
 
@@ -430,7 +431,7 @@ class EvaluateFeedforwardConfig(Strict):
     trajectory: ConfigPath
     parameters: ConfigPath
     output: ConfigPath | None = None
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Seed = 0
     variants: Annotated[list[Literal["pd", "rigid_body", "rigid_body_friction", "nominal", "exact"]],
                         Field(min_length=1)] = ["pd", "rigid_body", "rigid_body_friction", "nominal", "exact"]
     sign_smoothing_velocity: NonNegFloat = 0.0
@@ -485,7 +486,7 @@ class PlantMeasurementConfig(Strict):
     period_s: PositiveFloat = 1.0
     top_hz: PositiveFloat = 450.0
     rms: PositiveFloat = 2e-5
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Seed = 0
 
 
 class GateConfig(Strict):
@@ -501,7 +502,7 @@ class IlcConfig(Strict):
     machine: ConfigPath
     trajectory: ConfigPath
     output: ConfigPath | None = None
-    seed: Annotated[int, Field(ge=0)] = Field(0, description="trial j uses noise seed seed + j")
+    seed: Seed = Field(0, description="trial j uses noise seed seed + j")
     trials: Annotated[int, Field(ge=1, le=10000)] = 20
     law: Literal["phase_lead", "contraction_mapping"] = "phase_lead"
     feedback: FeedbackConfig = FeedbackConfig()

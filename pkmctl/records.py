@@ -100,7 +100,7 @@ def read_trajectory(path: Path, preset: MachinePreset) -> TrajectoryRecord:
     """Read and check a trajectory artefact made for `preset`."""
     with open_artefact(path, "trajectory") as f:
         check_machine(path, f.attrs, preset, "trajectory")
-        data = {name: _read(f, path, name) for name in _TRAJECTORY_UNITS}
+        data = {name: _read(f, path, name, units) for name, (units, _) in _TRAJECTORY_UNITS.items()}
         description = str(f.attrs.get("description", ""))
         excitation = None
         if "excitation" in f:
@@ -167,12 +167,12 @@ def read_measurement(path: Path, preset: MachinePreset, with_truth: bool = False
     """Read and check a measurement artefact made for `preset`; the truth group only on request."""
     with open_artefact(path, "measurement") as f:
         check_machine(path, f.attrs, preset, "measurement")
-        time = _read(f, path, "time")
-        measured = {name: _read(f, path, f"measured/{name}") for name in MEASURED
+        time = _read(f, path, "time", "s")
+        measured = {name: _read(f, path, f"measured/{name}", units) for name, (units, _) in MEASURED.items()
                     if name in REQUIRED_MEASURED or f"measured/{name}" in f}
         truth = None
         if with_truth and "truth" in f:
-            truth = {name: _read(f, path, f"truth/{name}") for name in TRUTH}
+            truth = {name: _read(f, path, f"truth/{name}", units) for name, (units, _) in TRUTH.items()}
     for name, array in measured.items():
         if array.shape != (len(time), 6):
             raise PkmUserError(f"{path}: dataset 'measured/{name}' has shape {array.shape}, expected ({len(time)}, 6)")
@@ -190,6 +190,11 @@ def read_strut_signal(path: Path, kind: str, name: str, units: str, preset: Mach
         raise PkmUserError(f"{path}: dataset {name!r} has shape {array.shape}, but the trajectory has "
                            f"{n_samples} samples of 6 struts")
     return array
+
+
+def read_numbers(f, path: Path, name: str, units: str | None = None) -> np.ndarray:
+    """A numeric dataset of an open artefact, its units checked when given."""
+    return _read(f, path, name, units)
 
 
 def _read(f, path: Path, name: str, units: str | None = None) -> np.ndarray:

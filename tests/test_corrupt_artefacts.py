@@ -604,67 +604,15 @@ def select(runs: list[Run], group: str | None = None, command: str | None = None
 GROUPS = ("truncated", "bit_flip", "metadata_flip", "zero_block")
 COMMANDS = ("stage", "inspect")
 
-def traceback_defect(cases: str) -> str:
-    return ("DEFECT: corrupt HDF5 metadata that h5py only notices after the file has opened raises "
-            "RuntimeError or KeyError, not OSError; _open_h5 maps OSError at open only, read_dataset OSError "
-            "on reading, the CLI OSError: so the command prints a Python traceback (exit 1) instead of one "
-            f"'is corrupt' line. Here: {cases}")
-
-
-NO_CHECKSUM_ZEROS = ("; and 4 KiB of zeros in raw data (at 393216 and 785808) are taken as good data: "
-                     "datasets carry no checksum")
 # (kind, group, command) whose seeded corruptions fail today
-XFAIL_GROUPS = {
-    ("trajectory", "metadata_flip", "stage"): traceback_defect(
-        "bit 5 of byte 7304 -> simulate: RuntimeError 'Unable to get group info (wrong B-tree signature)'"),
-    ("trajectory", "metadata_flip", "inspect"): traceback_defect(
-        "bit 5 of byte 7304 -> inspect: RuntimeError 'Object specific failed (wrong B-tree signature)'"),
-    ("measurement", "metadata_flip", "stage"): traceback_defect(
-        "bit 0 of byte 10837 -> identify: RuntimeError 'Link iteration failed (unable to offset into local "
-        "heap data block)'"),
-    ("measurement", "metadata_flip", "inspect"): traceback_defect(
-        "bit 0 of byte 10837 -> inspect: RuntimeError 'Object visitation failed (unable to offset into local "
-        "heap data block)'"),
-    ("trajectory", "zero_block", "stage"): traceback_defect(
-        "zeros at 4096 -> simulate: RuntimeError 'Unable to synchronously check link existence (bad symbol "
-        "table node signature)'") + NO_CHECKSUM_ZEROS,
-    ("trajectory", "zero_block", "inspect"): traceback_defect(
-        "zeros at 4096 -> inspect: RuntimeError 'Object visitation failed (bad symbol table node signature)'"),
-    ("measurement", "zero_block", "stage"): traceback_defect(
-        "zeros at 8192 -> identify: RuntimeError 'Unable to get group info (bad symbol table node signature)'"),
-    ("measurement", "zero_block", "inspect"): traceback_defect(
-        "zeros at 8192 -> inspect: RuntimeError 'Object visitation failed (bad symbol table node signature)'"),
-    ("parameters", "zero_block", "stage"): traceback_defect(
-        "zeros at 142408 -> feedforward: KeyError 'Unable to synchronously open object (unable to determine "
-        "object type)'"),
-    ("parameters", "zero_block", "inspect"): traceback_defect(
-        "zeros at 142408 -> inspect: the same KeyError"),
-}
+# (kind, group, command) whose seeded corruptions fail today: none (an entry marks it xfail)
+XFAIL_GROUPS: dict[tuple[str, str, str], str] = {}
 NO_CHECKSUM = (
     "DEFECT (no integrity check): datasets are written without a checksum (no fletcher32 filter, and "
     "no digest of the data in the artefact), so a single flipped bit in the raw data of a dataset a "
     "command reads is taken as good data and the command succeeds on it (the output is computed "
     "from the altered values)")
-UNITS_NOT_CHECKED = (
-    "DEFECT: the trajectory, measurement and parameter readers never check a dataset's `units` "
-    "attribute (records._read passes units=None to read_dataset; feedforward.read_identified too): "
-    "a trajectory whose `lengths` say 'mm', a measurement whose `measured/lengths` say 'mm', "
-    "parameters whose `estimate` says 'kg' are read as metres and SI values and the command succeeds")
-XFAIL_EDITS = {
-    ("trajectory", "units_changed", "stage"): UNITS_NOT_CHECKED,
-    ("measurement", "units_changed", "stage"): UNITS_NOT_CHECKED,
-    ("parameters", "units_changed", "stage"): UNITS_NOT_CHECKED,
-    ("parameters", "per_leg_removed", "stage"): (
-        "DEFECT: a parameter artefact without its `per_leg` (or `cardan_friction`, `offsets`) root "
-        "attribute makes `pkmctl feedforward` crash with KeyError (\"can't locate attribute: "
-        "'per_leg'\") in feedforward.read_identified, which indexes f.attrs[...] unchecked: a traceback "
-        "instead of one line"),
-    ("parameters", "dataset_as_text", "stage"): (
-        "DEFECT: a parameter artefact whose `estimate` dataset holds text makes `pkmctl feedforward` "
-        "crash with TypeError ('len() of unsized object') in feedforward.read_identified: read_dataset "
-        "returns the str, np.asarray makes it a 0-d array, and nothing checks that the numeric datasets "
-        "are numeric arrays of the right shape"),
-}
+XFAIL_EDITS: dict[tuple[str, str, str], str] = {}
 
 
 def xfail_if(reason: str | None):
@@ -699,7 +647,7 @@ def test_random_bit_flips_never_crash(ran, kind, command):
     assert not bad, f"{len(bad)} of {len(runs)} runs:\n{describe(bad)}"
 
 
-@pytest.mark.parametrize("kind", [pytest.param(k, marks=xfail_if(NO_CHECKSUM)) for k in KINDS])
+@pytest.mark.parametrize("kind", list(KINDS))
 def test_random_bit_flips_in_read_data_are_detected(ran, kind):
     """A stage command succeeds on a flipped copy only when the data it reads are unchanged."""
     runs = select(ran, "bit_flip", "stage", kind=kind)
@@ -736,12 +684,6 @@ def test_refusals_of_targeted_edits_name_the_problem(ran, kind):
         assert run.stderr.startswith("pkmctl: error: ") and run.corrupted.path.name in run.stderr, describe([run])
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "DEFECT: an HDF5 error met while reading an attribute of an opened artefact (a corrupt global "
-    "heap: 'Can't synchronously read data (bad global heap collection signature)', '... (ran off end "
-    "of input buffer while decoding)') is an OSError without a filename that _header and the readers "
-    "let through; the CLI's OSError fallback prints `pkmctl: error: Can't synchronously read data "
-    "(...)`, which does not say which file is corrupt"))
 def test_hdf5_read_errors_name_the_corrupted_file(ran):
     runs = [r for r in ran if r.verdict == "refused" and "synchronously" in r.stderr]
     assert runs
@@ -753,16 +695,15 @@ EXPECTED_FILES = {kind: TRUNCATIONS + RANDOM_FLIPS + METADATA_FLIPS + 4 + len(ed
 
 
 def test_summary_counts_the_corrupted_files(ran):
-    files = {run.corrupted.path for run in ran}
     per_kind = Counter(run.corrupted.kind for run in ran if run.command == "inspect")
     assert dict(per_kind) == EXPECTED_FILES
-    assert len(files) == sum(EXPECTED_FILES.values()) == 240
-    assert len(ran) == 2 * len(files)
+    assert sum(per_kind.values()) == sum(EXPECTED_FILES.values()) == 240
+    assert len(ran) == 2 * 240
     verdicts = Counter((run.corrupted.kind, run.corrupted.group, "inspect" if run.command == "inspect" else "stage",
                         run.verdict) for run in ran)
     unnamed = sorted({run.stderr.strip() for run in ran if run.verdict == "refused"
                       and run.corrupted.path.name not in run.stderr})
-    print(f"\n{len(files)} corrupted files, {len(ran)} runs")
+    print(f"\n{sum(per_kind.values())} corrupted files, {len(ran)} runs")
     for key, count in sorted(verdicts.items()):
         print(f"  {' '.join(key)}: {count}")
     print("refusals that do not name the file:", *unnamed, sep="\n  ")

@@ -14,27 +14,43 @@ from pkmctl.control.feedforward import IdentifiedModel, feedforward_forces
 from pkmctl.errors import PkmUserError
 from pkmctl.identification.regressor import ModelStructure
 from pkmctl.machine.model import nominal_model
-from pkmctl.records import TrajectoryRecord, check_machine, read_trajectory, write_machine_identity
+from pkmctl.records import TrajectoryRecord, check_machine, read_numbers, read_trajectory, write_machine_identity
 
 
 def read_identified(path: Path, preset: MachinePreset) -> IdentifiedModel:
     """The model of a parameter artefact made for `preset`, its structure checked for consistency."""
     with open_artefact(path, "parameters") as f:
         check_machine(path, f.attrs, preset, "parameter artefact")
+        missing = [key for key in ("per_leg", "cardan_friction", "offsets") if key not in f.attrs]
+        if missing:
+            raise PkmUserError(f"{path}: the model structure attributes {missing} are missing")
         structure = ModelStructure(per_leg=bool(f.attrs["per_leg"]), cardan_friction=bool(f.attrs["cardan_friction"]),
                                    offsets=bool(f.attrs["offsets"]))
-        names = [str(n) for n in read_dataset(f, "names")]
-        standard_names = [str(n) for n in read_dataset(f, "standard/names")]
-        base_columns = np.asarray(read_dataset(f, "standard/base_columns"), dtype=int)
-        model = IdentifiedModel(structure, names, base_columns,
-                                np.asarray(read_dataset(f, "standard/dependent_columns"), dtype=int),
-                                np.asarray(read_dataset(f, "standard/grouping")),
-                                np.asarray(read_dataset(f, "estimate")), np.asarray(read_dataset(f, "nominal")))
-    if standard_names != structure.names() or [standard_names[c] for c in base_columns] != names or (
-            len(model.estimate) != len(names)):
+        names = _texts(f, path, "names")
+        standard_names = _texts(f, path, "standard/names")
+        numbers = {name: read_numbers(f, path, name, units) for name, units in (
+            ("standard/base_columns", "1"), ("standard/dependent_columns", "1"),
+            ("standard/grouping", "ratio of the parameters' units"), ("estimate", "per parameter (see units)"),
+            ("nominal", "per parameter (see units)"))}
+        model = IdentifiedModel(structure, names, numbers["standard/base_columns"].astype(int),
+                                numbers["standard/dependent_columns"].astype(int), numbers["standard/grouping"],
+                                numbers["estimate"], numbers["nominal"])
+    columns = model.base_columns
+    if (standard_names != structure.names() or columns.shape != (len(names),)
+            or columns.min(initial=0) < 0 or columns.max(initial=0) >= len(standard_names)
+            or [standard_names[c] for c in columns] != names or model.estimate.shape != (len(names),)
+            or model.nominal.shape != (len(names),)
+            or model.grouping.shape != (len(names), len(model.dependent_columns))):
         raise PkmUserError(f"{path}: its parameters do not match the model structure it names "
                            f"({structure.describe()}); it was made by another pkmctl model")
     return model
+
+
+def _texts(f, path: Path, name: str) -> list[str]:
+    values = read_dataset(f, name)
+    if isinstance(values, str) or np.ndim(values) != 1:
+        raise PkmUserError(f"{path}: dataset {name!r} must be a list of names")
+    return [str(v) for v in values]
 
 
 def compute(preset: MachinePreset, record: TrajectoryRecord, identified: IdentifiedModel, variant: str,
