@@ -26,6 +26,7 @@ M = TypeVar("M", bound=pydantic.BaseModel)
 
 MAX_NODES = 100_000  # far above any real config; stops alias bombs before pydantic sees them
 MAX_DEPTH = 64
+MAX_INT_BITS = 1024  # far beyond any real setting; printing such a number is not even possible
 REPR_LIMIT = 60
 _MESSAGES = {"missing": "required key is missing", "extra_forbidden": "unknown key"}
 _Loc = tuple[str | int, ...]
@@ -194,6 +195,8 @@ def _plain(tree: CommentedMap, where: str) -> dict:
             fail(loc, "text is not valid Unicode (a lone surrogate escape)")
         if isinstance(node, ScalarBoolean):  # an anchored bool is an int subclass
             return bool(node)
+        if isinstance(node, int) and not isinstance(node, bool) and node.bit_length() > MAX_INT_BITS:
+            fail(loc, f"integer too large (more than {MAX_INT_BITS} bits)")
         for kind in (bool, int, float, str):
             if isinstance(node, kind):
                 return kind(node)

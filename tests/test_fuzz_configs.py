@@ -893,11 +893,6 @@ def test_cli_infinite_noise_level_fails_cleanly(extreme_runs):
     assert "diverged" in result.stderr or "noise_level" in result.stderr
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "DEFECT: `seed: 18446744073709551616` (2**64) is a valid simulate config (seed: int, ge=0, no upper "
-    "bound), the whole simulation runs, and then writing the artefact's root attribute `seed` crashes "
-    "with TypeError \"Object dtype dtype('O') has no native HDF5 equivalent\" (h5py cannot store an int "
-    "beyond uint64): a traceback and exit 1 after the work, instead of a config error up front"))
 def test_cli_seed_beyond_uint64_is_refused_cleanly(extreme_runs):
     folder, result = extreme_runs["seed_2_64"]
     assert_one_line_failure(folder, "seed_2_64", result)
