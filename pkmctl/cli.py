@@ -276,6 +276,30 @@ def ilc_run_command(
          f"wrote {target}", quiet)
 
 
+@command("diff", output_param=None)
+def diff_command(
+    a: Annotated[Path, typer.Argument(help="First artefact.", show_default=False)],
+    b: Annotated[Path, typer.Argument(help="Second artefact.", show_default=False)],
+    rtol: Annotated[float, typer.Option("--rtol", help="Relative tolerance of values.")] = 1e-9,
+    atol: Annotated[float, typer.Option("--atol", help="Absolute tolerance of values.")] = 0.0,
+    provenance: Annotated[bool, typer.Option("--provenance", help="Compare provenance and command lines too.")] = False,
+) -> None:
+    """Compare two artefacts by content: structure, shapes, units and values within tolerances
+    (provenance ignored unless asked). Exit 0 when they match, 1 when they differ.
+
+    Example: pkmctl diff data/golden/circle.h5 campaign/circle.h5 --rtol 1e-9
+    """
+    from pkmctl.compare import MAX_LISTED, diff_artefacts
+
+    lines = diff_artefacts(a, b, rtol, atol, provenance)
+    for line in lines[:MAX_LISTED]:
+        typer.echo(line)
+    if len(lines) > MAX_LISTED:
+        typer.echo(f"... and {len(lines) - MAX_LISTED} more differences")
+    if lines:
+        raise typer.Exit(1)
+
+
 @command("schema", output_param=None)
 def schema_command(
     folder: Annotated[Path, typer.Argument(help="Folder for the <config>.schema.json files.")] = Path("configs/schema"),
