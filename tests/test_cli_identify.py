@@ -18,7 +18,6 @@ import os
 import re
 import shutil
 import subprocess
-import sys
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -27,11 +26,10 @@ import h5py
 import numpy as np
 import pandas as pd
 import pytest
+from tests.helpers import ENV, PKMCTL, check_clean_failure, pkmctl, temp_files
 
 REPO = Path(__file__).resolve().parents[1]
 PRESET = REPO / "configs" / "machines" / "palida.yaml"
-PKMCTL = Path(sys.executable).parent / "pkmctl"
-ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1", OMP_NUM_THREADS="1")
 LOCATED = re.compile(r"^(?P<file>[^:]+):(?P<line>\d+):(?P<col>\d+): ")
 
 PLATFORM_MASS = "  mass: 4.0 "
@@ -80,10 +78,6 @@ def identify_config(measurements: list[tuple[str, str]], validation: list[tuple[
     return text + extra
 
 
-def pkmctl(cwd: Path, *args: str, timeout: float = 120) -> subprocess.CompletedProcess:
-    return subprocess.run([str(PKMCTL), *args], cwd=cwd, capture_output=True, text=True, env=ENV, timeout=timeout)
-
-
 def must(result: subprocess.CompletedProcess) -> None:
     assert result.returncode == 0, result.stderr
     assert "Traceback" not in result.stderr, result.stderr
@@ -101,22 +95,11 @@ def stage_folder(folder: Path) -> Path:
     return folder
 
 
-def temp_files(folder: Path) -> list[str]:
-    return sorted(p.name for p in folder.glob(".*.tmp")) if folder.is_dir() else []
-
-
 def assert_fails_cleanly(result: subprocess.CompletedProcess, code: int, folder: Path, *needles: str,
                          old: dict[str, bytes] | None = None, lines: int = 1) -> list[str]:
     """Exit `code`, `lines` non-empty stderr lines holding every needle, no traceback, nothing on
     stdout, none of the three outputs written (absent, or byte-identical to `old`), no temporary file."""
-    err = [line for line in result.stderr.splitlines() if line.strip()]
-    context = f"exit {result.returncode}\nstdout: {result.stdout!r}\nstderr:\n{result.stderr}"
-    assert result.returncode == code, context
-    assert "Traceback" not in result.stderr, context
-    assert result.stdout == "", context
-    assert len(err) == lines, context
-    for needle in needles:
-        assert needle in result.stderr, f"{needle!r} not in stderr\n{context}"
+    err, context = check_clean_failure(result, code, needles, lines)
     for name in OUTPUTS:
         path = folder / name
         if old is None:

@@ -15,7 +15,6 @@ import re
 import shutil
 import signal
 import subprocess
-import sys
 import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -25,11 +24,10 @@ import h5py
 import numpy as np
 import pytest
 import typer
+from tests.helpers import ENV, PKMCTL, check_clean_failure, pkmctl, temp_files
 
 REPO = Path(__file__).resolve().parents[1]
 PRESET = REPO / "configs" / "machines" / "palida.yaml"
-PKMCTL = Path(sys.executable).parent / "pkmctl"
-ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1", OMP_NUM_THREADS="1")
 LOCATED = re.compile(r"^(?P<file>[^:]+):(?P<line>\d+):(?P<col>\d+): ")
 
 PLATFORM_MASS = "  mass: 4.0 "
@@ -85,26 +83,11 @@ def machine_variant(folder: Path, name: str, old: str, new: str) -> tuple[str, i
     return f"machines/{name}.yaml", line
 
 
-def pkmctl(cwd: Path, *args: str, timeout: float = 120) -> subprocess.CompletedProcess:
-    return subprocess.run([str(PKMCTL), *args], cwd=cwd, capture_output=True, text=True, env=ENV, timeout=timeout)
-
-
-def temp_files(folder: Path) -> list[str]:
-    return sorted(p.name for p in folder.glob(".*.tmp")) if folder.is_dir() else []
-
-
 def assert_fails_cleanly(result: subprocess.CompletedProcess, code: int, output: Path, *needles: str,
                          old: bytes | None = None, lines: int = 1) -> list[str]:
     """Exit `code`, `lines` non-empty stderr lines holding every needle, no traceback, nothing on
     stdout, the output absent (or byte-identical to `old`), no temporary file beside it."""
-    err = [line for line in result.stderr.splitlines() if line.strip()]
-    context = f"exit {result.returncode}\nstdout: {result.stdout!r}\nstderr:\n{result.stderr}"
-    assert result.returncode == code, context
-    assert "Traceback" not in result.stderr, context
-    assert result.stdout == "", context
-    assert len(err) == lines, context
-    for needle in needles:
-        assert needle in result.stderr, f"{needle!r} not in stderr\n{context}"
+    err, context = check_clean_failure(result, code, needles, lines)
     if old is None:
         assert not output.exists(), context
     else:

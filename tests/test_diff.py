@@ -2,25 +2,16 @@
 kinds are refused."""
 from __future__ import annotations
 
-import os
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import h5py
 import pytest
 from ruamel.yaml import YAML
 
+from tests.helpers import pkmctl as run
+
 ROOT = Path(__file__).resolve().parents[1]
-PKMCTL = str(Path(sys.executable).parent / "pkmctl")
-
-
-def run(folder: Path, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([PKMCTL, *args], cwd=folder, capture_output=True, text=True, timeout=300,
-                          env={**os.environ, "COLUMNS": "200"})
-
-
 @pytest.fixture(scope="module")
 def folder(tmp_path_factory):
     folder = tmp_path_factory.mktemp("diff")

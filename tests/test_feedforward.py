@@ -13,16 +13,10 @@ from pkmctl.commands import design_trajectory, feedforward, identify, simulate
 from pkmctl.errors import PkmUserError
 from pkmctl.plant.simulate import EFFECTS
 
+from tests.helpers import dump_yaml as dump
+
 ROOT = Path(__file__).resolve().parents[1]
 MODEL_ONLY = {name: name == "coulomb" for name in EFFECTS}
-YAML_OUT = YAML(typ="safe", pure=True)
-
-
-def dump(path: Path, data: dict) -> Path:
-    YAML_OUT.dump(data, path)
-    return path
-
-
 @pytest.fixture(scope="module")
 def chain(tmp_path_factory):
     """A short excitation and circle on the plant reduced to the model, noise-free, identified."""

@@ -18,13 +18,10 @@ from pkmctl.identification.regressor import ModelStructure, regressor, standard_
 from pkmctl.machine.model import nominal_model
 from pkmctl.plant.simulate import EFFECTS
 
+from tests.helpers import dump_yaml as write_yaml
+
 ROOT = Path(__file__).resolve().parents[1]
 MODEL_ONLY = {name: name == "coulomb" for name in EFFECTS}  # the plant reduced to the model (eq. 2)
-
-
-def write_yaml(path: Path, data: dict) -> Path:
-    YAML(typ="safe", pure=True).dump(data, path)
-    return path
 
 
 @pytest.fixture(scope="module")

@@ -2,10 +2,7 @@
 per-strut phase lead is refused under decentralised PD; a forced diverging design stops cleanly."""
 from __future__ import annotations
 
-import os
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import h5py
@@ -14,14 +11,10 @@ import pandas as pd
 import pytest
 from ruamel.yaml import YAML
 
+from tests.helpers import pkmctl
+
 ROOT = Path(__file__).resolve().parents[1]
-PKMCTL = str(Path(sys.executable).parent / "pkmctl")
 CIRCLE = {"kind": "circle", "centre": [0.0, 0.0, 0.65], "radius": 0.1, "path_speed": 0.3, "laps": 1, "ramp_time": 0.3}
-
-
-def pkmctl(folder: Path, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([PKMCTL, *args], cwd=folder, capture_output=True, text=True, timeout=600,
-                          env={**os.environ, "COLUMNS": "200"})
 
 
 @pytest.fixture(scope="module")

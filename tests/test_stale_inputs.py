@@ -2,23 +2,14 @@
 --strict an error and nothing written."""
 from __future__ import annotations
 
-import os
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 from ruamel.yaml import YAML
 
+from tests.helpers import pkmctl as run
+
 ROOT = Path(__file__).resolve().parents[1]
-PKMCTL = str(Path(sys.executable).parent / "pkmctl")
-
-
-def run(folder: Path, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([PKMCTL, *args], cwd=folder, capture_output=True, text=True, timeout=300,
-                          env={**os.environ, "COLUMNS": "200"})
-
-
 def test_regenerated_trajectory_makes_the_simulation_stale(tmp_path):
     shutil.copy(ROOT / "configs/machines/palida.yaml", tmp_path / "palida.yaml")
     yaml = YAML(typ="safe", pure=True)

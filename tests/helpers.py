@@ -1,0 +1,43 @@
+"""Helpers shared by the tests that run the real console script."""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from ruamel.yaml import YAML
+
+PKMCTL = Path(sys.executable).parent / "pkmctl"
+ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1", OMP_NUM_THREADS="1", COLUMNS="200")
+_YAML = YAML(typ="safe", pure=True)
+
+
+def pkmctl(cwd: Path, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    """Run `pkmctl ARGS` in `cwd`, capturing its output."""
+    return subprocess.run([str(PKMCTL), *args], cwd=cwd, capture_output=True, text=True, env=ENV, timeout=timeout)
+
+
+def dump_yaml(path: Path, data: dict) -> Path:
+    """Write `data` as YAML to `path` and return the path."""
+    _YAML.dump(data, path)
+    return path
+
+
+def temp_files(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.glob(".*.tmp")) if folder.is_dir() else []
+
+
+def check_clean_failure(result: subprocess.CompletedProcess, code: int, needles: tuple[str, ...],
+                        lines: int = 1) -> tuple[list[str], str]:
+    """Exit `code`, `lines` non-empty stderr lines holding every needle, no traceback, nothing on
+    stdout. Returns the stderr lines and a context text for further assertions."""
+    err = [line for line in result.stderr.splitlines() if line.strip()]
+    context = f"exit {result.returncode}\nstdout: {result.stdout!r}\nstderr:\n{result.stderr}"
+    assert result.returncode == code, context
+    assert "Traceback" not in result.stderr, context
+    assert result.stdout == "", context
+    assert len(err) == lines, context
+    for needle in needles:
+        assert needle in result.stderr, f"{needle!r} not in stderr\n{context}"
+    return err, context
