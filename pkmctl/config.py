@@ -504,6 +504,9 @@ class IlcConfig(Strict):
     output: ConfigPath | None = None
     seed: Seed = Field(0, description="trial j uses noise seed seed + j")
     trials: Annotated[int, Field(ge=1, le=10000)] = 20
+    freeze_after: Annotated[int, Field(ge=0)] | None = Field(None, description=(
+        "learn in trials 0 .. freeze_after - 1 only: every later trial runs with the correction learned "
+        "from those trials, unchanged (null: learn in every trial)"))
     law: Literal["phase_lead", "contraction_mapping"] = "phase_lead"
     feedback: FeedbackConfig = FeedbackConfig()
     nominal_feedforward: bool = True
@@ -521,6 +524,9 @@ class IlcConfig(Strict):
     def _one_feedforward(self) -> "IlcConfig":
         if self.nominal_feedforward and self.feedforward is not None:
             raise ValueError("give either feedforward (an artefact) or nominal_feedforward: true, not both")
+        if self.freeze_after is not None and self.freeze_after >= self.trials:
+            raise ValueError(f"freeze_after ({self.freeze_after}) must be below trials ({self.trials}): "
+                             "no trial would run with the frozen correction")
         return self
 
 

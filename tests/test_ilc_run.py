@@ -78,3 +78,30 @@ def test_bad_learning_settings_are_refused(folder, changes, message):
     assert result.returncode in (1, 2), result.stderr
     assert message in result.stderr and "Traceback" not in result.stderr
     assert not (folder / "bad.h5").exists()
+
+
+def test_frozen_learning_reuses_the_last_correction_and_the_armax_fits_are_written(folder):
+    # the per-strut ARMAX design sits just outside the gate on this small task (factor ~1.03): forced, 5 trials
+    name = config(folder, "frozen", trials=5, freeze_after=2, law="contraction_mapping", gate={"force": True},
+                  contraction={"design": "per_strut", "gain_fraction": 0.5})
+    result = pkmctl(folder, "ilc-run", name, "-o", "frozen.h5")
+    assert result.returncode == 0, result.stderr
+    with h5py.File(folder / "frozen.h5") as f:
+        assert f.attrs["freeze_after"] == 2
+        u = f["trials/correction"][()]
+        assert np.abs(u[1] - u[0]).max() > 0 and np.abs(u[2] - u[1]).max() > 0  # trials 0 and 1 learned
+        assert np.array_equal(u[2], u[3]) and np.array_equal(u[2], u[4])  # then frozen
+        orders = f["design/armax/orders"][()]
+        assert orders.shape == (6, 4) and (orders[:, 3] >= 1).all()
+        sim, one_step = f["design/armax/simulation_fit"][()], f["design/armax/one_step_fit"][()]
+        assert ((50 <= sim) & (sim <= 100)).all() and ((0 < one_step) & (one_step <= 100)).all()
+        assert f["design/armax/simulation_fit"].attrs["units"] == "%"
+        floor = f["noise_floor_error"][()]
+        np.testing.assert_allclose(np.sqrt(np.mean(floor**2, axis=0)), f["noise_floor"][()], rtol=1e-12)
+
+
+def test_freeze_after_beyond_the_trials_is_refused(folder):
+    result = pkmctl(folder, "ilc-run", config(folder, "badfreeze", trials=4, freeze_after=4), "-o", "bf.h5")
+    assert result.returncode == 2, result.stderr
+    assert "freeze_after (4) must be below trials (4)" in result.stderr and "Traceback" not in result.stderr
+    assert not (folder / "bf.h5").exists()

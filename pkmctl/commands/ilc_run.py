@@ -99,7 +99,19 @@ def write(target: Path, command_line: list[str], provenance: Provenance, preset,
                 out.dataset("design/nyquist_imag", nyquist.imag, "1", "Phi e^{j(1+l)wT} G_ii per strut, imaginary part")
                 out.dataset("design/nyquist_freqs", design.phase_lead[0].freqs_hz, "Hz", "frequencies of the Nyquist data")
             if design.impulse is not None:
-                out.dataset("design/impulse", design.impulse, "1", "P: ARMAX impulse response per strut")
+                out.dataset("design/impulse", design.impulse, "1",
+                            "P: ARMAX impulse response per strut (6, M), or strut-to-strut FIR (6, 6, M)")
+            if design.armax_models is not None:
+                models = design.armax_models
+                out.dataset("design/armax/orders", np.array([m.orders for m in models]), "1",
+                            "ARMAX orders per strut: na, nb, nc, delay (samples), chosen by BIC")
+                out.dataset("design/armax/one_step_fit", np.array([m.one_step_fit for m in models]), "%",
+                            "one-step-prediction fit 100 (1 - |y - yhat| / |y - mean y|) per strut")
+                out.dataset("design/armax/simulation_fit", np.array([m.simulation_fit for m in models]), "%",
+                            "free-run simulation fit per strut")
+            out.dataset("noise_floor_error", trials.floor_error, "m",
+                        "(e_a - e_b) / sqrt(2), true lengths: trial 0 against a run without learning, other seed")
             out.attrs("/", law=design.law, coupled_factor=design.factor, coupled_factor_freq_hz=design.factor_freq_hz,
-                      per_strut_factor=design.per_strut_factor, band_hz=design.band_hz, diverged=trials.diverged)
+                      per_strut_factor=design.per_strut_factor, band_hz=design.band_hz, diverged=trials.diverged,
+                      freeze_after=trials.freeze_after)
             write_machine_identity(out, preset)

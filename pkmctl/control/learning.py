@@ -37,6 +37,7 @@ class LearningDesign:
     factor_freq_hz: float
     per_strut_factor: float  # the same with the off-diagonal response left out (what a SISO check sees)
     rho: np.ndarray  # (F,) spectral radius over the measured frequencies
+    armax_models: list | None = None  # contraction mapping per strut: the ArmaxModel of each strut
 
 
 def learning_response(design_law: str, fr: FrequencyResponse, phase_lead: list | None, impulse: np.ndarray | None,
@@ -132,7 +133,7 @@ def design_contraction(config: IlcConfig, fr: FrequencyResponse, n_samples: int)
     if cm.design == "coupled":
         return design_contraction_coupled(config, fr, n_samples)
     o = cm.orders
-    taps, gains = [], []
+    taps, gains, models = [], [], []
     for i in range(6):
         model = armax.select_orders(fr.inputs[i], fr.outputs[i][:, i], range(o.na[0], o.na[1] + 1),
                                     range(o.nb[0], o.nb[1] + 1), range(o.nc[0], o.nc[1] + 1),
@@ -145,11 +146,12 @@ def design_contraction(config: IlcConfig, fr: FrequencyResponse, n_samples: int)
                                f"beyond the bound 2/||P||^2 = {bound:.4g}; use a fraction below 1 or force: true")
         taps.append(h)
         gains.append(gain)
+        models.append(model)
     impulse, gains = np.array(taps), np.array(gains)
     learning = learning_response("contraction_mapping", fr, None, impulse, gains, 1)
     band = min(cm.band_hz, float(fr.freqs.max()))
     factor, freq, per_strut, rho = _factors(fr, learning, band)
-    return LearningDesign("contraction_mapping", None, impulse, gains, band, factor, freq, per_strut, rho)
+    return LearningDesign("contraction_mapping", None, impulse, gains, band, factor, freq, per_strut, rho, models)
 
 
 def design_contraction_coupled(config: IlcConfig, fr: FrequencyResponse, n_samples: int) -> LearningDesign:
@@ -185,8 +187,9 @@ def gate(design: LearningDesign, force: bool) -> None:
 @dataclass(frozen=True)
 class TrialRecord:
     """Trials 0..J-1: corrections (J, N, 6) m, measured and true errors (J, N, 6) m, e_RMS (J, 6);
-    the noise floor (6,) m: eq. 29 of (e_a - e_b) / sqrt(2) for trial 0 and a run without learning
-    that differs only in its noise seed (true lengths)."""
+    the noise floor (6,) m: eq. 29 of floor_error, the non-repeating error (e_a - e_b) / sqrt(2)
+    (N, 6) m of trial 0 and a run without learning that differs only in its noise seed (true
+    lengths); freeze_after: the first trial that ran with the frozen correction (J if none did)."""
 
     corrections: np.ndarray
     errors_measured: np.ndarray
@@ -194,17 +197,21 @@ class TrialRecord:
     e_rms_measured: np.ndarray
     e_rms_true: np.ndarray
     noise_floor: np.ndarray
+    floor_error: np.ndarray
     diverged: bool
+    freeze_after: int
 
 
 def run_trials(preset, ref: Reference, design: LearningDesign, config: IlcConfig,
                progress: Callable[[int, np.ndarray], None] | None = None) -> TrialRecord:
     """Iterative learning over the trials: u_{j+1} = u_j + L e_j on the strut references, learning
     from the measured lengths, the corrected reference kept inside the stroke; stops early when
-    e_RMS exceeds `divergence_factor` times trial 0's (then `diverged`)."""
+    e_RMS exceeds `divergence_factor` times trial 0's (then `diverged`). With `freeze_after` F,
+    only trials 0 .. F - 1 update the correction: trials F, F + 1, ... all run with u_F."""
     lo, hi = (b + s for b, s in zip(preset.limits.stroke, (config.stroke_margin, -config.stroke_margin)))
     n = len(ref.time)
     twin = simulate_closed_loop(preset, ref, _settings(config, config.seed + NOISE_FLOOR_SEED_OFFSET))
+    learning_trials = config.trials if config.freeze_after is None else config.freeze_after
     u = np.zeros((n, 6))
     corrections, meas, true, rms_meas, rms_true = [], [], [], [], []
     diverged = False
@@ -223,6 +230,8 @@ def run_trials(preset, ref: Reference, design: LearningDesign, config: IlcConfig
         if rms_meas[-1].max() > config.divergence_factor * rms_meas[0].max():
             diverged = True
             break
+        if trial + 1 > learning_trials:
+            continue
         if design.law == "phase_lead":
             u = ilc.phase_lead_update(u, e_meas, design.phase_lead, preset.controller.sample_time,
                                       form=config.phase_lead.form)
@@ -231,9 +240,10 @@ def run_trials(preset, ref: Reference, design: LearningDesign, config: IlcConfig
         else:
             u = ilc.contraction_update(u, e_meas, design.impulse, design.gains)
         u = np.clip(ref.lengths + u, lo, hi) - ref.lengths
-    floor = ilc.noise_floor(true[0], ref.lengths - twin.true_lengths)
+    floor_error = (true[0] - (ref.lengths - twin.true_lengths)) / np.sqrt(2.0)
     return TrialRecord(np.array(corrections), np.array(meas), np.array(true), np.array(rms_meas),
-                       np.array(rms_true), floor, diverged)
+                       np.array(rms_true), ilc.e_rms(floor_error), floor_error, diverged,
+                       min(learning_trials, config.trials))
 
 
 NOISE_FLOOR_SEED_OFFSET = 1_000_003  # the twin run's seed, far from the trials' seeds
