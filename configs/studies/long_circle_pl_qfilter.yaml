@@ -1,0 +1,15 @@
+# long-term study: 200 trials of phase_lead on the circle, Q-filter form (the whole update filtered,
+# so that the correction forgets above the cutoff instead of integrating noise there)
+# A study of the paper's learning control (DESIGN.md section 5); run it with
+#   pkmctl ilc-run configs/studies/long_circle_pl_qfilter.yaml
+# after `make campaign` has made the task trajectories. Every truth effect on.
+machine: ../machines/palida.yaml
+trajectory: ../../campaign/circle.h5
+output: ../../campaign/studies/long_circle_pl_qfilter.h5
+seed: 400
+trials: 200
+law: phase_lead
+feedback: {law: pd}
+nominal_feedforward: true
+phase_lead: {design: coupled, form: q_filter}
+contraction: {design: coupled}

@@ -1,0 +1,15 @@
+# noise study (Figure 10), decentralised PD alone (no feedforward): sensor noise level 4, contraction_mapping on the circle
+# A study of the paper's learning control (DESIGN.md section 5); run it with
+#   pkmctl ilc-run configs/studies/noise_4_circle_cm_pd.yaml
+# after `make campaign` has made the task trajectories. Every truth effect on.
+machine: ../machines/palida.yaml
+trajectory: ../../campaign/circle.h5
+output: ../../campaign/studies/noise_4_circle_cm_pd.h5
+seed: 300
+trials: 20
+law: contraction_mapping
+feedback: {law: pd}
+nominal_feedforward: false
+noise_level: 4
+phase_lead: {design: coupled}
+contraction: {design: coupled}
