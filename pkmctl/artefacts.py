@@ -35,7 +35,7 @@ from pkmctl.signals import raise_if_interrupted
 
 SCHEMA_VERSION = "1.0"
 KIND_VERSIONS = {kind: SCHEMA_VERSION for kind in ("trajectory", "measurement", "feedforward", "correction", "parameters",
-                                                          "tracking", "ilc")}
+                                                          "tracking", "ilc", "report")}
 ROOT_ATTRS = ("pkmctl_schema", "schema_version", "pkmctl_version", "command_line", "created_by")
 PACKAGES = ("numpy", "scipy", "numba", "h5py", "pydantic")
 _SHORT = 60
@@ -186,6 +186,12 @@ def atomic_write_csv(path: Path, frame: pd.DataFrame, index: bool = False) -> No
     with _atomic_target(target) as temp:
         with open(temp, "w", encoding="utf-8", newline="") as stream:
             frame.to_csv(stream, index=index, lineterminator="\n")
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write `data` to `path` atomically (a figure, a page), inside an output group if one is open."""
+    with _atomic_target(Path(path)) as temp:
+        temp.write_bytes(data)
 
 
 # Open output groups: the (temporary, target) pairs written inside `output_group`, committed together.

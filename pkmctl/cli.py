@@ -276,6 +276,24 @@ def ilc_run_command(
          f"wrote {target}", quiet)
 
 
+@command("report")
+def report_command(
+    config: ConfigArg,
+    output: Annotated[Path | None, typer.Option("--output", "-o", help="Folder to write the report into.")] = None,
+    quiet: Quiet = False,
+    strict: Strict = False,
+) -> None:
+    """Write a campaign's report: report.html (self-contained), its figures as PNG and PDF, its
+    tables as CSV, and figure_data.h5 (the data behind every figure), all into one folder.
+
+    Example: pkmctl report configs/campaign/report.yaml -o campaign/report
+    """
+    from pkmctl.commands import report
+
+    page, figures, tables = report.run(config, output, command_line(), strict=strict, warn=warner(quiet))
+    note(f"{len(figures)} figures, {len(tables)} tables; wrote {page}", quiet)
+
+
 @command("diff", output_param=None)
 def diff_command(
     a: Annotated[Path, typer.Argument(help="First artefact.", show_default=False)],

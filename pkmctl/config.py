@@ -530,6 +530,39 @@ class IlcConfig(Strict):
         return self
 
 
+class LearningRunRef(Strict):
+    """One `ilc-run` artefact in the report, with what it shows: its task (`circle`, `square`), its
+    loop (`decentralised`: PD; `decentralised_ff`: PD + feedforward; `centralised`: computed force
+    + feedforward)."""
+
+    artefact: ConfigPath
+    task: Annotated[str, Field(min_length=1, max_length=40, pattern=r"^[A-Za-z0-9_ -]+$")]
+    loop: Literal["decentralised", "decentralised_ff", "centralised"] = "decentralised"
+
+
+class NoiseRunRef(Strict):
+    """One run of the noise study: an `ilc-run` artefact and its sensor-noise level (1 = nominal)."""
+
+    artefact: ConfigPath
+    level: NonNegFloat
+
+
+class ReportConfig(Strict):
+    """`pkmctl report`: a self-contained HTML report of a campaign, with its figures as PNG and PDF
+    files, written into the folder `output` (created if its parent exists)."""
+
+    machine: ConfigPath
+    output: ConfigPath | None = None
+    title: Annotated[str, Field(min_length=1, max_length=200)] = "Identification and learning control campaign"
+    excitation: MeasurementInput
+    parameters: ConfigPath
+    tracking: ConfigPath
+    learning: Annotated[list[LearningRunRef], Field(min_length=1)]
+    noise_study: list[NoiseRunRef] = Field(default_factory=list)
+    long_runs: list[LearningRunRef] = Field(default_factory=list)
+    actuator: Annotated[int, Field(ge=1, le=6, description="actuator of the time-history figure (the paper's 4)")] = 4
+
+
 STAGE_CONFIGS: dict[str, type[BaseModel]] = {
     "machine": MachinePreset,
     "design-trajectory": DesignTrajectoryConfig,
@@ -539,4 +572,5 @@ STAGE_CONFIGS: dict[str, type[BaseModel]] = {
     "feedforward": FeedforwardConfig,
     "evaluate-feedforward": EvaluateFeedforwardConfig,
     "ilc-run": IlcConfig,
+    "report": ReportConfig,
 }

@@ -18,7 +18,7 @@ from pkmctl.commands.common import load_stage, output_path, progress_printer
 from pkmctl.commands.feedforward import compute, load_inputs
 from pkmctl.config import EvaluateFeedforwardConfig
 from pkmctl.control.feedforward import mean_leg_base_parameters, feedforward_forces
-from pkmctl.control.tracking import motion_phases, path_error, rms
+from pkmctl.control.tracking import motion_phases, path_error, tracking_row
 from pkmctl.machine.model import nominal_model, truth_model
 from pkmctl.plant.simulate import Reference, RunSettings, effective_preset, simulate_closed_loop
 from pkmctl.records import write_machine_identity
@@ -50,8 +50,8 @@ def run(config_path: Path, output: Path | None, command_line: list[str], quiet: 
         path = path_error(model, result.measured_lengths, record.pose)
         signals[variant] = (true_err, meas_err, path, forces)
         for strut in range(6):
-            rows.append(_row(variant, str(strut + 1), true_err[:, strut], meas_err[:, strut], moving, constant))
-        rows.append(_row(variant, "path", path, path, moving, constant))
+            rows.append(tracking_row(variant, str(strut + 1), true_err[:, strut], meas_err[:, strut], moving, constant))
+        rows.append(tracking_row(variant, "path", path, path, moving, constant))
     table = pd.DataFrame(rows)
     provenance = Provenance.from_config(config, seed_entropy=config.seed, inputs=[machine_path, traj_path, params_path])
     stem = target.with_suffix("")
@@ -69,11 +69,3 @@ def run(config_path: Path, output: Path | None, command_line: list[str], quiet: 
             write_machine_identity(out, preset)
     return target, table
 
-
-def _row(variant: str, strut: str, true_err: np.ndarray, meas_err: np.ndarray, moving: np.ndarray,
-         constant: np.ndarray) -> dict:
-    return {"variant": variant, "strut": strut,
-            "rms_true_m": float(rms(true_err[moving])), "max_true_m": float(np.abs(true_err[moving]).max()),
-            "rms_measured_m": float(rms(meas_err[moving])), "max_measured_m": float(np.abs(meas_err[moving]).max()),
-            "rms_true_constant_velocity_m": float(rms(true_err[constant])),
-            "max_true_constant_velocity_m": float(np.abs(true_err[constant]).max())}

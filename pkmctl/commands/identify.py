@@ -38,6 +38,18 @@ class Dataset:
     regressor: np.ndarray  # (M, 6, B)
 
 
+@dataclass(frozen=True)
+class ValidationSignals:
+    """Measured and modelled forces (M, 6) N of one validation measurement at its evaluation times
+    (M,) s, with the identified and with the nominal base parameters."""
+
+    label: str
+    time: np.ndarray
+    measured: np.ndarray
+    identified: np.ndarray
+    nominal: np.ndarray
+
+
 def structure_of(config: IdentifyConfig) -> ModelStructure:
     return ModelStructure(per_leg=config.model.legs == "per_leg", cardan_friction=config.model.cardan_friction,
                           offsets=config.model.offsets)
@@ -103,14 +115,16 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
                    hac_bandwidth=config.estimator.hac_bandwidth, names=base.names,
                    rank_tol=1.0 / config.estimator.max_condition)
     nominal_base = base.from_standard(standard_parameters(model, structure))
-    validation = []
+    validation, signals = [], []
     for k, item in enumerate(config.validation):
         data, _, paths = prepare(config_path, config, preset, model, base, item, f"validation[{k}]", True)
         inputs += paths
         validation += validation_rows(data, estimate.params, nominal_base)
+        signals.append(ValidationSignals(data.label, data.motion.time, data.motion.forces,
+                                         data.regressor @ estimate.params, data.regressor @ nominal_base))
     check_inputs(inputs, strict, warn)
     provenance = Provenance.from_config(config, inputs=inputs)
-    write_outputs(target, command_line, provenance, preset, base, estimate, nominal_base, validation)
+    write_outputs(target, command_line, provenance, preset, base, estimate, nominal_base, validation, signals)
     return target, estimate, base
 
 
@@ -139,7 +153,8 @@ def validation_rows(data: Dataset, params: np.ndarray, nominal_base: np.ndarray)
 
 
 def write_outputs(target: Path, command_line: list[str], provenance: Provenance, preset: MachinePreset,
-                  base: BaseParameters, estimate: Estimate, nominal_base: np.ndarray, validation: list[dict]) -> None:
+                  base: BaseParameters, estimate: Estimate, nominal_base: np.ndarray, validation: list[dict],
+                  signals: list[ValidationSignals]) -> None:
     """The parameter artefact and its CSV tables beside it, all or none of them."""
     table = pd.DataFrame({
         "name": base.names, "value": estimate.params, "std": estimate.std, "relative_std": estimate.relative_std,
@@ -149,11 +164,12 @@ def write_outputs(target: Path, command_line: list[str], provenance: Provenance,
         atomic_write_csv(stem.with_name(stem.name + ".csv"), table)
         if validation:
             atomic_write_csv(stem.with_name(stem.name + "_validation.csv"), pd.DataFrame(validation))
-        write_parameter_artefact(target, command_line, provenance, preset, base, estimate, nominal_base)
+        write_parameter_artefact(target, command_line, provenance, preset, base, estimate, nominal_base, signals)
 
 
 def write_parameter_artefact(target: Path, command_line: list[str], provenance: Provenance, preset: MachinePreset,
-                             base: BaseParameters, estimate: Estimate, nominal_base: np.ndarray) -> None:
+                             base: BaseParameters, estimate: Estimate, nominal_base: np.ndarray,
+                             signals: list[ValidationSignals] = ()) -> None:
     with atomic_h5(target, "parameters", command_line, provenance) as out:
         out.dataset("names", np.array(base.names), "", "base parameter names")
         out.dataset("units", np.array(base.units), "", "unit of each base parameter")
@@ -176,4 +192,11 @@ def write_parameter_artefact(target: Path, command_line: list[str], provenance: 
                   model_structure=base.structure.describe(), per_leg=base.structure.per_leg,
                   cardan_friction=base.structure.cardan_friction, offsets=base.structure.offsets,
                   base_count=base.count, rank_gap=base.rank_gap)
+        for k, item in enumerate(signals):
+            group = f"validation/{k}"
+            out.dataset(f"{group}/time", item.time, "s", "evaluation times of the validation motion")
+            out.dataset(f"{group}/measured_forces", item.measured, "N", "measured strut forces")
+            out.dataset(f"{group}/identified_forces", item.identified, "N", "strut forces of the identified model")
+            out.dataset(f"{group}/nominal_forces", item.nominal, "N", "strut forces of the nominal (CAD) model")
+            out.attrs(group, measurement=item.label)
         write_machine_identity(out, preset)

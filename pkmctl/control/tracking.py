@@ -28,3 +28,15 @@ def path_error(model: MachineModel, measured_lengths: np.ndarray, desired_pose: 
 
 def rms(x: np.ndarray, axis: int = 0) -> np.ndarray:
     return np.sqrt(np.mean(np.square(x), axis=axis))
+
+
+def tracking_row(variant: str, strut: str, true_err: np.ndarray, meas_err: np.ndarray, moving: np.ndarray,
+                 constant: np.ndarray) -> dict:
+    """One row of the tracking table: RMS and largest error (m) of one strut (or the path) while the
+    desired motion moves, on the true and the measured lengths, and on the true ones in the
+    constant-velocity phase; `true_err`, `meas_err` (N,) m, masks (N,) bool."""
+    return {"variant": variant, "strut": strut,
+            "rms_true_m": float(rms(true_err[moving])), "max_true_m": float(np.abs(true_err[moving]).max()),
+            "rms_measured_m": float(rms(meas_err[moving])), "max_measured_m": float(np.abs(meas_err[moving]).max()),
+            "rms_true_constant_velocity_m": float(rms(true_err[constant])),
+            "max_true_constant_velocity_m": float(np.abs(true_err[constant]).max())}

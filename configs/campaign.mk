@@ -1,0 +1,69 @@
+# The campaign's rules: every artefact is a target with its real inputs, so a changed config reruns
+# only what depends on it, `make -j2` is safe, and .DELETE_ON_ERROR removes a target whose command
+# failed (pkmctl itself never leaves half a file). Included by a Makefile that sets
+#   PKMCTL   the pkmctl command          SETUP  an order-only prerequisite that installs it (or empty)
+#   CONFIGS  the configs folder (machines/, campaign/, studies/)
+# Outputs go to campaign/ beside CONFIGS: the configs name their inputs as ../../campaign/...
+.DELETE_ON_ERROR:
+
+C := $(CONFIGS)/campaign
+S := $(CONFIGS)/studies
+OUT := campaign
+MACHINE := $(CONFIGS)/machines/palida.yaml
+
+TRAJECTORIES := circle square validation_circle excitation_optimal
+TRAJ_FILES := $(TRAJECTORIES:%=$(OUT)/%.h5)
+SIM_FILES := $(OUT)/validation_circle_pd.h5 $(OUT)/excitation_optimal_pd.h5
+PARAMETERS := $(OUT)/parameters.h5
+TRACKING := $(OUT)/tracking.h5
+
+# the learning studies of the report (configs/studies/): both laws on both tasks in the loops where
+# their designs pass the coupled-convergence gate, the noise study, the 200-trial runs
+LAWS := pl cm
+CIRCLE_STUDIES := $(foreach law,$(LAWS),circle_$(law)_decentralised circle_$(law)_decentralised_ff \
+	circle_$(law)_centralised) $(foreach level,0 0p5 1 2 4,$(LAWS:%=noise_$(level)_circle_%)) \
+	$(LAWS:%=long_circle_%)
+SQUARE_STUDIES := $(LAWS:%=square_%_decentralised) square_cm_decentralised_ff
+STUDY_FILES := $(CIRCLE_STUDIES:%=$(OUT)/studies/%.h5) $(SQUARE_STUDIES:%=$(OUT)/studies/%.h5)
+REPORT := $(OUT)/report/report.html
+
+campaign: $(REPORT)
+	@echo "campaign artefacts in $(OUT)/ (inspect any with: pkmctl inspect FILE)"
+	@echo "identified parameters: $(OUT)/parameters.csv; tracking: $(OUT)/tracking.csv"
+	@echo "report: $(REPORT) (figures as PNG and PDF in $(OUT)/report/figures/)"
+
+$(OUT)/.exists:
+	mkdir -p $(OUT) && touch $@
+
+$(OUT)/studies/.exists: | $(OUT)/.exists
+	mkdir -p $(OUT)/studies && touch $@
+
+$(TRAJ_FILES): $(OUT)/%.h5: $(C)/%.yaml $(MACHINE) | $(SETUP) $(OUT)/.exists
+	$(PKMCTL) design-trajectory $< -o $@ --quiet
+
+$(SIM_FILES): $(OUT)/%_pd.h5: $(C)/simulate_%_pd.yaml $(OUT)/%.h5 $(MACHINE) | $(SETUP) $(OUT)/.exists
+	$(PKMCTL) simulate $< -t $(OUT)/$*.h5 -o $@ --quiet
+
+$(PARAMETERS): $(C)/identify.yaml $(OUT)/excitation_optimal_pd.h5 $(OUT)/excitation_optimal.h5 \
+		$(OUT)/validation_circle_pd.h5 $(OUT)/validation_circle.h5 $(MACHINE) | $(SETUP)
+	$(PKMCTL) identify $< -o $@ --quiet
+
+$(TRACKING): $(C)/evaluate_feedforward.yaml $(PARAMETERS) $(OUT)/validation_circle.h5 $(MACHINE) | $(SETUP)
+	$(PKMCTL) evaluate-feedforward $< -o $@ --quiet
+
+$(CIRCLE_STUDIES:%=$(OUT)/studies/%.h5): $(OUT)/studies/%.h5: $(S)/%.yaml $(OUT)/circle.h5 $(MACHINE) \
+		| $(SETUP) $(OUT)/studies/.exists
+	$(PKMCTL) ilc-run $< -o $@ --quiet
+
+$(SQUARE_STUDIES:%=$(OUT)/studies/%.h5): $(OUT)/studies/%.h5: $(S)/%.yaml $(OUT)/square.h5 $(MACHINE) \
+		| $(SETUP) $(OUT)/studies/.exists
+	$(PKMCTL) ilc-run $< -o $@ --quiet
+
+$(REPORT): $(C)/report.yaml $(OUT)/excitation_optimal.h5 $(OUT)/excitation_optimal_pd.h5 $(PARAMETERS) \
+		$(TRACKING) $(STUDY_FILES) $(MACHINE) | $(SETUP)
+	$(PKMCTL) report $< -o $(OUT)/report --quiet
+
+clean-campaign:
+	rm -rf $(OUT)
+
+.PHONY: campaign clean-campaign

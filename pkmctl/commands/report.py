@@ -1,0 +1,68 @@
+"""`pkmctl report`: read a campaign's artefacts and write, into one folder and all together or not
+at all, `report.html` (self-contained), `figures/<name>.png` and `.pdf`, `tables/<name>.csv`, and
+`figure_data.h5` (kind "report": every series each figure plots, with units and source)."""
+from __future__ import annotations
+
+import io
+from collections.abc import Callable
+from pathlib import Path
+
+import pandas as pd
+
+from pkmctl.artefacts import Provenance, atomic_h5, atomic_write_bytes, atomic_write_csv, output_group
+from pkmctl.commands.common import check_inputs, load_stage, output_path
+from pkmctl.config import ReportConfig
+from pkmctl.errors import PkmUserError
+from pkmctl.report import html
+from pkmctl.report.figures import ReportFigure, all_figures
+from pkmctl.report.sources import load_campaign
+from pkmctl.report.tables import Table, all_tables
+from pkmctl.records import write_machine_identity
+
+PNG_DPI = 110
+# no creation date in the PDF (the same artefacts give the same files); matplotlib's PNG has none
+PDF_METADATA = {"CreationDate": None}
+
+
+def run(config_path: Path, output: Path | None, command_line: list[str], *, strict: bool = False,
+        warn: Callable[[str], None] | None = None) -> tuple[Path, list[ReportFigure], list[Table]]:
+    config, preset, machine_path = load_stage(config_path, ReportConfig)
+    folder = output_path(config_path, output, config.output)
+    if folder.exists() and not folder.is_dir():
+        raise PkmUserError(f"cannot write the report into {folder}: it is a file, not a folder")
+    if not folder.parent.is_dir():
+        raise PkmUserError(f"cannot write the report into {folder}: folder {folder.parent} does not exist")
+    campaign = load_campaign(config_path, config, preset)
+    check_inputs([s.path for s in campaign.sources], strict, warn)
+    figures, tables = all_figures(campaign), all_tables(campaign)
+    rendered = [(f, _render(f, "png"), _render(f, "pdf")) for f in figures]
+    provenance = Provenance.from_config(config, inputs=[machine_path] + [s.path for s in campaign.sources])
+    created = [d for d in (folder, folder / "figures", folder / "tables") if not d.exists()]
+    for d in created:
+        d.mkdir()
+    try:
+        with output_group():
+            for f, png, pdf in rendered:
+                atomic_write_bytes(folder / "figures" / f"{f.name}.png", png)
+                atomic_write_bytes(folder / "figures" / f"{f.name}.pdf", pdf)
+            for t in tables:
+                atomic_write_csv(folder / "tables" / f"{t.name}.csv", pd.DataFrame(t.rows, columns=t.columns))
+            with atomic_h5(folder / "figure_data.h5", "report", command_line, provenance) as out:
+                for f in figures:
+                    for name, series in f.data.items():
+                        out.dataset(f"{f.name}/{name}", series.values, series.units, series.source)
+                write_machine_identity(out, preset)
+            page = html.render(campaign, [(f, png) for f, png, _ in rendered], tables)
+            atomic_write_bytes(folder / "report.html", page.encode("utf-8"))
+    except BaseException:
+        for d in reversed(created):
+            if d.is_dir() and not any(d.iterdir()):
+                d.rmdir()
+        raise
+    return folder / "report.html", figures, tables
+
+
+def _render(f: ReportFigure, fmt: str) -> bytes:
+    buffer = io.BytesIO()
+    f.figure.savefig(buffer, format=fmt, dpi=PNG_DPI, metadata=PDF_METADATA if fmt == "pdf" else None)
+    return buffer.getvalue()

@@ -1,0 +1,296 @@
+"""The report's figures (after the paper's Figures 5-15), each with the data it plots.
+
+Figures are drawn on `matplotlib.figure.Figure` objects (no pyplot, so no global state); every
+series drawn is also returned, in SI units, with the artefact dataset it comes from, so that the
+report's `figure_data.h5` holds exactly what each figure shows."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from pkmctl.control.spectrum import periodogram
+from pkmctl.report.sources import LAWS, LOOPS, Campaign, LearningRun
+
+UM = 1e6  # m -> um for the axes
+VARIANTS = {"pd": "PD only", "rigid_body": "PD + rigid-body feedforward",
+            "rigid_body_friction": "PD + rigid-body and friction feedforward",
+            "nominal": "PD + nominal (CAD) feedforward", "exact": "PD + exact-parameter feedforward"}
+STRUTS = range(6)
+
+
+@dataclass
+class Series:
+    """One plotted array (SI units) and where it comes from (`artefact:dataset[selection]`)."""
+
+    values: np.ndarray
+    units: str
+    source: str
+
+
+@dataclass
+class ReportFigure:
+    """A figure, its file stem, title, caption, and the series it draws."""
+
+    name: str
+    title: str
+    caption: str
+    figure: Figure
+    data: dict[str, Series] = field(default_factory=dict)
+
+
+def _figure(rows: int, cols: int, width: float = 10.0, height: float = 2.4) -> tuple[Figure, np.ndarray]:
+    fig = Figure(figsize=(width, height * rows), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False).ravel())
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    return fig, axes
+
+
+def excitation(c: Campaign) -> ReportFigure:
+    """Figure 5: the optimised excitation trajectory, pose and strut lengths over time."""
+    t, pose, lengths = c.excitation.time, c.excitation.pose, c.excitation.lengths
+    fig, (a1, a2, a3) = _figure(3, 1)
+    for k, name in enumerate("xyz"):
+        a1.plot(t, 1e3 * (pose[:, k] - pose[0, k]), label=name)
+    for k, name in enumerate(("roll", "pitch", "yaw")):
+        a2.plot(t, np.degrees(pose[:, 3 + k] - pose[0, 3 + k]), label=name)
+    for i in STRUTS:
+        a3.plot(t, 1e3 * lengths[:, i], label=f"strut {i + 1}")
+    a1.set_ylabel("position from start [mm]")
+    a2.set_ylabel("angle from start [deg]")
+    a3.set_ylabel("strut length [mm]")
+    a3.set_xlabel("time [s]")
+    for ax in (a1, a2, a3):
+        ax.legend(loc="upper right", ncol=6, fontsize=7)
+    path = c.config.excitation.trajectory
+    cond = c.excitation_attrs.get("condition_number")
+    caption = "Excitation trajectory: platform pose relative to its start and the strut lengths."
+    if cond is not None:
+        caption += f" Condition number of the scaled base regressor: {cond:.4g}."
+    return ReportFigure("excitation", "Excitation trajectory", caption, fig, {
+        "time": Series(t, "s", f"{path}:time"), "pose": Series(pose, "m, m, m, rad, rad, rad", f"{path}:pose"),
+        "lengths": Series(lengths, "m", f"{path}:lengths")})
+
+
+def validation_forces(c: Campaign) -> ReportFigure | None:
+    """Measured against modelled strut forces on the validation motion, per actuator."""
+    p = c.parameters
+    if p.validation_time is None:
+        return None
+    fig, axes = _figure(3, 2, height=2.2)
+    for i, ax in zip(STRUTS, axes):
+        ax.plot(p.validation_time, p.validation_measured[:, i], lw=0.6, color="0.6", label="measured")
+        ax.plot(p.validation_time, p.validation_identified[:, i], lw=1.0, label="identified model")
+        ax.plot(p.validation_time, p.validation_nominal[:, i], lw=0.8, ls="--", label="nominal (CAD) model")
+        ax.set_title(f"actuator {i + 1}", fontsize=9)
+        ax.set_ylabel("force [N]")
+    for ax in axes[-2:]:
+        ax.set_xlabel("time [s]")
+    axes[0].legend(fontsize=7)
+    src = c.config.parameters
+    return ReportFigure("validation_forces", "Validation: measured and modelled forces",
+                        f"Strut forces on the validation motion ({p.validation_label}): measured, and predicted by "
+                        "the identified and by the nominal model.", fig, {
+                            "time": Series(p.validation_time, "s", f"{src}:validation/0/time"),
+                            "measured": Series(p.validation_measured, "N", f"{src}:validation/0/measured_forces"),
+                            "identified": Series(p.validation_identified, "N", f"{src}:validation/0/identified_forces"),
+                            "nominal": Series(p.validation_nominal, "N", f"{src}:validation/0/nominal_forces")})
+
+
+def tracking_struts(c: Campaign) -> ReportFigure:
+    """Figure 6: strut tracking errors (true lengths) with and without feedforward."""
+    tr, src = c.tracking, c.config.tracking
+    shown = [v for v in ("pd", "rigid_body", "rigid_body_friction") if v in tr.error_true]
+    fig, axes = _figure(3, 2, height=2.2)
+    for i, ax in zip(STRUTS, axes):
+        for v in shown:
+            ax.plot(tr.time, UM * tr.error_true[v][:, i], lw=0.7, label=VARIANTS[v])
+        ax.set_title(f"strut {i + 1}", fontsize=9)
+        ax.set_ylabel("error [um]")
+    for ax in axes[-2:]:
+        ax.set_xlabel("time [s]")
+    axes[0].legend(fontsize=7)
+    data = {"time": Series(tr.time, "s", f"{src}:time")}
+    data.update({f"{v}_error_true": Series(tr.error_true[v], "m", f"{src}:{v}/error_true") for v in shown})
+    return ReportFigure("tracking_struts", "Strut tracking errors with and without feedforward",
+                        "True minus desired strut length on the validation motion.", fig, data)
+
+
+def tracking_path(c: Campaign) -> ReportFigure:
+    """Figure 7: Cartesian path error, and the RMS strut errors per variant while moving."""
+    tr, src = c.tracking, c.config.tracking
+    variants = list(tr.error_true)
+    fig, (a1, a2) = _figure(2, 1, height=3.0)
+    for v in variants:
+        a1.plot(tr.time, UM * tr.path_error[v], lw=0.7, label=VARIANTS[v])
+    a1.set_ylabel("path error [um]")
+    a1.set_xlabel("time [s]")
+    a1.legend(fontsize=7)
+    rms = np.array([np.sqrt(np.mean(tr.error_true[v][tr.moving] ** 2, axis=0)) for v in variants])
+    width = 0.8 / len(variants)
+    for k, v in enumerate(variants):
+        a2.bar(np.arange(6) + 1 + (k - (len(variants) - 1) / 2) * width, UM * rms[k], width, label=VARIANTS[v])
+    a2.set_yscale("log")
+    a2.set_xlabel("strut")
+    a2.set_ylabel("RMS error while moving [um]")
+    data = {"time": Series(tr.time, "s", f"{src}:time"), "rms_true": Series(rms, "m", f"{src}:<variant>/error_true "
+                                                                              "RMS over moving, variants in order")}
+    data.update({f"{v}_path_error": Series(tr.path_error[v], "m", f"{src}:{v}/path_error") for v in variants})
+    return ReportFigure("tracking_path", "Cartesian path error and RMS strut errors",
+                        "Distance of the platform origin (forward kinematics of the measured lengths) from the desired "
+                        "path, and the RMS strut errors while the platform moves. Variants in order: "
+                        + ", ".join(VARIANTS[v] for v in variants) + ".", fig, data)
+
+
+def nyquist(c: Campaign) -> ReportFigure | None:
+    """Figure 8: Nyquist plots of the phase-lead learning maps with the unit circle centred at +1."""
+    runs = [r for r in c.learning if r.nyquist is not None]
+    if not runs:
+        return None
+    fig, axes = _figure(1, len(runs), width=4.0 * len(runs), height=4.0)
+    circle = np.exp(1j * np.linspace(0, 2 * np.pi, 361))
+    data = {}
+    for k, (run, ax) in enumerate(zip(runs, axes)):
+        for i in STRUTS:
+            ax.plot(run.nyquist[i].real, run.nyquist[i].imag, lw=0.8, label=f"strut {i + 1}")
+        ax.plot(1 + circle.real, circle.imag, "k--", lw=0.8, label="unit circle at +1")
+        ax.set_aspect("equal")
+        ax.set_title(f"{run.task}, {LOOPS[run.loop]}", fontsize=9)
+        ax.set_xlabel("real part [1]")
+        ax.set_ylabel("imaginary part [1]")
+        data[f"run{k}_nyquist_real"] = Series(run.nyquist.real, "1", f"{run.path}:design/nyquist_real")
+        data[f"run{k}_nyquist_imag"] = Series(run.nyquist.imag, "1", f"{run.path}:design/nyquist_imag")
+    axes[0].legend(fontsize=7)
+    return ReportFigure("nyquist", "Phase-lead tuning: Nyquist plots", "Learning map Phi e^{j(1+l)wT} G_ii per strut "
+                        "from the measured response; it converges per strut where the curve stays inside the unit "
+                        "circle centred at +1.", fig, data)
+
+
+def _erms_axes(ax, runs: list[tuple[str, LearningRun]], data: dict, prefix: str) -> None:
+    for label, run in runs:
+        total = run.e_rms_true.sum(axis=1)
+        trials = np.arange(len(total))
+        line, = ax.semilogy(trials, UM * total, marker=".", label=label)
+        ax.axhline(UM * run.noise_floor.sum(), color=line.get_color(), ls=":", lw=0.8)
+        key = f"{prefix}{len(data) // 2}"
+        data[f"{key}_e_rms"] = Series(total, "m", f"{run.path}:e_rms_true summed over struts")
+        data[f"{key}_floor"] = Series(run.noise_floor, "m", f"{run.path}:noise_floor")
+    ax.set_xlabel("trial")
+    ax.set_ylabel("e_RMS (eq. 29) [um]")
+    ax.legend(fontsize=7)
+
+
+def learning_curves(c: Campaign) -> ReportFigure:
+    """Figures 9 and 13: e_RMS over the trials for both laws on each task (decentralised runs first)."""
+    tasks = list(dict.fromkeys(r.task for r in c.learning))
+    fig, axes = _figure(1, len(tasks), width=5.0 * len(tasks), height=3.6)
+    data: dict[str, Series] = {}
+    for task, ax in zip(tasks, axes):
+        runs = [r for r in c.learning if r.task == task]
+        _erms_axes(ax, [(f"{LAWS.get(r.law, r.law)}, {LOOPS[r.loop]}", r) for r in runs], data, f"{task}_")
+        ax.set_title(task, fontsize=10)
+    return ReportFigure("learning_curves", "Learning: e_RMS over the trials",
+                        "Sum over the struts of the RMS error on the true lengths per trial (eq. 29); dotted: the "
+                        "noise floor of the same loop.", fig, data)
+
+
+def noise_study(c: Campaign) -> ReportFigure | None:
+    """Figure 10: e_RMS over the trials for sensor-noise levels (1 = nominal)."""
+    if not c.noise_study:
+        return None
+    laws = list(dict.fromkeys(run.law for _, run in c.noise_study))
+    fig, axes = _figure(1, len(laws), width=5.0 * len(laws), height=3.6)
+    data: dict[str, Series] = {}
+    for law, ax in zip(laws, axes):
+        runs = [(f"noise x {level:g}", run) for level, run in c.noise_study if run.law == law]
+        _erms_axes(ax, runs, data, f"{law}_")
+        ax.set_title(LAWS.get(law, law), fontsize=10)
+    return ReportFigure("noise_study", "Noise study", "e_RMS over the trials for sensor-noise levels relative to "
+                        "the machine's nominal noise; dotted: each run's noise floor.", fig, data)
+
+
+def loops(c: Campaign) -> ReportFigure | None:
+    """Figure 11: centralised against decentralised control, per task and law."""
+    groups = {}
+    for run in c.learning:
+        groups.setdefault((run.task, run.law), []).append(run)
+    groups = {k: v for k, v in groups.items() if len({r.loop for r in v}) > 1}
+    if not groups:
+        return None
+    fig, axes = _figure(1, len(groups), width=4.5 * len(groups), height=3.6)
+    data: dict[str, Series] = {}
+    for ((task, law), runs), ax in zip(groups.items(), axes):
+        _erms_axes(ax, [(LOOPS[r.loop], r) for r in runs], data, f"{task}_{law}_")
+        ax.set_title(f"{task}, {LAWS.get(law, law)}", fontsize=10)
+    return ReportFigure("loops", "Centralised against decentralised control",
+                        "e_RMS over the trials in the decentralised PD loop, with feedforward, and with computed-force "
+                        "feedback and feedforward.", fig, data)
+
+
+def periodograms(c: Campaign) -> ReportFigure:
+    """Figures 12 and 14: error periodograms before (trial 0) and after learning (last trial)."""
+    runs = [r for r in c.learning if r.loop == "decentralised"] or c.learning
+    fig, axes = _figure(len(runs), 1, height=2.6)
+    data: dict[str, Series] = {}
+    for k, (run, ax) in enumerate(zip(runs, axes)):
+        dt = float(run.time[1] - run.time[0])
+        f, before = periodogram(run.first_error, dt)
+        _, after = periodogram(run.last_error, dt)
+        ax.semilogy(f[1:], before[1:].sum(axis=1), lw=0.7, label="trial 0")
+        ax.semilogy(f[1:], after[1:].sum(axis=1), lw=0.7, label=f"trial {len(run.e_rms_true) - 1}")
+        ax.set_xscale("log")
+        ax.set_title(run.label, fontsize=9)
+        ax.set_ylabel("PSD [m^2/Hz]")
+        ax.legend(fontsize=7)
+        data[f"run{k}_freqs"] = Series(f, "Hz", "periodogram frequencies")
+        data[f"run{k}_first_error"] = Series(run.first_error, "m", f"{run.path}:trials/error_true[0]")
+        data[f"run{k}_last_error"] = Series(run.last_error, "m", f"{run.path}:trials/error_true[-1]")
+        data[f"run{k}_before"] = Series(before.sum(axis=1), "m^2/Hz", "periodogram of first_error, summed over struts")
+        data[f"run{k}_after"] = Series(after.sum(axis=1), "m^2/Hz", "periodogram of last_error, summed over struts")
+    axes[-1].set_xlabel("frequency [Hz]")
+    return ReportFigure("periodograms", "Error periodograms before and after learning",
+                        "One-sided periodogram of the true strut errors over a whole trial (pkmctl.control.spectrum), "
+                        "summed over the struts.", fig, data)
+
+
+def actuator_history(c: Campaign) -> ReportFigure:
+    """Figure 15: time history of one actuator's error before and after learning."""
+    i = c.config.actuator - 1
+    runs = [r for r in c.learning if r.loop == "decentralised"] or c.learning
+    fig, axes = _figure(len(runs), 1, height=2.4)
+    data: dict[str, Series] = {}
+    for k, (run, ax) in enumerate(zip(runs, axes)):
+        ax.plot(run.time, UM * run.first_error[:, i], lw=0.7, label="trial 0")
+        ax.plot(run.time, UM * run.last_error[:, i], lw=0.7, label=f"trial {len(run.e_rms_true) - 1}")
+        ax.set_title(run.label, fontsize=9)
+        ax.set_ylabel("error [um]")
+        ax.legend(fontsize=7)
+        data[f"run{k}_time"] = Series(run.time, "s", f"{run.path}:time")
+        data[f"run{k}_first"] = Series(run.first_error[:, i], "m", f"{run.path}:trials/error_true[0, :, {i}]")
+        data[f"run{k}_last"] = Series(run.last_error[:, i], "m", f"{run.path}:trials/error_true[-1, :, {i}]")
+    axes[-1].set_xlabel("time [s]")
+    return ReportFigure("actuator_history", f"Actuator {i + 1}: error before and after learning",
+                        f"True length error of actuator {i + 1} in the first and the last trial.", fig, data)
+
+
+def long_runs(c: Campaign) -> ReportFigure | None:
+    """The long-term study: e_RMS over many trials."""
+    if not c.long_runs:
+        return None
+    fig, axes = _figure(1, 1, height=3.6)
+    data: dict[str, Series] = {}
+    _erms_axes(axes[0], [(r.label, r) for r in c.long_runs], data, "run")
+    return ReportFigure("long_runs", "Long-term learning", "e_RMS over the trials of the long runs; dotted: the noise "
+                        "floor.", fig, data)
+
+
+BUILDERS = (excitation, validation_forces, tracking_struts, tracking_path, nyquist, learning_curves, noise_study,
+            loops, periodograms, actuator_history, long_runs)
+
+
+def all_figures(c: Campaign) -> list[ReportFigure]:
+    """Every figure the campaign has data for, in the report's order."""
+    return [f for f in (build(c) for build in BUILDERS) if f is not None]
+

@@ -1,0 +1,137 @@
+"""The report's tables: each a title, column headers with units, and rows of text or numbers
+(numbers are shown to 6 significant digits; lengths in um, forces in N)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pkmctl.control.tracking import tracking_row
+from pkmctl.report.figures import VARIANTS
+from pkmctl.report.sources import LAWS, Campaign, LearningRun
+
+UM = 1e6
+
+
+@dataclass(frozen=True)
+class Table:
+    """A titled table; `name` is its CSV file stem."""
+
+    name: str
+    title: str
+    columns: list[str]
+    rows: list[list[str | float | int]]
+    caption: str = ""
+
+
+def _ratio(a: float, b: float) -> float | str:
+    return a / b if b > 0 else ""
+
+
+def parameters(c: Campaign) -> Table:
+    p = c.parameters
+    rows = [[name, unit, float(v), float(s), _ratio(float(s), abs(float(v))), float(n), d]
+            for name, unit, v, s, n, d in zip(p.names, p.units, p.estimate, p.std, p.nominal, p.definitions)]
+    return Table("parameters", "Identified base parameters",
+                 ["name", "unit", "estimate", "standard deviation", "relative std [1]", "nominal (CAD)", "definition"],
+                 rows, f"Model structure: {p.model_structure}.")
+
+
+def conditioning(c: Campaign) -> Table:
+    rows = []
+    attrs = c.excitation_attrs
+    if "condition_number" in attrs:
+        rows.append(["excitation design: condition number of the scaled base regressor", attrs["condition_number"]])
+    if "random_median_condition_number" in attrs:
+        rows.append(["median over random feasible designs", attrs["random_median_condition_number"]])
+    rows.append(["identification: condition number of the fitted regressor", c.parameters.condition_number])
+    return Table("conditioning", "Condition numbers", ["quantity", "value [1]"], rows)
+
+
+def validation(c: Campaign) -> Table | None:
+    p = c.parameters
+    if p.validation_time is None:
+        return None
+    rms = lambda x: float(np.sqrt(np.mean(x ** 2)))  # noqa: E731
+    rows = [[i + 1, rms(p.validation_measured[:, i]), rms(p.validation_measured[:, i] - p.validation_identified[:, i]),
+             rms(p.validation_measured[:, i] - p.validation_nominal[:, i])] for i in range(6)]
+    return Table("validation", "Validation residuals", ["actuator", "RMS force [N]", "RMS residual, identified [N]",
+                                                         "RMS residual, nominal [N]"], rows,
+                 f"Measured minus modelled strut force on {p.validation_label}.")
+
+
+def tracking(c: Campaign) -> Table:
+    tr = c.tracking
+    rows = []
+    for v in tr.error_true:
+        for strut in range(7):
+            true, meas = ((tr.path_error[v], tr.path_error[v]) if strut == 6 else
+                          (tr.error_true[v][:, strut], tr.error_measured[v][:, strut]))
+            row = tracking_row(v, "path" if strut == 6 else str(strut + 1), true, meas, tr.moving, tr.constant)
+            rows.append([VARIANTS[v], row["strut"], UM * row["rms_true_m"], UM * row["max_true_m"],
+                         UM * row["rms_measured_m"], UM * row["rms_true_constant_velocity_m"]])
+    return Table("tracking", "Tracking with and without feedforward",
+                 ["variant", "strut", "RMS true [um]", "max true [um]", "RMS measured [um]",
+                  "RMS true, constant velocity [um]"], rows,
+                 "While the desired motion moves; the last column in the constant-velocity phase only. "
+                 "Strut 'path': the Cartesian path error.")
+
+
+def _runs(c: Campaign) -> list[LearningRun]:
+    return c.learning + [run for _, run in c.noise_study] + c.long_runs
+
+
+def _run_label(c: Campaign, run: LearningRun) -> str:
+    for level, r in c.noise_study:
+        if r is run:
+            return f"noise x {level:g}, {LAWS.get(run.law, run.law)}"
+    return run.label + (f", {len(run.e_rms_true)} trials" if run in c.long_runs else "")
+
+
+def designs(c: Campaign) -> Table:
+    rows = []
+    for run in _runs(c):
+        cutoff = f"{run.cutoffs.min():.4g} to {run.cutoffs.max():.4g}" if run.cutoffs is not None else ""
+        rows.append([_run_label(c, run), run.factor, run.factor_freq_hz, run.per_strut_factor, run.band_hz, cutoff,
+                     float(run.gains.min()), float(run.gains.max()), "passes" if run.factor < 1 else "fails"])
+    return Table("designs", "Learning designs and the coupled-convergence gate",
+                 ["run", "coupled factor [1]", "at [Hz]", "per-strut factor [1]", "band [Hz]", "cutoff [Hz]",
+                  "smallest gain [1]", "largest gain [1]", "gate"], rows,
+                 "Coupled factor: the largest spectral radius of I - G L over the learning band from the measured "
+                 "6 x 6 response; per-strut factor: the same with the coupling ignored.")
+
+
+def learning_results(c: Campaign) -> Table:
+    rows = []
+    for run in _runs(c):
+        first, last, floor = (UM * float(x) for x in (run.e_rms_true[0].sum(), run.e_rms_true[-1].sum(),
+                                                      run.noise_floor.sum()))
+        rows.append([_run_label(c, run), len(run.e_rms_true), first, last, floor, _ratio(last, floor),
+                     _ratio(last, first), "yes" if run.diverged else "no"])
+    return Table("learning_results", "Learning results",
+                 ["run", "trials", "e_RMS trial 0 [um]", "e_RMS last trial [um]", "noise floor [um]",
+                  "last / floor [1]", "last / trial 0 [1]", "diverged"], rows,
+                 "e_RMS of eq. 29 (RMS error on the true lengths summed over the struts) and the noise floor of "
+                 "the same loop (the non-repeating part of two runs without learning).")
+
+
+def per_trial(c: Campaign) -> Table:
+    runs = c.learning + [run for _, run in c.noise_study]
+    trials = max(len(r.e_rms_true) for r in runs)
+    rows = [[j] + [UM * float(r.e_rms_true[j].sum()) if j < len(r.e_rms_true) else "" for r in runs]
+            for j in range(trials)]
+    return Table("per_trial", "e_RMS per trial", ["trial"] + [f"{_run_label(c, r)} [um]" for r in runs], rows)
+
+
+def provenance(c: Campaign) -> Table:
+    rows = [[str(s.path), s.kind, s.sha256, s.command_line] for s in c.sources]
+    return Table("provenance", "Provenance", ["artefact", "kind", "sha256", "made by"], rows,
+                 "Every input artefact of this report; the configs that made them follow.")
+
+
+BUILDERS = (parameters, conditioning, validation, tracking, designs, learning_results, per_trial, provenance)
+
+
+def all_tables(c: Campaign) -> list[Table]:
+    return [t for t in (build(c) for build in BUILDERS) if t is not None]
+
