@@ -481,8 +481,12 @@ class ContractionConfig(Strict):
 
 
 class PlantMeasurementConfig(Strict):
-    """Multisine excitation for the measured 6 x 6 response (one strut at a time)."""
+    """Multisine excitation for the measured 6 x 6 response (one strut at a time), around the task's
+    motion or, with `trajectory`, around another trajectory artefact of the same machine (a longer
+    or steadier motion: e.g. the circle for the square, whose dwells at rest let friction stick
+    and swallow the small excitation)."""
 
+    trajectory: ConfigPath | None = None
     period_s: PositiveFloat = 1.0
     top_hz: PositiveFloat = 450.0
     rms: PositiveFloat = 2e-5
@@ -524,6 +528,9 @@ class IlcConfig(Strict):
     def _one_feedforward(self) -> "IlcConfig":
         if self.nominal_feedforward and self.feedforward is not None:
             raise ValueError("give either feedforward (an artefact) or nominal_feedforward: true, not both")
+        if self.measurement.trajectory is not None and self.feedforward is not None:
+            raise ValueError("measurement.trajectory cannot be combined with a feedforward artefact (made for the "
+                             "task, not for the motion of the measurement); use nominal_feedforward: true")
         if self.freeze_after is not None and self.freeze_after >= self.trials:
             raise ValueError(f"freeze_after ({self.freeze_after}) must be below trials ({self.trials}): "
                              "no trial would run with the frozen correction")

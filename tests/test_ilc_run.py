@@ -105,3 +105,17 @@ def test_freeze_after_beyond_the_trials_is_refused(folder):
     assert result.returncode == 2, result.stderr
     assert "freeze_after (4) must be below trials (4)" in result.stderr and "Traceback" not in result.stderr
     assert not (folder / "bf.h5").exists()
+
+
+def test_the_response_can_be_measured_around_another_trajectory(folder):
+    shutil.copy(folder / "task.h5", folder / "other.h5")
+    for name, changes in (("here", {}), ("there", {"measurement": {"trajectory": "other.h5"}})):
+        result = pkmctl(folder, "ilc-run", config(folder, name, trials=1, **changes), "-o", f"{name}.h5")
+        assert result.returncode == 0, result.stderr
+    with h5py.File(folder / "here.h5") as here, h5py.File(folder / "there.h5") as there:
+        np.testing.assert_array_equal(here["plant/response_real"][()], there["plant/response_real"][()])
+        inputs = there["provenance/inputs"]
+        assert any(str(inputs[k].attrs["path"]).endswith("other.h5") for k in inputs)
+    result = pkmctl(folder, "ilc-run", config(folder, "ffthere", trials=1, nominal_feedforward=False,
+                                              feedforward="task.h5", measurement={"trajectory": "other.h5"}))
+    assert result.returncode == 2 and "measurement.trajectory cannot be combined" in result.stderr

@@ -37,16 +37,19 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
         ff_path = input_path(config_path, None, config.feedforward, "feedforward")
         forces = read_strut_signal(ff_path, "feedforward", "force", "N", preset, n)
         inputs.append(ff_path)
-    check_inputs(inputs, strict, warn)
-    ref = Reference(record.time, record.pose, record.twist, record.twist_dot, record.lengths, record.length_rates,
-                    forces)
-    if config.feedback.law == "computed_force" and not config.nominal_feedforward and config.feedforward is None:
-        ref = Reference(**{**ref.__dict__, "feedforward": rigid_body_feedforward(nominal_model(preset), ref)})
-    plant = effective_preset(preset, config.effects, config.noise_level)
     m = config.measurement
+    if m.trajectory is not None:
+        around_path = input_path(config_path, None, m.trajectory, "measurement.trajectory")
+        around = read_trajectory(around_path, preset)
+        inputs.append(around_path)
+    check_inputs(inputs, strict, warn)
+    ref = _reference(config, preset, record, forces)
+    plant = effective_preset(preset, config.effects, config.noise_level)
     settings = RunSettings(controller=config.feedback.law, cf_bandwidth_hz=config.feedback.bandwidth_hz,
                            cf_damping=config.feedback.damping, seed=config.seed)
-    fr = measure_response(plant, ref, settings, period_s=m.period_s, top_hz=m.top_hz, rms=m.rms, seed=m.seed,
+    motion = ref if m.trajectory is None else _reference(
+        config, preset, around, around.nominal_forces if config.nominal_feedforward else np.zeros_like(around.lengths))
+    fr = measure_response(plant, motion, settings, period_s=m.period_s, top_hz=m.top_hz, rms=m.rms, seed=m.seed,
                           progress=progress)
     design = design_phase_lead(config, fr) if config.law == "phase_lead" else design_contraction(config, fr, n)
     gate(design, config.gate.force)
@@ -63,6 +66,16 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
             f"{1e6 * trials.e_rms_measured[0].max():.1f} um; {target} was not written, the trials done are in {partial}")
     write(target, command_line, provenance, preset, record.time, fr, design, trials)
     return target, design, trials
+
+
+def _reference(config: IlcConfig, preset, record, forces: np.ndarray) -> Reference:
+    """The closed loop's reference of a trajectory record; computed force without a feedforward gets
+    the nominal rigid-body forces."""
+    ref = Reference(record.time, record.pose, record.twist, record.twist_dot, record.lengths, record.length_rates,
+                    forces)
+    if config.feedback.law == "computed_force" and not config.nominal_feedforward and config.feedforward is None:
+        ref = Reference(**{**ref.__dict__, "feedforward": rigid_body_feedforward(nominal_model(preset), ref)})
+    return ref
 
 
 def trial_table(trials: TrialRecord) -> pd.DataFrame:

@@ -1,0 +1,15 @@
+# the paper's per-strut pl design on the circle under computed-force feedback + nominal feedforward: does
+# decoupling by computed force make the per-strut design pass the coupled gate?
+# A study of the paper's learning control (DESIGN.md section 5); run it with
+#   pkmctl ilc-run configs/studies/circle_pl_paper_per_strut_cf.yaml
+# after `make campaign` has made the task trajectories. Every truth effect on.
+machine: ../machines/palida.yaml
+trajectory: ../../campaign/circle.h5
+output: ../../campaign/studies/circle_pl_paper_per_strut_cf.h5
+seed: 200
+trials: 20
+law: phase_lead
+feedback: {law: computed_force}
+nominal_feedforward: true
+phase_lead: {design: per_strut}
+contraction: {design: per_strut}

@@ -1,0 +1,15 @@
+# phase_lead on the square, decentralised_ff loop, 20 trials; the closed loop measured around the circle
+# A study of the paper's learning control (DESIGN.md section 5); run it with
+#   pkmctl ilc-run configs/studies/square_pl_decentralised_ff_circle_frf.yaml
+# after `make campaign` has made the task trajectories. Every truth effect on.
+machine: ../machines/palida.yaml
+trajectory: ../../campaign/square.h5
+output: ../../campaign/studies/square_pl_decentralised_ff_circle_frf.h5
+seed: 200
+trials: 20
+law: phase_lead
+feedback: {law: pd}
+nominal_feedforward: true
+phase_lead: {design: coupled}
+contraction: {design: coupled}
+measurement: {trajectory: ../../campaign/circle.h5}  # the square's dwells at rest spoil a response measured around it
