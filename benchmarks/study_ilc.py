@@ -3,7 +3,9 @@ one learning update.
 
 Run after `make campaign`: OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/study_ilc.py [NAME ...]
 For each study: the coupled convergence factor (and where it peaks), e_RMS of trial 0 and of the last
-trial on the true lengths, the noise floor, and their ratios; a study refused by the gate says so.
+trial on the true lengths (worst strut), the noise floor, and their ratios; the phase-lead cutoff and,
+for per-strut contraction mapping, the ARMAX orders and fits; a study refused by the gate says so
+(with its factor). The noise study and the long runs: study_ilc_noise.py, study_ilc_long.py.
 Then the time of one update for 10 000 samples on 6 actuators for both laws (median of 5).
 """
 from __future__ import annotations
@@ -21,7 +23,9 @@ from pkmctl.errors import PkmUserError
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT = [f"{task}_{law}_{loop}" for task in ("circle", "square") for law in ("pl", "cm")
            for loop in ("decentralised", "decentralised_ff", "centralised")] + [
-    f"{task}_{law}_paper_per_strut" for task in ("circle", "square") for law in ("pl", "cm")]
+    f"square_{law}_{loop}_circle_frf" for law in ("pl", "cm") for loop in ("decentralised_ff", "centralised")] + [
+    "square_pl_centralised_circle_frf_qfilter", "square_pl_centralised_circle_frf_cut30"] + [
+    f"{task}_{law}_paper_per_strut{loop}" for task in ("circle", "square") for law in ("pl", "cm") for loop in ("", "_cf")]
 
 
 def study(name: str) -> None:
@@ -32,6 +36,13 @@ def study(name: str) -> None:
     except PkmUserError as error:
         print(f"{name}: refused: {error}")
         return
+    if design.phase_lead is not None:
+        cutoffs = [d.cutoff_hz for d in design.phase_lead]
+        print(f"{name}: phase-lead cutoff {min(cutoffs):.2f}-{max(cutoffs):.2f} Hz, leads "
+              f"{[d.lead for d in design.phase_lead]}")
+    if design.armax_models is not None:
+        print(f"{name}: ARMAX (na, nb, nc, delay) " + "; ".join(
+            f"{m.orders} one-step {m.one_step_fit:.1f} % simulation {m.simulation_fit:.1f} %" for m in design.armax_models))
     first, last, floor = (1e6 * trials.e_rms_true[0].max(), 1e6 * trials.e_rms_true[-1].max(),
                           1e6 * trials.noise_floor.max())
     print(f"{name}: factor {design.factor:.3f} at {design.factor_freq_hz:.1f} Hz (per strut alone "

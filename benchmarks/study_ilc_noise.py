@@ -142,7 +142,7 @@ def frozen(name: str, reuse: bool, f0: float) -> bool:
     mean = psd.mean(axis=0)
     spread = np.array([spectrum.periodogram(e - errors.mean(axis=0), run["dt"])[1] for e in errors])
     spread_floor = spread.sum(axis=0) / (len(errors) - 1)
-    ok, hi, lo, hi_spread, total = True, -np.inf, np.inf, -np.inf, 0
+    ok, hi, lo, hi_spread, total, outside = True, -np.inf, np.inf, -np.inf, 0, []
     for i, band in enumerate(bands(run)):
         h, level = spectrum.harmonic_power(freqs, mean[:, [i]], f0, band)
         _, floor_h = spectrum.harmonic_power(freqs, floor[:, [i]], f0, band)
@@ -152,10 +152,12 @@ def frozen(name: str, reuse: bool, f0: float) -> bool:
         hi, lo = max(hi, float(db.max())), min(lo, float(db.min()))
         hi_spread = max(hi_spread, float((10 * np.log10(level[:, 0] / spread_h[:, 0])).max()))
         ok &= bool((np.abs(db) <= FROZEN_WITHIN_DB).all())
+        outside += h[np.abs(db) > FROZEN_WITHIN_DB].tolist()
     rms = 1e6 * run["e_rms"][start:].max(axis=1)
     print(f"{name}: {len(errors)} frozen trials (from trial {start}), e_RMS {rms.mean():.2f} um (floor "
           f"{1e6 * run['noise_floor'].max():.2f} um); mean periodogram at the {total} harmonics in the band "
-          f"(6 struts): {lo:+.1f} to {hi:+.1f} dB from the floor (need within {FROZEN_WITHIN_DB:g}): "
+          f"(6 struts): {lo:+.1f} to {hi:+.1f} dB from the floor (need within {FROZEN_WITHIN_DB:g}; {len(outside)} "
+          f"outside, at {', '.join(f'{v:.1f}' for v in sorted(set(outside)))} Hz): "
           f"{'PASS' if ok else 'FAIL'}; against the frozen trials' own spread at most {hi_spread:+.1f} dB")
     return ok
 
