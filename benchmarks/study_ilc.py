@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 DEFAULT = [f"{task}_{law}_{loop}" for task in ("circle", "square") for law in ("pl", "cm")
            for loop in ("decentralised", "decentralised_ff", "centralised")] + [
     f"square_{law}_{loop}_circle_frf" for law in ("pl", "cm") for loop in ("decentralised_ff", "centralised")] + [
-    "square_pl_centralised_circle_frf_qfilter", "square_pl_centralised_circle_frf_cut30"] + [
+    *(f"square_pl_centralised_circle_frf_{v}" for v in ("qfilter", "cut30", "cut15", "gain05", "gain05_cut15"))] + [
     f"{task}_{law}_paper_per_strut{loop}" for task in ("circle", "square") for law in ("pl", "cm") for loop in ("", "_cf")]
 
 
