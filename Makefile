@@ -20,3 +20,9 @@ PKMCTL := $(SINGLE_THREAD) $(VENV)/bin/pkmctl
 SETUP := $(VENV)/.installed
 CONFIGS := configs
 include configs/campaign.mk
+
+# --- golden files: the small campaign of data/golden, rebuilt from scratch (after an intended change
+# of results; tests/test_golden.py compares a rerun with them)
+golden: $(VENV)/.installed
+	rm -rf data/golden/campaign
+	$(MAKE) -C data/golden campaign PKMCTL="$(SINGLE_THREAD) $(CURDIR)/$(VENV)/bin/pkmctl"

@@ -3,27 +3,33 @@
 # failed (pkmctl itself never leaves half a file). Included by a Makefile that sets
 #   PKMCTL   the pkmctl command          SETUP  an order-only prerequisite that installs it (or empty)
 #   CONFIGS  the configs folder (machines/, campaign/, studies/)
+# and may set MACHINE, EXCITATION (the identification's excitation trajectory), TRAJECTORIES,
+# CIRCLE_STUDIES and SQUARE_STUDIES (data/golden/Makefile runs a small campaign so).
 # Outputs go to campaign/ beside CONFIGS: the configs name their inputs as ../../campaign/...
 .DELETE_ON_ERROR:
 
 C := $(CONFIGS)/campaign
 S := $(CONFIGS)/studies
 OUT := campaign
-MACHINE := $(CONFIGS)/machines/palida.yaml
+MACHINE ?= $(CONFIGS)/machines/palida.yaml
+EXCITATION ?= excitation_optimal
 
-TRAJECTORIES := circle square validation_circle excitation_optimal
+TRAJECTORIES ?= circle square validation_circle $(EXCITATION)
 TRAJ_FILES := $(TRAJECTORIES:%=$(OUT)/%.h5)
-SIM_FILES := $(OUT)/validation_circle_pd.h5 $(OUT)/excitation_optimal_pd.h5
+SIM_FILES := $(OUT)/validation_circle_pd.h5 $(OUT)/$(EXCITATION)_pd.h5
 PARAMETERS := $(OUT)/parameters.h5
 TRACKING := $(OUT)/tracking.h5
 
 # the learning studies of the report (configs/studies/): both laws on both tasks in the loops where
 # their designs pass the coupled-convergence gate, the noise study, the 200-trial runs
 LAWS := pl cm
-CIRCLE_STUDIES := $(foreach law,$(LAWS),circle_$(law)_decentralised circle_$(law)_decentralised_ff \
+CIRCLE_STUDIES ?= $(foreach law,$(LAWS),circle_$(law)_decentralised circle_$(law)_decentralised_ff \
 	circle_$(law)_centralised) $(foreach level,0 0p5 1 2 4,$(LAWS:%=noise_$(level)_circle_%)) \
-	$(LAWS:%=long_circle_%)
-SQUARE_STUDIES := $(LAWS:%=square_%_decentralised) square_cm_decentralised_ff
+	$(LAWS:%=long_circle_%) long_circle_pl_qfilter
+# the square's response is measured around the circle in the loops with feedforward (its dwells at
+# rest spoil a measurement around it: docs/ilc-studies.md)
+SQUARE_STUDIES ?= $(LAWS:%=square_%_decentralised) $(LAWS:%=square_%_decentralised_ff_circle_frf) \
+	square_cm_centralised_circle_frf square_pl_centralised_circle_frf_gain05_cut15
 STUDY_FILES := $(CIRCLE_STUDIES:%=$(OUT)/studies/%.h5) $(SQUARE_STUDIES:%=$(OUT)/studies/%.h5)
 REPORT := $(OUT)/report/report.html
 
@@ -44,7 +50,7 @@ $(TRAJ_FILES): $(OUT)/%.h5: $(C)/%.yaml $(MACHINE) | $(SETUP) $(OUT)/.exists
 $(SIM_FILES): $(OUT)/%_pd.h5: $(C)/simulate_%_pd.yaml $(OUT)/%.h5 $(MACHINE) | $(SETUP) $(OUT)/.exists
 	$(PKMCTL) simulate $< -t $(OUT)/$*.h5 -o $@ --quiet
 
-$(PARAMETERS): $(C)/identify.yaml $(OUT)/excitation_optimal_pd.h5 $(OUT)/excitation_optimal.h5 \
+$(PARAMETERS): $(C)/identify.yaml $(OUT)/$(EXCITATION)_pd.h5 $(OUT)/$(EXCITATION).h5 \
 		$(OUT)/validation_circle_pd.h5 $(OUT)/validation_circle.h5 $(MACHINE) | $(SETUP)
 	$(PKMCTL) identify $< -o $@ --quiet
 
@@ -55,11 +61,11 @@ $(CIRCLE_STUDIES:%=$(OUT)/studies/%.h5): $(OUT)/studies/%.h5: $(S)/%.yaml $(OUT)
 		| $(SETUP) $(OUT)/studies/.exists
 	$(PKMCTL) ilc-run $< -o $@ --quiet
 
-$(SQUARE_STUDIES:%=$(OUT)/studies/%.h5): $(OUT)/studies/%.h5: $(S)/%.yaml $(OUT)/square.h5 $(MACHINE) \
+$(SQUARE_STUDIES:%=$(OUT)/studies/%.h5): $(OUT)/studies/%.h5: $(S)/%.yaml $(OUT)/square.h5 $(OUT)/circle.h5 $(MACHINE) \
 		| $(SETUP) $(OUT)/studies/.exists
 	$(PKMCTL) ilc-run $< -o $@ --quiet
 
-$(REPORT): $(C)/report.yaml $(OUT)/excitation_optimal.h5 $(OUT)/excitation_optimal_pd.h5 $(PARAMETERS) \
+$(REPORT): $(C)/report.yaml $(OUT)/$(EXCITATION).h5 $(OUT)/$(EXCITATION)_pd.h5 $(PARAMETERS) \
 		$(TRACKING) $(STUDY_FILES) $(MACHINE) | $(SETUP)
 	$(PKMCTL) report $< -o $(OUT)/report --quiet
 

@@ -543,7 +543,7 @@ class LearningRunRef(Strict):
     + feedforward)."""
 
     artefact: ConfigPath
-    task: Annotated[str, Field(min_length=1, max_length=40, pattern=r"^[A-Za-z0-9_ -]+$")]
+    task: Annotated[str, Field(min_length=1, max_length=60, pattern=r"^[^\x00-\x1f\x7f]+$")]
     loop: Literal["decentralised", "decentralised_ff", "centralised"] = "decentralised"
 
 

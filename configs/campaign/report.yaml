@@ -17,7 +17,10 @@ learning:
   - {artefact: ../../campaign/studies/circle_cm_decentralised_ff.h5, task: circle, loop: decentralised_ff}
   - {artefact: ../../campaign/studies/circle_pl_centralised.h5, task: circle, loop: centralised}
   - {artefact: ../../campaign/studies/circle_cm_centralised.h5, task: circle, loop: centralised}
-  - {artefact: ../../campaign/studies/square_cm_decentralised_ff.h5, task: square, loop: decentralised_ff}
+  - {artefact: ../../campaign/studies/square_pl_decentralised_ff_circle_frf.h5, task: square, loop: decentralised_ff}
+  - {artefact: ../../campaign/studies/square_cm_decentralised_ff_circle_frf.h5, task: square, loop: decentralised_ff}
+  - {artefact: ../../campaign/studies/square_pl_centralised_circle_frf_gain05_cut15.h5, task: square, loop: centralised}
+  - {artefact: ../../campaign/studies/square_cm_centralised_circle_frf.h5, task: square, loop: centralised}
 actuator: 4
 noise_study:   # Figure 10: sensor-noise levels relative to the machine's nominal noise
   - {artefact: ../../campaign/studies/noise_0_circle_pl.h5, level: 0}
@@ -32,4 +35,5 @@ noise_study:   # Figure 10: sensor-noise levels relative to the machine's nomina
   - {artefact: ../../campaign/studies/noise_4_circle_cm.h5, level: 4}
 long_runs:     # the long-term study, 200 trials
   - {artefact: ../../campaign/studies/long_circle_pl.h5, task: circle, loop: decentralised_ff}
+  - {artefact: ../../campaign/studies/long_circle_pl_qfilter.h5, task: circle (Q-filter form), loop: decentralised_ff}
   - {artefact: ../../campaign/studies/long_circle_cm.h5, task: circle, loop: decentralised_ff}

@@ -22,7 +22,8 @@ STRUTS = range(6)
 
 @dataclass
 class Series:
-    """One plotted array (SI units) and where it comes from (`artefact:dataset[selection]`)."""
+    """One plotted array (SI units) and where it comes from: `artefact:dataset[selection]`, the
+    artefact's path as the report config writes it (relative to the config)."""
 
     values: np.ndarray
     units: str

@@ -67,7 +67,7 @@ class Tracking:
 
 @dataclass(frozen=True)
 class LearningRun:
-    """One `ilc-run` artefact: e_RMS (J, 6) m per trial and strut, the noise floor (6,) m, the true
+    """One `ilc-run` artefact (`path` as the report config writes it): e_RMS (J, 6) m per trial and strut, the noise floor (6,) m, the true
     errors (N, 6) m of the first and last trial, the design (gate factor, gains, phase-lead cutoffs
     (6,) Hz or None, Nyquist data (6, F) or None at nyquist_freqs (F,) Hz)."""
 
@@ -207,7 +207,7 @@ def _read_learning(path: Path, ref: LearningRunRef, preset: MachinePreset, with_
         first, last = (np.asarray(errors[j], dtype=float) for j in (0, -1)) if with_signals else (None, None)
         phase_lead = "design/nyquist_real" in f
         return LearningRun(
-            path, ref.task, ref.loop, str(f.attrs.get("law", "")), time, e_true, e_meas,
+            Path(ref.artefact), ref.task, ref.loop, str(f.attrs.get("law", "")), time, e_true, e_meas,
             read_numbers(f, path, "noise_floor", "m"), first, last,
             _attr(f, path, "coupled_factor"), _attr(f, path, "coupled_factor_freq_hz"),
             _attr(f, path, "per_strut_factor"), _attr(f, path, "band_hz"), read_numbers(f, path, "design/gains"),

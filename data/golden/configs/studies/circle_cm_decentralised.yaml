@@ -1,0 +1,11 @@
+# Golden campaign: contraction_mapping on the short circle, decentralised PD, three trials.
+machine: ../../../../configs/machines/palida.yaml
+trajectory: ../../campaign/circle.h5
+output: ../../campaign/studies/circle_cm_decentralised.h5
+seed: 200
+trials: 3
+law: contraction_mapping
+feedback: {law: pd}
+nominal_feedforward: false
+phase_lead: {design: coupled}
+contraction: {design: coupled}

@@ -1,0 +1,11 @@
+# Golden campaign: phase_lead on the short circle, decentralised PD, three trials.
+machine: ../../../../configs/machines/palida.yaml
+trajectory: ../../campaign/circle.h5
+output: ../../campaign/studies/circle_pl_decentralised.h5
+seed: 200
+trials: 3
+law: phase_lead
+feedback: {law: pd}
+nominal_feedforward: false
+phase_lead: {design: coupled}
+contraction: {design: coupled}

@@ -1,0 +1,204 @@
+"""`pkmctl report` on the golden campaign's artefacts: every figure and table present, the numbers
+in the tables and the data behind the figures equal to the artefacts' values, the same artefacts
+giving the same files, and clear refusals of a missing or foreign artefact."""
+from __future__ import annotations
+
+import hashlib
+import re
+from html.parser import HTMLParser
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from helpers import check_clean_failure, dump_yaml, pkmctl
+
+ROOT = Path(__file__).resolve().parents[1]
+GOLDEN = ROOT / "data/golden/campaign"
+FIGURES = ["excitation", "validation_forces", "tracking_struts", "tracking_path", "nyquist", "learning_curves",
+           "periodograms", "actuator_history"]
+TABLES = ["parameters", "conditioning", "validation", "tracking", "designs", "learning_results", "per_trial",
+          "provenance"]
+SHOWN = dict(rtol=5e-6, atol=0)  # tables show 6 significant digits
+
+
+def report_config(folder: Path, **changes) -> Path:
+    config = {
+        "machine": str(ROOT / "configs/machines/palida.yaml"),
+        "excitation": {"trajectory": str(GOLDEN / "excitation.h5"), "measurement": str(GOLDEN / "excitation_pd.h5")},
+        "parameters": str(GOLDEN / "parameters.h5"), "tracking": str(GOLDEN / "tracking.h5"),
+        "learning": [{"artefact": str(GOLDEN / f"studies/circle_{law}_decentralised.h5"), "task": "circle"}
+                     for law in ("pl", "cm")],
+        "noise_study": [{"artefact": str(GOLDEN / "studies/circle_pl_decentralised.h5"), "level": 1.0}],
+    }
+    config.update(changes)
+    return dump_yaml(folder / "report.yaml", config)
+
+
+class Tables(HTMLParser):
+    """The tables of a page by their data-table name: header cells and rows of cell texts."""
+
+    def __init__(self):
+        super().__init__()
+        self.tables, self.current, self.row, self.cell = {}, None, None, None
+        self.external = []
+
+    def handle_starttag(self, tag, attrs):
+        attrs = dict(attrs)
+        if tag == "table":
+            self.current = self.tables.setdefault(attrs["data-table"], [])
+        elif tag == "tr" and self.current is not None:
+            self.row = []
+            self.current.append(self.row)
+        elif tag in ("td", "th") and self.row is not None:
+            self.cell = ""
+        for key in ("src", "href"):
+            if key in attrs and not attrs[key].startswith(("data:", "#")):
+                self.external.append(attrs[key])
+
+    def handle_endtag(self, tag):
+        if tag in ("td", "th") and self.cell is not None:
+            self.row.append(self.cell)
+            self.cell = None
+        elif tag == "table":
+            self.current = None
+
+    def handle_data(self, data):
+        if self.cell is not None:
+            self.cell += data
+
+
+@pytest.fixture(scope="module")
+def made(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("report")
+    result = pkmctl(folder, "report", str(report_config(folder)), "-o", str(folder / "out"))
+    assert result.returncode == 0, result.stderr
+    page = (folder / "out/report.html").read_text(encoding="utf-8")
+    parser = Tables()
+    parser.feed(page)
+    return folder, page, parser
+
+
+def column(table: list[list[str]], name: str) -> np.ndarray:
+    return np.array([float(row[table[0].index(name)]) for row in table[1:]])
+
+
+def test_every_figure_and_table_is_there_and_self_contained(made):
+    folder, page, parser = made
+    for name in FIGURES + ["noise_study"]:
+        assert re.search(rf'<figure id="figure-{name}"><img [^>]*src="data:image/png;base64,', page), name
+        for suffix in ("png", "pdf"):
+            data = (folder / f"out/figures/{name}.{suffix}").read_bytes()
+            assert data.startswith(b"\x89PNG" if suffix == "png" else b"%PDF"), name
+    assert set(TABLES) <= set(parser.tables)
+    assert parser.external == []
+
+
+def test_table_numbers_equal_the_artefacts(made):
+    _, _, parser = made
+    t = parser.tables
+    with h5py.File(GOLDEN / "parameters.h5") as f:
+        assert [row[0] for row in t["parameters"][1:]] == [n.decode() for n in f["names"][()]]
+        np.testing.assert_allclose(column(t["parameters"], "estimate"), f["estimate"][()], **SHOWN)
+        np.testing.assert_allclose(column(t["parameters"], "standard deviation"), f["std"][()], **SHOWN)
+        measured, identified = f["validation/0/measured_forces"][()], f["validation/0/identified_forces"][()]
+        np.testing.assert_allclose(column(t["validation"], "RMS residual, identified [N]"),
+                                   np.sqrt(np.mean((measured - identified) ** 2, axis=0)), **SHOWN)
+        assert float(t["conditioning"][-1][1]) == pytest.approx(f.attrs["condition_number"], rel=5e-6)
+    with h5py.File(GOLDEN / "tracking.h5") as f:
+        moving = f["moving"][()] > 0
+        rows = [row for row in t["tracking"][1:] if row[0] == "PD only" and row[1] != "path"]
+        expected = 1e6 * np.sqrt(np.mean(f["pd/error_true"][()][moving] ** 2, axis=0))
+        np.testing.assert_allclose([float(r[2]) for r in rows], expected, **SHOWN)
+        path = [row for row in t["tracking"][1:] if row[1] == "path" and row[0].startswith("PD + rigid-body and")]
+        assert float(path[0][3]) == pytest.approx(1e6 * np.abs(f["rigid_body_friction/path_error"][()][moving]).max(),
+                                                  rel=5e-6)
+    with h5py.File(GOLDEN / "studies/circle_cm_decentralised.h5") as f:
+        e_rms = f["e_rms_true"][()].sum(axis=1)
+        np.testing.assert_allclose(column(t["per_trial"], t["per_trial"][0][2]), 1e6 * e_rms, **SHOWN)
+        results = t["learning_results"][2]
+        assert float(results[2]) == pytest.approx(1e6 * e_rms[0], rel=5e-6)
+        assert float(results[4]) == pytest.approx(1e6 * f["noise_floor"][()].sum(), rel=5e-6)
+        assert float(t["designs"][2][1]) == pytest.approx(f.attrs["coupled_factor"], rel=5e-6)
+    for row in t["provenance"][1:]:
+        assert hashlib.sha256(Path(row[0]).read_bytes()).hexdigest() == row[2]
+
+
+def test_figure_data_are_the_artefacts_values(made):
+    folder, _, _ = made
+    checked = 0
+    with h5py.File(folder / "out/figure_data.h5") as data:
+        for figure in FIGURES:
+            for name, series in data[figure].items():
+                source = series.attrs["long_name"]
+                match = re.fullmatch(r"(.+\.h5):([\w/]+)(\[[-\d, :]+\])?", source)
+                if not match:  # derived series (periodograms, RMS bars) name what they are made of
+                    continue
+                path, dataset, selection = match.groups()
+                with h5py.File(path) as f:
+                    expected = f[dataset][()]
+                if selection:
+                    expected = eval(f"expected{selection}", {"expected": expected})  # noqa: S307 (our own text)
+                np.testing.assert_array_equal(series[()], expected, err_msg=f"{figure}/{name} <- {source}")
+                checked += 1
+    assert checked >= 25
+
+
+def test_periodogram_data_match_their_errors(made):
+    folder, _, _ = made
+    with h5py.File(folder / "out/figure_data.h5") as data:
+        g = data["periodograms"]
+        error, freqs, before = g["run0_first_error"][()], g["run0_freqs"][()], g["run0_before"][()]
+    n, dt = len(error), 1e-3
+    # Parseval: the one-sided density integrates to the mean square of the signal
+    assert np.sum(before) * (freqs[1] - freqs[0]) == pytest.approx(np.mean(error ** 2, axis=0).sum(), rel=1e-9)
+    assert freqs[1] == pytest.approx(1 / (n * dt))
+    assert len(freqs) == n // 2 + 1
+
+
+def test_same_artefacts_give_the_same_report(made, tmp_path):
+    folder, _, _ = made
+    result = pkmctl(folder, "report", str(folder / "report.yaml"), "-o", str(tmp_path / "again"))
+    assert result.returncode == 0, result.stderr
+    for first in sorted((folder / "out").rglob("*")):
+        if first.is_file() and first.suffix != ".h5":
+            again = tmp_path / "again" / first.relative_to(folder / "out")
+            assert first.read_bytes() == again.read_bytes(), first.name
+    diff = pkmctl(folder, "diff", str(folder / "out/figure_data.h5"), str(tmp_path / "again/figure_data.h5"),
+                  "--rtol", "0")
+    assert diff.returncode == 0, diff.stdout
+
+
+def test_missing_artefact_names_it_and_its_stage(tmp_path):
+    config = report_config(tmp_path, tracking=str(tmp_path / "campaign/tracking.h5"))
+    result = pkmctl(tmp_path, "report", str(config), "-o", str(tmp_path / "out"))
+    check_clean_failure(result, 1, ("tracking:", "tracking.h5 is missing", "evaluate-feedforward"))
+    assert not (tmp_path / "out").exists()
+
+
+def test_foreign_artefact_is_refused(tmp_path):
+    config = report_config(tmp_path, tracking=str(GOLDEN / "parameters.h5"))
+    result = pkmctl(tmp_path, "report", str(config), "-o", str(tmp_path / "out"))
+    check_clean_failure(result, 1, ("parameters artefact", "tracking artefact"))
+    assert not (tmp_path / "out").exists()
+
+
+def test_existing_report_is_left_whole_when_a_new_one_fails(made, tmp_path):
+    folder, _, _ = made
+    target = tmp_path / "out"
+    assert pkmctl(folder, "report", str(folder / "report.yaml"), "-o", str(target)).returncode == 0
+    before = {p: p.read_bytes() for p in target.rglob("*") if p.is_file()}
+    bad = report_config(tmp_path, learning=[{"artefact": str(GOLDEN / "tracking.h5"), "task": "circle"}])
+    result = pkmctl(tmp_path, "report", str(bad), "-o", str(target))
+    check_clean_failure(result, 1, ("tracking artefact", "ilc artefact"))
+    assert {p: p.read_bytes() for p in target.rglob("*") if p.is_file()} == before
+
+
+def test_config_errors_name_the_key(tmp_path):
+    config = report_config(tmp_path, actuator=7)
+    result = pkmctl(tmp_path, "report", str(config), "-o", str(tmp_path / "out"))
+    check_clean_failure(result, 2, ("actuator",))
+    config = report_config(tmp_path, learning=[])
+    result = pkmctl(tmp_path, "report", str(config), "-o", str(tmp_path / "out"))
+    check_clean_failure(result, 2, ("learning",))
