@@ -294,6 +294,23 @@ def report_command(
     note(f"{len(figures)} figures, {len(tables)} tables; wrote {page}", quiet)
 
 
+@command("init", output_param=None)
+def init_command(
+    folder: Annotated[Path, typer.Argument(help="New campaign folder (must not exist, or be empty).", show_default=False)],
+    machine: Annotated[Path | None, typer.Option("--machine", help="Your machine preset instead of the default one.")] = None,
+    quiet: Quiet = False,
+) -> None:
+    """Create a campaign folder: the default configs (machine preset, campaign, studies, schemas),
+    a Makefile whose `make campaign` runs the whole chain to the report, and a README.
+
+    Example: pkmctl init my_campaign --machine my_hexapod.yaml
+    """
+    from pkmctl.commands import init
+
+    files = init.run(folder, machine)
+    note(f"wrote {len(files)} files into {folder}; run `make campaign` there", quiet)
+
+
 @command("diff", output_param=None)
 def diff_command(
     a: Annotated[Path, typer.Argument(help="First artefact.", show_default=False)],

@@ -1,0 +1,114 @@
+"""`pkmctl init DIR`: a new campaign folder with the default configs (machines/, campaign/,
+studies/, the JSON Schemas and the campaign's Make rules), a Makefile and a README; optionally
+with the user's own machine preset in place of the default one. The folder appears whole or not
+at all."""
+from __future__ import annotations
+
+import importlib.resources
+import os
+import secrets
+import shutil
+from pathlib import Path
+
+import pkmctl
+from pkmctl.config import MachinePreset
+from pkmctl.configio import load_config
+from pkmctl.errors import PkmUserError
+
+DEFAULT_MACHINE = "palida.yaml"
+SUBFOLDERS = ("machines", "campaign", "studies", "schema")
+
+MAKEFILE = """\
+# A pkmctl campaign: `make campaign` runs the whole chain and ends with the report in
+# campaign/report/report.html. The rules are in configs/campaign.mk.
+PKMCTL ?= pkmctl
+SETUP :=
+CONFIGS := configs
+MACHINE := configs/machines/{machine}
+include configs/campaign.mk
+"""
+
+README = """\
+# pkmctl campaign
+
+Made by `pkmctl init` (pkmctl {version}). The chain
+
+    design-trajectory -> simulate -> identify -> evaluate-feedforward -> ilc-run -> report
+
+runs with `make campaign` (`make -j2 campaign` on two cores); outputs go to `campaign/`, the
+report to `campaign/report/report.html`. A changed config reruns only what depends on it.
+
+- `configs/machines/{machine}`: the machine preset ({machine_note}).
+- `configs/campaign/`: the trajectories, simulations, identification, feedforward evaluation and
+  the report; `configs/studies/`: the learning-control studies.
+- `configs/schema/`: JSON Schemas of every config, for editors.
+
+Every path in a config is relative to that config's file. `pkmctl inspect FILE` describes any
+artefact; `pkmctl diff A B` compares two by content.
+"""
+
+
+def defaults_folder() -> Path:
+    """The default configs: shipped in the package (pkmctl.defaults), or, in an editable install,
+    the checkout's configs/ folder."""
+    try:
+        shipped = Path(str(importlib.resources.files("pkmctl.defaults")))
+        if (shipped / "campaign.mk").is_file():
+            return shipped
+    except ModuleNotFoundError:
+        pass
+    checkout = Path(pkmctl.__file__).resolve().parents[1] / "configs"
+    if (checkout / "campaign.mk").is_file():
+        return checkout
+    raise PkmUserError("the default configs are not installed with this pkmctl (no pkmctl.defaults package and "
+                       "no configs/ folder beside the package); reinstall pkmctl")
+
+
+def run(folder: Path, machine: Path | None) -> list[Path]:
+    """Write the campaign folder `folder` (it must not exist, or be empty); returns the files written."""
+    if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
+        raise PkmUserError(f"cannot create a campaign in {folder}: it exists and is not an empty folder")
+    parent = folder.absolute().parent
+    if not parent.is_dir():
+        raise PkmUserError(f"cannot create a campaign in {folder}: folder {parent} does not exist")
+    preset_name, note = DEFAULT_MACHINE, "the embedded PaLiDA-like hexapod"
+    if machine is not None:
+        load_config(machine, MachinePreset)  # a broken preset is refused before anything is written
+        preset_name, note = machine.name, f"copied from {machine}"
+    source = defaults_folder()
+    staging = parent / f".{folder.name}.{secrets.token_hex(6)}.tmp"
+    try:
+        staging.mkdir()
+    except OSError as err:
+        raise PkmUserError(f"cannot create a campaign in {folder}: {err.strerror}") from None
+    try:
+        configs = staging / "configs"
+        for sub in SUBFOLDERS:
+            shutil.copytree(source / sub, configs / sub, ignore=shutil.ignore_patterns("__pycache__"))
+        shutil.copy(source / "campaign.mk", configs / "campaign.mk")
+        if machine is not None:
+            (configs / "machines" / DEFAULT_MACHINE).unlink()
+            shutil.copy(machine, configs / "machines" / preset_name)
+            _rename_machine(configs, preset_name)
+        (staging / "Makefile").write_text(MAKEFILE.format(machine=preset_name), encoding="utf-8")
+        (staging / "README.md").write_text(README.format(version=pkmctl.__version__, machine=preset_name,
+                                                         machine_note=note), encoding="utf-8")
+        (staging / ".gitignore").write_text("/campaign/\n", encoding="utf-8")
+        if folder.is_dir():
+            folder.rmdir()
+        os.replace(staging, folder)
+    except OSError as err:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise PkmUserError(f"cannot create a campaign in {folder}: {err}") from None
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    return sorted(p for p in folder.rglob("*") if p.is_file())
+
+
+def _rename_machine(configs: Path, name: str) -> None:
+    """Point every config at the user's preset instead of the default one."""
+    for path in sorted(configs.glob("*/*.yaml")):
+        text = path.read_text(encoding="utf-8")
+        if f"machines/{DEFAULT_MACHINE}" in text:
+            path.write_text(text.replace(f"machines/{DEFAULT_MACHINE}", f"machines/{name}"), encoding="utf-8")
