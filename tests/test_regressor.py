@@ -66,3 +66,16 @@ def test_base_regressor_reproduces_the_standard_model(nominal, preset):
     p_std = standard_parameters(nominal, structure)
     np.testing.assert_allclose(base.base_regressor(a_std) @ base.from_standard(p_std), a_std @ p_std,
                                atol=1e-10 * np.abs(a_std @ p_std).max())
+
+
+def test_stiffness_columns_are_the_extension_from_home(nominal):
+    """With offsets the last six columns are k_i's: strut i's length minus its home length (m)."""
+    structure = ModelStructure(offsets=True)
+    rng = np.random.default_rng(3)
+    pose = nominal.home_pose + rng.uniform(-0.05, 0.05, (4, 6))
+    a = regressor(nominal, structure, pose, np.zeros((4, 6)), np.zeros((4, 6)))
+    extension = (inverse_kinematics(pose, nominal).lengths
+                 - inverse_kinematics(nominal.home_pose[None], nominal).lengths)
+    assert structure.names()[-6:] == [f"k_{i}" for i in range(1, 7)]
+    np.testing.assert_allclose(np.einsum("nii->ni", a[:, :, -6:]), extension)
+    np.testing.assert_array_equal(a[:, :, -6:] * (1 - np.eye(6)), 0.0)

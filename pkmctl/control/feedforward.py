@@ -1,8 +1,8 @@
 """Model-based feedforward: the strut forces the identified model predicts for a desired motion.
 
 F_ff = A_base(x_d, theta_dot_d, theta_ddot_d) p, with the desired motion's analytic velocities and
-accelerations (no differentiation of measurements). Variants: `rigid_body` (the friction and offset
-parameters set to zero), `rigid_body_friction` (all parameters), `nominal` (the preset's CAD base
+accelerations (no differentiation of measurements). Variants: `rigid_body` (the friction and strut
+stiffness parameters set to zero), `rigid_body_friction` (all parameters), `nominal` (the preset's CAD base
 parameters). The Coulomb sign is sign(l_dot_d), or tanh(l_dot_d / v) with a smoothing velocity v.
 """
 from __future__ import annotations
@@ -15,7 +15,7 @@ from pkmctl.identification.regressor import ModelStructure, regressor, standard_
 from pkmctl.machine.model import MachineModel, nominal_model
 
 VARIANTS = ("rigid_body", "rigid_body_friction", "nominal")
-FRICTION_PREFIXES = ("fv_", "fc_", "f0_")
+FRICTION_PREFIXES = ("fv_", "fc_", "k_")  # friction and strut stiffness
 
 
 @dataclass(frozen=True)

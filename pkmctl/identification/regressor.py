@@ -13,7 +13,10 @@ twist coordinates as (q, r x q); the strut forces follow from J^T F = Q.
 Columns, in this order: platform (10); legs as one symmetric group, stator (10) then slider (10),
 or per leg (stator_i, slider_i for i = 1..6); viscous friction per strut (6, N s/m) and Coulomb
 friction per strut (6, N), eq. 2; optionally viscous cardan friction shared by all hinges
-(1, N m s/rad, eqs. 3-4) and a constant force offset per strut (6, N).
+(1, N m s/rad, eqs. 3-4) and, with `offsets`, a stiffness per strut about its length in the home
+pose (6, N/m): the force k_i (l_i - l_home,i) of cables, hoses or springs. The truth plant's cable
+drag is such a force; left out of the model it biases the gravity parameters (docs/feedforward.md).
+A constant offset per strut as well is not identifiable enough from the campaign's excitation.
 """
 from __future__ import annotations
 
@@ -23,6 +26,7 @@ import numba as nb
 import numpy as np
 
 from pkmctl.machine.dynamics import _axpy, _cross, _dot, _matvec, _row, _scale, _vec, leg_kinematics, pack, rotation
+from pkmctl.machine.kinematics import inverse_kinematics
 from pkmctl.machine.model import MachineModel
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")
@@ -52,17 +56,17 @@ class ModelStructure:
         if self.cardan_friction:
             names.append("fv_cardan")
         if self.offsets:
-            names += [f"f0_{i}" for i in range(1, 7)]
+            names += [f"k_{i}" for i in range(1, 7)]
         return names
 
     def units(self) -> list[str]:
         rigid = list(BODY_UNITS) * (self.n_rigid // 10)
         return (rigid + ["N s/m"] * 6 + ["N"] * 6 + (["N m s/rad"] if self.cardan_friction else [])
-                + (["N"] * 6 if self.offsets else []))
+                + (["N/m"] * 6 if self.offsets else []))
 
     def describe(self) -> str:
         return (("per-leg" if self.per_leg else "symmetric legs") + ", viscous + Coulomb per strut"
-                + (", cardan viscous" if self.cardan_friction else "") + (", offsets" if self.offsets else ""))
+                + (", cardan viscous" if self.cardan_friction else "") + (", strut stiffness" if self.offsets else ""))
 
 
 def _body_inertia_about(inertia_com: np.ndarray, mass: float, com: np.ndarray) -> np.ndarray:
@@ -186,7 +190,7 @@ def _lu_solve_columns(lu, piv, b):
 
 
 @nb.njit(**_JIT)
-def _regressor_kernel(params, pose, twist, twist_dot, per_leg, cardan, offsets, out):
+def _regressor_kernel(params, pose, twist, twist_dot, per_leg, cardan, out):
     """out (N, 6, P): strut forces per unit standard parameter (see the module docstring)."""
     base, plat_pts, x0s, grav = params[0], params[1], params[2], _vec(params[3])
     n_rigid = 130 if per_leg else 30
@@ -263,12 +267,8 @@ def _regressor_kernel(params, pose, twist, twist_dot, per_leg, cardan, offsets, 
                 out[s, r, c] = q_cols[r, c]
             out[s, r, n_rigid + r] = ldots[r]
             out[s, r, n_rigid + 6 + r] = np.sign(ldots[r])
-            col = n_rigid + 12
             if cardan:
-                out[s, r, col] = q_cols[r, n_rigid]
-                col += 1
-            if offsets:
-                out[s, r, col + r] = 1.0
+                out[s, r, n_rigid + 12] = q_cols[r, n_rigid]
 
 
 def regressor(model: MachineModel, structure: ModelStructure, pose: np.ndarray, twist: np.ndarray,
@@ -277,6 +277,10 @@ def regressor(model: MachineModel, structure: ModelStructure, pose: np.ndarray, 
     poses, twists and twist derivatives (N, 6). Only the geometry of `model` is used."""
     pose, twist, twist_dot = (np.ascontiguousarray(a, dtype=np.float64) for a in (pose, twist, twist_dot))
     out = np.empty((len(pose), 6, len(structure.names())))
-    _regressor_kernel(pack(model), pose, twist, twist_dot, structure.per_leg, structure.cardan_friction,
-                      structure.offsets, out)
+    _regressor_kernel(pack(model), pose, twist, twist_dot, structure.per_leg, structure.cardan_friction, out)
+    if structure.offsets:
+        extension = (inverse_kinematics(pose, model).lengths
+                     - inverse_kinematics(model.home_pose[None], model).lengths)  # (N, 6) m
+        first = len(structure.names()) - 6
+        out[:, np.arange(6), first + np.arange(6)] = extension
     return out
