@@ -337,7 +337,8 @@ class ModelConfig(Strict):
 
     legs: Literal["symmetric", "per_leg"] = "symmetric"
     cardan_friction: bool = False
-    offsets: bool = False
+    strut_stiffness: bool = Field(False, description=(
+        "a stiffness per strut (N/m) about its home length: cables, hoses or springs"))
 
 
 class DerivativeConfig(Strict):
@@ -416,7 +417,7 @@ class FeedforwardConfig(Strict):
     parameters: ConfigPath = Field(description="parameter artefact written by identify")
     output: ConfigPath | None = None
     variant: FeedforwardVariant = Field("rigid_body_friction", description=(
-        "rigid_body (friction and offsets left out), rigid_body_friction, or nominal (the preset's CAD "
+        "rigid_body (friction and strut stiffness left out), rigid_body_friction, or nominal (the preset's CAD "
         "base parameters, for comparison)"))
     sign_smoothing_velocity: NonNegFloat = Field(0.0, description=(
         "m/s; the Coulomb term uses tanh(l_dot / this) instead of sign(l_dot) when > 0"))
@@ -543,7 +544,7 @@ class LearningRunRef(Strict):
     + feedforward)."""
 
     artefact: ConfigPath
-    task: Annotated[str, Field(min_length=1, max_length=60, pattern=r"^[^\x00-\x1f\x7f]+$")]
+    task: Annotated[str, Field(min_length=1, max_length=60, pattern=r"^[A-Za-z0-9 _(),+.-]+$")]
     loop: Literal["decentralised", "decentralised_ff", "centralised"] = "decentralised"
 
 

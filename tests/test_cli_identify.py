@@ -33,7 +33,7 @@ PRESET = REPO / "configs" / "machines" / "palida.yaml"
 LOCATED = re.compile(r"^(?P<file>[^:]+):(?P<line>\d+):(?P<col>\d+): ")
 
 PLATFORM_MASS = "  mass: 4.0 "
-BASE_COUNT = 34  # symmetric legs, no cardan friction, no offsets: the default model
+BASE_COUNT = 34  # symmetric legs, no cardan friction, no strut stiffness: the default model
 CSV_COLUMNS = ["name", "value", "std", "relative_std", "unit", "definition"]
 OUTPUT = "params.h5"
 OUTPUTS = ("params.h5", "params.csv", "params_validation.csv")

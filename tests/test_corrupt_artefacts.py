@@ -133,7 +133,7 @@ KINDS = {
     "measurement": Kind("measurement", "exc_pd.h5", "identify", MEASUREMENT_READ, ROOT_READ, "measured/forces",
                         "measured/lengths"),
     "parameters": Kind("parameters", "params.h5", "feedforward", PARAMETERS_READ,
-                       ROOT_READ + ["per_leg", "cardan_friction", "offsets"], "estimate", "estimate"),
+                       ROOT_READ + ["per_leg", "cardan_friction", "strut_stiffness"], "estimate", "estimate"),
 }
 
 

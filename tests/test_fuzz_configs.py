@@ -212,6 +212,17 @@ def _one_feedforward(draw, value: dict) -> dict:
     return value
 
 
+def _ilc(draw, value: dict) -> dict:
+    """One feedforward; a measurement around another trajectory only with the nominal one; learning
+    frozen before the last trial."""
+    value = _one_feedforward(draw, value)
+    if (value.get("measurement") or {}).get("trajectory") is not None and value.get("feedforward") is not None:
+        value["feedforward"] = None
+    if value.get("freeze_after") is not None:
+        value["freeze_after"] = min(value["freeze_after"], value.get("trials", 20) - 1)
+    return value
+
+
 def _machine(draw, value: dict) -> dict:
     """The home pose above the base, the stroke around its strut lengths, com_from_tip inside it."""
     geometry = value["geometry"]
@@ -228,7 +239,7 @@ def _machine(draw, value: dict) -> dict:
 FIXUPS = {
     "PlatformConfig": _inertia, "StatorConfig": _inertia, "SliderConfig": _inertia,
     "WorkspaceBox": _intervals, "FourierSpec": _fourier, "MachinePreset": _machine,
-    "SimulateConfig": _one_feedforward, "IlcConfig": _one_feedforward,
+    "SimulateConfig": _one_feedforward, "IlcConfig": _ilc,
 }
 
 

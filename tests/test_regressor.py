@@ -7,7 +7,7 @@ from pkmctl.identification.regressor import ModelStructure, regressor, standard_
 from pkmctl.machine.dynamics import inverse_dynamics
 from pkmctl.machine.kinematics import inverse_kinematics
 
-STRUCTURES = [ModelStructure(), ModelStructure(per_leg=True, cardan_friction=True, offsets=True)]
+STRUCTURES = [ModelStructure(), ModelStructure(per_leg=True, cardan_friction=True, strut_stiffness=True)]
 
 
 def random_motion(model, n, seed):
@@ -69,8 +69,8 @@ def test_base_regressor_reproduces_the_standard_model(nominal, preset):
 
 
 def test_stiffness_columns_are_the_extension_from_home(nominal):
-    """With offsets the last six columns are k_i's: strut i's length minus its home length (m)."""
-    structure = ModelStructure(offsets=True)
+    """With strut stiffness the last six columns are k_i's: strut i's length minus its home length (m)."""
+    structure = ModelStructure(strut_stiffness=True)
     rng = np.random.default_rng(3)
     pose = nominal.home_pose + rng.uniform(-0.05, 0.05, (4, 6))
     a = regressor(nominal, structure, pose, np.zeros((4, 6)), np.zeros((4, 6)))

@@ -5,7 +5,7 @@
 # closed loop's response to the motors' force ripple, and its feedforward tracked the validation
 # circle 1.5 times worse than this route's. Samples where a strut moves slower than 20 mm/s (forty
 # times the plant's smoothing velocity of the Coulomb sign) or than 3 times its speed jitter are
-# left out. The model has a stiffness per strut about its home length (`offsets`): without it the
+# left out. The model has a stiffness per strut about its home length (`strut_stiffness`): without it the
 # plant's cable drag (30 N/m) biased the gravity parameters (m_plat 11.1 kg for 10.2) and strut 1's
 # feedforward tracked the circle 1.31 times worse than the exact parameters (docs/feedforward.md).
 machine: ../machines/palida.yaml
@@ -14,7 +14,7 @@ measurements:
   - {measurement: ../../campaign/excitation_optimal_pd.h5, trajectory: ../../campaign/excitation_optimal.h5}
 validation:
   - {measurement: ../../campaign/validation_circle_pd.h5, trajectory: ../../campaign/validation_circle.h5}
-model: {legs: symmetric, cardan_friction: false, offsets: true}   # offsets: a stiffness per strut
+model: {legs: symmetric, cardan_friction: false, strut_stiffness: true}   # a stiffness per strut
 derivatives: {route: zero_phase}
 estimator: {weights: ols}
 coulomb_exclusion: {factor: 3.0, min_speed: 0.02}

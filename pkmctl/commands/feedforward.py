@@ -21,11 +21,11 @@ def read_identified(path: Path, preset: MachinePreset) -> IdentifiedModel:
     """The model of a parameter artefact made for `preset`, its structure checked for consistency."""
     with open_artefact(path, "parameters") as f:
         check_machine(path, f.attrs, preset, "parameter artefact")
-        missing = [key for key in ("per_leg", "cardan_friction", "offsets") if key not in f.attrs]
+        missing = [key for key in ("per_leg", "cardan_friction", "strut_stiffness") if key not in f.attrs]
         if missing:
             raise PkmUserError(f"{path}: the model structure attributes {missing} are missing")
         structure = ModelStructure(per_leg=bool(f.attrs["per_leg"]), cardan_friction=bool(f.attrs["cardan_friction"]),
-                                   offsets=bool(f.attrs["offsets"]))
+                                   strut_stiffness=bool(f.attrs["strut_stiffness"]))
         names = _texts(f, path, "names")
         standard_names = _texts(f, path, "standard/names")
         numbers = {name: read_numbers(f, path, name, units) for name, units in (

@@ -52,7 +52,7 @@ class ValidationSignals:
 
 def structure_of(config: IdentifyConfig) -> ModelStructure:
     return ModelStructure(per_leg=config.model.legs == "per_leg", cardan_friction=config.model.cardan_friction,
-                          offsets=config.model.offsets)
+                          strut_stiffness=config.model.strut_stiffness)
 
 
 def prepare(config_path: Path, config: IdentifyConfig, preset: MachinePreset, model: MachineModel,
@@ -190,7 +190,7 @@ def write_parameter_artefact(target: Path, command_line: list[str], provenance: 
         out.attrs("/", condition_number=estimate.condition_number, error_bound=estimate.error_bound,
                   hac_bandwidth=int(estimate.hac_bandwidth), weights=estimate.weights,
                   model_structure=base.structure.describe(), per_leg=base.structure.per_leg,
-                  cardan_friction=base.structure.cardan_friction, offsets=base.structure.offsets,
+                  cardan_friction=base.structure.cardan_friction, strut_stiffness=base.structure.strut_stiffness,
                   base_count=base.count, rank_gap=base.rank_gap)
         for k, item in enumerate(signals):
             group = f"validation/{k}"

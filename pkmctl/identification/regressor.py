@@ -13,7 +13,7 @@ twist coordinates as (q, r x q); the strut forces follow from J^T F = Q.
 Columns, in this order: platform (10); legs as one symmetric group, stator (10) then slider (10),
 or per leg (stator_i, slider_i for i = 1..6); viscous friction per strut (6, N s/m) and Coulomb
 friction per strut (6, N), eq. 2; optionally viscous cardan friction shared by all hinges
-(1, N m s/rad, eqs. 3-4) and, with `offsets`, a stiffness per strut about its length in the home
+(1, N m s/rad, eqs. 3-4) and, with `strut_stiffness`, a stiffness per strut about its length in the home
 pose (6, N/m): the force k_i (l_i - l_home,i) of cables, hoses or springs. The truth plant's cable
 drag is such a force; left out of the model it biases the gravity parameters (docs/feedforward.md).
 A constant offset per strut as well is not identifiable enough from the campaign's excitation.
@@ -41,7 +41,7 @@ class ModelStructure:
 
     per_leg: bool = False
     cardan_friction: bool = False
-    offsets: bool = False
+    strut_stiffness: bool = False
 
     @property
     def n_rigid(self) -> int:
@@ -55,18 +55,18 @@ class ModelStructure:
         names = body("plat") + legs + [f"fv_{i}" for i in range(1, 7)] + [f"fc_{i}" for i in range(1, 7)]
         if self.cardan_friction:
             names.append("fv_cardan")
-        if self.offsets:
+        if self.strut_stiffness:
             names += [f"k_{i}" for i in range(1, 7)]
         return names
 
     def units(self) -> list[str]:
         rigid = list(BODY_UNITS) * (self.n_rigid // 10)
         return (rigid + ["N s/m"] * 6 + ["N"] * 6 + (["N m s/rad"] if self.cardan_friction else [])
-                + (["N/m"] * 6 if self.offsets else []))
+                + (["N/m"] * 6 if self.strut_stiffness else []))
 
     def describe(self) -> str:
         return (("per-leg" if self.per_leg else "symmetric legs") + ", viscous + Coulomb per strut"
-                + (", cardan viscous" if self.cardan_friction else "") + (", strut stiffness" if self.offsets else ""))
+                + (", cardan viscous" if self.cardan_friction else "") + (", strut stiffness" if self.strut_stiffness else ""))
 
 
 def _body_inertia_about(inertia_com: np.ndarray, mass: float, com: np.ndarray) -> np.ndarray:
@@ -104,7 +104,7 @@ def standard_parameters(model: MachineModel, structure: ModelStructure, cardan_v
     values = plat + legs + list(model.viscous) + list(model.coulomb)
     if structure.cardan_friction:
         values.append(cardan_viscous)
-    if structure.offsets:
+    if structure.strut_stiffness:
         values += [0.0] * 6
     return np.array(values)
 
@@ -278,7 +278,7 @@ def regressor(model: MachineModel, structure: ModelStructure, pose: np.ndarray, 
     pose, twist, twist_dot = (np.ascontiguousarray(a, dtype=np.float64) for a in (pose, twist, twist_dot))
     out = np.empty((len(pose), 6, len(structure.names())))
     _regressor_kernel(pack(model), pose, twist, twist_dot, structure.per_leg, structure.cardan_friction, out)
-    if structure.offsets:
+    if structure.strut_stiffness:
         extension = (inverse_kinematics(pose, model).lengths
                      - inverse_kinematics(model.home_pose[None], model).lengths)  # (N, 6) m
         first = len(structure.names()) - 6
