@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = ROOT / "data/golden/campaign"
 FIGURES = ["excitation", "validation_forces", "tracking_struts", "tracking_path", "nyquist", "learning_curves",
            "periodograms", "actuator_history"]
-TABLES = ["parameters", "conditioning", "validation", "tracking", "designs", "learning_results", "per_trial",
+TABLES = ["summary", "parameters", "conditioning", "validation", "tracking", "designs", "learning_results", "per_trial",
           "provenance"]
 SHOWN = dict(rtol=5e-6, atol=0)  # tables show 6 significant digits
 
@@ -121,6 +121,11 @@ def test_table_numbers_equal_the_artefacts(made):
         assert float(results[2]) == pytest.approx(1e6 * e_rms[0], rel=5e-6)
         assert float(results[4]) == pytest.approx(1e6 * f["noise_floor"][()].sum(), rel=5e-6)
         assert float(t["designs"][2][1]) == pytest.approx(f.attrs["coupled_factor"], rel=5e-6)
+    summary = {row[0]: float(row[1]) for row in t["summary"][1:]}
+    with h5py.File(GOLDEN / "tracking.h5") as f:
+        moving = f["moving"][()] > 0
+        assert summary["tracking: RMS path error while moving, PD only"] == pytest.approx(
+            1e6 * np.sqrt(np.mean(f["pd/path_error"][()][moving] ** 2)), rel=5e-6)
     for row in t["provenance"][1:]:
         assert hashlib.sha256(Path(row[0]).read_bytes()).hexdigest() == row[2]
 

@@ -10,6 +10,7 @@ from pkmctl.report.sources import Campaign
 from pkmctl.report.tables import Table
 
 SECTIONS = (
+    ("summary", "Summary", [], ["summary"]),
     ("excitation", "Excitation", ["excitation"], ["conditioning"]),
     ("identification", "Identification", ["validation_forces"], ["parameters", "validation"]),
     ("feedforward", "Model-based feedforward", ["tracking_struts", "tracking_path"], ["tracking"]),

@@ -28,6 +28,28 @@ def _ratio(a: float, b: float) -> float | str:
     return a / b if b > 0 else ""
 
 
+def summary(c: Campaign) -> Table:
+    """The headline figures of the campaign, each from the artefact that holds it."""
+    rows = []
+    if "condition_number" in c.excitation_attrs:
+        rows.append(["excitation: condition number of the scaled base regressor", c.excitation_attrs["condition_number"],
+                     "1"])
+    p, tr = c.parameters, c.tracking
+    rows.append([f"identification: base parameters ({p.model_structure})", len(p.names), "1"])
+    if p.validation_time is not None:
+        rows.append(["validation: RMS residual of the identified model, mean over actuators",
+                     float(np.mean(np.sqrt(np.mean((p.validation_measured - p.validation_identified) ** 2, axis=0)))),
+                     "N"])
+    for v in ("pd", "rigid_body_friction"):
+        if v in tr.path_error:
+            rows.append([f"tracking: RMS path error while moving, {VARIANTS[v]}",
+                         UM * float(np.sqrt(np.mean(tr.path_error[v][tr.moving] ** 2))), "um"])
+    for run in c.learning:
+        rows.append([f"learning, {run.label}: e_RMS after {len(run.e_rms_true) - 1} trials / noise floor",
+                     float(run.e_rms_true[-1].sum() / run.noise_floor.sum()), "1"])
+    return Table("summary", "Summary", ["quantity", "value", "unit"], rows)
+
+
 def parameters(c: Campaign) -> Table:
     p = c.parameters
     rows = [[name, unit, float(v), float(s), _ratio(float(s), abs(float(v))), float(n), d]
@@ -129,7 +151,7 @@ def provenance(c: Campaign) -> Table:
                  "Every input artefact of this report; the configs that made them follow.")
 
 
-BUILDERS = (parameters, conditioning, validation, tracking, designs, learning_results, per_trial, provenance)
+BUILDERS = (summary, parameters, conditioning, validation, tracking, designs, learning_results, per_trial, provenance)
 
 
 def all_tables(c: Campaign) -> list[Table]:
