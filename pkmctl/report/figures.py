@@ -5,10 +5,14 @@ series drawn is also returned, in SI units, with the artefact dataset it comes f
 report's `figure_data.h5` holds exactly what each figure shows."""
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
 
 import numpy as np
-from matplotlib.figure import Figure
+
+# matplotlib's one-time font-cache notice is not the user's business (one line per message on stderr)
+logging.getLogger("matplotlib").setLevel(logging.ERROR)
+from matplotlib.figure import Figure  # noqa: E402
 
 from pkmctl.control.spectrum import periodogram
 from pkmctl.report.sources import LAWS, LOOPS, Campaign, LearningRun
