@@ -53,6 +53,15 @@ def _figure(rows: int, cols: int, width: float = 10.0, height: float = 2.4) -> t
     return fig, axes
 
 
+def _grid(n: int, height: float) -> tuple[Figure, np.ndarray]:
+    """n panels, two per row; panels beyond n are hidden."""
+    cols = min(n, 2)
+    fig, axes = _figure(-(-n // cols), cols, width=5.0 * cols, height=height)
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    return fig, axes[:n]
+
+
 def excitation(c: Campaign) -> ReportFigure:
     """Figure 5: the optimised excitation trajectory, pose and strut lengths over time."""
     t, pose, lengths = c.excitation.time, c.excitation.pose, c.excitation.lengths
@@ -154,7 +163,7 @@ def nyquist(c: Campaign) -> ReportFigure | None:
     runs = [r for r in c.learning if r.nyquist is not None]
     if not runs:
         return None
-    fig, axes = _figure(1, len(runs), width=4.0 * len(runs), height=4.0)
+    fig, axes = _grid(len(runs), height=4.6)
     circle = np.exp(1j * np.linspace(0, 2 * np.pi, 361))
     data = {}
     for k, (run, ax) in enumerate(zip(runs, axes)):
@@ -224,7 +233,7 @@ def loops(c: Campaign) -> ReportFigure | None:
     groups = {k: v for k, v in groups.items() if len({r.loop for r in v}) > 1}
     if not groups:
         return None
-    fig, axes = _figure(1, len(groups), width=4.5 * len(groups), height=3.6)
+    fig, axes = _grid(len(groups), height=3.6)
     data: dict[str, Series] = {}
     for ((task, law), runs), ax in zip(groups.items(), axes):
         _erms_axes(ax, [(LOOPS[r.loop], r) for r in runs], data, f"{task}_{law}_")
