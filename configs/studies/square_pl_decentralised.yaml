@@ -11,4 +11,5 @@ law: phase_lead
 feedback: {law: pd}
 nominal_feedforward: false
 phase_lead: {design: coupled}
+measurement: {trajectory: ../../campaign/circle.h5}  # the square's dwells at rest spoil a response measured around it
 contraction: {design: coupled}
