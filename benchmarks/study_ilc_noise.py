@@ -153,6 +153,7 @@ def frozen(name: str, reuse: bool, f0: float) -> bool:
         hi_spread = max(hi_spread, float((10 * np.log10(level[:, 0] / spread_h[:, 0])).max()))
         ok &= bool((np.abs(db) <= FROZEN_WITHIN_DB).all())
         outside += h[np.abs(db) > FROZEN_WITHIN_DB].tolist()
+    floor_check(name, run, freqs, floor, spread_floor, f0)
     rms = 1e6 * run["e_rms"][start:].max(axis=1)
     print(f"{name}: {len(errors)} frozen trials (from trial {start}), e_RMS {rms.mean():.2f} um (floor "
           f"{1e6 * run['noise_floor'].max():.2f} um); mean periodogram at the {total} harmonics in the band "
@@ -160,6 +161,26 @@ def frozen(name: str, reuse: bool, f0: float) -> bool:
           f"outside, at {', '.join(f'{v:.1f}' for v in sorted(set(outside)))} Hz): "
           f"{'PASS' if ok else 'FAIL'}; against the frozen trials' own spread at most {hi_spread:+.1f} dB")
     return ok
+
+
+def floor_check(name: str, run: dict, freqs: np.ndarray, floor: np.ndarray, spread_floor: np.ndarray,
+                f0: float) -> None:
+    """Is the smoothed floor biased at the harmonics? Two checks, below 50 Hz, all struts: the raw
+    (unsmoothed) floor periodogram at the harmonic bins against the other bins (a line of the task
+    in the floor would show here and leak into the 21-bin average), and per band the smoothed floor
+    against the frozen trials' own spread at the harmonic bins (the same bins, an independent
+    estimate of the same non-repeating error)."""
+    raw = spectrum.periodogram(run["floor_error"], run["dt"])[1]
+    df = freqs[1] - freqs[0]
+    m = np.arange(1, int(50.0 / df))
+    at_harmonic = np.abs(freqs[m] / f0 - np.rint(freqs[m] / f0)) * f0 < df / 2
+    lines = 10 * np.log10(raw[m][at_harmonic].mean() / raw[m][~at_harmonic].mean())
+    cells = []
+    for lo, hi in ((0.0, 2.0), (2.0, 10.0), (10.0, 20.0), (20.0, 50.0)):
+        b = m[at_harmonic & (freqs[m] > lo) & (freqs[m] <= hi)]
+        cells.append(f"{lo:g}-{hi:g} Hz {10 * np.log10(floor[b].mean() / spread_floor[b].mean()):+.1f}")
+    print(f"  {name}: floor at the harmonic bins / other bins {lines:+.1f} dB; smoothed floor / frozen spread "
+          f"at the harmonic bins (dB): {', '.join(cells)}")
 
 
 def noise_levels(reuse: bool, loop: str) -> None:
