@@ -21,11 +21,12 @@ PARAMETERS := $(OUT)/parameters.h5
 TRACKING := $(OUT)/tracking.h5
 
 # the learning studies of the report (configs/studies/): both laws on both tasks in the loops where
-# their designs pass the coupled-convergence gate, the noise study, the 200-trial runs
+# their designs pass the coupled-convergence gate, the noise study, the 200-trial runs, and the
+# paper's per-strut designs where they pass it (under computed force; under PD the gate refuses them)
 LAWS := pl cm
 CIRCLE_STUDIES ?= $(foreach law,$(LAWS),circle_$(law)_decentralised circle_$(law)_decentralised_ff \
 	circle_$(law)_centralised) $(foreach level,0 0p5 1 2 4,$(LAWS:%=noise_$(level)_circle_%)) \
-	$(LAWS:%=long_circle_%) long_circle_pl_qfilter
+	$(LAWS:%=long_circle_%) long_circle_pl_qfilter $(LAWS:%=circle_%_paper_per_strut_cf)
 # the square's response is measured around the circle in the loops with feedforward (its dwells at
 # rest spoil a measurement around it: docs/ilc-studies.md)
 SQUARE_STUDIES ?= $(LAWS:%=square_%_decentralised) $(LAWS:%=square_%_decentralised_ff_circle_frf) \

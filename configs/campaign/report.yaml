@@ -21,6 +21,10 @@ learning:
   - {artefact: ../../campaign/studies/square_cm_decentralised_ff_circle_frf.h5, task: square, loop: decentralised_ff}
   - {artefact: ../../campaign/studies/square_pl_centralised_circle_frf_gain05_cut15.h5, task: square, loop: centralised}
   - {artefact: ../../campaign/studies/square_cm_centralised_circle_frf.h5, task: square, loop: centralised}
+  # the paper's per-strut designs: under PD the coupled gate refuses them (docs/ilc-studies.md), under
+  # computed force they pass it
+  - {artefact: ../../campaign/studies/circle_pl_paper_per_strut_cf.h5, task: circle (per-strut design), loop: centralised}
+  - {artefact: ../../campaign/studies/circle_cm_paper_per_strut_cf.h5, task: circle (per-strut design), loop: centralised}
 actuator: 4
 noise_study:   # Figure 10: sensor-noise levels relative to the machine's nominal noise
   - {artefact: ../../campaign/studies/noise_0_circle_pl.h5, level: 0}
