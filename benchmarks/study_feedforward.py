@@ -9,7 +9,7 @@ and its spread) and PD / identified. Also the RMS force difference identified - 
 circle (N), whose mean shows a gravity bias. Numbers in docs/feedforward.md.
 
     OPENBLAS_NUM_THREADS=1 NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/study_feedforward.py \
-        /tmp/ff_study/parameters.h5 [more.h5 ...] [--seeds 21,1,2,3,4]
+        scratch/parameters.h5 [more.h5 ...] [--seeds 21,1,2,3,4]
 """
 from __future__ import annotations
 
