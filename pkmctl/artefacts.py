@@ -251,8 +251,8 @@ def open_artefact(path: Path, expected_kind: str | tuple[str, ...]) -> Iterator[
         if header.kind not in kinds:
             wanted = " or ".join(kinds)
             raise PkmUserError(
-                f"{path} is {_article(header.kind)} {header.kind} artefact; "
-                f"this command needs {_article(wanted)} {wanted} artefact"
+                f"{path} is {article(header.kind)} {header.kind} artefact; "
+                f"this command needs {article(wanted)} {wanted} artefact"
             )
         _check_version(path, header)
         yield file
@@ -558,5 +558,6 @@ def _short(value: Any) -> str:
     return text if len(text) <= _SHORT else text[: _SHORT - 3] + "..."
 
 
-def _article(word: str) -> str:
+def article(word: str) -> str:
+    """"a" or "an" before `word`."""
     return "an" if word[:1] in "aeiou" else "a"

@@ -539,17 +539,18 @@ class IlcConfig(Strict):
 
 
 class LearningRunRef(Strict):
-    """One `ilc-run` artefact in the report, with what it shows: its task (`circle`, `square`), its
-    loop (`decentralised`: PD; `decentralised_ff`: PD + feedforward; `centralised`: computed force
-    + feedforward)."""
+    """One `ilc-run` artefact in the report, with what it shows: its task (a label: `circle`,
+    `square`), and optionally its loop (`decentralised`: PD; `decentralised_ff`: PD + feedforward;
+    `centralised`: computed force), checked against the loop the artefact's own config ran."""
 
     artefact: ConfigPath
     task: Annotated[str, Field(min_length=1, max_length=60, pattern=r"^[A-Za-z0-9 _(),+.-]+$")]
-    loop: Literal["decentralised", "decentralised_ff", "centralised"] = "decentralised"
+    loop: Literal["decentralised", "decentralised_ff", "centralised"] | None = None
 
 
 class NoiseRunRef(Strict):
-    """One run of the noise study: an `ilc-run` artefact and its sensor-noise level (1 = nominal)."""
+    """One run of the noise study: an `ilc-run` artefact and its sensor-noise level (1 = nominal),
+    checked against the level the artefact's own config ran."""
 
     artefact: ConfigPath
     level: NonNegFloat

@@ -3,7 +3,9 @@ refusals leave nothing behind."""
 from __future__ import annotations
 
 import re
+import shutil
 import subprocess
+import sys
 import tomllib
 from pathlib import Path
 
@@ -63,6 +65,37 @@ def test_init_refuses_a_broken_preset_before_writing(tmp_path):
     result = pkmctl(tmp_path, "init", "mine", "--machine", "bad.yaml")
     assert result.returncode == 2 and "Traceback" not in result.stderr and "geometry" in result.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.yaml"]
+
+
+def test_init_into_the_current_empty_folder(tmp_path):
+    (tmp_path / "here").mkdir()
+    result = pkmctl(tmp_path / "here", "init", ".")
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / "here/Makefile").is_file() and (tmp_path / "here/configs/campaign.mk").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["here"]
+
+
+def test_a_preset_name_with_blanks_becomes_one_make_can_use(tmp_path):
+    own = tmp_path / "my hexapod.yaml"
+    own.write_bytes((ROOT / "configs/machines/palida.yaml").read_bytes())
+    assert pkmctl(tmp_path, "init", "mine", "--machine", str(own)).returncode == 0
+    assert (tmp_path / "mine/configs/machines/my_hexapod.yaml").is_file()
+    assert make_dry_run(tmp_path / "mine")[-1] == "report"
+
+
+def test_init_from_an_installed_package_tree(tmp_path):
+    """As from a wheel: the package with its defaults/ folder, no checkout beside it."""
+    site = tmp_path / "site"
+    shutil.copytree(ROOT / "pkmctl", site / "pkmctl", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(ROOT / "configs", site / "pkmctl/defaults")
+    env = dict(ENV, PYTHONPATH=str(site))
+    where = subprocess.run([sys.executable, "-c", "import pkmctl; print(pkmctl.__file__)"], cwd=tmp_path,
+                           capture_output=True, text=True, env=env)
+    assert where.stdout.strip() == str(site / "pkmctl/__init__.py")  # the tree, not the checkout
+    result = subprocess.run([sys.executable, "-c", "from pkmctl.cli import main; main()", "init", "mine"],
+                            cwd=tmp_path, capture_output=True, text=True, env=env)
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / "mine/configs/campaign/report.yaml").is_file()
 
 
 def test_every_subpackage_and_the_defaults_are_packaged():

@@ -31,6 +31,7 @@ def report_config(folder: Path, **changes) -> Path:
         "learning": [{"artefact": str(GOLDEN / f"studies/circle_{law}_decentralised.h5"), "task": "circle"}
                      for law in ("pl", "cm")],
         "noise_study": [{"artefact": str(GOLDEN / "studies/circle_pl_decentralised.h5"), "level": 1.0}],
+        "long_runs": [{"artefact": str(GOLDEN / "studies/circle_cm_decentralised.h5"), "task": "circle"}],
     }
     config.update(changes)
     return dump_yaml(folder / "report.yaml", config)
@@ -86,7 +87,7 @@ def column(table: list[list[str]], name: str) -> np.ndarray:
 
 def test_every_figure_and_table_is_there_and_self_contained(made):
     folder, page, parser = made
-    for name in FIGURES + ["noise_study"]:
+    for name in FIGURES + ["noise_study", "long_runs"]:
         assert re.search(rf'<figure id="figure-{name}"><img [^>]*src="data:image/png;base64,', page), name
         for suffix in ("png", "pdf"):
             data = (folder / f"out/figures/{name}.{suffix}").read_bytes()
@@ -198,6 +199,43 @@ def test_existing_report_is_left_whole_when_a_new_one_fails(made, tmp_path):
     result = pkmctl(tmp_path, "report", str(bad), "-o", str(target))
     check_clean_failure(result, 1, ("tracking artefact", "ilc artefact"))
     assert {p: p.read_bytes() for p in target.rglob("*") if p.is_file()} == before
+
+
+@pytest.mark.parametrize("changes, needles", [
+    ({"learning": [{"artefact": str(GOLDEN / "studies/circle_pl_decentralised.h5"), "task": "circle",
+                    "loop": "centralised"}]}, ("learning[0].loop: centralised", "decentralised loop")),
+    ({"noise_study": [{"artefact": str(GOLDEN / "studies/circle_pl_decentralised.h5"), "level": 2.0}]},
+     ("noise_study[0].level: 2", "sensor-noise level 1")),
+])
+def test_labels_are_checked_against_the_runs(tmp_path, changes, needles):
+    result = pkmctl(tmp_path, "report", str(report_config(tmp_path, **changes)), "-o", str(tmp_path / "out"))
+    check_clean_failure(result, 1, needles)
+    assert not (tmp_path / "out").exists()
+
+
+def test_malformed_learning_run_is_one_clear_message(tmp_path):
+    broken = tmp_path / "broken.h5"
+    broken.write_bytes((GOLDEN / "studies/circle_pl_decentralised.h5").read_bytes())
+    with h5py.File(broken, "r+") as f:
+        floor = f["noise_floor"][()]
+        attrs = dict(f["noise_floor"].attrs)
+        del f["noise_floor"]
+        f["noise_floor"] = floor[:3]
+        f["noise_floor"].attrs.update(attrs)
+    config = report_config(tmp_path, learning=[{"artefact": str(broken), "task": "circle"}])
+    result = pkmctl(tmp_path, "report", str(config), "-o", str(tmp_path / "out"))
+    check_clean_failure(result, 1, ("broken.h5", "noise_floor", "(3,)", "expected (6)"))
+
+
+def test_a_report_folder_reused_keeps_no_stale_figures(made, tmp_path):
+    folder, _, _ = made
+    target = tmp_path / "out"
+    assert pkmctl(folder, "report", str(folder / "report.yaml"), "-o", str(target)).returncode == 0
+    assert (target / "figures/noise_study.png").is_file()
+    smaller = report_config(tmp_path, noise_study=[], long_runs=[])
+    assert pkmctl(tmp_path, "report", str(smaller), "-o", str(target)).returncode == 0
+    assert not (target / "figures/noise_study.png").exists() and not (target / "figures/long_runs.pdf").exists()
+    assert (target / "figures/periodograms.png").is_file()
 
 
 def test_config_errors_name_the_key(tmp_path):

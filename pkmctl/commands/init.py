@@ -4,8 +4,8 @@ with the user's own machine preset in place of the default one. The folder appea
 at all."""
 from __future__ import annotations
 
-import importlib.resources
 import os
+import re
 import secrets
 import shutil
 from pathlib import Path
@@ -40,7 +40,9 @@ report to `campaign/report/report.html`. A changed config reruns only what depen
 
 - `configs/machines/{machine}`: the machine preset ({machine_note}).
 - `configs/campaign/`: the trajectories, simulations, identification, feedforward evaluation and
-  the report; `configs/studies/`: the learning-control studies.
+  the report; `configs/studies/`: the learning-control studies. A study added to
+  `configs/campaign/report.yaml` must also be listed in CIRCLE_STUDIES or SQUARE_STUDIES (set them
+  in the Makefile before the include, or edit `configs/campaign.mk`) so that Make builds it.
 - `configs/schema/`: JSON Schemas of every config, for editors.
 
 Every path in a config is relative to that config's file. `pkmctl inspect FILE` describes any
@@ -49,38 +51,36 @@ artefact; `pkmctl diff A B` compares two by content.
 
 
 def defaults_folder() -> Path:
-    """The default configs: shipped in the package (pkmctl.defaults), or, in an editable install,
-    the checkout's configs/ folder."""
-    try:
-        shipped = Path(str(importlib.resources.files("pkmctl.defaults")))
-        if (shipped / "campaign.mk").is_file():
-            return shipped
-    except ModuleNotFoundError:
-        pass
-    checkout = Path(pkmctl.__file__).resolve().parents[1] / "configs"
-    if (checkout / "campaign.mk").is_file():
-        return checkout
+    """The default configs: shipped in the package (pkmctl/defaults/, from the wheel), or, in an
+    editable install, the checkout's configs/ folder."""
+    package = Path(pkmctl.__file__).resolve().parent
+    for folder in (package / "defaults", package.parent / "configs"):
+        if (folder / "campaign.mk").is_file():
+            return folder
     raise PkmUserError("the default configs are not installed with this pkmctl (no pkmctl.defaults package and "
                        "no configs/ folder beside the package); reinstall pkmctl")
 
 
 def run(folder: Path, machine: Path | None) -> list[Path]:
     """Write the campaign folder `folder` (it must not exist, or be empty); returns the files written."""
+    shown, folder = folder, Path(os.path.abspath(folder))
     if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
-        raise PkmUserError(f"cannot create a campaign in {folder}: it exists and is not an empty folder")
-    parent = folder.absolute().parent
+        raise PkmUserError(f"cannot create a campaign in {shown}: it exists and is not an empty folder")
+    parent = folder.parent
     if not parent.is_dir():
-        raise PkmUserError(f"cannot create a campaign in {folder}: folder {parent} does not exist")
+        raise PkmUserError(f"cannot create a campaign in {shown}: folder {parent} does not exist")
     preset_name, note = DEFAULT_MACHINE, "the embedded PaLiDA-like hexapod"
     if machine is not None:
         load_config(machine, MachinePreset)  # a broken preset is refused before anything is written
-        preset_name, note = machine.name, f"copied from {machine}"
+        # a name Make can use (no blanks or other specials)
+        preset_name = re.sub(r"[^A-Za-z0-9._-]", "_", machine.stem) + ".yaml"
+        note = f"copied from {machine}"
     source = defaults_folder()
     staging = parent / f".{folder.name}.{secrets.token_hex(6)}.tmp"
     try:
         staging.mkdir()
     except OSError as err:
-        raise PkmUserError(f"cannot create a campaign in {folder}: {err.strerror}") from None
+        raise PkmUserError(f"cannot create a campaign in {shown}: {err.strerror}") from None
     try:
         configs = staging / "configs"
         for sub in SUBFOLDERS:
@@ -94,12 +94,15 @@ def run(folder: Path, machine: Path | None) -> list[Path]:
         (staging / "README.md").write_text(README.format(version=pkmctl.__version__, machine=preset_name,
                                                          machine_note=note), encoding="utf-8")
         (staging / ".gitignore").write_text("/campaign/\n", encoding="utf-8")
-        if folder.is_dir():
-            folder.rmdir()
-        os.replace(staging, folder)
+        if folder.is_dir():  # an empty folder (perhaps the current one) receives the staged contents
+            for item in sorted(staging.iterdir()):
+                os.replace(item, folder / item.name)
+            staging.rmdir()
+        else:
+            os.replace(staging, folder)
     except OSError as err:
         shutil.rmtree(staging, ignore_errors=True)
-        raise PkmUserError(f"cannot create a campaign in {folder}: {err}") from None
+        raise PkmUserError(f"cannot create a campaign in {shown}: {err.strerror or err}") from None
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise

@@ -7,6 +7,7 @@ import io
 from collections.abc import Callable
 from pathlib import Path
 
+import matplotlib.style
 import pandas as pd
 
 from pkmctl.artefacts import Provenance, atomic_h5, atomic_write_bytes, atomic_write_csv, output_group
@@ -34,8 +35,10 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
         raise PkmUserError(f"cannot write the report into {folder}: folder {folder.parent} does not exist")
     campaign = load_campaign(config_path, config, preset)
     check_inputs([s.path for s in campaign.sources], strict, warn)
-    figures, tables = all_figures(campaign), all_tables(campaign)
-    rendered = [(f, _render(f, "png"), _render(f, "pdf")) for f in figures]
+    with matplotlib.style.context("default"):  # a user's matplotlibrc does not change the report
+        figures = all_figures(campaign)
+        rendered = [(f, _render(f, "png"), _render(f, "pdf")) for f in figures]
+    tables = all_tables(campaign)
     provenance = Provenance.from_config(config, inputs=[machine_path] + [s.path for s in campaign.sources])
     created = [d for d in (folder, folder / "figures", folder / "tables") if not d.exists()]
     for d in created:
@@ -46,7 +49,7 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
                 atomic_write_bytes(folder / "figures" / f"{f.name}.png", png)
                 atomic_write_bytes(folder / "figures" / f"{f.name}.pdf", pdf)
             for t in tables:
-                atomic_write_csv(folder / "tables" / f"{t.name}.csv", pd.DataFrame(t.rows, columns=t.columns))
+                atomic_write_csv(folder / "tables" / f"{t.name}.csv", pd.DataFrame(t.rows, columns=t.columns, dtype=object))
             with atomic_h5(folder / "figure_data.h5", "report", command_line, provenance) as out:
                 for f in figures:
                     for name, series in f.data.items():
@@ -59,7 +62,18 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
             if d.is_dir() and not any(d.iterdir()):
                 d.rmdir()
         raise
+    _remove_stale(folder, {f"{f.name}.{suffix}" for f in figures for suffix in ("png", "pdf")},
+                  {f"{t.name}.csv" for t in tables})
     return folder / "report.html", figures, tables
+
+
+def _remove_stale(folder: Path, figure_files: set[str], table_files: set[str]) -> None:
+    """Remove the figures and tables of an earlier report in `folder` that this one no longer has."""
+    for sub, pattern, keep in (("figures", "*.png", figure_files), ("figures", "*.pdf", figure_files),
+                               ("tables", "*.csv", table_files)):
+        for path in (folder / sub).glob(pattern):
+            if path.name not in keep:
+                path.unlink(missing_ok=True)
 
 
 def _render(f: ReportFigure, fmt: str) -> bytes:

@@ -13,6 +13,7 @@ import numpy as np
 # matplotlib's one-time font-cache notice is not the user's business (one line per message on stderr)
 logging.getLogger("matplotlib").setLevel(logging.ERROR)
 from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from pkmctl.control.spectrum import periodogram
 from pkmctl.report.sources import LAWS, LOOPS, Campaign, LearningRun
@@ -192,6 +193,7 @@ def _erms_axes(ax, runs: list[tuple[str, LearningRun]], data: dict, prefix: str)
         data[f"{key}_e_rms"] = Series(total, "m", f"{run.path}:e_rms_true summed over struts")
         data[f"{key}_floor"] = Series(run.noise_floor, "m", f"{run.path}:noise_floor")
     ax.set_xlabel("trial")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_ylabel("e_RMS (eq. 29) [um]")
     ax.legend(fontsize=7)
 

@@ -8,8 +8,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from ruamel.yaml import YAML
 
-from pkmctl.artefacts import open_artefact, read_dataset, read_header, read_provenance, sha256_file
+from pkmctl.artefacts import article, open_artefact, read_dataset, read_header, read_provenance, sha256_file
 from pkmctl.config import LearningRunRef, MachinePreset, ReportConfig
 from pkmctl.configio import locate, resolve_path
 from pkmctl.errors import PkmUserError
@@ -65,19 +66,20 @@ class Tracking:
     path_error: dict[str, np.ndarray]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class LearningRun:
-    """One `ilc-run` artefact (`path` as the report config writes it): e_RMS (J, 6) m per trial and strut, the noise floor (6,) m, the true
-    errors (N, 6) m of the first and last trial, the design (gate factor, gains, phase-lead cutoffs
-    (6,) Hz or None, Nyquist data (6, F) or None at nyquist_freqs (F,) Hz)."""
+    """One `ilc-run` artefact (`path` as the report config writes it): its loop and sensor-noise
+    level as the run's own config says, e_RMS (J, 6) m per trial and strut on the true lengths, the
+    noise floor (6,) m, the true errors (N, 6) m of the first and last trial (or None), the design
+    (gate factor, gains (6,), phase-lead cutoffs (6,) Hz or None, Nyquist data (6, F) or None)."""
 
     path: Path
     task: str
     loop: str
     law: str
+    noise_level: float
     time: np.ndarray
     e_rms_true: np.ndarray
-    e_rms_measured: np.ndarray
     noise_floor: np.ndarray
     first_error: np.ndarray
     last_error: np.ndarray
@@ -88,7 +90,6 @@ class LearningRun:
     gains: np.ndarray
     cutoffs: np.ndarray | None
     nyquist: np.ndarray | None
-    nyquist_freqs: np.ndarray | None
     diverged: bool
 
     @property
@@ -117,43 +118,56 @@ def load_campaign(config_path: Path, config: ReportConfig, preset: MachinePreset
 
     def take(key: str, value: str, kind: str) -> Path:
         path = resolve_path(config_path, value)
+        where = f"{locate(config_path, key)}: {key}: {path}"
         if not path.is_file():
-            raise PkmUserError(f"{locate(config_path, key)}: {key}: {path} is missing; it is made by the "
-                               f"{MADE_BY[kind]} stage (`pkmctl {MADE_BY[kind]}`, or `make campaign`)")
+            raise PkmUserError(f"{where} is missing; it is made by the {MADE_BY[kind]} stage "
+                               f"(`pkmctl {MADE_BY[kind]}`, or `make campaign`)")
+        found = read_header(path).kind
+        if found != kind:
+            raise PkmUserError(f"{where} is {article(found)} {found} artefact; expected {article(kind)} {kind} artefact")
         sources.append(_source(path, kind))
         return path
+
+    def learning_run(key: str, ref: LearningRunRef, with_signals: bool, level: float | None = None) -> LearningRun:
+        run = _read_learning(take(f"{key}.artefact", ref.artefact, "ilc"), ref, preset, with_signals)
+        if ref.loop is not None and ref.loop != run.loop:
+            raise PkmUserError(f"{locate(config_path, key + '.loop')}: {key}.loop: {ref.loop}, but {run.path} ran "
+                               f"the {run.loop} loop ({LOOPS[run.loop]})")
+        if level is not None and not np.isclose(level, run.noise_level):
+            raise PkmUserError(f"{locate(config_path, key + '.level')}: {key}.level: {level:g}, but {run.path} ran "
+                               f"with sensor-noise level {run.noise_level:g}")
+        return run
 
     excitation_path = take("excitation.trajectory", config.excitation.trajectory, "trajectory")
     excitation = read_trajectory(excitation_path, preset)
     with open_artefact(excitation_path, "trajectory") as f:
         attrs = dict(f["design"].attrs) if "design" in f else {}
-    take("excitation.measurement", config.excitation.measurement, "measurement")
+    measurement_path = take("excitation.measurement", config.excitation.measurement, "measurement")
+    with open_artefact(measurement_path, "measurement") as f:
+        check_machine(measurement_path, f.attrs, preset, "measurement")
     parameters = _read_parameters(take("parameters", config.parameters, "parameters"), preset)
     tracking = _read_tracking(take("tracking", config.tracking, "tracking"), preset)
-    learning = [_read_learning(take(f"learning[{k}].artefact", ref.artefact, "ilc"), ref, preset, True)
-                for k, ref in enumerate(config.learning)]
-    noise = [(run.level, _read_learning(take(f"noise_study[{k}].artefact", run.artefact, "ilc"),
-                                        LearningRunRef(artefact=run.artefact, task="noise study"), preset, False))
-             for k, run in enumerate(config.noise_study)]
-    long_runs = [_read_learning(take(f"long_runs[{k}].artefact", ref.artefact, "ilc"), ref, preset, False)
-                 for k, ref in enumerate(config.long_runs)]
+    learning = [learning_run(f"learning[{k}]", ref, True) for k, ref in enumerate(config.learning)]
+    noise = [(run.level, learning_run(f"noise_study[{k}]", LearningRunRef(artefact=run.artefact, task="noise study"),
+                                      False, run.level)) for k, run in enumerate(config.noise_study)]
+    long_runs = [learning_run(f"long_runs[{k}]", ref, False) for k, ref in enumerate(config.long_runs)]
     return Campaign(config, excitation, {k: float(v) for k, v in attrs.items()}, parameters, tracking, learning,
                     noise, long_runs, sources)
 
 
 def _source(path: Path, kind: str) -> Source:
     header = read_header(path)
-    if header.kind != kind:
-        raise PkmUserError(f"{path} is a {header.kind} artefact; the report needs a {kind} artefact here")
     with open_artefact(path, kind) as f:
         provenance = read_provenance(f)
     return Source(path, kind, sha256_file(path), header.command_line, provenance.config_yaml)
 
 
-def _text_list(f, path: Path, name: str) -> list[str]:
+def _text_list(f, path: Path, name: str, count: int | None = None) -> list[str]:
     value = read_dataset(f, name)
     if isinstance(value, str) or getattr(value, "dtype", None) is None or value.dtype.kind not in "OUS":
         raise PkmUserError(f"{path}: dataset {name!r} should hold text")
+    if count is not None and value.shape != (count,):
+        raise PkmUserError(f"{path}: dataset {name!r} has shape {value.shape}, expected ({count},)")
     return [v.decode() if isinstance(v, bytes) else str(v) for v in value]
 
 
@@ -164,20 +178,28 @@ def _attr(f, path: Path, name: str, group: str = "/") -> float:
         raise PkmUserError(f"{path}: attribute {name!r} of {group} is missing or not a number") from None
 
 
+def _shaped(f, path: Path, name: str, shape: tuple, units: str | None = None) -> np.ndarray:
+    """A numeric dataset of the given shape (None in `shape`: any length there)."""
+    array = read_numbers(f, path, name, units)
+    if array.ndim != len(shape) or any(n is not None and n != m for n, m in zip(shape, array.shape)):
+        wanted = "(" + ", ".join("any" if n is None else str(n) for n in shape) + ")"
+        raise PkmUserError(f"{path}: dataset {name!r} has shape {array.shape}, expected {wanted}")
+    return array
+
+
 def _read_parameters(path: Path, preset: MachinePreset) -> Parameters:
     with open_artefact(path, "parameters") as f:
         check_machine(path, f.attrs, preset, "parameter artefact")
         names = _text_list(f, path, "names")
-        values = {name: read_numbers(f, path, name) for name in ("estimate", "std", "nominal")}
-        for name, array in values.items():
-            if array.shape != (len(names),):
-                raise PkmUserError(f"{path}: dataset {name!r} has shape {array.shape}, expected ({len(names)},)")
+        b = len(names)
+        values = {name: _shaped(f, path, name, (b,)) for name in ("estimate", "std", "nominal")}
         validation = [None] * 5
         if "validation/0" in f:
-            validation = [str(f["validation/0"].attrs.get("measurement", "validation"))] + [
-                read_numbers(f, path, f"validation/0/{name}", "s" if name == "time" else "N")
-                for name in ("time", "measured_forces", "identified_forces", "nominal_forces")]
-        return Parameters(names, _text_list(f, path, "units"), _text_list(f, path, "definitions"),
+            time = _shaped(f, path, "validation/0/time", (None,), "s")
+            validation = [str(f["validation/0"].attrs.get("measurement", "validation")), time] + [
+                _shaped(f, path, f"validation/0/{name}", (len(time), 6), "N")
+                for name in ("measured_forces", "identified_forces", "nominal_forces")]
+        return Parameters(names, _text_list(f, path, "units", b), _text_list(f, path, "definitions", b),
                           values["estimate"], values["std"], values["nominal"],
                           _attr(f, path, "condition_number"), str(f.attrs.get("model_structure", "")), *validation)
 
@@ -185,35 +207,57 @@ def _read_parameters(path: Path, preset: MachinePreset) -> Parameters:
 def _read_tracking(path: Path, preset: MachinePreset) -> Tracking:
     with open_artefact(path, "tracking") as f:
         check_machine(path, f.attrs, preset, "tracking artefact")
-        time = read_numbers(f, path, "time", "s")
+        time = _shaped(f, path, "time", (None,), "s")
+        n = len(time)
         variants = [v for v in ("pd", "rigid_body", "rigid_body_friction", "nominal", "exact") if v in f]
         if "pd" not in variants:
             raise PkmUserError(f"{path}: the tracking artefact has no PD-only run (variant pd); the report compares with it")
-        signals = {name: {v: read_numbers(f, path, f"{v}/{name}", "m") for v in variants}
-                   for name in ("error_true", "error_measured", "path_error")}
-        masks = [read_numbers(f, path, name, "1") > 0.5 for name in ("moving", "constant_velocity")]
+        signals = {name: {v: _shaped(f, path, f"{v}/{name}", shape, "m") for v in variants}
+                   for name, shape in (("error_true", (n, 6)), ("error_measured", (n, 6)), ("path_error", (n,)))}
+        masks = [_shaped(f, path, name, (n,), "1") > 0.5 for name in ("moving", "constant_velocity")]
+    if not masks[0].any():
+        raise PkmUserError(f"{path}: dataset 'moving' marks no sample: the desired motion never moves")
     return Tracking(time, *masks, **signals)
+
+
+def _run_settings(path: Path, config_yaml: str, preset: MachinePreset) -> tuple[str, float]:
+    """The loop and the sensor-noise level of an ilc-run, from the config it recorded."""
+    try:
+        config = YAML(typ="safe", pure=True).load(config_yaml)
+        law = config["feedback"]["law"]
+        feedforward = bool(config["nominal_feedforward"]) or config.get("feedforward") is not None
+        level = config.get("noise_level")
+    except (KeyError, TypeError, ValueError, AttributeError):
+        raise PkmUserError(f"{path}: its recorded config is not an ilc-run config") from None
+    loop = "centralised" if law == "computed_force" else "decentralised_ff" if feedforward else "decentralised"
+    return loop, float(preset.sensors.noise_level if level is None else level)
 
 
 def _read_learning(path: Path, ref: LearningRunRef, preset: MachinePreset, with_signals: bool) -> LearningRun:
     with open_artefact(path, "ilc") as f:
         check_machine(path, f.attrs, preset, "learning run")
-        time = read_numbers(f, path, "time", "s")
-        e_true, e_meas = (read_numbers(f, path, name, "m") for name in ("e_rms_true", "e_rms_measured"))
+        law = str(f.attrs.get("law", ""))
+        if law not in LAWS:
+            raise PkmUserError(f"{path}: attribute 'law' is {law!r}; expected one of {', '.join(LAWS)}")
+        loop, level = _run_settings(path, read_provenance(f).config_yaml, preset)
+        time = _shaped(f, path, "time", (None,), "s")
+        e_true = _shaped(f, path, "e_rms_true", (None, 6), "m")
+        if len(e_true) == 0:
+            raise PkmUserError(f"{path}: the run holds no trial")
         errors = f.get("trials/error_true")
         if errors is None or errors.ndim != 3 or errors.shape[1:] != (len(time), 6) or errors.shape[0] != len(e_true):
             raise PkmUserError(f"{path}: dataset 'trials/error_true' is missing or does not match its "
                                f"{len(e_true)} trials of {len(time)} samples")
         first, last = (np.asarray(errors[j], dtype=float) for j in (0, -1)) if with_signals else (None, None)
-        phase_lead = "design/nyquist_real" in f
+        phase_lead = law == "phase_lead"
+        nyquist = None
+        if phase_lead:
+            freqs = _shaped(f, path, "design/nyquist_freqs", (None,), "Hz")
+            nyquist = (_shaped(f, path, "design/nyquist_real", (6, len(freqs)))
+                       + 1j * _shaped(f, path, "design/nyquist_imag", (6, len(freqs))))
         return LearningRun(
-            Path(ref.artefact), ref.task, ref.loop, str(f.attrs.get("law", "")), time, e_true, e_meas,
-            read_numbers(f, path, "noise_floor", "m"), first, last,
-            _attr(f, path, "coupled_factor"), _attr(f, path, "coupled_factor_freq_hz"),
-            _attr(f, path, "per_strut_factor"), _attr(f, path, "band_hz"), read_numbers(f, path, "design/gains"),
-            read_numbers(f, path, "design/cutoffs", "Hz") if phase_lead else None,
-            (read_numbers(f, path, "design/nyquist_real") + 1j * read_numbers(f, path, "design/nyquist_imag"))
-            if phase_lead else None,
-            read_numbers(f, path, "design/nyquist_freqs", "Hz") if phase_lead else None,
+            Path(ref.artefact), ref.task, loop, law, level, time, e_true, _shaped(f, path, "noise_floor", (6,), "m"),
+            first, last, _attr(f, path, "coupled_factor"), _attr(f, path, "coupled_factor_freq_hz"),
+            _attr(f, path, "per_strut_factor"), _attr(f, path, "band_hz"), _shaped(f, path, "design/gains", (6,)),
+            _shaped(f, path, "design/cutoffs", (6,), "Hz") if phase_lead else None, nyquist,
             bool(f.attrs.get("diverged", False)))
-

@@ -64,7 +64,7 @@ def conditioning(c: Campaign) -> Table:
     attrs = c.excitation_attrs
     if "condition_number" in attrs:
         rows.append(["excitation design: condition number of the scaled base regressor", attrs["condition_number"]])
-    if "random_median_condition_number" in attrs:
+    if attrs.get("random_median_condition_number", -1) > 0:  # -1: no random design was feasible
         rows.append(["median over random feasible designs", attrs["random_median_condition_number"]])
     rows.append(["identification: condition number of the fitted regressor", c.parameters.condition_number])
     return Table("conditioning", "Condition numbers", ["quantity", "value [1]"], rows)
