@@ -151,16 +151,23 @@ def test_figure_data_are_the_artefacts_values(made):
     assert checked >= 25
 
 
-def test_periodogram_data_match_their_errors(made):
+def test_derived_series_match_their_sources(made):
     folder, _, _ = made
-    with h5py.File(folder / "out/figure_data.h5") as data:
+    with h5py.File(folder / "out/figure_data.h5") as data, h5py.File(GOLDEN / "tracking.h5") as tracking:
         g = data["periodograms"]
-        error, freqs, before = g["run0_first_error"][()], g["run0_freqs"][()], g["run0_before"][()]
-    n, dt = len(error), 1e-3
-    # Parseval: the one-sided density integrates to the mean square of the signal
-    assert np.sum(before) * (freqs[1] - freqs[0]) == pytest.approx(np.mean(error ** 2, axis=0).sum(), rel=1e-9)
-    assert freqs[1] == pytest.approx(1 / (n * dt))
-    assert len(freqs) == n // 2 + 1
+        runs = sorted({name.split("_")[0] for name in g})
+        assert runs == ["run0", "run1"]
+        for run in runs:
+            for trial, density in (("first_error", "before"), ("last_error", "after")):
+                error, freqs = g[f"{run}_{trial}"][()], g[f"{run}_freqs"][()]
+                assert len(freqs) == len(error) // 2 + 1 and freqs[1] == pytest.approx(1 / (len(error) * 1e-3))
+                # Parseval: the one-sided density integrates to the mean square of the errors
+                assert np.sum(g[f"{run}_{density}"][()]) * freqs[1] == pytest.approx(
+                    np.mean(error ** 2, axis=0).sum(), rel=1e-9)
+        moving = tracking["moving"][()] > 0
+        variants = [v for v in ("pd", "rigid_body", "rigid_body_friction", "nominal", "exact") if v in tracking]
+        expected = [np.sqrt(np.mean(tracking[f"{v}/error_true"][()][moving] ** 2, axis=0)) for v in variants]
+        np.testing.assert_allclose(data["tracking_path/rms_true"][()], expected, rtol=1e-12)
 
 
 def test_same_artefacts_give_the_same_report(made, tmp_path):
