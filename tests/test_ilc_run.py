@@ -96,6 +96,25 @@ def test_frozen_learning_reuses_the_last_correction_and_the_armax_fits_are_writt
         sim, one_step = f["design/armax/simulation_fit"][()], f["design/armax/one_step_fit"][()]
         assert ((50 <= sim) & (sim <= 100)).all() and ((0 < one_step) & (one_step <= 100)).all()
         assert f["design/armax/simulation_fit"].attrs["units"] == "%"
+        unit, scale = f["design/armax/unit_impulse"][()], f["design/armax/impulse_scale"][()]
+        np.testing.assert_allclose(np.abs(unit).max(axis=1), 1.0)
+        np.testing.assert_allclose(unit * scale[:, None], f["design/impulse"][()], rtol=1e-12, atol=1e-15)
+        for i in range(6):  # zero-padded beyond the orders
+            assert not f["design/armax/a"][i, orders[i, 0]:].any() and f["design/armax/a"][i, orders[i, 0] - 1] != 0
+        # each model's response is B(z) z^-d / A(z) of its stored coefficients, and roughly follows the
+        # measured diagonal (this short test task gives a noisy measurement: coherence 0.75-1)
+        freqs = f["plant/freqs"][()]
+        measured = np.diagonal(f["plant/response_real"][()] + 1j * f["plant/response_imag"][()], axis1=1, axis2=2)
+        model = f["design/armax/response_real"][()] + 1j * f["design/armax/response_imag"][()]
+        z = np.exp(2j * np.pi * freqs * 1e-3)
+        for i, (na, nb, _, delay) in enumerate(orders):
+            a = np.concatenate([[1.0], f["design/armax/a"][i, :na]])
+            b = f["design/armax/b"][i, :nb]
+            direct = (sum(bk * z ** -(delay + k) for k, bk in enumerate(b))
+                      / sum(ak * z ** -k for k, ak in enumerate(a)))
+            np.testing.assert_allclose(model[:, i], direct, rtol=1e-9)
+        low = freqs <= 50.0
+        assert np.median(np.abs(model[low] - measured[low]) / np.abs(measured[low])) < 0.5
         floor = f["noise_floor_error"][()]
         np.testing.assert_allclose(np.sqrt(np.mean(floor**2, axis=0)), f["noise_floor"][()], rtol=1e-12)
 

@@ -13,6 +13,7 @@ import pandas as pd
 from pkmctl.artefacts import Provenance, atomic_h5, atomic_write_csv, output_group
 from pkmctl.commands.common import check_inputs, input_path, load_stage, output_path
 from pkmctl.config import IlcConfig
+from pkmctl.control import armax
 from pkmctl.control.learning import LearningDesign, TrialRecord, design_contraction, design_phase_lead, gate, run_trials
 from pkmctl.control.plant_measurement import FrequencyResponse, measure_response
 from pkmctl.errors import PkmUserError
@@ -122,6 +123,22 @@ def write(target: Path, command_line: list[str], provenance: Provenance, preset,
                             "one-step-prediction fit 100 (1 - |y - yhat| / |y - mean y|) per strut")
                 out.dataset("design/armax/simulation_fit", np.array([m.simulation_fit for m in models]), "%",
                             "free-run simulation fit per strut")
+                for name, label in (("a", "A: a1 .. a_na"), ("b", "B: b0 .. b_(nb-1)"), ("c", "C: c1 .. c_nc")):
+                    width = max(len(getattr(m, name)) for m in models)
+                    coefficients = np.zeros((6, max(width, 1)))
+                    for i, m in enumerate(models):
+                        coefficients[i, :len(getattr(m, name))] = getattr(m, name)
+                    out.dataset(f"design/armax/{name}", coefficients, "1",
+                                f"{label} per strut, zero-padded beyond the orders")
+                unit = [armax.unit_height_impulse_response(m, design.impulse.shape[-1]) for m in models]
+                out.dataset("design/armax/unit_impulse", np.array([h for h, _ in unit]), "1",
+                            "impulse response per strut scaled to unit height (h / max |h|)")
+                out.dataset("design/armax/impulse_scale", np.array([s for _, s in unit]), "1", "max |h| per strut")
+                model_response = np.array([armax.frequency_response(m, fr.freqs, fr.sample_time) for m in models]).T
+                out.dataset("design/armax/response_real", model_response.real, "1",
+                            "frequency response of each strut's model at plant/freqs (F, strut), real part")
+                out.dataset("design/armax/response_imag", model_response.imag, "1",
+                            "frequency response of each strut's model at plant/freqs (F, strut), imaginary part")
             out.dataset("noise_floor_error", trials.floor_error, "m",
                         "(e_a - e_b) / sqrt(2), true lengths: trial 0 against a run without learning, other seed")
             out.attrs("/", law=design.law, coupled_factor=design.factor, coupled_factor_freq_hz=design.factor_freq_hz,
