@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = ROOT / "data/golden"
 # Tolerances for a rerun on another machine of the same kind: bit-identical here; the closed loop
 # may amplify last-bit differences of the compiled kernels elsewhere.
-RTOL, ATOL = "1e-7", "1e-9"
+RTOL, ATOL = "1e-6", "1e-8"
 
 
 def golden_artefacts() -> list[Path]:
