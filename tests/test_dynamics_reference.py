@@ -123,12 +123,12 @@ def test_platform_twist_against_analytic_euler_rates():
     motion = Motion([0.0, 0.0, 0.65, 0.0, 0.0, 0.0], np.random.default_rng(2))
     for t in (0.1, 1.3, 4.7):
         pose, twist, twist_dot = rb.platform_twist(motion, t)
-        x, xd, xdd = motion(t), motion.dot(t), motion.ddot(t)
+        xd, xdd = motion.dot(t), motion.ddot(t)
         np.testing.assert_allclose(twist[:3], xd[:3], rtol=0, atol=1e-14)
         np.testing.assert_allclose(twist_dot[:3], xdd[:3], rtol=0, atol=1e-12 * np.abs(xdd).max())
 
         def omega(tt):  # omega = yaw_d e_z + pitch_d Rz e_y + roll_d Rz Ry e_x
-            (r, p, y), (rd, pd, yd) = motion(tt)[3:], motion.dot(tt)[3:]
+            (_, p, y), (rd, pd, yd) = motion(tt)[3:], motion.dot(tt)[3:]
             rz = Rotation.from_euler("z", y).as_matrix()
             ry = Rotation.from_euler("y", p).as_matrix()
             return yd * np.array([0, 0, 1.0]) + pd * rz[:, 1] + rd * (rz @ ry)[:, 0]

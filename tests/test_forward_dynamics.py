@@ -355,10 +355,7 @@ def test_rk4_with_lag_stage_values_on_double_integrator():
         x, v = 0.01, -0.2
         k = []
         for i, c in enumerate((0.0, 0.5, 0.5, 1.0)):  # state (x, v), stage derivative (v + ..., g_i)
-            if i == 0:
-                xs, vs = x, v
-            else:
-                xs, vs = x + c * dt * k[-1][0], v + c * dt * k[-1][1]
+            vs = v if i == 0 else v + c * dt * k[-1][1]  # the stage's x does not enter g_i
             k.append((vs, g[i]))
         x1 = x + dt / 6 * (k[0][0] + 2 * k[1][0] + 2 * k[2][0] + k[3][0])
         v1 = v + dt / 6 * (k[0][1] + 2 * k[1][1] + 2 * k[2][1] + k[3][1])
