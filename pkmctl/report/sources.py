@@ -141,7 +141,8 @@ def load_campaign(config_path: Path, config: ReportConfig, preset: MachinePreset
     excitation_path = take("excitation.trajectory", config.excitation.trajectory, "trajectory")
     excitation = read_trajectory(excitation_path, preset)
     with open_artefact(excitation_path, "trajectory") as f:
-        attrs = dict(f["design"].attrs) if "design" in f else {}
+        attrs = {k: float(v) for k, v in (f["design"].attrs.items() if "design" in f else ())
+                 if isinstance(v, (int, float, np.number)) and not isinstance(v, bool)}
     measurement_path = take("excitation.measurement", config.excitation.measurement, "measurement")
     with open_artefact(measurement_path, "measurement") as f:
         check_machine(measurement_path, f.attrs, preset, "measurement")
@@ -151,7 +152,7 @@ def load_campaign(config_path: Path, config: ReportConfig, preset: MachinePreset
     noise = [(run.level, learning_run(f"noise_study[{k}]", LearningRunRef(artefact=run.artefact, task="noise study"),
                                       False, run.level)) for k, run in enumerate(config.noise_study)]
     long_runs = [learning_run(f"long_runs[{k}]", ref, False) for k, ref in enumerate(config.long_runs)]
-    return Campaign(config, excitation, {k: float(v) for k, v in attrs.items()}, parameters, tracking, learning,
+    return Campaign(config, excitation, attrs, parameters, tracking, learning,
                     noise, long_runs, sources)
 
 
