@@ -129,7 +129,8 @@ def load_campaign(config_path: Path, config: ReportConfig, preset: MachinePreset
         return path
 
     def learning_run(key: str, ref: LearningRunRef, with_signals: bool, level: float | None = None) -> LearningRun:
-        run = _read_learning(take(f"{key}.artefact", ref.artefact, "ilc"), ref, preset, with_signals)
+        path = take(f"{key}.artefact", ref.artefact, "ilc")
+        run = _read_learning(path, ref, preset, with_signals, sources[-1].config_yaml)
         if ref.loop is not None and ref.loop != run.loop:
             raise PkmUserError(f"{locate(config_path, key + '.loop')}: {key}.loop: {ref.loop}, but {run.path} ran "
                                f"the {run.loop} loop ({LOOPS[run.loop]})")
@@ -234,13 +235,15 @@ def _run_settings(path: Path, config_yaml: str, preset: MachinePreset) -> tuple[
     return loop, float(preset.sensors.noise_level if level is None else level)
 
 
-def _read_learning(path: Path, ref: LearningRunRef, preset: MachinePreset, with_signals: bool) -> LearningRun:
+def _read_learning(path: Path, ref: LearningRunRef, preset: MachinePreset, with_signals: bool,
+                   config_yaml: str) -> LearningRun:
+    """The run at `path`; `config_yaml` is the config it recorded (its loop and noise level)."""
     with open_artefact(path, "ilc") as f:
         check_machine(path, f.attrs, preset, "learning run")
         law = str(f.attrs.get("law", ""))
         if law not in LAWS:
             raise PkmUserError(f"{path}: attribute 'law' is {law!r}; expected one of {', '.join(LAWS)}")
-        loop, level = _run_settings(path, read_provenance(f).config_yaml, preset)
+        loop, level = _run_settings(path, config_yaml, preset)
         time = _shaped(f, path, "time", (None,), "s")
         e_true = _shaped(f, path, "e_rms_true", (None, 6), "m")
         if len(e_true) == 0:

@@ -24,6 +24,11 @@ class Table:
     caption: str = ""
 
 
+def _rms_per_actuator(x: np.ndarray) -> np.ndarray:
+    """RMS over time (6,) of a force difference (M, 6)."""
+    return np.sqrt(np.mean(x ** 2, axis=0))
+
+
 def _ratio(a: float, b: float) -> float | str:
     return a / b if b > 0 else ""
 
@@ -38,7 +43,7 @@ def summary(c: Campaign) -> Table:
     rows.append([f"identification: base parameters ({p.model_structure})", len(p.names), "1"])
     if p.validation_time is not None:
         rows.append(["validation: RMS residual of the identified model, mean over actuators",
-                     float(np.mean(np.sqrt(np.mean((p.validation_measured - p.validation_identified) ** 2, axis=0)))),
+                     float(np.mean(_rms_per_actuator(p.validation_measured - p.validation_identified))),
                      "N"])
     for v in ("pd", "rigid_body_friction"):
         if v in tr.path_error:
@@ -74,9 +79,9 @@ def validation(c: Campaign) -> Table | None:
     p = c.parameters
     if p.validation_time is None:
         return None
-    rms = lambda x: float(np.sqrt(np.mean(x ** 2)))  # noqa: E731
-    rows = [[i + 1, rms(p.validation_measured[:, i]), rms(p.validation_measured[:, i] - p.validation_identified[:, i]),
-             rms(p.validation_measured[:, i] - p.validation_nominal[:, i])] for i in range(6)]
+    columns = [_rms_per_actuator(x) for x in (p.validation_measured, p.validation_measured - p.validation_identified,
+                                              p.validation_measured - p.validation_nominal)]
+    rows = [[i + 1] + [float(col[i]) for col in columns] for i in range(6)]
     return Table("validation", "Validation residuals", ["actuator", "RMS force [N]", "RMS residual, identified [N]",
                                                          "RMS residual, nominal [N]"], rows,
                  f"Measured minus modelled strut force on {p.validation_label}.")
