@@ -207,6 +207,26 @@ def test_phase_lead_learning_converges_on_the_double_mass(double_mass, form):
     assert np.all(history[50] < 0.01 * history[0])
 
 
+@pytest.mark.parametrize("plant", ["double_mass", "third_order"])
+def test_phase_lead_trial_operator_never_grows_an_edge_mode(double_mass, plant):
+    """Over a finite trial the error-filter form's map e_j -> e_{j+1} = (I - G L) e_j must not have an
+    eigenvalue above 1 (the frequency check does not see the ends of the trial; scipy's default odd
+    padding of the zero-phase filter gives 1.0012 on the double mass, and 1.02 on the hexapod: slow
+    growth at the start of the trial). The Q-filter form's map of the command must contract."""
+    num, den, freqs, g = double_mass
+    if plant == "third_order":
+        num, den = THIRD_ORDER
+        _, g = sps.freqz(num, den, worN=freqs, fs=1 / T)
+    design = phase_lead_design(freqs, g, T)
+    n = 800
+    lifted = toeplitz(impulse_response(num, den, n), n)
+    learning = phase_lead_update(np.zeros((n, n)), np.eye(n), design, T, form="error")  # column i: L e_i
+    error_map = np.eye(n) - lifted @ learning
+    assert np.abs(np.linalg.eigvals(error_map)).max() <= 1 + 1e-6
+    command_map = phase_lead_update(np.eye(n), -lifted, design, T, form="q_filter")  # F (I - Phi S G)
+    assert np.abs(np.linalg.eigvals(command_map)).max() < 0.96
+
+
 def test_shift_takes_the_error_ahead_and_zeroes_the_end():
     x = np.arange(10.0)[:, None] * np.array([1.0, 10.0])
     out = shift_ahead(x, [1, 3])

@@ -63,9 +63,15 @@ def butterworth_sos(cutoff_hz: float, sample_time: float, order: int = DEFAULT_O
 def zero_phase_lowpass(signal: np.ndarray, cutoff_hz: float, sample_time: float,
                        order: int = DEFAULT_ORDER) -> np.ndarray:
     """Zero-phase low-pass of `signal` (N,) or (N, k) along time (axis 0): the Butterworth of `order`
-    as second-order sections, applied forward and backward (`scipy.signal.sosfiltfilt`, odd padding).
-    Its gain is |H|^2: -6 dB at the cutoff, no phase. PkmUserError for a cutoff outside (0, Nyquist)
-    or a signal too short to pad."""
+    as second-order sections, applied forward and backward (`scipy.signal.sosfiltfilt`). Its gain is
+    |H|^2: -6 dB at the cutoff, no phase. PkmUserError for a cutoff outside (0, Nyquist) or a signal
+    too short to pad.
+
+    Each end is padded with its own first/last value (`padtype="constant"`), not with scipy's default
+    odd extension 2 x(0) - x(k): inside phase-lead learning the odd extension feeds the error of the
+    first samples back with the wrong sign, and the trial-length operator I - G L of the error-filter
+    form then has an eigenvalue of about 1.02 (strut errors growing at the start of the trial after
+    ~100 trials); with constant padding its spectral radius is 1 (tests/test_ilc_laws.py)."""
     sos = butterworth_sos(cutoff_hz, sample_time, order)
     x = np.asarray(signal, dtype=float)
     if x.ndim not in (1, 2):
@@ -74,7 +80,7 @@ def zero_phase_lowpass(signal: np.ndarray, cutoff_hz: float, sample_time: float,
     if x.shape[0] <= padlen:
         raise PkmUserError(f"signal of {x.shape[0]} samples is too short for the order-{order} zero-phase "
                            f"filter (needs more than {padlen})")
-    return sps.sosfiltfilt(sos, x, axis=0)
+    return sps.sosfiltfilt(sos, x, axis=0, padtype="constant", padlen=padlen)
 
 
 def lowpass_gain_squared(freqs_hz: np.ndarray, cutoff_hz: float, order: int = DEFAULT_ORDER,
