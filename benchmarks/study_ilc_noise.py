@@ -133,7 +133,7 @@ def band_table(name: str, freqs: np.ndarray, before: np.ndarray, after: np.ndarr
     print(f"  {name}: attenuation per band, trial 0 -> last (dB, struts min..max): {cells}")
 
 
-def frozen(name: str, reuse: bool, f0: float) -> bool:
+def frozen(name: str, reuse: bool, f0: float, pooled: bool = True) -> bool:
     run = load(artefact(name, reuse))
     start = run["freeze_after"]
     errors = run["errors"][start:]
@@ -142,6 +142,10 @@ def frozen(name: str, reuse: bool, f0: float) -> bool:
     mean = psd.mean(axis=0)
     spread = np.array([spectrum.periodogram(e - errors.mean(axis=0), run["dt"])[1] for e in errors])
     spread_floor = spread.sum(axis=0) / (len(errors) - 1)
+    twin_floor = floor
+    if pooled:  # the twin difference and the frozen trials' spread: 1 + (n - 1) periodograms, then smoothed
+        raw = spectrum.periodogram(run["floor_error"], run["dt"])[1]
+        floor = smooth((raw + spread.sum(axis=0)) / len(errors), FLOOR_SMOOTH_BINS)
     ok, hi, lo, hi_spread, total, outside = True, -np.inf, np.inf, -np.inf, 0, []
     for i, band in enumerate(bands(run)):
         h, level = spectrum.harmonic_power(freqs, mean[:, [i]], f0, band)
@@ -153,9 +157,9 @@ def frozen(name: str, reuse: bool, f0: float) -> bool:
         hi_spread = max(hi_spread, float((10 * np.log10(level[:, 0] / spread_h[:, 0])).max()))
         ok &= bool((np.abs(db) <= FROZEN_WITHIN_DB).all())
         outside += h[np.abs(db) > FROZEN_WITHIN_DB].tolist()
-    floor_check(name, run, freqs, floor, spread_floor, f0)
+    floor_check(name, run, freqs, twin_floor, spread_floor, f0)
     rms = 1e6 * run["e_rms"][start:].max(axis=1)
-    print(f"{name}: {len(errors)} frozen trials (from trial {start}), e_RMS {rms.mean():.2f} um (floor "
+    print(f"{name} (floor {'pooled' if pooled else 'from the twin run alone'}): {len(errors)} frozen trials (from trial {start}), e_RMS {rms.mean():.2f} um (floor "
           f"{1e6 * run['noise_floor'].max():.2f} um); mean periodogram at the {total} harmonics in the band "
           f"(6 struts): {lo:+.1f} to {hi:+.1f} dB from the floor (need within {FROZEN_WITHIN_DB:g}; {len(outside)} "
           f"outside, at {', '.join(f'{v:.1f}' for v in sorted(set(outside)))} Hz): "

@@ -446,9 +446,12 @@ class PhaseLeadConfig(Strict):
     centred at +1, cutoff at half that frequency, a zero-phase Butterworth of `order`. `design`:
     `per_strut` (the paper's) or `coupled` (one cutoff for all struts, lowered until the coupled
     convergence factor is below 1 up to it). `form`: filter the error (`error`, the paper's) or the
-    whole update (`q_filter`)."""
+    whole update (`q_filter`). `gain_fraction`: learn with this fraction of the tuned gain, the lead
+    and cutoff kept as tuned at the full gain (a lower gain copies less of each trial's noise into
+    the correction: about a / (2 - a) x the noise floor for a learning gain a = |L G|)."""
 
     gain: PositiveFloat | None = None
+    gain_fraction: Annotated[float, Field(gt=0, le=1)] = 1.0
     leads: Annotated[list[Annotated[int, Field(ge=0, le=200)]], Field(min_length=2, max_length=2)] = [0, 30]
     design: Literal["per_strut", "coupled"] = "coupled"
     form: Literal["error", "q_filter"] = "error"
@@ -465,11 +468,23 @@ class OrderRange(Strict):
     delay: Annotated[list[Annotated[int, Field(ge=1, le=20)]], Field(min_length=2, max_length=2)] = [1, 2]
 
 
+class WeightingConfig(Strict):
+    """Frequency weighting of the contraction-mapping update (not the paper's law): L = Phi P^T W,
+    W = high_fraction + (1 - high_fraction) |H|^2 with H the Butterworth low-pass of `order` at
+    `corner_hz`, so learning above the corner (where |P| peaks at the strut-space modes) gets
+    `high_fraction` of the low-frequency weight; the bound becomes 2 / ||W^{1/2} P||^2."""
+
+    corner_hz: PositiveFloat
+    high_fraction: Annotated[float, Field(gt=0, le=1)]
+    order: Annotated[int, Field(ge=1, le=10)] = 2
+
+
 class ContractionConfig(Strict):
     """Contraction-mapping ILC (eqs. 23-28): L = Phi P^T, Phi = gain_fraction x 2 / ||P||^2, with P
     per strut from ARMAX impulse responses (`design: per_strut`, orders chosen by BIC within
     `orders`), or the full 6 x 6 strut-to-strut impulse responses estimated as FIR filters of
-    `impulse_length` taps from the same multisine data (`design: coupled`)."""
+    `impulse_length` taps from the same multisine data (`design: coupled`). `weighting`: an
+    optional frequency weighting W of the update (L = Phi P^T W, Phi from 2 / ||W^{1/2} P||^2)."""
 
     design: Literal["per_strut", "coupled"] = "coupled"
     gain_fraction: Annotated[float, Field(gt=0)] = 0.5
@@ -479,6 +494,7 @@ class ContractionConfig(Strict):
     impulse_length: Annotated[int, Field(ge=10, le=100000)] = 300
     min_simulation_fit: Annotated[float, Field(ge=0, le=100)] = 50.0
     force: bool = Field(False, description="allow a gain beyond the bound 2 / ||P||^2")
+    weighting: WeightingConfig | None = None
 
 
 class PlantMeasurementConfig(Strict):

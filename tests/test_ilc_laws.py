@@ -19,8 +19,8 @@ import scipy.signal as sps
 
 from pkmctl.control.frequency import (contraction_learning, coupled_convergence, lowpass_gain_squared,
                                       phase_lead_design, phase_lead_learning, zero_phase_lowpass)
-from pkmctl.control.ilc import (apply_p, apply_pt, contraction_update, e_rms, e_rms_sum, gain_bound,
-                                noise_floor, p_norm, phase_lead_update, shift_ahead)
+from pkmctl.control.ilc import (ErrorWeighting, apply_p, apply_pt, contraction_update, e_rms, e_rms_sum,
+                                gain_bound, noise_floor, p_norm, phase_lead_update, shift_ahead)
 from pkmctl.errors import PkmUserError
 
 T = 1e-3
@@ -118,6 +118,57 @@ def test_contraction_mapping_decays_monotonically_at_the_rate_theory_gives():
         expected = iteration @ expected
     assert np.all(np.diff(norms) < 0)
     assert norms[-1] < 0.05 * norms[0]
+
+
+def test_error_weighting_is_symmetric_positive_definite_with_its_frequency_gain():
+    weighting = ErrorWeighting(corner_hz=20.0, high_fraction=0.25, order=2, sample_time=T)
+    n = 300
+    w = weighting.apply(np.eye(n))  # column i: W e_i (only tests form it)
+    np.testing.assert_allclose(w, w.T, atol=1e-12)
+    eig = np.linalg.eigvalsh(0.5 * (w + w.T))
+    assert eig.min() >= 0.25 - 1e-9 and eig.max() <= 1 + 1e-9
+    t = np.arange(6000) * T
+    middle = slice(2000, 4000)
+    for f in (2.0, 20.0, 80.0):
+        x = np.sin(2 * np.pi * f * t + 0.3)
+        amp_y, ph_y = sine_fit(weighting.apply(x)[middle], f, t[middle])
+        amp_x, ph_x = sine_fit(x[middle], f, t[middle])
+        assert amp_y / amp_x == pytest.approx(weighting.gain(np.array([f]))[0], rel=1e-6)
+        assert abs(ph_y - ph_x) < 1e-6  # zero phase: H^T undoes the delay of H
+    assert weighting.gain(np.array([0.0, 20.0, 450.0])) == pytest.approx([1.0, 0.625, 0.25], abs=1e-6)
+    with pytest.raises(PkmUserError, match="high_fraction"):
+        ErrorWeighting(20.0, 0.0, 2, T)
+    with pytest.raises(PkmUserError, match="cutoff"):
+        ErrorWeighting(600.0, 0.5, 2, T)
+
+
+def test_weighted_contraction_uses_the_weighted_bound_and_decays_in_the_w_norm():
+    """L = Phi P^T W: e_{j+1} = (I - Phi P P^T W) e_j, monotonic in ||e||_W = sqrt(e^T W e) for
+    Phi < 2 / lambda_max(P^T W P); that bound is above the unweighted 2 / ||P||^2 (W <= I)."""
+    n = 200
+    h = impulse_response(*THIRD_ORDER, n + 1)[1:]
+    big = toeplitz(h, n)
+    weighting = ErrorWeighting(corner_hz=15.0, high_fraction=0.2, order=2, sample_time=T)
+    w = weighting.apply(np.eye(n))
+    weighted_norm = p_norm(h, n, seed=0, weighting=weighting)
+    assert weighted_norm**2 == pytest.approx(np.linalg.eigvalsh(big.T @ w @ big).max(), rel=1e-9)
+    plain_norm = p_norm(h, n, seed=0)
+    assert weighted_norm < plain_norm
+    phi = 1.9 / weighted_norm**2
+    assert phi > gain_bound(plain_norm)  # beyond the paper's bound, inside the weighted one
+    y_d = smooth_reference(n, [(0.01, 2.0, 0.0), (0.004, 31.0, 1.0)], ramp=0.05)[:, None]
+    with pytest.raises(PkmUserError, match="2/\\|\\|P\\|\\|"):
+        contraction_update(np.zeros((n, 1)), y_d, [h], phi)  # without the weighting: refused
+    u, e, expected, norms = np.zeros((n, 1)), y_d, y_d[:, 0].copy(), []
+    for _ in range(25):
+        norms.append(float(np.sqrt(e[:, 0] @ w @ e[:, 0])))
+        np.testing.assert_allclose(e[:, 0], expected, atol=1e-12)
+        u = contraction_update(u, e, [h], phi, weighting=weighting)
+        e = y_d - apply_p(h, u)
+        expected = expected - phi * big @ (big.T @ (w @ expected))
+    assert np.all(np.diff(norms) < 0)
+    with pytest.raises(PkmUserError, match="2/\\|\\|P\\|\\|"):
+        contraction_update(u, e, [h], 2.05 / weighted_norm**2, weighting=weighting)
 
 
 def test_contraction_gain_beyond_the_bound_is_refused_unless_forced():

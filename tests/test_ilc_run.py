@@ -72,6 +72,8 @@ def test_a_forced_diverging_design_stops_and_keeps_its_trials_apart(folder):
 @pytest.mark.parametrize(("changes", "message"), [
     ({"law": "contraction_mapping", "contraction": {"gain_fraction": 1.5, "design": "per_strut"}}, "bound"),
     ({"phase_lead": {"cutoff_hz": 800.0}}, "Nyquist"),
+    ({"law": "contraction_mapping", "contraction": {"weighting": {"corner_hz": 600.0, "high_fraction": 0.2}}},
+     "contraction.weighting.corner_hz"),
 ])
 def test_bad_learning_settings_are_refused(folder, changes, message):
     result = pkmctl(folder, "ilc-run", config(folder, "bad", **changes), "-o", "bad.h5")

@@ -112,6 +112,9 @@ def write(target: Path, command_line: list[str], provenance: Provenance, preset,
                 out.dataset("design/nyquist_real", nyquist.real, "1", "Phi e^{j(1+l)wT} G_ii per strut, real part")
                 out.dataset("design/nyquist_imag", nyquist.imag, "1", "Phi e^{j(1+l)wT} G_ii per strut, imaginary part")
                 out.dataset("design/nyquist_freqs", design.phase_lead[0].freqs_hz, "Hz", "frequencies of the Nyquist data")
+            if design.weighting is not None:
+                out.dataset("design/weighting", design.weighting.gain(fr.freqs), "1",
+                            "W(f) of the contraction update L = Phi P^T W at the measured frequencies")
             if design.impulse is not None:
                 out.dataset("design/impulse", design.impulse, "1",
                             "P: ARMAX impulse response per strut (6, M), or strut-to-strut FIR (6, 6, M)")

@@ -180,6 +180,14 @@ class PhaseLeadDesign:
         return replace(self, cutoff_hz=float(cutoff_hz), check=check, check_above_cutoff=above,
                        check_values=_readonly(check_values))
 
+    def with_gain(self, gain: float) -> PhaseLeadDesign:
+        """The same lead and cutoff with another learning gain (e.g. a fraction of the tuned one), its
+        final check recomputed; the Nyquist data stay those of the tuning gain."""
+        check_values, check, above = _final_check(self.freqs_hz, self.response, gain, self.lead,
+                                                  self.cutoff_hz, self.sample_time, self.order)
+        return replace(self, gain=float(gain), check=check, check_above_cutoff=above,
+                       check_values=_readonly(check_values))
+
 
 def _final_check(freqs, response, gain, lead, cutoff_hz, sample_time, order):
     hsq = lowpass_gain_squared(freqs, cutoff_hz, order, sample_time)

@@ -13,6 +13,11 @@ error is e = y_d - y (reference minus measurement), so a positive gain learns. S
   Time alignment is the caller's: for a plant with d samples of delay pass h from its first non-zero
   Markov parameter (h[0] = g(d), the paper's CB) and the error of y(k + d) against u(k); with leading
   zeros in h, P is singular and the last d samples of a trial never learn.
+- Frequency-weighted contraction mapping (an option, not the paper's): L = Phi P^T W with the
+  symmetric positive-definite weighting W = w I + (1 - w) H^T H (H a causal Butterworth low-pass,
+  H^T its time-reversed application), so per frequency Phi W(f) |P(f)|^2 can be flattened where
+  |P| peaks. The iteration e -> (I - Phi P P^T W) e is self-adjoint in the W inner product, so the
+  W-norm of the error decays monotonically for 0 < Phi < 2 / lambda_max(P^T W P).
 - Metrics: e_RMS per strut (eq. 29) and the noise floor of two runs that differ only in noise.
 
 No file I/O, no printing.
@@ -21,12 +26,13 @@ from __future__ import annotations
 
 import hashlib
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from scipy import linalg as sla
 from scipy import signal as sps
 
-from pkmctl.control.frequency import PhaseLeadDesign, _designs_for, zero_phase_lowpass
+from pkmctl.control.frequency import PhaseLeadDesign, _designs_for, butterworth_sos, zero_phase_lowpass
 from pkmctl.errors import PkmUserError
 
 FORMS = ("error", "q_filter")
@@ -104,6 +110,40 @@ def _impulse(h: np.ndarray) -> np.ndarray:
     return h
 
 
+@dataclass(frozen=True)
+class ErrorWeighting:
+    """W = high_fraction I + (1 - high_fraction) H^T H on (N,) or (N, k) signals (time first): 1 at
+    low frequency, `high_fraction` well above `corner_hz`; H the causal Butterworth low-pass of
+    `order` (zero initial state, so H is exactly the lower-triangular Toeplitz matrix of its impulse
+    response and W is symmetric positive definite on every trial length)."""
+
+    corner_hz: float
+    high_fraction: float
+    order: int
+    sample_time: float
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.high_fraction <= 1.0:
+            raise PkmUserError(f"weighting high_fraction must lie in (0, 1] (got {self.high_fraction})")
+        butterworth_sos(self.corner_hz, self.sample_time, self.order)  # checks the corner against Nyquist
+
+    def apply(self, x: np.ndarray) -> np.ndarray:
+        sos = butterworth_sos(self.corner_hz, self.sample_time, self.order)
+        x = np.asarray(x, dtype=float)
+        hx = sps.sosfilt(sos, x, axis=0)
+        hthx = sps.sosfilt(sos, hx[::-1], axis=0)[::-1]
+        return self.high_fraction * x + (1.0 - self.high_fraction) * hthx
+
+    def gain(self, freqs_hz: np.ndarray) -> np.ndarray:
+        """W(e^{jwT}) (F,), real and positive: w + (1 - w) |H|^2."""
+        sos = butterworth_sos(self.corner_hz, self.sample_time, self.order)
+        _, hf = sps.sosfreqz(sos, worN=np.asarray(freqs_hz, dtype=float), fs=1.0 / self.sample_time)
+        return self.high_fraction + (1.0 - self.high_fraction) * np.abs(hf) ** 2
+
+    def key(self) -> tuple:
+        return (self.corner_hz, self.high_fraction, self.order, self.sample_time)
+
+
 def apply_p(h: np.ndarray, x: np.ndarray) -> np.ndarray:
     """y = P x: causal convolution of x (N,) or (N, k) with the impulse response h (M,), truncated to
     N samples (P the lower-triangular Toeplitz matrix with h[0] on its diagonal, eq. 23)."""
@@ -124,8 +164,9 @@ def apply_pt(h: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 
 def p_norm(h: np.ndarray, n: int, iterations: int = 100, seed: int | np.random.SeedSequence | None = 0,
-           rtol: float = 1e-12) -> float:
-    """||P||_2 of the n x n lifted matrix of h, without forming it.
+           rtol: float = 1e-12, weighting: ErrorWeighting | None = None) -> float:
+    """||P||_2 of the n x n lifted matrix of h, without forming it (with `weighting` W:
+    ||W^{1/2} P||_2 = sqrt(lambda_max(P^T W P)), the norm its gain bound needs).
 
     Krylov (Lanczos) iteration on the operator P^T P, applied as `apply_pt(h, apply_p(h, .))`, from a
     random start drawn with a seeded numpy Generator, fully reorthogonalised; at most `iterations`
@@ -147,7 +188,8 @@ def p_norm(h: np.ndarray, n: int, iterations: int = 100, seed: int | np.random.S
     basis[0] = q / np.linalg.norm(q)
     top = 0.0
     for j in range(m):
-        w = apply_pt(h, apply_p(h, basis[j]))
+        ph = apply_p(h, basis[j])
+        w = apply_pt(h, ph if weighting is None else weighting.apply(ph))
         alpha[j] = basis[j] @ w
         for _ in range(2):  # full reorthogonalisation, twice is enough
             w -= basis[: j + 1].T @ (basis[: j + 1] @ w)
@@ -168,14 +210,14 @@ _NORM_CACHE: dict[tuple, float] = {}
 _NORM_CACHE_SIZE = 64
 
 
-def _cached_p_norm(h: np.ndarray, n: int, seed) -> float:
+def _cached_p_norm(h: np.ndarray, n: int, seed, weighting: ErrorWeighting | None = None) -> float:
     """p_norm of (h, n) remembered across trials: the update of every trial checks the same gains."""
     h = np.ascontiguousarray(_impulse(h)[:n])
-    key = (hashlib.sha256(h.tobytes()).hexdigest(), h.size, n, repr(seed))
+    key = (hashlib.sha256(h.tobytes()).hexdigest(), h.size, n, repr(seed), None if weighting is None else weighting.key())
     if key not in _NORM_CACHE:
         if len(_NORM_CACHE) >= _NORM_CACHE_SIZE:
             _NORM_CACHE.pop(next(iter(_NORM_CACHE)))
-        _NORM_CACHE[key] = p_norm(h, n, seed=seed)
+        _NORM_CACHE[key] = p_norm(h, n, seed=seed, weighting=weighting)
     return _NORM_CACHE[key]
 
 
@@ -200,8 +242,9 @@ def check_contraction_gain(phi: float, norm: float, force: bool = False, strut: 
 
 def contraction_update(u: np.ndarray, e: np.ndarray, h_per_strut: Sequence[np.ndarray] | np.ndarray,
                        phi_per_strut, norms: Sequence[float] | None = None, force: bool = False,
-                       seed: int | None = 0) -> np.ndarray:
-    """The next trial's command of contraction-mapping ILC: u_i + Phi_i P_i^T e_i per strut i.
+                       seed: int | None = 0, weighting: ErrorWeighting | None = None) -> np.ndarray:
+    """The next trial's command of contraction-mapping ILC: u_i + Phi_i P_i^T e_i per strut i
+    (u_i + Phi_i P_i^T W e_i with `weighting`, the norms then those of W^{1/2} P_i).
 
     h_per_strut: one impulse response per column (a list, or a single 1-D array shared by all);
     phi_per_strut: a gain per column (or one shared). Every gain is checked against 2/||P_i||^2 (the
@@ -223,13 +266,14 @@ def contraction_update(u: np.ndarray, e: np.ndarray, h_per_strut: Sequence[np.nd
         raise PkmUserError(f"need one gain per strut ({k}) or one shared (got shape {phi.shape})")
     phi = np.broadcast_to(phi.ravel() if phi.ndim else phi, (k,))
     if norms is None:
-        norms = [_cached_p_norm(h, n, seed) for h in h_list]
+        norms = [_cached_p_norm(h, n, seed, weighting) for h in h_list]
     norms = np.broadcast_to(np.asarray(norms, dtype=float), (k,))
     for i in range(k):
         check_contraction_gain(float(phi[i]), float(norms[i]), force=force, strut=i)
+    weighted = e2 if weighting is None else weighting.apply(e2)
     out = u2.copy()
     for i in range(k):
-        out[:, i] += phi[i] * apply_pt(h_list[i], e2[:, i])
+        out[:, i] += phi[i] * apply_pt(h_list[i], weighted[:, i])
     return out[:, 0] if was_1d else out
 
 

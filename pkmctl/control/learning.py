@@ -6,7 +6,8 @@ Designs:
   leads with one cutoff for all struts, lowered until the coupled convergence factor stays below 1
   up to it;
 - contraction mapping: per strut an ARMAX model from the multisine data of the measurement, its
-  impulse response P, and Phi = fraction x 2 / ||P||^2.
+  impulse response P, and Phi = fraction x 2 / ||P||^2; or the 6 x 6 strut-to-strut FIR P. With a
+  weighting W (ilc.ErrorWeighting), L = Phi P^T W and the bound uses ||W^{1/2} P||.
 The gate is the largest spectral radius of I - G L over the learning band (phase lead: up to the
 cutoff; contraction mapping: the measured band), from the full measured 6 x 6 response.
 """
@@ -38,13 +39,15 @@ class LearningDesign:
     per_strut_factor: float  # the same with the off-diagonal response left out (what a SISO check sees)
     rho: np.ndarray  # (F,) spectral radius over the measured frequencies
     armax_models: list | None = None  # contraction mapping per strut: the ArmaxModel of each strut
+    weighting: ilc.ErrorWeighting | None = None  # contraction mapping: L = Phi P^T W
 
 
 def learning_response(design_law: str, fr: FrequencyResponse, phase_lead: list | None, impulse: np.ndarray | None,
-                      gains: np.ndarray, order: int) -> np.ndarray:
+                      gains: np.ndarray, order: int, weighting: ilc.ErrorWeighting | None = None) -> np.ndarray:
     """L(e^{jw}) (F, 6, 6): diagonal learning operator in frequency."""
     f, h = fr.freqs, fr.sample_time
     values = np.zeros((len(f), 6, 6), dtype=complex)
+    w = np.ones(len(f)) if weighting is None else weighting.gain(f)
     for i in range(6):
         if design_law == "phase_lead":
             d = phase_lead[i]
@@ -53,7 +56,7 @@ def learning_response(design_law: str, fr: FrequencyResponse, phase_lead: list |
         else:
             taps = impulse[i]
             p = np.exp(-1j * 2 * np.pi * np.outer(f, np.arange(len(taps))) * h) @ taps
-            values[:, i, i] = gains[i] * np.conj(p)
+            values[:, i, i] = gains[i] * np.conj(p) * w
     return values
 
 
@@ -84,6 +87,8 @@ def design_phase_lead(config: IlcConfig, fr: FrequencyResponse) -> LearningDesig
                 break
             cutoff *= 0.9
         designs = [d.with_cutoff(cutoff) for d in designs]
+    if pl.gain_fraction != 1.0:  # lead and cutoff as tuned at the full gain; learn with a fraction of it
+        designs = [d.with_gain(pl.gain_fraction * d.gain) for d in designs]
     gains = np.array([d.gain for d in designs])
     band = max(d.cutoff_hz for d in designs)
     learning = learning_response("phase_lead", fr, designs, None, None, pl.order)
@@ -116,22 +121,37 @@ def mimo_apply(h: np.ndarray, x: np.ndarray, transpose: bool = False) -> np.ndar
     return out
 
 
-def mimo_norm(h: np.ndarray, n: int, iterations: int = 60, seed: int = 0) -> float:
-    """||P||_2 of the 6 x 6 FIR operator on trials of n samples, by power iteration on P^T P."""
+def mimo_norm(h: np.ndarray, n: int, iterations: int = 60, seed: int = 0,
+               weighting: ilc.ErrorWeighting | None = None) -> float:
+    """||P||_2 of the 6 x 6 FIR operator on trials of n samples, by power iteration on P^T P
+    (P^T W P with a weighting: ||W^{1/2} P||_2)."""
     x = np.random.default_rng(np.random.SeedSequence(seed)).standard_normal((n, 6))
     value = 0.0
     for _ in range(iterations):
         x /= np.linalg.norm(x)
-        y = mimo_apply(h, mimo_apply(h, x), transpose=True)
+        px = mimo_apply(h, x)
+        y = mimo_apply(h, px if weighting is None else weighting.apply(px), transpose=True)
         value = float(np.sqrt(np.vdot(x, y).real))
         x = y
     return value
+
+
+def error_weighting(config: IlcConfig, sample_time: float) -> ilc.ErrorWeighting | None:
+    """The contraction-mapping weighting W of the config (None: the paper's L = Phi P^T)."""
+    w = config.contraction.weighting
+    if w is None:
+        return None
+    try:
+        return ilc.ErrorWeighting(w.corner_hz, w.high_fraction, w.order, sample_time)
+    except PkmUserError as exc:
+        raise PkmUserError(f"contraction.weighting.corner_hz: {exc}") from None
 
 
 def design_contraction(config: IlcConfig, fr: FrequencyResponse, n_samples: int) -> LearningDesign:
     cm = config.contraction
     if cm.design == "coupled":
         return design_contraction_coupled(config, fr, n_samples)
+    weighting = error_weighting(config, fr.sample_time)
     o = cm.orders
     taps, gains, models = [], [], []
     for i in range(6):
@@ -139,7 +159,7 @@ def design_contraction(config: IlcConfig, fr: FrequencyResponse, n_samples: int)
                                     range(o.nb[0], o.nb[1] + 1), range(o.nc[0], o.nc[1] + 1),
                                     range(o.delay[0], o.delay[1] + 1), min_simulation_fit=cm.min_simulation_fit)
         h = armax.impulse_response(model, cm.impulse_length)
-        bound = ilc.gain_bound(ilc.p_norm(h, n_samples))
+        bound = ilc.gain_bound(ilc.p_norm(h, n_samples, weighting=weighting))
         gain = cm.gain_fraction * bound
         if gain >= bound and not cm.force:
             raise PkmUserError(f"contraction.gain_fraction {cm.gain_fraction} puts the gain of strut {i + 1} at or "
@@ -148,10 +168,11 @@ def design_contraction(config: IlcConfig, fr: FrequencyResponse, n_samples: int)
         gains.append(gain)
         models.append(model)
     impulse, gains = np.array(taps), np.array(gains)
-    learning = learning_response("contraction_mapping", fr, None, impulse, gains, 1)
+    learning = learning_response("contraction_mapping", fr, None, impulse, gains, 1, weighting)
     band = min(cm.band_hz, float(fr.freqs.max()))
     factor, freq, per_strut, rho = _factors(fr, learning, band)
-    return LearningDesign("contraction_mapping", None, impulse, gains, band, factor, freq, per_strut, rho, models)
+    return LearningDesign("contraction_mapping", None, impulse, gains, band, factor, freq, per_strut, rho, models,
+                          weighting)
 
 
 def design_contraction_coupled(config: IlcConfig, fr: FrequencyResponse, n_samples: int) -> LearningDesign:
@@ -159,7 +180,8 @@ def design_contraction_coupled(config: IlcConfig, fr: FrequencyResponse, n_sampl
     below 2 / ||P||^2 when P matches the plant, coupling included."""
     cm = config.contraction
     h = fir_from_multisine(fr, cm.impulse_length)
-    bound = ilc.gain_bound(mimo_norm(h, n_samples))
+    weighting = error_weighting(config, fr.sample_time)
+    bound = ilc.gain_bound(mimo_norm(h, n_samples, weighting=weighting))
     gain = cm.gain_fraction * bound
     if gain >= bound and not cm.force:
         raise PkmUserError(f"contraction.gain_fraction {cm.gain_fraction} puts the gain at or beyond the bound "
@@ -167,10 +189,12 @@ def design_contraction_coupled(config: IlcConfig, fr: FrequencyResponse, n_sampl
     f, t = fr.freqs, fr.sample_time
     p = np.stack([np.stack([frequency.fir_response(h[j, i], f, t) for i in range(6)], axis=-1) for j in range(6)],
                  axis=1)  # (F, out, in)
-    learning = gain * np.conj(np.transpose(p, (0, 2, 1)))
+    w = np.ones(len(f)) if weighting is None else weighting.gain(f)
+    learning = gain * np.conj(np.transpose(p, (0, 2, 1))) * w[:, None, None]
     band = min(cm.band_hz, float(f.max()))
     factor, freq, per_strut, rho = _factors(fr, learning, band)
-    return LearningDesign("contraction_mapping", None, h, np.full(6, gain), band, factor, freq, per_strut, rho)
+    return LearningDesign("contraction_mapping", None, h, np.full(6, gain), band, factor, freq, per_strut, rho,
+                          weighting=weighting)
 
 
 def gate(design: LearningDesign, force: bool) -> None:
@@ -236,9 +260,10 @@ def run_trials(preset, ref: Reference, design: LearningDesign, config: IlcConfig
             u = ilc.phase_lead_update(u, e_meas, design.phase_lead, preset.controller.sample_time,
                                       form=config.phase_lead.form)
         elif design.impulse.ndim == 3:  # the full strut-to-strut P
-            u = u + design.gains[0] * mimo_apply(design.impulse, e_meas, transpose=True)
+            weighted = e_meas if design.weighting is None else design.weighting.apply(e_meas)
+            u = u + design.gains[0] * mimo_apply(design.impulse, weighted, transpose=True)
         else:
-            u = ilc.contraction_update(u, e_meas, design.impulse, design.gains)
+            u = ilc.contraction_update(u, e_meas, design.impulse, design.gains, weighting=design.weighting)
         u = np.clip(ref.lengths + u, lo, hi) - ref.lengths
     floor_error = (true[0] - (ref.lengths - twin.true_lengths)) / np.sqrt(2.0)
     return TrialRecord(np.array(corrections), np.array(meas), np.array(true), np.array(rms_meas),
