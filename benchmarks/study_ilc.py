@@ -61,8 +61,11 @@ def update_speed() -> None:
     g = 1 / (1 + 1j * f / 30)
     designs = [frequency.phase_lead_design(f, g, 1e-3)] * 6
     h = rng.standard_normal((6, 6, 300)) * 0.01
+    weighting = ilc.ErrorWeighting(corner_hz=7.0, high_fraction=0.2, order=2, sample_time=1e-3)
     for label, step in (("phase lead", lambda: ilc.phase_lead_update(u, e, designs, 1e-3)),
-                        ("contraction mapping (6 x 6 FIR, 300 taps)", lambda: u + 0.2 * mimo_apply(h, e, True))):
+                        ("contraction mapping (6 x 6 FIR, 300 taps)", lambda: u + 0.2 * mimo_apply(h, e, True)),
+                        ("weighted contraction mapping (W, then the 6 x 6 FIR)",
+                         lambda: u + 0.2 * mimo_apply(h, weighting.apply(e), True))):
         times = []
         for _ in range(5):
             t0 = time.perf_counter()

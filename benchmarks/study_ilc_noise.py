@@ -28,8 +28,11 @@ Definitions (all on the true strut lengths, per strut, then the worst strut is r
   in the band with before >= floor + 36 dB must be attenuated by >= 30 dB.
 - frozen criterion (nominal noise): the mean of the periodograms of the trials run with the frozen
   correction (freeze_after .. trials - 1, 10 trials) within 6 dB of the floor at every harmonic in
-  the band. As a cross-check the floor is also estimated from the spread of the frozen trials
-  around their mean (they share one correction, so they differ only by the non-repeating error).
+  the band. Its floor pools the twin difference with the spread of the frozen trials around their
+  mean (they share one correction, so they differ only by the non-repeating error): 1 + 9
+  periodograms' worth of the same non-repeating error, smoothed as above (+-0.5 dB instead of
+  +-1.5 dB at 90 %; with 160-750 harmonics tested, the single-run floor's scatter alone pushes a
+  few of them past 6 dB). The criterion on the twin-only floor is printed as well.
 """
 from __future__ import annotations
 
@@ -209,6 +212,8 @@ if __name__ == "__main__":
         results |= {name: noise_free(name, reuse, f0) for name in (f"noise_0_circle_pl{loop}", f"noise_0_circle_cm{loop}")}
         results |= {name: frozen(name, reuse, f0)
                     for name in (f"noise_1_circle_pl{loop}_frozen", f"noise_1_circle_cm{loop}_frozen")}
+        for name in (f"noise_1_circle_pl{loop}_frozen", f"noise_1_circle_cm{loop}_frozen"):  # for comparison
+            frozen(name, True, f0, pooled=False)
         for name in (f"noise_1_circle_pl{loop}", f"noise_1_circle_cm{loop}"):
             run = load(artefact(name, reuse))
             freqs, before = spectrum.periodogram(run["errors"][0], run["dt"])

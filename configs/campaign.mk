@@ -30,7 +30,7 @@ CIRCLE_STUDIES ?= $(foreach law,$(LAWS),circle_$(law)_decentralised circle_$(law
 # the square's response is measured around the circle in the loops with feedforward (its dwells at
 # rest spoil a measurement around it: docs/ilc-studies.md)
 SQUARE_STUDIES ?= $(LAWS:%=square_%_decentralised) $(LAWS:%=square_%_decentralised_ff_circle_frf) \
-	square_cm_centralised_circle_frf square_pl_centralised_circle_frf_gain05_cut15
+	square_cm_centralised_circle_frf square_pl_centralised_circle_frf
 STUDY_FILES := $(CIRCLE_STUDIES:%=$(OUT)/studies/%.h5) $(SQUARE_STUDIES:%=$(OUT)/studies/%.h5)
 REPORT := $(OUT)/report/report.html
 

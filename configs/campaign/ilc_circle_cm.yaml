@@ -9,4 +9,5 @@ law: contraction_mapping
 feedback: {law: pd}
 nominal_feedforward: true
 phase_lead: {design: coupled, form: error}
-contraction: {gain_fraction: 0.5}
+# contraction mapping weighted below the strut-space modes, 0.3 of its bound (docs/ilc-studies.md)
+contraction: {gain_fraction: 0.3, weighting: {corner_hz: 7.0, high_fraction: 0.2}}

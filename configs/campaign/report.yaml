@@ -19,7 +19,7 @@ learning:
   - {artefact: ../../campaign/studies/circle_cm_centralised.h5, task: circle, loop: centralised}
   - {artefact: ../../campaign/studies/square_pl_decentralised_ff_circle_frf.h5, task: square, loop: decentralised_ff}
   - {artefact: ../../campaign/studies/square_cm_decentralised_ff_circle_frf.h5, task: square, loop: decentralised_ff}
-  - {artefact: ../../campaign/studies/square_pl_centralised_circle_frf_gain05_cut15.h5, task: square, loop: centralised}
+  - {artefact: ../../campaign/studies/square_pl_centralised_circle_frf.h5, task: square, loop: centralised}
   - {artefact: ../../campaign/studies/square_cm_centralised_circle_frf.h5, task: square, loop: centralised}
   # the paper's per-strut designs: under PD the coupled gate refuses them (docs/ilc-studies.md), under
   # computed force they pass it

@@ -11,4 +11,5 @@ law: contraction_mapping
 feedback: {law: pd}
 nominal_feedforward: true
 phase_lead: {design: coupled}
-contraction: {design: coupled}
+# contraction mapping weighted below the strut-space modes, 0.3 of its bound (docs/ilc-studies.md)
+contraction: {design: coupled, gain_fraction: 0.3, weighting: {corner_hz: 7.0, high_fraction: 0.2}}

@@ -11,5 +11,6 @@ trials: 200
 law: phase_lead
 feedback: {law: pd}
 nominal_feedforward: true
-phase_lead: {design: coupled, form: q_filter}
+# phase lead: lead and cutoff tuned at the full gain 1/G(0), learning at half of it (docs/ilc-studies.md)
+phase_lead: {design: coupled, form: q_filter, gain_fraction: 0.5}
 contraction: {design: coupled}

@@ -11,5 +11,6 @@ law: phase_lead
 feedback: {law: pd}
 nominal_feedforward: true
 noise_level: 2
-phase_lead: {design: coupled}
+# phase lead: lead and cutoff tuned at the full gain 1/G(0), learning at half of it (docs/ilc-studies.md)
+phase_lead: {design: coupled, gain_fraction: 0.5}
 contraction: {design: coupled}

@@ -8,4 +8,4 @@ law: contraction_mapping
 feedback: {law: pd}
 nominal_feedforward: false
 phase_lead: {design: coupled}
-contraction: {design: coupled}
+contraction: {design: coupled, gain_fraction: 0.3, weighting: {corner_hz: 7.0, high_fraction: 0.2}}

@@ -7,5 +7,5 @@ trials: 3
 law: phase_lead
 feedback: {law: pd}
 nominal_feedforward: false
-phase_lead: {design: coupled}
+phase_lead: {design: coupled, gain_fraction: 0.5}
 contraction: {design: coupled}
