@@ -109,8 +109,9 @@ def write(target: Path, command_line: list[str], provenance: Provenance, preset,
                 out.dataset("design/leads", np.array([d.lead for d in design.phase_lead]), "1", "lead in samples")
                 out.dataset("design/cutoffs", np.array([d.cutoff_hz for d in design.phase_lead]), "Hz", "filter cutoff")
                 nyquist = np.array([d.nyquist for d in design.phase_lead])  # (6, F) for the report's Figure 8
-                out.dataset("design/nyquist_real", nyquist.real, "1", "Phi e^{j(1+l)wT} G_ii per strut, real part")
-                out.dataset("design/nyquist_imag", nyquist.imag, "1", "Phi e^{j(1+l)wT} G_ii per strut, imaginary part")
+                tuning = "Phi e^{j(1+l)wT} G_ii per strut at the tuning gain"
+                out.dataset("design/nyquist_real", nyquist.real, "1", f"{tuning}, real part")
+                out.dataset("design/nyquist_imag", nyquist.imag, "1", f"{tuning}, imaginary part")
                 out.dataset("design/nyquist_freqs", design.phase_lead[0].freqs_hz, "Hz", "frequencies of the Nyquist data")
             if design.weighting is not None:
                 out.dataset("design/weighting", design.weighting.gain(fr.freqs), "1",

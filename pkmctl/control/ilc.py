@@ -213,7 +213,8 @@ _NORM_CACHE_SIZE = 64
 def _cached_p_norm(h: np.ndarray, n: int, seed, weighting: ErrorWeighting | None = None) -> float:
     """p_norm of (h, n) remembered across trials: the update of every trial checks the same gains."""
     h = np.ascontiguousarray(_impulse(h)[:n])
-    key = (hashlib.sha256(h.tobytes()).hexdigest(), h.size, n, repr(seed), None if weighting is None else weighting.key())
+    key = (hashlib.sha256(h.tobytes()).hexdigest(), h.size, n, repr(seed),
+           None if weighting is None else weighting.key())
     if key not in _NORM_CACHE:
         if len(_NORM_CACHE) >= _NORM_CACHE_SIZE:
             _NORM_CACHE.pop(next(iter(_NORM_CACHE)))

@@ -179,8 +179,9 @@ def nyquist(c: Campaign) -> ReportFigure | None:
         data[f"run{k}_nyquist_imag"] = Series(run.nyquist.imag, "1", f"{run.path}:design/nyquist_imag")
     axes[0].legend(fontsize=7)
     return ReportFigure("nyquist", "Phase-lead tuning: Nyquist plots", "Learning map Phi e^{j(1+l)wT} G_ii per strut "
-                        "from the measured response; it converges per strut where the curve stays inside the unit "
-                        "circle centred at +1.", fig, data)
+                        "from the measured response at the tuning gain Phi = 1/G(0) (a run with a gain_fraction "
+                        "learns with that fraction of it); it converges per strut where the curve stays inside the "
+                        "unit circle centred at +1.", fig, data)
 
 
 def _erms_axes(ax, runs: list[tuple[str, LearningRun]], data: dict, prefix: str) -> None:
