@@ -74,6 +74,9 @@ def test_a_forced_diverging_design_stops_and_keeps_its_trials_apart(folder):
     ({"phase_lead": {"cutoff_hz": 800.0}}, "Nyquist"),
     ({"law": "contraction_mapping", "contraction": {"weighting": {"corner_hz": 600.0, "high_fraction": 0.2}}},
      "contraction.weighting.corner_hz"),
+    ({"law": "contraction_mapping",
+      "contraction": {"gain_fraction": 1.2, "weighting": {"corner_hz": 7.0, "high_fraction": 0.2}}},
+     "bound 2/||W^{1/2} P||^2"),
 ])
 def test_bad_learning_settings_are_refused(folder, changes, message):
     result = pkmctl(folder, "ilc-run", config(folder, "bad", **changes), "-o", "bad.h5")

@@ -147,6 +147,17 @@ def error_weighting(config: IlcConfig, sample_time: float) -> ilc.ErrorWeighting
         raise PkmUserError(f"contraction.weighting.corner_hz: {exc}") from None
 
 
+def _fraction_of_bound(cm, bound: float, weighting: ilc.ErrorWeighting | None, strut: int | None = None) -> float:
+    """Phi = gain_fraction x bound, refused at or beyond the bound unless forced."""
+    gain = cm.gain_fraction * bound
+    if gain >= bound and not cm.force:
+        norm = "||P||" if weighting is None else "||W^{1/2} P||"
+        whose = "the gain" if strut is None else f"the gain of strut {strut + 1}"
+        raise PkmUserError(f"contraction.gain_fraction {cm.gain_fraction} puts {whose} at or beyond the bound "
+                           f"2/{norm}^2 = {bound:.4g}; use a fraction below 1 or force: true")
+    return gain
+
+
 def design_contraction(config: IlcConfig, fr: FrequencyResponse, n_samples: int) -> LearningDesign:
     cm = config.contraction
     if cm.design == "coupled":
@@ -159,11 +170,7 @@ def design_contraction(config: IlcConfig, fr: FrequencyResponse, n_samples: int)
                                     range(o.nb[0], o.nb[1] + 1), range(o.nc[0], o.nc[1] + 1),
                                     range(o.delay[0], o.delay[1] + 1), min_simulation_fit=cm.min_simulation_fit)
         h = armax.impulse_response(model, cm.impulse_length)
-        bound = ilc.gain_bound(ilc.p_norm(h, n_samples, weighting=weighting))
-        gain = cm.gain_fraction * bound
-        if gain >= bound and not cm.force:
-            raise PkmUserError(f"contraction.gain_fraction {cm.gain_fraction} puts the gain of strut {i + 1} at or "
-                               f"beyond the bound 2/||P||^2 = {bound:.4g}; use a fraction below 1 or force: true")
+        gain = _fraction_of_bound(cm, ilc.gain_bound(ilc.p_norm(h, n_samples, weighting=weighting)), weighting, i)
         taps.append(h)
         gains.append(gain)
         models.append(model)
@@ -181,11 +188,7 @@ def design_contraction_coupled(config: IlcConfig, fr: FrequencyResponse, n_sampl
     cm = config.contraction
     h = fir_from_multisine(fr, cm.impulse_length)
     weighting = error_weighting(config, fr.sample_time)
-    bound = ilc.gain_bound(mimo_norm(h, n_samples, weighting=weighting))
-    gain = cm.gain_fraction * bound
-    if gain >= bound and not cm.force:
-        raise PkmUserError(f"contraction.gain_fraction {cm.gain_fraction} puts the gain at or beyond the bound "
-                           f"2/||P||^2 = {bound:.4g}; use a fraction below 1 or force: true")
+    gain = _fraction_of_bound(cm, ilc.gain_bound(mimo_norm(h, n_samples, weighting=weighting)), weighting)
     f, t = fr.freqs, fr.sample_time
     p = np.stack([np.stack([frequency.fir_response(h[j, i], f, t) for i in range(6)], axis=-1) for j in range(6)],
                  axis=1)  # (F, out, in)
