@@ -140,9 +140,6 @@ class ErrorWeighting:
         _, hf = sps.sosfreqz(sos, worN=np.asarray(freqs_hz, dtype=float), fs=1.0 / self.sample_time)
         return self.high_fraction + (1.0 - self.high_fraction) * np.abs(hf) ** 2
 
-    def key(self) -> tuple:
-        return (self.corner_hz, self.high_fraction, self.order, self.sample_time)
-
 
 def apply_p(h: np.ndarray, x: np.ndarray) -> np.ndarray:
     """y = P x: causal convolution of x (N,) or (N, k) with the impulse response h (M,), truncated to
@@ -213,8 +210,7 @@ _NORM_CACHE_SIZE = 64
 def _cached_p_norm(h: np.ndarray, n: int, seed, weighting: ErrorWeighting | None = None) -> float:
     """p_norm of (h, n) remembered across trials: the update of every trial checks the same gains."""
     h = np.ascontiguousarray(_impulse(h)[:n])
-    key = (hashlib.sha256(h.tobytes()).hexdigest(), h.size, n, repr(seed),
-           None if weighting is None else weighting.key())
+    key = (hashlib.sha256(h.tobytes()).hexdigest(), h.size, n, repr(seed), weighting)  # a frozen dataclass
     if key not in _NORM_CACHE:
         if len(_NORM_CACHE) >= _NORM_CACHE_SIZE:
             _NORM_CACHE.pop(next(iter(_NORM_CACHE)))
