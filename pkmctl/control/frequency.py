@@ -175,17 +175,17 @@ class PhaseLeadDesign:
     def with_cutoff(self, cutoff_hz: float) -> PhaseLeadDesign:
         """The same gain and lead with another cutoff (e.g. one shared by all struts from the coupled
         check), its final check recomputed."""
-        check_values, check, above = _final_check(self.freqs_hz, self.response, self.gain, self.lead,
-                                                  cutoff_hz, self.sample_time, self.order)
-        return replace(self, cutoff_hz=float(cutoff_hz), check=check, check_above_cutoff=above,
-                       check_values=_readonly(check_values))
+        return self._rechecked(self.gain, cutoff_hz)
 
     def with_gain(self, gain: float) -> PhaseLeadDesign:
         """The same lead and cutoff with another learning gain (e.g. a fraction of the tuned one), its
         final check recomputed; the Nyquist data stay those of the tuning gain."""
+        return self._rechecked(gain, self.cutoff_hz)
+
+    def _rechecked(self, gain: float, cutoff_hz: float) -> PhaseLeadDesign:
         check_values, check, above = _final_check(self.freqs_hz, self.response, gain, self.lead,
-                                                  self.cutoff_hz, self.sample_time, self.order)
-        return replace(self, gain=float(gain), check=check, check_above_cutoff=above,
+                                                  cutoff_hz, self.sample_time, self.order)
+        return replace(self, gain=float(gain), cutoff_hz=float(cutoff_hz), check=check, check_above_cutoff=above,
                        check_values=_readonly(check_values))
 
 
