@@ -2,7 +2,7 @@
 
 __version__ = "0.1.0"
 
-# Small-matrix work is single-threaded (DESIGN.md section 9): threaded BLAS on these small solves is
+# Small-matrix work is single-threaded (docs/conventions.md, numerics): threaded BLAS on these small solves is
 # far slower on a shared machine. Set before numpy loads; a user's own setting wins.
 import os as _os
 

@@ -10,6 +10,7 @@ Layout of an HDF5 artefact:
   `long_name`; time is the first axis. Float data never holds NaN or Inf.
 """
 
+import errno
 import hashlib
 import importlib.metadata
 import json
@@ -27,10 +28,13 @@ import h5py
 import numpy as np
 import pandas as pd
 import pydantic
+from ruamel.yaml import YAML
+from ruamel.yaml.error import YAMLError
 
 from pkmctl import __version__
 from pkmctl.configio import config_to_canonical_yaml, sha256_text
 from pkmctl.errors import PkmUserError
+from pkmctl.run_files import check_not_input, note_input
 from pkmctl.signals import raise_if_interrupted
 
 SCHEMA_VERSION = "1.0"
@@ -168,10 +172,15 @@ def atomic_h5(
     line = command_line if isinstance(command_line, str) else shlex.join(command_line)
     target = Path(path)
     with _atomic_target(target) as temp:
-        with h5py.File(temp, "w") as file:
+        # Built in memory and written with one plain write: a full disk is then an ordinary OSError
+        # of that write, never a failure inside the HDF5 library (which crashed the process).
+        with h5py.File(temp.name, "w", driver="core", backing_store=False) as file:
             _write_header(file, kind, line, created_by or " ".join(shlex.split(line)[:2]), provenance)
             yield ArtefactWriter(file, target)
-        _check_written(temp)
+            _check_written(file)
+            file.flush()
+            image = file.id.get_file_image()
+        temp.write_bytes(image)
 
 
 def atomic_write_csv(path: Path, frame: pd.DataFrame, index: bool = False) -> None:
@@ -208,11 +217,26 @@ def output_group() -> Iterator[None]:
     try:
         yield
         raise_if_interrupted()
-        _commit(staged)
+        try:
+            _commit(staged)
+        except OSError as err:
+            raise _storage_error(err, staged[0][1] if staged else Path()) from None
     finally:
         _GROUPS.pop()
         for temp, _ in staged:
             temp.unlink(missing_ok=True)
+
+
+# What the storage can answer to a write: the file is then not written, whatever the data.
+_STORAGE_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO, errno.EROFS, errno.EACCES, errno.EPERM}
+
+
+def _storage_error(err: OSError, target: Path) -> OSError | PkmUserError:
+    """A write that the storage refused, as one line naming the file that was not written."""
+    if err.errno not in _STORAGE_ERRNOS:
+        return err
+    kept = "the previous file is unchanged" if target.exists() else "nothing was written"
+    return PkmUserError(f"cannot write {target}: {err.strerror}; {kept}")
 
 
 def _commit(pairs: list[tuple[Path, Path]]) -> None:
@@ -294,6 +318,47 @@ def read_dataset(file: h5py.File, name: str, units: str | None = None) -> np.nda
     return data
 
 
+_NO_DEFAULT = object()
+
+
+def read_attribute(file: h5py.File, name: str, kind: type, group: str = "/", default: Any = _NO_DEFAULT) -> Any:
+    """Attribute `name` of `group` in an open artefact as `kind` (float, int, bool or str).
+
+    A number must be a finite real (an int a whole one, a bool 0/1 or a boolean); `default` is
+    returned when the attribute is absent (without one, absence is an error). Raises
+    PkmUserError naming the file, the attribute and what it holds.
+    """
+    where = f"{file.filename}: attribute {name!r} of {group}"
+    node = file.get(group)
+    if node is None or name not in node.attrs:
+        if default is not _NO_DEFAULT:
+            return default
+        raise PkmUserError(f"{where} is missing")
+    try:
+        raw = node.attrs[name]
+    except (OSError, TypeError, ValueError):
+        raise PkmUserError(f"{where} cannot be read (the file is corrupt)") from None
+    if kind is str:
+        if isinstance(raw, (bytes, str)):
+            return _text(raw)
+        raise PkmUserError(f"{where} should be text; it holds {_short(raw)}")
+    value = np.asarray(raw)
+    if value.shape != () or value.dtype.kind not in "biuf":
+        raise PkmUserError(f"{where} should be a single number; it holds {_short(raw)}")
+    number = value.item()
+    if not np.isfinite(number):
+        raise PkmUserError(f"{where} is {number}; it must be a finite number")
+    if kind is float:
+        return float(number)
+    if kind is bool:
+        if number not in (0, 1):
+            raise PkmUserError(f"{where} should be true or false (1 or 0); it holds {_short(raw)}")
+        return bool(number)
+    if float(number) != int(number):
+        raise PkmUserError(f"{where} should be a whole number; it holds {_short(raw)}")
+    return int(number)
+
+
 def read_provenance(file: h5py.File) -> Provenance:
     """The provenance stored in an open artefact."""
     try:
@@ -312,6 +377,21 @@ def read_provenance(file: h5py.File) -> Provenance:
         )
     except (KeyError, ValueError, TypeError):
         raise PkmUserError(f"{file.filename}: provenance is missing or incomplete") from None
+
+
+def read_recorded_config(file: h5py.File, model: type[pydantic.BaseModel]) -> pydantic.BaseModel:
+    """The config an open artefact recorded in its provenance, validated again as `model`.
+
+    Raises PkmUserError naming the file when the text is not YAML or not such a config."""
+    text = read_provenance(file).config_yaml
+    try:
+        data = YAML(typ="safe", pure=True).load(text)
+        return model.model_validate(data)
+    except (YAMLError, pydantic.ValidationError, RecursionError, ValueError, TypeError) as err:
+        problem = "is not YAML" if isinstance(err, (YAMLError, RecursionError)) else \
+            f"is not {article(model.__name__)} {model.__name__}"
+        raise PkmUserError(f"{file.filename}: its recorded config (/provenance/config_yaml) {problem}: "
+                           f"{_short(' '.join(str(err).split()))}") from None
 
 
 def check_inputs_current(file: h5py.File, base_folder: Path | None = None) -> list[str]:
@@ -363,24 +443,28 @@ def _atomic_target(target: Path) -> Iterator[Path]:
         raise PkmUserError(f"cannot write {target}: folder {folder} does not exist")
     if not os.access(folder, os.W_OK | os.X_OK):
         raise PkmUserError(f"cannot write {target}: folder {folder} is not writable")
+    check_not_input(target)
     temp: Path | None = folder / f".{target.name}.{secrets.token_hex(6)}.tmp"
     try:  # created inside the try, so a signal right after creation still removes it
         try:
             os.close(os.open(temp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
         except OSError as err:
             raise PkmUserError(f"cannot write {target}: {err.strerror}") from None
-        yield temp
-        raise_if_interrupted()
-        descriptor = os.open(temp, os.O_RDONLY)
         try:
-            os.fsync(descriptor)
-        finally:
-            os.close(descriptor)
-        if _GROUPS:  # committed with the rest of its group
-            _GROUPS[-1].append((temp, target))
-            temp = None
-        else:
-            _commit([(temp, target)])
+            yield temp
+            raise_if_interrupted()
+            descriptor = os.open(temp, os.O_RDONLY)
+            try:
+                os.fsync(descriptor)
+            finally:
+                os.close(descriptor)
+            if _GROUPS:  # committed with the rest of its group
+                _GROUPS[-1].append((temp, target))
+                temp = None
+            else:
+                _commit([(temp, target)])
+        except OSError as err:
+            raise _storage_error(err, target) from None
     finally:
         if temp is not None:
             temp.unlink(missing_ok=True)
@@ -409,17 +493,16 @@ def _write_header(file: h5py.File, kind: str, line: str, created_by: str, proven
         inputs.create_group(str(n)).attrs.update(asdict(record))
 
 
-def _check_written(temp: Path) -> None:
-    """Reopen a finished temporary artefact; a missing root attr or units is a bug in the writer."""
-    with h5py.File(temp, "r") as file:
-        missing = [name for name in ROOT_ATTRS if name not in file.attrs]
-        if "provenance/config_yaml" not in file:
-            missing.append("provenance/config_yaml")
-        file.visititems(
-            lambda name, item: missing.append(f"{name} units")
-            if isinstance(item, h5py.Dataset) and "units" not in item.attrs
-            else None
-        )
+def _check_written(file: h5py.File) -> None:
+    """Check a finished artefact before it is written; a missing root attr or units is a bug in the writer."""
+    missing = [name for name in ROOT_ATTRS if name not in file.attrs]
+    if "provenance/config_yaml" not in file:
+        missing.append("provenance/config_yaml")
+    file.visititems(
+        lambda name, item: missing.append(f"{name} units")
+        if isinstance(item, h5py.Dataset) and "units" not in item.attrs
+        else None
+    )
     if missing:
         raise RuntimeError(f"artefact check failed, missing: {', '.join(missing)}")
 
@@ -435,6 +518,7 @@ def _is_hdf5(path: Path) -> bool:
 def _open_h5(path: Path) -> Iterator[h5py.File]:
     if path.is_dir():
         raise PkmUserError(f"{path} is a folder, not an artefact")
+    note_input(path)
     try:
         with open(path, "rb"):
             pass
@@ -448,11 +532,29 @@ def _open_h5(path: Path) -> Iterator[h5py.File]:
         raise PkmUserError(f"{path} is not an HDF5 file (or it is truncated or corrupt)") from None
     with file:
         try:
+            _refuse_outside_data(path, file)
             yield file
         except (OSError, RuntimeError, KeyError, ValueError) as err:
             if not _raised_by_h5py(err):
                 raise
             raise PkmUserError(f"{path}: the file is corrupt ({_short(str(err))})") from None
+
+
+def _refuse_outside_data(path: Path, file: h5py.File) -> None:
+    """An artefact is self-contained: refuse external links, virtual datasets and datasets stored in
+    raw external files (their content would come from files the provenance hash does not cover)."""
+    def link(name: str, item: Any) -> None:
+        if isinstance(item, h5py.ExternalLink):
+            raise PkmUserError(f"{path}: /{_clean(name)} is an external link to {_clean(str(item.filename))}; an "
+                               "artefact must be self-contained (only data inside the file is read)")
+
+    def dataset(name: str, item: Any) -> None:
+        if isinstance(item, h5py.Dataset) and (item.is_virtual or item.external):
+            raise PkmUserError(f"{path}: dataset /{_clean(name)} takes its data from other files; an artefact "
+                               "must be self-contained (only data inside the file is read)")
+
+    file.visititems_links(link)
+    file.visititems(dataset)
 
 
 def _header(path: Path, file: h5py.File) -> ArtefactHeader:

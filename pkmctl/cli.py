@@ -27,6 +27,7 @@ import typer
 from pkmctl import __version__
 from pkmctl.artefacts import KIND_VERSIONS, inspect_artefact, open_artefact, read_provenance
 from pkmctl.errors import PkmConfigError, PkmError, PkmInterrupted
+from pkmctl.run_files import command_files
 from pkmctl.signals import graceful_signals
 
 T = TypeVar("T")
@@ -80,21 +81,33 @@ def report_error(error: PkmError, output: Path | None = None) -> None:
 
 
 def run_command(func: Callable[[], T], output: Path | None = None) -> T:
-    """Run `func` with SIGTERM/SIGINT handled; map a PkmError to stderr and exit with its code.
+    """Run `func` with SIGTERM/SIGINT handled and its files guarded (`run_files`); map a PkmError
+    to stderr and exit with its code.
 
-    `output` is the artefact the command writes, named in the message of an interruption.
+    `output` is the artefact named on the command line; where it is None, the outputs the stage
+    declared (from its config) are named in the message of an interruption or a failed write.
     """
-    try:
-        with graceful_signals():
-            return func()
-    except PkmError as error:
-        report_error(error, output)
-        raise typer.Exit(error.exit_code) from None
-    except OSError as error:  # the disk or the file system, not a bug: say so in one line
-        where = f" ({error.filename})" if error.filename else ""
-        typer.echo(f"pkmctl: error: {error.strerror or error}{where}"
-                   + (f"; {output} was not written" if output else ""), err=True)
-        raise typer.Exit(1) from None
+    with command_files() as files:
+        try:
+            with graceful_signals():
+                return func()
+        except PkmError as error:
+            report_error(error, output or _first(files.outputs))
+            raise typer.Exit(error.exit_code) from None
+        except OSError as error:  # the disk or the file system, not a bug: say so in one line
+            target = output or _first(files.outputs)
+            where = f" ({error.filename})" if error.filename else ""
+            typer.echo(f"pkmctl: error: {_one_line(error.strerror or str(error))}{where}"
+                       + (f"; {target} was not written" if target else ""), err=True)
+            raise typer.Exit(1) from None
+
+
+def _first(paths: list[Path]) -> Path | None:
+    return paths[0] if paths else None
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
 
 
 def command(name: str | None = None, output_param: str | None = "output") -> Callable[[Callable], Callable]:
@@ -315,18 +328,22 @@ def init_command(
 def diff_command(
     a: Annotated[Path, typer.Argument(help="First artefact.", show_default=False)],
     b: Annotated[Path, typer.Argument(help="Second artefact.", show_default=False)],
-    rtol: Annotated[float, typer.Option("--rtol", help="Relative tolerance of values.")] = 1e-9,
-    atol: Annotated[float, typer.Option("--atol", help="Absolute tolerance of values.")] = 0.0,
+    rtol: Annotated[float, typer.Option("--rtol", help="Relative tolerance of values (finite, >= 0).")] = 1e-9,
+    atol: Annotated[float, typer.Option("--atol", help="Absolute tolerance of values (finite, >= 0).")] = 0.0,
+    tolerances: Annotated[Path | None, typer.Option(
+        "--tolerances", help="YAML file of tolerances per quantity (units or path); replaces --rtol/--atol.")] = None,
     provenance: Annotated[bool, typer.Option("--provenance", help="Compare provenance and command lines too.")] = False,
 ) -> None:
-    """Compare two artefacts by content: structure, shapes, units and values within tolerances
-    (provenance ignored unless asked). Exit 0 when they match, 1 when they differ.
+    """Compare two artefacts by content: structure, shapes, units, values and attributes within
+    tolerances (provenance ignored unless asked); a NaN or Inf never matches. Exit 0 when they
+    match, 1 when they differ, 2 for bad tolerances.
 
-    Example: pkmctl diff data/golden/circle.h5 campaign/circle.h5 --rtol 1e-9
+    Example: pkmctl diff data/golden/campaign/circle.h5 campaign/circle.h5 --tolerances data/golden/tolerances.yaml
     """
-    from pkmctl.compare import MAX_LISTED, diff_artefacts
+    from pkmctl.compare import MAX_LISTED, Tolerances, diff_artefacts
 
-    lines = diff_artefacts(a, b, rtol, atol, provenance)
+    limits = Tolerances.from_file(tolerances) if tolerances is not None else Tolerances(rtol, atol)
+    lines = diff_artefacts(a, b, limits, provenance)
     for line in lines[:MAX_LISTED]:
         typer.echo(line)
     if len(lines) > MAX_LISTED:

@@ -10,7 +10,7 @@ from typing import Annotated, Literal, Union
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from pkmctl.trajectory.spec import CircleSpec, FourierSpec, SquareSpec
+from pkmctl.trajectory.spec import CircleSpec, FourierSpec, SquareSpec, check_sample_count
 
 PositiveFloat = Annotated[float, Field(gt=0)]
 Seed = Annotated[int, Field(ge=0, lt=2**63)]  # stored as a 64-bit attribute in artefacts
@@ -267,6 +267,12 @@ class ExcitationSpec(Strict):
     max_iterations: Annotated[int, Field(ge=1, le=10000)] = 60
     grid_points: Annotated[int, Field(ge=20, le=100000)] = 200
     seed: Seed = 0
+
+    @model_validator(mode="after")
+    def _sample_count(self) -> "ExcitationSpec":
+        check_sample_count(self.rest_before + 2 * self.fade_time + self.periods / self.fundamental_hz
+                           + self.rest_after, self.sample_time)
+        return self
 
 
 class DesignTrajectoryConfig(Strict):

@@ -21,6 +21,7 @@ from ruamel.yaml.error import MarkedYAMLError, YAMLError
 from ruamel.yaml.scalarbool import ScalarBoolean
 
 from pkmctl.errors import PkmConfigError
+from pkmctl.run_files import note_input
 
 M = TypeVar("M", bound=pydantic.BaseModel)
 
@@ -124,6 +125,7 @@ def write_json_schemas(models: dict[str, type[pydantic.BaseModel]], folder: Path
 
 def _read_yaml(path: Path) -> CommentedMap:
     """Parse `path` with the round-trip loader (line/col kept, duplicate keys refused)."""
+    note_input(path)
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:

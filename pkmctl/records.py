@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pkmctl.artefacts import ArtefactWriter, open_artefact, read_dataset
+from pkmctl.artefacts import ArtefactWriter, open_artefact, read_attribute, read_dataset
 from pkmctl.config import MachinePreset
 from pkmctl.configio import config_to_canonical_yaml, sha256_text
 from pkmctl.errors import PkmUserError
@@ -36,9 +36,9 @@ def write_machine_identity(out: ArtefactWriter, preset: MachinePreset) -> None:
     out.attrs("/", machine_name=preset.name, machine_sha256=machine_sha256(preset))
 
 
-def check_machine(path: Path, attrs, preset: MachinePreset, what: str) -> None:
-    """Refuse an artefact made for another machine preset than `preset`."""
-    name, sha = str(attrs.get("machine_name", "")), str(attrs.get("machine_sha256", ""))
+def check_machine(path: Path, file, preset: MachinePreset, what: str) -> None:
+    """Refuse an artefact (open as `file`) made for another machine preset than `preset`."""
+    name, sha = (read_attribute(file, key, str, default="") for key in ("machine_name", "machine_sha256"))
     if sha != machine_sha256(preset):
         raise PkmUserError(
             f"{path}: this {what} was made for machine {name!r} (preset sha256 {sha[:12]}), but the config "
@@ -99,20 +99,31 @@ def write_trajectory(out: ArtefactWriter, record: TrajectoryRecord, preset: Mach
 def read_trajectory(path: Path, preset: MachinePreset) -> TrajectoryRecord:
     """Read and check a trajectory artefact made for `preset`."""
     with open_artefact(path, "trajectory") as f:
-        check_machine(path, f.attrs, preset, "trajectory")
+        check_machine(path, f, preset, "trajectory")
         data = {name: _read(f, path, name, units) for name, (units, _) in _TRAJECTORY_UNITS.items()}
-        description = str(f.attrs.get("description", ""))
-        excitation = None
-        if "excitation" in f:
-            ex = f["excitation"].attrs
-            excitation = FourierExcitation(float(ex["fundamental_hz"]), int(ex["harmonics"]),
-                                           (float(ex["window_start"]), float(ex["window_end"])))
+        description = read_attribute(f, "description", str, default="")
+        excitation = _read_excitation(f, path, data["time"]) if "excitation" in f else None
     n = len(data["time"])
     for name, array in data.items():
         expected = (n,) if name == "time" else (n, 6)
         if array.shape != expected:
             raise PkmUserError(f"{path}: dataset {name!r} has shape {array.shape}, expected {expected}")
     return TrajectoryRecord(**data, description=description, excitation=excitation)
+
+
+def _read_excitation(f, path: Path, time: np.ndarray) -> FourierExcitation:
+    """The /excitation attributes, checked: a positive fundamental, whole harmonics >= 1, and a
+    window [start, end) s of at least one period inside the trajectory's time span."""
+    fundamental, start, end = (read_attribute(f, key, float, "/excitation")
+                               for key in ("fundamental_hz", "window_start", "window_end"))
+    harmonics = read_attribute(f, "harmonics", int, "/excitation")
+    if fundamental <= 0 or harmonics < 1:
+        raise PkmUserError(f"{path}: /excitation has fundamental_hz {fundamental:g} and harmonics {harmonics}; "
+                           "a positive fundamental and at least one harmonic are needed")
+    if time.size and not (time[0] <= start < end <= time[-1] + 1e-9 * max(1.0, abs(time[-1]))):
+        raise PkmUserError(f"{path}: /excitation window [{start:g}, {end:g}) s is not an interval inside the "
+                           f"trajectory's time span [{time[0]:g}, {time[-1]:g}] s")
+    return FourierExcitation(fundamental, harmonics, (start, end))
 
 
 @dataclass(frozen=True)
@@ -166,7 +177,7 @@ def write_measurement(out: ArtefactWriter, result, preset: MachinePreset) -> Non
 def read_measurement(path: Path, preset: MachinePreset, with_truth: bool = False) -> MeasurementRecord:
     """Read and check a measurement artefact made for `preset`; the truth group only on request."""
     with open_artefact(path, "measurement") as f:
-        check_machine(path, f.attrs, preset, "measurement")
+        check_machine(path, f, preset, "measurement")
         time = _read(f, path, "time", "s")
         measured = {name: _read(f, path, f"measured/{name}", units) for name, (units, _) in MEASURED.items()
                     if name in REQUIRED_MEASURED or f"measured/{name}" in f}
@@ -184,7 +195,7 @@ def read_strut_signal(path: Path, kind: str, name: str, units: str, preset: Mach
     """A (N, 6) strut signal `name` from an artefact of `kind` (a feedforward or a correction),
     checked against the machine and the trajectory's length."""
     with open_artefact(path, kind) as f:
-        check_machine(path, f.attrs, preset, f"{kind} artefact")
+        check_machine(path, f, preset, f"{kind} artefact")
         array = _read(f, path, name, units)
     if array.shape != (n_samples, 6):
         raise PkmUserError(f"{path}: dataset {name!r} has shape {array.shape}, but the trajectory has "

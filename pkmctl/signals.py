@@ -1,6 +1,7 @@
 """Turn SIGTERM (sent by Make) and SIGINT (Ctrl-C) into `PkmInterrupted`, so cleanup code runs."""
 
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -40,12 +41,23 @@ def graceful_signals() -> Iterator[None]:
             _PENDING.append(signum)
             raise PkmInterrupted(signum)
 
+    previous_hook = sys.unraisablehook
+
+    def unraisable(info: "sys.UnraisableHookArgs") -> None:
+        # The handler's exception raised inside a finaliser or a weakref callback cannot propagate;
+        # Python would print it as "Exception ignored in ...". It is recorded in _PENDING, and the
+        # command stops at its next check (before any output is committed): print nothing.
+        if not isinstance(info.exc_value, PkmInterrupted):
+            previous_hook(info)
+
     # A signal ignored by whoever started us (say `nohup`) stays ignored.
     previous = {sig: signal.signal(sig, handler) for sig in _SIGNALS if signal.getsignal(sig) is not signal.SIG_IGN}
     _PENDING.clear()
+    sys.unraisablehook = unraisable
     try:
         yield
     finally:
+        sys.unraisablehook = previous_hook
         _PENDING.clear()
         for sig, old in previous.items():
             signal.signal(sig, signal.SIG_DFL if old is None else old)  # None: a handler not set from Python

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import os
 
-for _var in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS"):  # DESIGN.md section 9
+for _var in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS"):  # docs/conventions.md, numerics
     os.environ.setdefault(_var, "1")
 
 from pathlib import Path  # noqa: E402

@@ -16,7 +16,7 @@ h5py, equal the original's; for `inspect` the file opens with h5py and everythin
 reads (a well-formed file with other values is described, not refused). The outcomes are asserted
 per corruption below and counted in the summary test.
 
-240 corrupted files, 480 runs: each starting pkmctl afresh would take minutes of imports, so they
+256 corrupted files, 512 runs: each starting pkmctl afresh would take minutes of imports, so they
 go through a small driver that imports pkmctl once and forks one child per run; the child runs the
 console script's entry point `pkmctl.cli:main` with the run's argv, cwd and stdout/stderr files,
 and an exception escaping it is printed as Python prints it (a traceback, exit 1). A sample of the
@@ -264,6 +264,19 @@ def as_group(name: str):
     return edit
 
 
+def linked_out(name: str):
+    """`name` replaced by an external link to the same data in another file (the content is equal,
+    but it no longer comes from the artefact that the provenance hash covers)."""
+    def edit(file):
+        outside = Path(file.filename).with_suffix(".outside.h5")
+        with h5py.File(outside, "w") as other:
+            other.create_dataset("data", data=file[name][()])
+            other["data"].attrs.update(dict(file[name].attrs))
+        del file[name]
+        file[name] = h5py.ExternalLink(outside.name, "/data")
+    return edit
+
+
 def edits(kind: Kind) -> dict[str, object]:
     """The h5py edits of one kind (each on a fresh copy)."""
     other = {"trajectory": "measurement", "measurement": "parameters", "parameters": "trajectory"}[kind.name]
@@ -284,11 +297,18 @@ def edits(kind: Kind) -> dict[str, object]:
         "dataset_as_group": as_group(kind.float_dataset),
         "provenance_deleted": delete("provenance"),
     }
+    found["external_link"] = linked_out(kind.reads[1])
+    found["machine_name_number"] = set_attr("/", "machine_name", np.nan)
     if kind.name == "parameters":
+        for key in ("per_leg", "cardan_friction", "strut_stiffness"):  # every attribute its reader uses
+            found[f"{key}_nan"] = set_attr("/", key, np.nan)
+            found[f"{key}_inf"] = set_attr("/", key, np.inf)
+            found[f"{key}_two"] = set_attr("/", key, 2)
         found["per_leg_removed"] = del_attr("/", "per_leg")
         found["names_deleted"] = delete("names")
     if kind.name == "trajectory":
         found["time_deleted"] = delete("time")
+        found["description_number"] = set_attr("/", "description", 1.5)
     return found
 
 
@@ -697,8 +717,8 @@ EXPECTED_FILES = {kind: TRUNCATIONS + RANDOM_FLIPS + METADATA_FLIPS + 4 + len(ed
 def test_summary_counts_the_corrupted_files(ran):
     per_kind = Counter(run.corrupted.kind for run in ran if run.command == "inspect")
     assert dict(per_kind) == EXPECTED_FILES
-    assert sum(per_kind.values()) == sum(EXPECTED_FILES.values()) == 240
-    assert len(ran) == 2 * 240
+    assert sum(per_kind.values()) == sum(EXPECTED_FILES.values()) == 256
+    assert len(ran) == 2 * 256
     verdicts = Counter((run.corrupted.kind, run.corrupted.group, "inspect" if run.command == "inspect" else "stage",
                         run.verdict) for run in ran)
     unnamed = sorted({run.stderr.strip() for run in ran if run.verdict == "refused"
@@ -735,3 +755,33 @@ def test_fork_driver_matches_the_console_script(ran):
         last = lambda text: (text.strip().splitlines() or [""])[-1]  # noqa: E731
         assert last(result.stderr) == last(run.stderr), context
 
+
+
+# --- attributes of the excitation (read by identify's Fourier route) --------------------------------------
+
+EXCITATION_ATTRS = ("fundamental_hz", "harmonics", "window_start", "window_end")
+BAD_ATTR_VALUES = {"nan": np.nan, "inf": np.inf, "minus_inf": -np.inf, "text": "0.4"}
+
+
+@pytest.mark.parametrize("attr", EXCITATION_ATTRS)
+def test_bad_excitation_attributes_are_refused_naming_file_and_attribute(data, tmp_path, attr):
+    """NaN, Inf or text in each /excitation attribute of the trajectory that identify reads: one
+    line naming the file and the attribute, exit 1, no output."""
+    folder = stage_folder(tmp_path)
+    shutil.copyfile(data / "exc_pd.h5", folder / "exc_pd.h5")
+    cases = []
+    for label, value in BAD_ATTR_VALUES.items():
+        name = f"exc_{label}.h5"
+        h5_edit(data / "exc.h5", folder / name, set_attr("excitation", attr, value))
+        (folder / f"id_{label}.yaml").write_text(identify_config("exc_pd.h5").replace("exc.h5", name),
+                                                 encoding="utf-8")
+        cases.append((label, name))
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        results = list(pool.map(lambda case: pkmctl(folder, "identify", f"id_{case[0]}.yaml", "-q", "-o",
+                                                      f"out_{case[0]}.h5"), cases))
+    for (label, name), result in zip(cases, results):
+        err = [line for line in result.stderr.splitlines() if line.strip()]
+        context = f"{label}: exit {result.returncode}\n{result.stderr}"
+        assert result.returncode == 1 and "Traceback" not in result.stderr and len(err) == 1, context
+        assert name in err[0] and attr in err[0], context
+        assert not (folder / f"out_{label}.h5").exists() and not list(folder.glob(".*.tmp")), context

@@ -386,3 +386,128 @@ def test_summary_of_fault_points_tried():
         marker = " [known defect]" if (name, point) in KNOWN_DEFECTS else ""
         print(f"  {name:22s} {point:14s} {outcome}{marker}")
     assert len(distinct) >= PLANNED, distinct
+
+
+# --- an output that is one of the command's own inputs --------------------------------------------------
+
+
+def input_files(name: str, inputs: Path) -> list[Path]:
+    """Every file command `name` reads besides its config: the paths its config names."""
+    found = []
+
+    def walk(value) -> None:
+        if isinstance(value, dict):
+            for item in value.values():
+                walk(item)
+        elif isinstance(value, list):
+            for item in value:
+                walk(item)
+        elif isinstance(value, str) and Path(value).is_absolute() and Path(value).is_file():
+            found.append(Path(value))
+
+    walk(COMMANDS[name][1](inputs))
+    return sorted(set(found))
+
+
+OWN_INPUT_CASES = [pytest.param(name, how, id=f"{name}-{how}") for name in COMMANDS
+                   for how in ("same", "symlink", "hardlink", "config-output")]
+
+
+@pytest.mark.parametrize(("name", "how"), OWN_INPUT_CASES)
+def test_an_output_that_is_an_input_is_refused_and_the_input_kept(inputs, tmp_path, name, how):
+    """Each input of each writing command (its config, the machine preset, every artefact or CSV it
+    reads) given as its output: by the same path with -o, through a symbolic or a hard link, or as
+    the config's own `output`. Exit 2, one line naming the output, every input byte-identical, no
+    temporary file."""
+    subcommand, config, _ = COMMANDS[name]
+    local = tmp_path / "in"
+    shutil.copytree(inputs, local)
+    document = config(local)
+    candidates = [tmp_path / "config.yaml", *input_files(name, local)]
+    before = {p: p.read_bytes() for p in local.iterdir() if p.is_file()}
+    for target in candidates:
+        dump(tmp_path / "config.yaml", document)
+        before[tmp_path / "config.yaml"] = (tmp_path / "config.yaml").read_bytes()
+        argv = [subcommand, str(tmp_path / "config.yaml"), "-q"]
+        if how == "config-output":
+            dump(tmp_path / "config.yaml", {**document, "output": str(target)})
+            before[tmp_path / "config.yaml"] = (tmp_path / "config.yaml").read_bytes()
+        elif how == "same":
+            argv += ["-o", str(target)]
+        else:
+            alias = tmp_path / f"alias_{target.name}"
+            alias.unlink(missing_ok=True)
+            (alias.symlink_to if how == "symlink" else alias.hardlink_to)(target)
+            argv += ["-o", str(alias)]
+        result = invoke(*argv)
+        context = f"{target.name}: exit {result.exit_code}\n{result.stderr}\n{result.exception!r}"
+        err = [line for line in result.stderr.splitlines() if line.strip()]
+        assert result.exit_code == 2 and len(err) == 1, context
+        assert "is also an input of this command" in err[0], context
+        for path, content in before.items():
+            assert path.read_bytes() == content, f"{path.name} changed; {context}"
+        assert not [p for p in (*local.iterdir(), *tmp_path.iterdir()) if TEMP.match(p.name)], context
+
+
+# --- a real full disk: a small tmpfs, or RLIMIT_FSIZE where no file system can be mounted ----------------
+
+
+@pytest.fixture(scope="module")
+def small_disk(tmp_path_factory):
+    """A folder on a 64 KiB tmpfs and None, or a plain folder and the file-size limit (bytes) that
+    stands in for a full disk."""
+    folder = tmp_path_factory.mktemp("small_disk")
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(folder)],
+                             capture_output=True).returncode == 0 if shutil.which("mount") else False
+    yield folder, (None if mounted else 64 * 1024)
+    if mounted:
+        subprocess.run(["umount", str(folder)], capture_output=True)
+
+
+def _limit_file_size(limit: int | None):
+    if limit is None:
+        return None
+    import resource
+
+    return lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+
+@pytest.mark.parametrize("previous", [False, True], ids=["new", "over-old"])
+def test_a_full_disk_is_one_clean_line_for_every_writing_command(inputs, small_disk, previous):
+    """Every writing command through the real console script, its outputs on a disk too small for
+    them (with and without an old output there): exit 1, one line naming the output, no traceback,
+    no temporary file, the old output unchanged."""
+    folder, limit = small_disk
+    runs = []
+    for name in COMMANDS:
+        work = folder / f"{name}-{int(previous)}"
+        work.mkdir()
+        config = dump(inputs / f"full_{name}_{int(previous)}.yaml", COMMANDS[name][1](inputs))
+        if previous:
+            for output in outputs_of(name):
+                (work / output).write_bytes(b"OLD\n")
+        runs.append((name, work, [str(PKMCTL), COMMANDS[name][0], str(config), "-q", "-o", str(work / "out.h5")]))
+
+    def run(case):
+        name, work, argv = case
+        return subprocess.run(argv, cwd=inputs, capture_output=True, text=True, env=ENV, timeout=300,
+                              preexec_fn=_limit_file_size(limit))
+
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        results = list(pool.map(run, runs))
+    for (name, work, _), result in zip(runs, results):
+        err = [line for line in result.stderr.splitlines() if line.strip()]
+        context = f"{name}: exit {result.returncode}\n{result.stderr}"
+        assert result.returncode == 1 and len(err) == 1 and "Traceback" not in result.stderr, context
+        assert err[0].startswith("pkmctl: error: cannot write ") and str(work) in err[0], context
+        assert re.search("No space left on device|File too large", err[0]), context
+        assert not [p for p in work.iterdir() if TEMP.match(p.name)], context
+        left = sorted(p.name for p in work.iterdir())
+        if previous:
+            assert left == sorted(outputs_of(name)), context
+            assert all((work / output).read_bytes() == b"OLD\n" for output in outputs_of(name)), context
+        else:
+            assert left == [], context
+        shutil.rmtree(work)

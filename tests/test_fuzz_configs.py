@@ -907,3 +907,81 @@ def test_cli_infinite_noise_level_fails_cleanly(extreme_runs):
 def test_cli_seed_beyond_uint64_is_refused_cleanly(extreme_runs):
     folder, result = extreme_runs["seed_2_64"]
     assert_one_line_failure(folder, "seed_2_64", result)
+
+
+# --- huge but well-typed values: nothing absurd is allocated ----------------------------------------------
+
+HUGE_FLOATS = (1.0e12, 1.0e308, -1.0e308, 5e-324)
+HUGE_INTS = (10**12, 2**62)
+
+
+def numeric_sites(doc: Any, name: str) -> list[Site]:
+    schema = SCHEMAS[name]
+    return [s for s in sites(doc, schema, schema) if s.path and s.node.get("type") in ("number", "integer")
+            and not isinstance(s.value, bool)]
+
+
+def trajectory_samples(config) -> float:
+    """Samples the loaded design-trajectory config would make (its duration over its sample time)."""
+    from pkmctl.config import ExcitationSpec
+    from pkmctl.trajectory.tasks import duration
+
+    spec = config.trajectory
+    if isinstance(spec, ExcitationSpec):
+        length = spec.rest_before + 2 * spec.fade_time + spec.periods / spec.fundamental_hz + spec.rest_after
+    else:
+        length = duration(spec)
+    return length / spec.sample_time
+
+
+@pytest.mark.parametrize("kind", ["circle", "square", "fourier", "excitation"])
+def test_huge_values_in_every_numeric_key_never_size_an_absurd_trajectory(folder, kind):
+    """Every numeric key of a valid design-trajectory config, set in turn to each huge value (and
+    the tiniest): the config is refused with a located message, or the trajectory it asks for has
+    at most MAX_SAMPLES samples; never another exception (an overflow) on the way."""
+    from pkmctl.trajectory.spec import MAX_SAMPLES
+
+    model = STAGE_CONFIGS["design-trajectory"]
+    seen = {"tried": 0, "refused": 0}
+
+    @settings(FUZZ, max_examples=8)
+    @given(doc=valid_documents("design-trajectory").filter(lambda d: d["trajectory"].get("kind", "circle") == kind))
+    def run(doc):
+        for site in numeric_sites(doc, "design-trajectory"):
+            values = HUGE_INTS if site.node.get("type") == "integer" else HUGE_FLOATS
+            for value in values:
+                mutant = put(copy.deepcopy(doc), site.path, value)
+                text = dump(mutant)
+                result = load_checked(folder, text, model)
+                seen["tried"] += 1
+                if isinstance(result, PkmConfigError):
+                    seen["refused"] += 1
+                    continue
+                samples = trajectory_samples(result)
+                assert samples <= MAX_SAMPLES, f"{site.path} = {value}: {samples:.3g} samples\n{text[:1500]}"
+
+    run()
+    assert seen["tried"] >= 20 and seen["refused"] >= seen["tried"] // 4, seen
+
+
+@pytest.mark.parametrize("key,value,needle", [
+    ("trajectory.radius", 1.0e308, "trajectory.radius"),
+    ("trajectory.laps", 1_000_000_000_000, "at most 1000000 samples"),
+    ("trajectory.rest_after", 1.0e12, "at most 1000000 samples"),
+    ("trajectory.ramp_time", 1.0e12, "at most 1000000 samples"),
+])
+def test_cli_refuses_huge_trajectory_values_before_allocating(tmp_path, key, value, needle):
+    """Through the real command: exit 2, one located line, no output, within seconds."""
+    shutil_copy = __import__("shutil").copyfile
+    shutil_copy(REPO / "configs/machines/palida.yaml", tmp_path / "palida.yaml")
+    trajectory = {"kind": "circle", "centre": [0.0, 0.0, 0.65], "radius": 0.05, "path_speed": 0.1, "laps": 1,
+                  "ramp_time": 0.3, key.split(".")[1]: value}
+    config = tmp_path / "c.yaml"
+    config.write_text(dump({"machine": "palida.yaml", "trajectory": trajectory}), encoding="utf-8")
+    result = subprocess.run([str(PKMCTL), "design-trajectory", str(config), "-o", str(tmp_path / "t.h5")],
+                            capture_output=True, text=True, env=ENV, timeout=60)
+    err = [line for line in result.stderr.splitlines() if line.strip()]
+    context = f"exit {result.returncode}\n{result.stderr}"
+    assert result.returncode == 2 and len(err) == 1 and "Traceback" not in result.stderr, context
+    assert err[0].startswith(f"{config}:") and needle in err[0], context
+    assert not (tmp_path / "t.h5").exists()

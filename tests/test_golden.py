@@ -1,9 +1,13 @@
 """The golden campaign (data/golden): rerun in a scratch copy of the repository's layout, its
-artefacts equal the committed ones by `pkmctl diff`; a planted one-sample change is found and
-located."""
+artefacts equal the committed ones by `pkmctl diff` within the per-quantity tolerances stated beside
+them (data/golden/tolerances.yaml), both as this machine computes them and under another numerical
+path (older BLAS kernel, no SIMD dispatch in numpy, numba for a generic CPU, glibc's plain libm), so
+that a difference of CPU shows here before it shows on a user's CI; a planted one-sample change is
+found and located."""
 from __future__ import annotations
 
 import os
+import platform
 import shutil
 import subprocess
 import time
@@ -16,27 +20,57 @@ from helpers import ENV, PKMCTL, pkmctl
 
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = ROOT / "data/golden"
-# Tolerances for a rerun on another machine of the same kind: bit-identical here; the closed loop
-# may amplify last-bit differences of the compiled kernels elsewhere.
-RTOL, ATOL = "1e-6", "1e-8"
+TOLERANCES = GOLDEN / "tolerances.yaml"
 
 
 def golden_artefacts() -> list[Path]:
     return sorted(p.relative_to(GOLDEN / "campaign") for p in (GOLDEN / "campaign").rglob("*.h5"))
 
 
-@pytest.fixture(scope="module")
-def rerun(tmp_path_factory) -> Path:
+def other_numerics(cache: Path) -> tuple[dict[str, str], list[str]]:
+    """Environment changes that put the rerun on other numerical kernels, and what was left as the
+    machine has it (with the reason)."""
+    from numpy._core import _multiarray_umath as umath
+
+    env = {"NUMBA_CPU_NAME": "generic", "NUMBA_CACHE_DIR": str(cache)}
+    kept = []
+    if "OPENBLAS_CORETYPE" in os.environ:
+        kept.append(f"OPENBLAS_CORETYPE is set by the machine ({os.environ['OPENBLAS_CORETYPE']}): kept")
+    elif platform.machine() in ("x86_64", "AMD64"):
+        env["OPENBLAS_CORETYPE"] = "Prescott"
+    dispatched = [name for name in umath.__cpu_dispatch__ if umath.__cpu_features__.get(name)]
+    if dispatched:
+        env["NPY_DISABLE_CPU_FEATURES"] = " ".join(dispatched)
+    if platform.machine() in ("x86_64", "AMD64") and platform.libc_ver()[0] == "glibc":
+        env["GLIBC_TUNABLES"] = "glibc.cpu.hwcaps=-AVX2,-FMA,-AVX512F,-AVX"
+    return env, kept
+
+
+def run_golden_campaign(root: Path, extra_env: dict[str, str] | None = None) -> Path:
     """The golden campaign made again from its configs, in a copy of the repository's layout."""
-    root = tmp_path_factory.mktemp("golden")
     shutil.copytree(ROOT / "configs/machines", root / "configs/machines")
     shutil.copy(ROOT / "configs/campaign.mk", root / "configs/campaign.mk")
     shutil.copytree(GOLDEN / "configs", root / "data/golden/configs")
     shutil.copy(GOLDEN / "Makefile", root / "data/golden/Makefile")
     result = subprocess.run(["make", "-C", str(root / "data/golden"), "campaign", f"PKMCTL={PKMCTL}"],
-                            capture_output=True, text=True, env=ENV, timeout=900)
+                            capture_output=True, text=True, env={**ENV, **(extra_env or {})}, timeout=900)
     assert result.returncode == 0, result.stdout + result.stderr
     return root / "data/golden/campaign"
+
+
+def differing(rerun: Path) -> dict[str, str]:
+    found = {}
+    for name in golden_artefacts():
+        result = pkmctl(ROOT, "diff", str(GOLDEN / "campaign" / name), str(rerun / name),
+                        "--tolerances", str(TOLERANCES))
+        if result.returncode != 0:
+            found[str(name)] = result.stdout + result.stderr
+    return found
+
+
+@pytest.fixture(scope="module")
+def rerun(tmp_path_factory) -> Path:
+    return run_golden_campaign(tmp_path_factory.mktemp("golden"))
 
 
 def test_golden_set_covers_every_stage():
@@ -47,13 +81,26 @@ def test_golden_set_covers_every_stage():
 
 
 def test_rerun_equals_golden(rerun):
-    differing = {}
-    for name in golden_artefacts():
-        result = pkmctl(ROOT, "diff", str(GOLDEN / "campaign" / name), str(rerun / name), "--rtol", RTOL,
-                        "--atol", ATOL)
-        if result.returncode != 0:
-            differing[str(name)] = result.stdout + result.stderr
-    assert not differing, differing
+    assert not differing(rerun)
+
+
+def test_rerun_on_other_numerical_kernels_equals_golden(tmp_path):
+    env, kept = other_numerics(tmp_path / "numba-cache")
+    rerun = run_golden_campaign(tmp_path / "campaign", env)
+    assert not differing(rerun), (env, kept)
+
+
+def test_tolerances_are_physical_not_round_off():
+    """Every rule states why, and none is so loose that a 1 um or 1 mN change would pass."""
+    from pkmctl.compare import Tolerances, ToleranceFile
+    from pkmctl.configio import load_config
+
+    spec = load_config(TOLERANCES, ToleranceFile)
+    assert spec.rules and all(rule.why for rule in spec.rules)
+    limits = Tolerances.from_file(TOLERANCES)
+    assert limits.for_value("/trials/error_true", "m")[1] < 1e-6
+    assert limits.for_value("/measured/forces", "N")[1] < 1e-3
+    assert limits.rtol <= 1e-6
 
 
 def test_make_campaign_twice_does_no_work(rerun):
@@ -78,7 +125,7 @@ def test_planted_change_is_found_and_located(tmp_path):
     shutil.copy(GOLDEN / "campaign" / name, planted)
     with h5py.File(planted, "r+") as f:
         f["trials/error_true"][1, 123, 4] += 1e-6  # one sample of one strut, 1 um
-    result = pkmctl(ROOT, "diff", str(GOLDEN / "campaign" / name), str(planted), "--rtol", RTOL, "--atol", ATOL)
+    result = pkmctl(ROOT, "diff", str(GOLDEN / "campaign" / name), str(planted), "--tolerances", str(TOLERANCES))
     assert result.returncode == 1, result.stdout + result.stderr
     assert "/trials/error_true: 1 of" in result.stdout
     assert "(1, 123, 4)" in result.stdout, result.stdout

@@ -143,3 +143,34 @@ def test_the_response_can_be_measured_around_another_trajectory(folder):
     result = pkmctl(folder, "ilc-run", config(folder, "ffthere", trials=1, nominal_feedforward=False,
                                               feedforward="task.h5", measurement={"trajectory": "other.h5"}))
     assert result.returncode == 2 and "measurement.trajectory cannot be combined" in result.stderr
+
+
+@pytest.mark.parametrize("changes,key,needle", [
+    ({"phase_lead": {"cutoff_hz": 800.0}}, "phase_lead.cutoff_hz", "below the Nyquist frequency 500 Hz"),
+    ({"measurement": {"top_hz": 600.0}}, "measurement.top_hz", "below the Nyquist frequency 500 Hz"),
+    ({"law": "contraction_mapping", "contraction": {"band_hz": 501.0}}, "contraction.band_hz", "Nyquist"),
+    ({"contraction": {"weighting": {"corner_hz": 700.0, "high_fraction": 0.1}}}, "contraction.weighting.corner_hz",
+     "Nyquist"),
+    ({"measurement": {"period_s": 0.001}}, "measurement.period_s", "excites no frequency"),
+    ({"trials": 10000}, "trials", "trial-samples"),
+])
+def test_what_config_and_machine_decide_is_a_located_error_before_any_simulation(folder, changes, key, needle):
+    """Exit 2 with FILE:LINE:COL and the key, found before the multisine measurement (so in about
+    the time of an import, not of a simulation)."""
+    import time
+
+    name = config(folder, "bad_" + key.replace(".", "_"), **changes)
+    start = time.perf_counter()
+    result = pkmctl(folder, "ilc-run", name, "-o", "bad.h5")
+    elapsed = time.perf_counter() - start
+    err = [line for line in result.stderr.splitlines() if line.strip()]
+    assert result.returncode == 2 and len(err) == 1 and "Traceback" not in result.stderr, result.stderr
+    assert err[0].startswith(f"{name}:") and f": {key}:" in err[0] and needle in err[0], err[0]
+    assert not (folder / "bad.h5").exists() and elapsed < 30, elapsed
+
+
+def test_a_motion_too_short_for_two_measurement_periods_is_refused_before_simulating(folder):
+    result = pkmctl(folder, "ilc-run", config(folder, "short", measurement={"period_s": 5.0}), "-o", "short.h5")
+    err = [line for line in result.stderr.splitlines() if line.strip()]
+    assert result.returncode == 1 and len(err) == 1 and "Traceback" not in result.stderr, result.stderr
+    assert "task.h5" in err[0] and "two periods" in err[0], err[0]

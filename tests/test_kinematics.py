@@ -23,7 +23,7 @@ from pkmctl.machine.kinematics import (
 )
 from tests.reference import rigid_body as rb
 
-HOME_LENGTH = 0.7036  # m, DESIGN.md section 3
+HOME_LENGTH = 0.7036  # m, docs/conventions.md
 
 
 # ----------------------------------------------------------------------------- helpers

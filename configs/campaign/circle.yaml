@@ -1,4 +1,4 @@
-# The learning circle of DESIGN.md section 5: radius 0.2 m at z = 0.65 m, 0.5 m/s, two laps
+# The learning circle of docs/ilc-studies.md: radius 0.2 m at z = 0.65 m, 0.5 m/s, two laps
 # between smooth rest-to-rest ramps. Paths are relative to this file.
 machine: ../machines/palida.yaml
 output: ../../campaign/circle.h5

@@ -1,4 +1,4 @@
-# ILC on the learning square of DESIGN.md section 5 (contraction_mapping), decentralised PD with the nominal
+# ILC on the learning square of docs/ilc-studies.md (contraction_mapping), decentralised PD with the nominal
 # feedforward, every truth effect on, nominal noise; 20 trials.
 machine: ../machines/palida.yaml
 trajectory: ../../campaign/square.h5

@@ -1,5 +1,5 @@
 # PaLiDA-like hexapod with linear direct drives.
-# ASSUMED, plausible values after DESIGN.md section 3: NOT published PaLiDA data.
+# ASSUMED, plausible values after docs/conventions.md: NOT published PaLiDA data.
 # SI units throughout: m, kg, kg m^2, s, N, N s/m, rad (angles named *_deg are in degrees).
 name: palida
 description: PaLiDA-like 6-UPS hexapod with linear direct drives (assumed values, not published data)

@@ -1,5 +1,5 @@
 # the paper's per-strut contraction_mapping design on the circle (expected to fail the coupled gate under PD)
-# A study of the paper's learning control (DESIGN.md section 5); run it with
+# A study of the paper's learning control (docs/ilc-studies.md); run it with
 #   pkmctl ilc-run configs/studies/circle_cm_paper_per_strut.yaml
 # after `make campaign` has made the task trajectories. Every truth effect on.
 machine: ../machines/palida.yaml

@@ -1,6 +1,6 @@
 # the paper's per-strut cm design on the circle under computed-force feedback + nominal feedforward: does
 # decoupling by computed force make the per-strut design pass the coupled gate?
-# A study of the paper's learning control (DESIGN.md section 5); run it with
+# A study of the paper's learning control (docs/ilc-studies.md); run it with
 #   pkmctl ilc-run configs/studies/circle_cm_paper_per_strut_cf.yaml
 # after `make campaign` has made the task trajectories. Every truth effect on.
 machine: ../machines/palida.yaml

@@ -1,6 +1,6 @@
 # long-term study: 200 trials of phase_lead on the circle, Q-filter form (the whole update filtered,
 # so that the correction forgets above the cutoff instead of integrating noise there)
-# A study of the paper's learning control (DESIGN.md section 5); run it with
+# A study of the paper's learning control (docs/ilc-studies.md); run it with
 #   pkmctl ilc-run configs/studies/long_circle_pl_qfilter.yaml
 # after `make campaign` has made the task trajectories. Every truth effect on.
 machine: ../machines/palida.yaml

@@ -1,5 +1,5 @@
 # noise study (Figure 10), decentralised PD alone (no feedforward): sensor noise level 1, contraction_mapping on the circle
-# A study of the paper's learning control (DESIGN.md section 5); run it with
+# A study of the paper's learning control (docs/ilc-studies.md); run it with
 #   pkmctl ilc-run configs/studies/noise_1_circle_cm_pd.yaml
 # after `make campaign` has made the task trajectories. Every truth effect on.
 machine: ../machines/palida.yaml

@@ -1,5 +1,5 @@
 # noise study (Figure 10): sensor noise level 4, phase_lead on the circle
-# A study of the paper's learning control (DESIGN.md section 5); run it with
+# A study of the paper's learning control (docs/ilc-studies.md); run it with
 #   pkmctl ilc-run configs/studies/noise_4_circle_pl.yaml
 # after `make campaign` has made the task trajectories. Every truth effect on.
 machine: ../machines/palida.yaml

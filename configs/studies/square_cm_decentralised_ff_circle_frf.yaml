@@ -1,5 +1,5 @@
 # contraction_mapping on the square, decentralised_ff loop, 20 trials; the closed loop measured around the circle
-# A study of the paper's learning control (DESIGN.md section 5); run it with
+# A study of the paper's learning control (docs/ilc-studies.md); run it with
 #   pkmctl ilc-run configs/studies/square_cm_decentralised_ff_circle_frf.yaml
 # after `make campaign` has made the task trajectories. Every truth effect on.
 machine: ../machines/palida.yaml

@@ -1,5 +1,5 @@
 # phase_lead on the square, centralised loop, 20 trials; the closed loop measured around the circle
-# A study of the paper's learning control (DESIGN.md section 5); run it with
+# A study of the paper's learning control (docs/ilc-studies.md); run it with
 #   pkmctl ilc-run configs/studies/square_pl_centralised_circle_frf.yaml
 # after `make campaign` has made the task trajectories. Every truth effect on.
 machine: ../machines/palida.yaml

@@ -11,6 +11,7 @@ from pkmctl.config import MachinePreset
 from pkmctl.configio import load_config, locate, resolve_path
 from pkmctl.artefacts import KIND_VERSIONS, check_inputs_current, open_artefact
 from pkmctl.errors import PkmConfigError, PkmUserError
+from pkmctl.run_files import note_output
 
 
 def load_stage(config_path: Path, model: type[BaseModel]) -> tuple[BaseModel, MachinePreset, Path]:
@@ -23,12 +24,13 @@ def load_stage(config_path: Path, model: type[BaseModel]) -> tuple[BaseModel, Ma
 
 
 def output_path(config_path: Path, option: Path | None, configured: str | None) -> Path:
-    """The output: the command-line option, else the config's `output` (relative to the config)."""
-    if option is not None:
-        return option
-    if configured is None:
+    """The output: the command-line option, else the config's `output` (relative to the config);
+    declared as this run's output, so that it cannot be one of the run's inputs."""
+    if option is None and configured is None:
         raise PkmConfigError(f"{config_path}: output: no output given (set `output` or pass -o)")
-    return resolve_path(config_path, configured)
+    path = option if option is not None else resolve_path(config_path, configured)
+    note_output(path)
+    return path
 
 
 def input_path(config_path: Path, option: Path | None, configured: str, key: str) -> Path:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pkmctl.artefacts import Provenance, atomic_h5, open_artefact, read_dataset
+from pkmctl.artefacts import Provenance, atomic_h5, open_artefact, read_attribute, read_dataset
 from pkmctl.commands.common import check_inputs, input_path, load_stage, output_path
 from pkmctl.config import FeedforwardConfig, MachinePreset
 from pkmctl.control.feedforward import IdentifiedModel, feedforward_forces
@@ -20,12 +20,9 @@ from pkmctl.records import TrajectoryRecord, check_machine, read_numbers, read_t
 def read_identified(path: Path, preset: MachinePreset) -> IdentifiedModel:
     """The model of a parameter artefact made for `preset`, its structure checked for consistency."""
     with open_artefact(path, "parameters") as f:
-        check_machine(path, f.attrs, preset, "parameter artefact")
-        missing = [key for key in ("per_leg", "cardan_friction", "strut_stiffness") if key not in f.attrs]
-        if missing:
-            raise PkmUserError(f"{path}: the model structure attributes {missing} are missing")
-        structure = ModelStructure(per_leg=bool(f.attrs["per_leg"]), cardan_friction=bool(f.attrs["cardan_friction"]),
-                                   strut_stiffness=bool(f.attrs["strut_stiffness"]))
+        check_machine(path, f, preset, "parameter artefact")
+        structure = ModelStructure(**{key: read_attribute(f, key, bool)
+                                      for key in ("per_leg", "cardan_friction", "strut_stiffness")})
         names = _texts(f, path, "names")
         standard_names = _texts(f, path, "standard/names")
         numbers = {name: read_numbers(f, path, name, units) for name, units in (

@@ -191,7 +191,7 @@ def write_parameter_artefact(target: Path, command_line: list[str], provenance: 
                   hac_bandwidth=int(estimate.hac_bandwidth), weights=estimate.weights,
                   model_structure=base.structure.describe(), per_leg=base.structure.per_leg,
                   cardan_friction=base.structure.cardan_friction, strut_stiffness=base.structure.strut_stiffness,
-                  base_count=base.count, rank_gap=base.rank_gap)
+                  base_count=base.count, smallest_kept_singular_ratio=base.smallest_kept_ratio)
         for k, item in enumerate(signals):
             group = f"validation/{k}"
             out.dataset(f"{group}/time", item.time, "s", "evaluation times of the validation motion")

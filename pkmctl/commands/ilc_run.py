@@ -16,7 +16,8 @@ from pkmctl.config import IlcConfig
 from pkmctl.control import armax
 from pkmctl.control.learning import LearningDesign, TrialRecord, design_contraction, design_phase_lead, gate, run_trials
 from pkmctl.control.plant_measurement import FrequencyResponse, measure_response
-from pkmctl.errors import PkmUserError
+from pkmctl.configio import locate
+from pkmctl.errors import PkmConfigError, PkmUserError
 from pkmctl.plant.simulate import Reference, RunSettings, effective_preset, rigid_body_feedforward
 from pkmctl.machine.model import nominal_model
 from pkmctl.records import read_strut_signal, read_trajectory, write_machine_identity
@@ -26,6 +27,7 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
         warn: Callable[[str], None] | None = None, progress: Callable[[str], None] | None = None
         ) -> tuple[Path, LearningDesign, TrialRecord]:
     config, preset, machine_path = load_stage(config_path, IlcConfig)
+    check_rates(config_path, config, preset)
     target = output_path(config_path, output, config.output)
     traj_path = input_path(config_path, None, config.trajectory, "trajectory")
     record = read_trajectory(traj_path, preset)
@@ -43,6 +45,9 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
         around_path = input_path(config_path, None, m.trajectory, "measurement.trajectory")
         around = read_trajectory(around_path, preset)
         inputs.append(around_path)
+    check_measurable(traj_path if m.trajectory is None else around_path,
+                     len(record.time if m.trajectory is None else around.time), config, preset)
+    check_trial_count(config_path, config, n)
     check_inputs(inputs, strict, warn)
     ref = _reference(config, preset, record, forces)
     plant = effective_preset(preset, config.effects, config.noise_level)
@@ -67,6 +72,52 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
             f"{1e6 * trials.e_rms_measured[0].max():.1f} um; {target} was not written, the trials done are in {partial}")
     write(target, command_line, provenance, preset, record.time, fr, design, trials)
     return target, design, trials
+
+
+def check_rates(config_path: Path, config: IlcConfig, preset) -> None:
+    """What the config and the machine alone decide, before anything runs: every frequency below
+    the controller's Nyquist frequency, and a multisine period that excites at least one bin.
+    Raises PkmConfigError with one located line per problem."""
+    h = float(preset.controller.sample_time)
+    nyquist = 0.5 / h
+    m = config.measurement
+    frequencies = [("measurement.top_hz", m.top_hz), ("phase_lead.cutoff_hz", config.phase_lead.cutoff_hz),
+                   ("contraction.band_hz", config.contraction.band_hz)]
+    if config.contraction.weighting is not None:
+        frequencies.append(("contraction.weighting.corner_hz", config.contraction.weighting.corner_hz))
+    problems = [f"{locate(config_path, key)}: {key}: {value:g} Hz must be below the Nyquist frequency "
+                f"{nyquist:g} Hz of the machine's controller (sample time {h:g} s)"
+                for key, value in frequencies if value is not None and not value < nyquist]
+    n_period = int(round(m.period_s / h))
+    if n_period < 4 or int(m.top_hz * n_period * h) < 1:
+        problems.append(f"{locate(config_path, 'measurement.period_s')}: measurement.period_s: {m.period_s:g} s "
+                        f"with top_hz {m.top_hz:g} Hz excites no frequency; the period must hold at least one "
+                        f"period of top_hz and 4 samples of {h:g} s")
+    if problems:
+        raise PkmConfigError(problems)
+
+
+def check_measurable(path: Path, n_samples: int, config: IlcConfig, preset) -> None:
+    """The motion the response is measured around must last two multisine periods."""
+    h = float(preset.controller.sample_time)
+    n_period = int(round(config.measurement.period_s / h))
+    if n_samples < 2 * n_period:
+        raise PkmUserError(f"{path}: the motion lasts {n_samples * h:g} s, but measuring the response needs at "
+                           f"least two periods of measurement.period_s = {config.measurement.period_s:g} s; "
+                           "shorten the period or use a longer trajectory (measurement.trajectory)")
+
+
+#: The most trial-samples (trials x samples of the trajectory) one run keeps: each is stored for
+#: every strut as error (true and measured) and correction, about 0.7 GB at this bound.
+MAX_TRIAL_SAMPLES = 5_000_000
+
+
+def check_trial_count(config_path: Path, config: IlcConfig, n_samples: int) -> None:
+    """Refuse a run whose trials would not fit in memory, before anything runs."""
+    if config.trials * n_samples > MAX_TRIAL_SAMPLES:
+        raise PkmConfigError(f"{locate(config_path, 'trials')}: trials: {config.trials} trials of {n_samples} samples "
+                             f"are {config.trials * n_samples} trial-samples; at most {MAX_TRIAL_SAMPLES} are kept "
+                             f"in one run (at most {MAX_TRIAL_SAMPLES // n_samples} trials of this trajectory)")
 
 
 def _reference(config: IlcConfig, preset, record, forces: np.ndarray) -> Reference:

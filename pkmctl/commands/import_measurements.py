@@ -21,6 +21,7 @@ from pkmctl.commands.common import input_path, load_stage, output_path
 from pkmctl.config import ImportMeasurementsConfig, MachinePreset
 from pkmctl.errors import PkmUserError
 from pkmctl.records import MEASURED, write_machine_identity
+from pkmctl.run_files import note_input
 
 
 
@@ -86,6 +87,7 @@ class CsvMeasurement:
 def read_measurement_csv(path: Path, preset: MachinePreset, time_tolerance: float = 1e-6,
                          max_gap_samples: int = 0) -> CsvMeasurement:
     """Parse and check a measurement CSV (docs/measurement-csv.md) for the machine `preset`."""
+    note_input(Path(path))
     try:
         text = Path(path).read_text(encoding="utf-8-sig")
     except UnicodeDecodeError as err:
@@ -216,6 +218,9 @@ def _locate_bad_cell(path: Path, rows: list[int], cells: list[list[str]], names:
         for index, cell in enumerate(record):
             where = _where(path, row, index, names[index])
             if _NUMBER.match(cell):
+                if not np.isfinite(float(cell)):
+                    raise PkmUserError(f"{where}: {cell!r} is beyond the range of a double (about 1.8e308); "
+                                       "a measured value must be a finite number")
                 continue
             if not cell:
                 raise PkmUserError(f"{where}: empty cell; every cell needs a number")

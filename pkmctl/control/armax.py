@@ -1,4 +1,4 @@
-"""ARMAX identification of one strut's closed loop, for contraction-mapping ILC (DESIGN.md section 5).
+"""ARMAX identification of one strut's closed loop, for contraction-mapping ILC (docs/ilc-studies.md).
 
 Model (q^-1 the backward shift, one sample of the sample time T):
 

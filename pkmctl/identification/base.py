@@ -42,7 +42,8 @@ class BaseParameters:
 
     base_columns (B,) and dependent_columns (D,) index the standard parameters; grouping (B, D) is K.
     singular_values of the normalised stacked regressor, and the gap between the last kept and the
-    first dropped one, document the rank decision."""
+    first dropped one, document the rank decision (the gap is a ratio to round-off: for diagnosis
+    on this machine only, never stored)."""
 
     structure: ModelStructure
     standard_names: list[str]
@@ -52,6 +53,12 @@ class BaseParameters:
     grouping: np.ndarray
     singular_values: np.ndarray
     rank_gap: float
+
+    @property
+    def smallest_kept_ratio(self) -> float:
+        """The last kept singular value over the largest (1): how far the kept columns are from
+        dependent. Unlike `rank_gap`, whose denominator is round-off, it is the same on any CPU."""
+        return float(self.singular_values[self.count - 1] / self.singular_values[0])
 
     @property
     def count(self) -> int:

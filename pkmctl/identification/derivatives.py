@@ -1,4 +1,4 @@
-"""Velocities and accelerations of measured motion (DESIGN.md section 4). Pure numerics, no I/O.
+"""Velocities and accelerations of measured motion (docs/conventions.md, derivatives). Pure numerics, no I/O.
 
 Two routes, for samples ``time`` (N,) s and a measured signal (N, k) (poses from the forward
 kinematics of the measured strut lengths, or the lengths themselves):

@@ -1,6 +1,6 @@
 """Numerical description of a hexapod built from a `MachinePreset`.
 
-Conventions (DESIGN.md section 3): world frame z up, base joints in z = 0. Leg i is U-P-S:
+Conventions (docs/conventions.md): world frame z up, base joints in z = 0. Leg i is U-P-S:
 cardan centre a_i on the base, ball joint centre b_i on the platform (platform frame). The stator
 frame has z along the strut (from a_i towards the platform), x along the first cardan hinge
 x0_i = normalise(e_z x u_home_i) when the cardan angles are 0, y = z x x. Body inertias are about

@@ -8,10 +8,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from ruamel.yaml import YAML
 
-from pkmctl.artefacts import article, open_artefact, read_dataset, read_header, read_provenance, sha256_file
-from pkmctl.config import LearningRunRef, MachinePreset, ReportConfig
+from pkmctl.artefacts import (article, open_artefact, read_attribute, read_dataset, read_header, read_provenance,
+                              read_recorded_config, sha256_file)
+from pkmctl.config import IlcConfig, LearningRunRef, MachinePreset, ReportConfig
 from pkmctl.configio import locate, resolve_path
 from pkmctl.errors import PkmUserError
 from pkmctl.records import TrajectoryRecord, check_machine, read_numbers, read_trajectory
@@ -130,7 +130,7 @@ def load_campaign(config_path: Path, config: ReportConfig, preset: MachinePreset
 
     def learning_run(key: str, ref: LearningRunRef, with_signals: bool, level: float | None = None) -> LearningRun:
         path = take(f"{key}.artefact", ref.artefact, "ilc")
-        run = _read_learning(path, ref, preset, with_signals, sources[-1].config_yaml)
+        run = _read_learning(path, ref, preset, with_signals)
         if ref.loop is not None and ref.loop != run.loop:
             raise PkmUserError(f"{locate(config_path, key + '.loop')}: {key}.loop: {ref.loop}, but {run.path} ran "
                                f"the {run.loop} loop ({LOOPS[run.loop]})")
@@ -142,11 +142,11 @@ def load_campaign(config_path: Path, config: ReportConfig, preset: MachinePreset
     excitation_path = take("excitation.trajectory", config.excitation.trajectory, "trajectory")
     excitation = read_trajectory(excitation_path, preset)
     with open_artefact(excitation_path, "trajectory") as f:
-        attrs = {k: float(v) for k, v in (f["design"].attrs.items() if "design" in f else ())
-                 if isinstance(v, (int, float, np.number)) and not isinstance(v, bool)}
+        attrs = {k: read_attribute(f, k, float, "/design") for k, v in (f["design"].attrs.items() if "design" in f else ())
+                 if isinstance(v, (int, float, np.number)) and not isinstance(v, (bool, np.bool_))}
     measurement_path = take("excitation.measurement", config.excitation.measurement, "measurement")
     with open_artefact(measurement_path, "measurement") as f:
-        check_machine(measurement_path, f.attrs, preset, "measurement")
+        check_machine(measurement_path, f, preset, "measurement")
     parameters = _read_parameters(take("parameters", config.parameters, "parameters"), preset)
     tracking = _read_tracking(take("tracking", config.tracking, "tracking"), preset)
     learning = [learning_run(f"learning[{k}]", ref, True) for k, ref in enumerate(config.learning)]
@@ -173,13 +173,6 @@ def _text_list(f, path: Path, name: str, count: int | None = None) -> list[str]:
     return [v.decode() if isinstance(v, bytes) else str(v) for v in value]
 
 
-def _attr(f, path: Path, name: str, group: str = "/") -> float:
-    try:
-        return float(f[group].attrs[name])
-    except (KeyError, TypeError, ValueError):
-        raise PkmUserError(f"{path}: attribute {name!r} of {group} is missing or not a number") from None
-
-
 def _shaped(f, path: Path, name: str, shape: tuple, units: str | None = None) -> np.ndarray:
     """A numeric dataset of the given shape (None in `shape`: any length there)."""
     array = read_numbers(f, path, name, units)
@@ -191,24 +184,24 @@ def _shaped(f, path: Path, name: str, shape: tuple, units: str | None = None) ->
 
 def _read_parameters(path: Path, preset: MachinePreset) -> Parameters:
     with open_artefact(path, "parameters") as f:
-        check_machine(path, f.attrs, preset, "parameter artefact")
+        check_machine(path, f, preset, "parameter artefact")
         names = _text_list(f, path, "names")
         b = len(names)
         values = {name: _shaped(f, path, name, (b,)) for name in ("estimate", "std", "nominal")}
         validation = [None] * 5
         if "validation/0" in f:
             time = _shaped(f, path, "validation/0/time", (None,), "s")
-            validation = [str(f["validation/0"].attrs.get("measurement", "validation")), time] + [
+            validation = [read_attribute(f, "measurement", str, "/validation/0", "validation"), time] + [
                 _shaped(f, path, f"validation/0/{name}", (len(time), 6), "N")
                 for name in ("measured_forces", "identified_forces", "nominal_forces")]
         return Parameters(names, _text_list(f, path, "units", b), _text_list(f, path, "definitions", b),
                           values["estimate"], values["std"], values["nominal"],
-                          _attr(f, path, "condition_number"), str(f.attrs.get("model_structure", "")), *validation)
+                          read_attribute(f, "condition_number", float), read_attribute(f, "model_structure", str, default=""), *validation)
 
 
 def _read_tracking(path: Path, preset: MachinePreset) -> Tracking:
     with open_artefact(path, "tracking") as f:
-        check_machine(path, f.attrs, preset, "tracking artefact")
+        check_machine(path, f, preset, "tracking artefact")
         time = _shaped(f, path, "time", (None,), "s")
         n = len(time)
         variants = [v for v in ("pd", "rigid_body", "rigid_body_friction", "nominal", "exact") if v in f]
@@ -222,28 +215,23 @@ def _read_tracking(path: Path, preset: MachinePreset) -> Tracking:
     return Tracking(time, *masks, **signals)
 
 
-def _run_settings(path: Path, config_yaml: str, preset: MachinePreset) -> tuple[str, float]:
-    """The loop and the sensor-noise level of an ilc-run, from the config it recorded."""
-    try:
-        config = YAML(typ="safe", pure=True).load(config_yaml)
-        law = config["feedback"]["law"]
-        feedforward = bool(config["nominal_feedforward"]) or config.get("feedforward") is not None
-        level = config.get("noise_level")
-    except (KeyError, TypeError, ValueError, AttributeError):
-        raise PkmUserError(f"{path}: its recorded config is not an ilc-run config") from None
+def _run_settings(file, preset: MachinePreset) -> tuple[str, float]:
+    """The loop and the sensor-noise level of an ilc-run (open as `file`), from the config it recorded."""
+    config = read_recorded_config(file, IlcConfig)
+    feedforward = config.nominal_feedforward or config.feedforward is not None
+    law = config.feedback.law
     loop = "centralised" if law == "computed_force" else "decentralised_ff" if feedforward else "decentralised"
-    return loop, float(preset.sensors.noise_level if level is None else level)
+    return loop, float(preset.sensors.noise_level if config.noise_level is None else config.noise_level)
 
 
-def _read_learning(path: Path, ref: LearningRunRef, preset: MachinePreset, with_signals: bool,
-                   config_yaml: str) -> LearningRun:
-    """The run at `path`; `config_yaml` is the config it recorded (its loop and noise level)."""
+def _read_learning(path: Path, ref: LearningRunRef, preset: MachinePreset, with_signals: bool) -> LearningRun:
+    """The run at `path`, its loop and noise level from the config it recorded."""
     with open_artefact(path, "ilc") as f:
-        check_machine(path, f.attrs, preset, "learning run")
-        law = str(f.attrs.get("law", ""))
+        check_machine(path, f, preset, "learning run")
+        law = read_attribute(f, "law", str, default="")
         if law not in LAWS:
             raise PkmUserError(f"{path}: attribute 'law' is {law!r}; expected one of {', '.join(LAWS)}")
-        loop, level = _run_settings(path, config_yaml, preset)
+        loop, level = _run_settings(f, preset)
         time = _shaped(f, path, "time", (None,), "s")
         e_true = _shaped(f, path, "e_rms_true", (None, 6), "m")
         if len(e_true) == 0:
@@ -261,7 +249,7 @@ def _read_learning(path: Path, ref: LearningRunRef, preset: MachinePreset, with_
                        + 1j * _shaped(f, path, "design/nyquist_imag", (6, len(freqs))))
         return LearningRun(
             Path(ref.artefact), ref.task, loop, law, level, time, e_true, _shaped(f, path, "noise_floor", (6,), "m"),
-            first, last, _attr(f, path, "coupled_factor"), _attr(f, path, "coupled_factor_freq_hz"),
-            _attr(f, path, "per_strut_factor"), _attr(f, path, "band_hz"), _shaped(f, path, "design/gains", (6,)),
+            first, last, read_attribute(f, "coupled_factor", float), read_attribute(f, "coupled_factor_freq_hz", float),
+            read_attribute(f, "per_strut_factor", float), read_attribute(f, "band_hz", float), _shaped(f, path, "design/gains", (6,)),
             _shaped(f, path, "design/cutoffs", (6,), "Hz") if phase_lead else None, nyquist,
-            bool(f.attrs.get("diverged", False)))
+            read_attribute(f, "diverged", bool, default=False))

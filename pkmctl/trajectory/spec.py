@@ -38,9 +38,29 @@ __all__ = [
 #: Names of the six pose coordinates, in order (m, m, m, rad, rad, rad).
 POSE_COORDINATES = ("x", "y", "z", "roll", "pitch", "yaw")
 
-Vec3 = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
-Vec6 = tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat]
-CoefficientRows = tuple[tuple[FiniteFloat, ...], ...]
+#: The longest trajectory pkmctl samples (1000 s at 1 kHz; its artefact alone is about 0.5 GB):
+#: a config asking for more is refused before anything is allocated.
+MAX_SAMPLES = 1_000_000
+#: Bound of every length, coordinate and coefficient (m or rad): far beyond any hexapod's workspace,
+#: so that arithmetic on a config's numbers cannot overflow before the workspace check refuses them.
+MAX_EXTENT = 100.0
+#: Bound of a path speed (m/s).
+MAX_SPEED = 100.0
+
+Extent = Annotated[FiniteFloat, Field(ge=-MAX_EXTENT, le=MAX_EXTENT)]
+Vec3 = tuple[Extent, Extent, Extent]
+Vec6 = tuple[Extent, Extent, Extent, Extent, Extent, Extent]
+CoefficientRows = tuple[tuple[Extent, ...], ...]
+
+
+def check_sample_count(duration_s: float, sample_time: float) -> None:
+    """Raise ValueError (a config error) if a motion of `duration_s` s sampled every `sample_time` s
+    would have more than MAX_SAMPLES samples."""
+    samples = duration_s / sample_time if math.isfinite(duration_s) else math.inf
+    if not samples <= MAX_SAMPLES:
+        raise ValueError(f"the trajectory would last {duration_s:.6g} s, {samples:.3g} samples of {sample_time:g} s; "
+                         f"at most {MAX_SAMPLES} samples are allowed (shorten the rests, laps, periods or "
+                         "durations, or raise the speed)")
 
 
 class _TrajectoryBase(BaseModel):
@@ -65,6 +85,14 @@ class _TrajectoryBase(BaseModel):
         ),
     ] = 0.2
 
+    @model_validator(mode="after")
+    def _sample_count(self):
+        """The whole motion must fit in MAX_SAMPLES samples (checked before anything is sampled)."""
+        from pkmctl.trajectory.tasks import duration  # tasks builds on these models
+
+        check_sample_count(duration(self), self.sample_time)
+        return self
+
 
 class CircleSpec(_TrajectoryBase):
     """Horizontal circle, platform level (angles 0), counter-clockwise seen from above.
@@ -77,9 +105,9 @@ class CircleSpec(_TrajectoryBase):
 
     kind: Literal["circle"] = "circle"
     centre: Annotated[Vec3, Field(description="Centre [x, y, z] of the circle in m (world frame).")]
-    radius: Annotated[FiniteFloat, Field(gt=0, description="Radius of the circle in m.")]
+    radius: Annotated[FiniteFloat, Field(gt=0, le=MAX_EXTENT, description="Radius of the circle in m.")]
     path_speed: Annotated[
-        FiniteFloat, Field(gt=0, description="Path speed in m/s during the constant-speed laps.")
+        FiniteFloat, Field(gt=0, le=MAX_SPEED, description="Path speed in m/s during the constant-speed laps.")
     ]
     laps: Annotated[
         int, Field(ge=1, description="Number of full laps at constant path speed (integer >= 1).")
@@ -108,7 +136,7 @@ class SquareSpec(_TrajectoryBase):
 
     kind: Literal["square"] = "square"
     centre: Annotated[Vec3, Field(description="Centre [x, y, z] of the square in m (world frame).")]
-    side: Annotated[FiniteFloat, Field(gt=0, description="Side length of the square in m.")]
+    side: Annotated[FiniteFloat, Field(gt=0, le=MAX_EXTENT, description="Side length of the square in m.")]
     edge_time: Annotated[
         FiniteFloat, Field(gt=0, description="Duration in s of each rest-to-rest quintic edge move.")
     ]

@@ -242,7 +242,7 @@ def generate(spec: AnySpec) -> TrajectorySamples:
 
 
 # --------------------------------------------------------------------------------------------
-# default tasks (DESIGN.md section 5 and the paper's validation circle)
+# default tasks (docs/ilc-studies.md and the paper's validation circle)
 
 
 def learning_circle(*, sample_time: float = 0.001) -> CircleSpec:

@@ -3,7 +3,7 @@
 Formulation: d'Alembert's principle of virtual work in the six pose coordinates q = x = (x, y, z,
 roll, pitch, yaw). The machine has 13 rigid bodies: the platform (index 0), six stators (1..6) and
 six sliders (7..12). Every body's COM position c_k(x) and rotation matrix R_k(x) are closed-form
-functions of the platform pose (DESIGN.md section 3):
+functions of the platform pose (docs/conventions.md):
 
     p_i = r + R b_i,  l_i = |p_i - a_i|,  u_i = (p_i - a_i) / l_i,
     R_s,i = [x1 y1 z1], z1 = u_i, y1 = normalise(u_i x x0_i), x1 = y1 x z1   (stator and slider),
