@@ -543,18 +543,17 @@ def _open_h5(path: Path) -> Iterator[h5py.File]:
 def _refuse_outside_data(path: Path, file: h5py.File) -> None:
     """An artefact is self-contained: refuse external links, virtual datasets and datasets stored in
     raw external files (their content would come from files the provenance hash does not cover)."""
-    def link(name: str, item: Any) -> None:
-        if isinstance(item, h5py.ExternalLink):
-            raise PkmUserError(f"{path}: /{_clean(name)} is an external link to {_clean(str(item.filename))}; an "
-                               "artefact must be self-contained (only data inside the file is read)")
-
-    def dataset(name: str, item: Any) -> None:
-        if isinstance(item, h5py.Dataset) and (item.is_virtual or item.external):
-            raise PkmUserError(f"{path}: dataset /{_clean(name)} takes its data from other files; an artefact "
-                               "must be self-contained (only data inside the file is read)")
-
-    file.visititems_links(link)
-    file.visititems(dataset)
+    # The visitors return what they found, which stops the visit (raising inside h5py's callback
+    # would leave its lock in a bad state).
+    link = file.visititems_links(lambda name, item: name if isinstance(item, h5py.ExternalLink) else None)
+    if link is not None:
+        raise PkmUserError(f"{path}: /{_clean(link)} is an external link to another file; an artefact must be "
+                           "self-contained (only data inside the file is read)")
+    outside = file.visititems(lambda name, item: name if isinstance(item, h5py.Dataset)
+                              and (item.is_virtual or item.external) else None)
+    if outside is not None:
+        raise PkmUserError(f"{path}: dataset /{_clean(outside)} takes its data from other files; an artefact "
+                           "must be self-contained (only data inside the file is read)")
 
 
 def _header(path: Path, file: h5py.File) -> ArtefactHeader:

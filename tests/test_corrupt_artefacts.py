@@ -705,7 +705,7 @@ def test_refusals_of_targeted_edits_name_the_problem(ran, kind):
 
 
 def test_hdf5_read_errors_name_the_corrupted_file(ran):
-    runs = [r for r in ran if r.verdict == "refused" and "synchronously" in r.stderr]
+    runs = [r for r in ran if r.verdict == "refused" and ("synchronously" in r.stderr or "corrupt" in r.stderr)]
     assert runs
     unnamed = [r for r in runs if r.corrupted.path.name not in r.stderr]
     assert not unnamed, f"{len(unnamed)} of {len(runs)} runs:\n{describe(unnamed)}"

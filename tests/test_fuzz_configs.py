@@ -194,7 +194,30 @@ def _intervals(draw, value: dict) -> dict:
     return value
 
 
+def _sized(draw, value: dict) -> dict:
+    """A trajectory that fits in the sample budget: at most 8 laps or periods, each timed part and
+    each lap or period at most 1/80 of MAX_SAMPLES samples, a sample time of at least 0.1 ms."""
+    from pkmctl.trajectory.spec import MAX_SAMPLES
+
+    if "sample_time" in value:
+        value["sample_time"] = max(value["sample_time"], 1e-4)
+    part = MAX_SAMPLES * value.get("sample_time", 0.001) / 80
+    for key in ("rest_before", "rest_after", "ramp_time", "edge_time", "dwell_time", "fade_time"):
+        if key in value:
+            value[key] = min(value[key], part)
+    for key in ("laps", "periods"):
+        if key in value:
+            value[key] = min(value[key], 8)
+    if "radius" in value:
+        value["radius"] = min(value["radius"], 1.0)
+        value["path_speed"] = max(value["path_speed"], 2 * math.pi * value["radius"] / part)
+    if "fundamental_hz" in value:
+        value["fundamental_hz"] = max(value["fundamental_hz"], 1.0 / part)
+    return value
+
+
 def _fourier(draw, value: dict) -> dict:
+    value = _sized(draw, value)
     n = draw(st.integers(1, 3))
     coefficient = st.floats(-0.1, 0.1, allow_subnormal=False)
     value["a"], value["b"] = ([draw(st.lists(coefficient, min_size=n, max_size=n)) for _ in range(6)]
@@ -239,6 +262,7 @@ def _machine(draw, value: dict) -> dict:
 FIXUPS = {
     "PlatformConfig": _inertia, "StatorConfig": _inertia, "SliderConfig": _inertia,
     "WorkspaceBox": _intervals, "FourierSpec": _fourier, "MachinePreset": _machine,
+    "CircleSpec": _sized, "SquareSpec": _sized, "ExcitationSpec": _sized,
     "SimulateConfig": _one_feedforward, "IlcConfig": _ilc,
 }
 

@@ -252,3 +252,18 @@ def test_config_errors_name_the_key(tmp_path):
     config = report_config(tmp_path, learning=[])
     result = pkmctl(tmp_path, "report", str(config), "-o", str(tmp_path / "out"))
     check_clean_failure(result, 2, ("learning",))
+
+
+@pytest.mark.parametrize("recorded", ["feedback: {law: pd\n", "- just\n- a list\n", "machine: m.yaml\n",
+                                      "feedback: &a [*a]\n"], ids=["not-yaml", "a-list", "another-config", "alias"])
+def test_a_learning_run_whose_recorded_config_does_not_parse_is_one_clear_message(tmp_path, recorded):
+    broken = tmp_path / "recorded.h5"
+    broken.write_bytes((GOLDEN / "studies/circle_pl_decentralised.h5").read_bytes())
+    with h5py.File(broken, "r+") as f:
+        del f["provenance/config_yaml"]
+        f.create_dataset("provenance/config_yaml", data=recorded, dtype=h5py.string_dtype())
+        f["provenance/config_yaml"].attrs["units"] = ""
+    config = report_config(tmp_path, learning=[{"artefact": str(broken), "task": "circle"}])
+    result = pkmctl(tmp_path, "report", str(config), "-o", str(tmp_path / "out"))
+    check_clean_failure(result, 1, ("recorded.h5", "recorded config"))
+    assert not (tmp_path / "out").exists()

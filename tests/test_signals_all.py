@@ -120,16 +120,20 @@ def interrupt(process: subprocess.Popen, signum: int, wait: float = WAIT) -> tup
             process.wait()
 
 
+@pytest.mark.parametrize("named_by", ["option", "config"])
 @pytest.mark.parametrize("signame", SIGNALS)
 @pytest.mark.parametrize("name", COMMANDS)
-def test_a_signal_stops_the_command_and_leaves_the_old_outputs(inputs, tmp_path, name, signame):
+def test_a_signal_stops_the_command_and_leaves_the_old_outputs(inputs, tmp_path, name, signame, named_by):
+    """The output named by -o, or by the config's `output` (the message names it either way)."""
     subcommand, config, outputs = COMMANDS[name]
-    dump(tmp_path / "config.yaml", config(inputs))
+    document = config(inputs) if named_by == "option" else {**config(inputs), "output": "out.h5"}
+    dump(tmp_path / "config.yaml", document)
     for output in outputs:
         (tmp_path / output).write_bytes(f"OLD {output} of an earlier run\n".encode())
     before = snapshot(tmp_path)
     signum = SIGNALS[signame]
-    stdout, stderr = interrupt(start(tmp_path, subcommand, "config.yaml", "-o", "out.h5"), signum)
+    option = ["-o", "out.h5"] if named_by == "option" else []
+    stdout, stderr = interrupt(start(tmp_path, subcommand, "config.yaml", *option), signum)
     TRIED.append((name, signame))
     context = f"stdout: {stdout!r}\nstderr:\n{stderr}"
     assert "Traceback" not in stderr, context

@@ -25,3 +25,42 @@ def test_swallowed_sigterm_still_prevents_the_commit(tmp_path):
     assert caught.value.exit_code == 143
     assert not target.exists()
     assert not list(tmp_path.glob(".*.tmp"))
+
+
+class _RaisesSignalWhenCollected:
+    """An object whose finaliser receives SIGTERM: the handler's exception is raised inside __del__,
+    where Python cannot propagate it (it would print "Exception ignored in ...")."""
+
+    def __del__(self):
+        signal.raise_signal(signal.SIGTERM)
+
+
+def test_a_signal_inside_a_finaliser_prints_nothing_and_still_stops_the_write(tmp_path, capfd):
+    target = tmp_path / "out.h5"
+    provenance = Provenance.from_config(SimulateConfig(machine="m.yaml", trajectory="t.h5", seed=0))
+    with pytest.raises(PkmInterrupted):
+        with graceful_signals():
+            with atomic_h5(target, "measurement", ["pkmctl", "test"], provenance) as out:
+                out.dataset("time", [0.0, 1.0], "s")
+                victim = _RaisesSignalWhenCollected()
+                del victim  # the finaliser runs here; its exception cannot reach us
+    captured = capfd.readouterr()
+    assert "Exception ignored" not in captured.err and "Traceback" not in captured.err, captured.err
+    assert not target.exists() and not list(tmp_path.glob(".*.tmp"))
+
+
+def test_other_unraisable_exceptions_are_still_reported(monkeypatch):
+    """They go to the hook that was in place before (here a recorder standing in for Python's)."""
+    import sys
+
+    seen = []
+    monkeypatch.setattr(sys, "unraisablehook", lambda info: seen.append(info.exc_value))
+
+    class Broken:
+        def __del__(self):
+            raise RuntimeError("a real bug in a finaliser")
+
+    with graceful_signals():
+        broken = Broken()
+        del broken
+    assert [str(e) for e in seen] == ["a real bug in a finaliser"]

@@ -164,8 +164,9 @@ def duration(spec: AnySpec) -> float:
     """End time in s of the designed trajectory (the last rest included), before grid rounding."""
     if isinstance(spec, CircleSpec):
         return _circle_layout(spec)[2] + spec.rest_after
-    if isinstance(spec, SquareSpec):
-        return float(_square_edge_starts(spec)[-1]) + spec.edge_time + spec.rest_after
+    if isinstance(spec, SquareSpec):  # the last of 4 laps edges starts after 4 laps - 1 edges and dwells
+        return spec.rest_before + (4 * spec.laps - 1) * (spec.edge_time + spec.dwell_time) + spec.edge_time \
+            + spec.rest_after
     if isinstance(spec, FourierSpec):
         return fourier_duration(spec)
     raise TypeError(f"not a trajectory spec: {type(spec).__name__}")
