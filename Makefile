@@ -12,8 +12,10 @@ $(VENV)/.installed: pyproject.toml
 schema: $(VENV)/.installed
 	$(VENV)/bin/pkmctl schema configs/schema
 
+# Two workers (pytest-xdist), one per core; each test file stays on one worker, so its module
+# fixtures (a small campaign, a corpus of artefacts) are made once.
 test: $(VENV)/.installed
-	$(SINGLE_THREAD) $(VENV)/bin/python -m pytest -q tests
+	$(SINGLE_THREAD) $(VENV)/bin/python -m pytest -q -n 2 --dist loadfile tests
 
 # --- campaign: the rules are in configs/campaign.mk (also what `pkmctl init` gives a new campaign)
 PKMCTL := $(SINGLE_THREAD) $(VENV)/bin/pkmctl
