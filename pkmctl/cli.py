@@ -381,7 +381,7 @@ def import_measurements_command(
     """
     from pkmctl.commands import import_measurements
 
-    target = import_measurements.run(config, output, csv, command_line())
+    target = import_measurements.run(config, output, csv, command_line(), warn=warner(quiet))
     note(f"wrote {target}", quiet)
 
 

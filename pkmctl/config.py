@@ -331,11 +331,33 @@ class SimulateConfig(Strict):
         return self
 
 
+class LoggedExcitation(Strict):
+    """The Fourier excitation a logged run followed, for a measurement without its trajectory
+    artefact: the fundamental (Hz), the harmonics, and the window [start, end) s, in the
+    measurement's own time, of whole periods at full amplitude (after the fade-in)."""
+
+    fundamental_hz: PositiveFloat
+    harmonics: Annotated[int, Field(ge=1, le=200)]
+    window_s: Interval
+
+    _ordered = field_validator("window_s")(_check_ordered)
+
+
 class MeasurementInput(Strict):
-    """A measurement artefact and the trajectory artefact it ran."""
+    """A measurement artefact and, optionally, what it ran: the trajectory artefact (its match with
+    the measurement is checked) or, for a logged run without one, the Fourier excitation it followed.
+    A measurement alone is enough for the zero-phase route and for validation."""
 
     measurement: ConfigPath
-    trajectory: ConfigPath
+    trajectory: ConfigPath | None = None
+    excitation: LoggedExcitation | None = None
+
+    @model_validator(mode="after")
+    def _one_description(self) -> "MeasurementInput":
+        if self.trajectory is not None and self.excitation is not None:
+            raise ValueError("give either trajectory (the artefact that was run) or excitation (what a logged "
+                             "run followed), not both: the trajectory artefact holds its excitation")
+        return self
 
 
 class ModelConfig(Strict):
@@ -398,6 +420,9 @@ class IdentifyConfig(Strict):
     estimator: EstimatorConfig = EstimatorConfig()
     coulomb_exclusion: CoulombExclusionConfig = CoulombExclusionConfig()
     base: BaseParameterConfig = BaseParameterConfig()
+    moving_speed: PositiveFloat = Field(0.01, description=(
+        "m/s: validation residuals are also given over the samples where the strut moves faster than this "
+        "(the headline figure); at rest the Coulomb force is anywhere within +-fc"))
 
 
 class ImportMeasurementsConfig(Strict):

@@ -269,7 +269,7 @@ def keeps_old_outputs(folder, data):
 
 @case
 def slow_validation(folder, data):
-    """A validation circle so slow (3 mm, 5 mm/s) that no strut ever moves faster than FAST_STRUT
+    """A validation circle so slow (3 mm, 5 mm/s) that no strut ever moves faster than moving_speed
     (0.01 m/s), with all three outputs already there."""
     measurement, trajectory = simulated(folder, "slow", circle_config(radius=0.003, path_speed=0.005), 2)
     with_data(folder, data, "exc.h5", "exc_pd.h5")
@@ -459,6 +459,6 @@ def test_slow_validation_succeeds_or_changes_nothing(ran):
     if result.returncode == 0:
         assert "Traceback" not in result.stderr
         table = pd.read_csv(folder / "params_validation.csv")
-        assert len(table) == 6 and (table["fast_samples"] == 0).all()
+        assert len(table) == 6 and (table["moving_samples"] == 0).all()
     else:
         assert_fails_cleanly(result, 1, folder, old=OLD)

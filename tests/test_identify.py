@@ -80,7 +80,7 @@ def test_whole_route_predicts_a_validation_motion(campaign, preset):
     table = pd.read_csv(target.with_name("params_validation.csv"))
     with h5py.File(campaign / "circle_run.h5") as f:
         largest = np.abs(f["measured/forces"][()]).max()
-    assert (table["rms_residual_fast_N"] <= 1e-3 * largest).all(), table[["actuator", "rms_residual_fast_N"]]
+    assert (table["rms_residual_moving_N"] <= 1e-3 * largest).all(), table[["actuator", "rms_residual_moving_N"]]
     params = pd.read_csv(target.with_suffix(".csv"))
     assert list(params["name"]) == base.names and (params["std"] > 0).all()
 

@@ -221,8 +221,8 @@ BAD = {
     "gap": (_delete_row(70), 1, [f"row {R + 70}, column A (time_s)", "1 missing sample", "max_gap_samples allows 0"]),
     "other sample time": (_time(lambda k, t: 2 * t), 1,
                           [f"row {R}, column A (time_s)", "0.002 s apart", "controller.sample_time 0.001"]),
-    "outside the stroke": (_set(90, 4, "1.2"), 1,
-                           [f"row {R + 90}, column E (length_4_m)", "outside the stroke [0.5, 1] m"]),
+    "lengths in millimetres": (_set(90, 4, "708.4"), 1,
+                               [f"row {R + 90}, column E (length_4_m)", "not a strut length", "metres"]),
     "semicolons": ("# exported\ntime_s;length_1_m\n0;0.7\n", 1, ["row 2", "separated by semicolons"]),
     "header only": ("# nothing\n" + ",".join(header(("length", "force"))) + "\n", 1,
                     ["0 data rows", "at least 2 samples"]),
@@ -275,3 +275,20 @@ def test_bad_input(case, bad_runs):
         assert fragment in message, f"{fragment!r} not in {message!r}"
     assert not (folder / "run.h5").exists()
     assert not list(folder.glob(".*.tmp"))
+
+
+def test_a_length_outside_the_stroke_is_imported_with_a_warning(tmp_path, measured):
+    """A measured motion that crossed a limit happened: the data are imported as measured, and a
+    warning names the row, the column and the stroke."""
+    folder = folder_with_preset(tmp_path)
+    names, rows = header(("length", "force")), table(measured, ("length", "force"))[:200]
+    rows[90][4] = "1.2"
+    write_csv(folder / "run.csv", names, rows)
+    (folder / "import.yaml").write_text(config_text(), encoding="utf-8")
+    done = pkmctl(folder, "import-measurements", "import.yaml", "-o", "run.h5")
+    assert done.returncode == 0 and "Traceback" not in done.stderr, done.stderr
+    warning = [line for line in done.stderr.splitlines() if "warning" in line]
+    assert len(warning) == 1 and f"row {R + 90}, column E (length_4_m)" in warning[0], done.stderr
+    assert "outside the stroke [0.5, 1] m" in warning[0] and "imported as measured" in warning[0]
+    with h5py.File(folder / "run.h5") as f:
+        assert f["measured/lengths"][90, 3] == 1.2

@@ -106,6 +106,16 @@ def test_table_numbers_equal_the_artefacts(made):
         measured, identified = f["validation/0/measured_forces"][()], f["validation/0/identified_forces"][()]
         np.testing.assert_allclose(column(t["validation"], "RMS residual, identified [N]"),
                                    np.sqrt(np.mean((measured - identified) ** 2, axis=0)), **SHOWN)
+        moving = f["validation/0/moving"][()] > 0
+        speed = f["validation/0"].attrs["moving_speed"]
+        residual = measured - identified
+        expected = [np.sqrt(np.mean(residual[moving[:, i], i] ** 2)) for i in range(6)]
+        np.testing.assert_allclose(column(t["validation"], "RMS residual while moving, identified [N]"), expected,
+                                   **SHOWN)
+        assert column(t["validation"], "moving samples").tolist() == moving.sum(axis=0).tolist()
+        headline = f"validation: RMS residual of the identified model while moving (> {speed:g} m/s), mean over actuators"
+        assert float(next(row[1] for row in t["summary"][1:] if row[0] == headline)) == pytest.approx(
+            np.mean(expected), rel=5e-6)
         assert float(t["conditioning"][-1][1]) == pytest.approx(f.attrs["condition_number"], rel=5e-6)
     with h5py.File(GOLDEN / "tracking.h5") as f:
         moving = f["moving"][()] > 0

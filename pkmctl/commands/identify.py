@@ -7,7 +7,7 @@ Reads only what a real machine measures: never a simulation's `truth/` group.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -18,15 +18,18 @@ from pkmctl.commands.common import check_inputs, input_path, load_stage, output_
 from pkmctl.configio import locate
 from pkmctl.config import IdentifyConfig, MachinePreset, MeasurementInput
 from pkmctl.errors import PkmConfigError, PkmUserError
+from pkmctl.identification.alignment import align
 from pkmctl.identification.base import BaseParameters, base_parameters
 from pkmctl.identification.derivatives import zero_phase_derivatives
 from pkmctl.identification.estimation import Estimate, coulomb_exclusion_mask, fit
 from pkmctl.identification.motion import MotionEstimate, estimate_motion
 from pkmctl.identification.regressor import ModelStructure, regressor, standard_parameters
 from pkmctl.machine.model import MachineModel, nominal_model
-from pkmctl.records import MeasurementRecord, read_measurement, read_trajectory, write_machine_identity
+from pkmctl.machine.kinematics import inverse_kinematics, workspace_violations
+from pkmctl.records import (FourierExcitation, MeasurementRecord, read_measurement, read_trajectory,
+                            write_machine_identity)
 
-FAST_STRUT = 0.01  # m/s: validation residuals are also given over samples where the strut moves faster
+MAX_LIMIT_WARNINGS = 6  # limit crossings of a measured motion named one by one
 
 
 @dataclass(frozen=True)
@@ -41,13 +44,16 @@ class Dataset:
 @dataclass(frozen=True)
 class ValidationSignals:
     """Measured and modelled forces (M, 6) N of one validation measurement at its evaluation times
-    (M,) s, with the identified and with the nominal base parameters."""
+    (M,) s, with the identified and with the nominal base parameters (the Coulomb force at rest
+    predicted as `at_rest_unknown_sign` says); `moving` (M, 6) bool where the strut moves faster
+    than the config's moving_speed."""
 
     label: str
     time: np.ndarray
     measured: np.ndarray
     identified: np.ndarray
     nominal: np.ndarray
+    moving: np.ndarray
 
 
 def structure_of(config: IdentifyConfig) -> ModelStructure:
@@ -56,29 +62,78 @@ def structure_of(config: IdentifyConfig) -> ModelStructure:
 
 
 def prepare(config_path: Path, config: IdentifyConfig, preset: MachinePreset, model: MachineModel,
-            base: BaseParameters, item: MeasurementInput, key: str, validation: bool
-            ) -> tuple[Dataset, MeasurementRecord, list[Path]]:
-    """Read a measurement and its trajectory, estimate the motion, build the base regressor. For
-    validation a motion that is not a Fourier excitation takes the zero-phase route."""
+            base: BaseParameters, item: MeasurementInput, key: str, validation: bool,
+            warn: Callable[[str], None] | None = None) -> tuple[Dataset, MeasurementRecord, list[Path]]:
+    """Read a measurement (and the trajectory it ran, if given: their match is checked), estimate
+    the motion, build the base regressor. A validation motion without a Fourier excitation takes the
+    zero-phase route; a measured motion outside a limit of the machine is a warning (it happened)."""
     meas_path = input_path(config_path, None, item.measurement, f"{key}.measurement")
-    traj_path = input_path(config_path, None, item.trajectory, f"{key}.trajectory")
     meas = read_measurement(meas_path, preset)
-    traj = read_trajectory(traj_path, preset)
+    paths = [meas_path]
+    excitation = None
+    if item.trajectory is not None:
+        traj_path = input_path(config_path, None, item.trajectory, f"{key}.trajectory")
+        traj = read_trajectory(traj_path, preset)
+        paths.append(traj_path)
+        match = align(meas.time, meas.lengths, traj.time, traj.lengths, float(preset.controller.sample_time))
+        if match.problem:
+            raise PkmUserError(f"{meas_path} does not match the trajectory {traj_path} it is said to have run: "
+                               f"{match.problem}")
+        if traj.excitation is not None:
+            ex = traj.excitation
+            excitation = replace(ex, window=(ex.window[0] + match.offset, ex.window[1] + match.offset))
+    elif item.excitation is not None:
+        ex = item.excitation
+        excitation = FourierExcitation(ex.fundamental_hz, ex.harmonics, (ex.window_s[0], ex.window_s[1]))
     route = config.derivatives.route
-    if route == "fourier" and traj.excitation is None:
+    if route == "fourier" and excitation is None:
         if not validation:
-            raise PkmConfigError(f"{locate(config_path, 'derivatives.route')}: derivatives.route: {traj_path} "
-                                 "is not a Fourier excitation; use route zero_phase for it")
+            what = (f"{item.trajectory} is not a Fourier excitation" if item.trajectory is not None else
+                    "it needs the excitation: give `trajectory` (the artefact that was run) or `excitation` "
+                    "(fundamental_hz, harmonics, window_s of a logged run)")
+            raise PkmConfigError(f"{locate(config_path, key)}: {key}: the Fourier route of derivatives.route: {what}; "
+                                 "or use derivatives.route: zero_phase")
         route = "zero_phase"
+    if route == "fourier":
+        _check_window(config_path, key, meas_path, meas.time, excitation, item.trajectory is not None)
     min_samples = 2 * base.count
     if len(meas.time) < min_samples:
         raise PkmUserError(f"{meas_path}: {len(meas.time)} samples are too few to identify {base.count} "
                            f"base parameters (at least {min_samples} needed)")
-    motion = estimate_motion(model, meas.time, meas.lengths, meas.forces, route, excitation=traj.excitation,
+    motion = estimate_motion(model, meas.time, meas.lengths, meas.forces, route, excitation=excitation,
                              harmonics=config.derivatives.harmonics, cutoff_hz=config.derivatives.cutoff_hz,
                              length_noise=_length_noise(preset))
+    _warn_limits(meas_path, preset, model, motion, warn)
     a_std = regressor(model, base.structure, motion.pose, motion.twist, motion.twist_dot)
-    return Dataset(str(meas_path), motion, base.base_regressor(a_std)), meas, [meas_path, traj_path]
+    return Dataset(str(meas_path), motion, base.base_regressor(a_std)), meas, paths
+
+
+def _check_window(config_path: Path, key: str, meas_path: Path, time: np.ndarray, excitation: FourierExcitation,
+                  from_trajectory: bool) -> None:
+    """The excitation's window of whole periods must lie inside the measurement's time span."""
+    start, end = excitation.window
+    if time[0] <= start and end <= time[-1] + 0.5 * (time[1] - time[0]):
+        return
+    if from_trajectory:
+        raise PkmUserError(f"{meas_path}: its time runs from {time[0]:.6g} to {time[-1]:.6g} s, but the trajectory's "
+                           f"excitation window, aligned on its first sample, is [{start:.6g}, {end:.6g}) s: the run was "
+                           "logged shorter than the trajectory")
+    raise PkmConfigError(f"{locate(config_path, key + '.excitation.window_s')}: {key}.excitation.window_s: "
+                         f"[{start:g}, {end:g}] s is not inside the measurement's time, {time[0]:.6g} to "
+                         f"{time[-1]:.6g} s ({meas_path}); give the window in the log's own time")
+
+
+def _warn_limits(meas_path: Path, preset: MachinePreset, model: MachineModel, motion: MotionEstimate,
+                 warn: Callable[[str], None] | None) -> None:
+    """One warning per limit that the measured motion crossed (first crossing per limit and strut)."""
+    if warn is None:
+        return
+    found = workspace_violations(inverse_kinematics(motion.pose, model), preset.limits)
+    for violation in found[:MAX_LIMIT_WARNINGS]:
+        warn(f"warning: {meas_path}: the measured motion crosses a limit of machine {preset.name!r} at "
+             f"{violation.describe(motion.time)}; the data are used as measured")
+    if len(found) > MAX_LIMIT_WARNINGS:
+        warn(f"warning: {meas_path}: and {len(found) - MAX_LIMIT_WARNINGS} more limit crossings")
 
 
 def _length_noise(preset: MachinePreset) -> float:
@@ -104,10 +159,10 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
     inputs = [machine_path]
     rows_x, rows_y = [], []
     for k, item in enumerate(config.measurements):
-        data, meas, paths = prepare(config_path, config, preset, model, base, item, f"measurements[{k}]", False)
+        data, meas, paths = prepare(config_path, config, preset, model, base, item, f"measurements[{k}]", False,
+                                    warn)
         inputs += paths
-        jitter = speed_jitter(preset, data, meas.time, meas.lengths)
-        threshold = np.maximum(config.coulomb_exclusion.min_speed, config.coulomb_exclusion.factor * jitter)
+        threshold = sign_threshold(config, preset, data, meas)
         keep = coulomb_exclusion_mask(data.motion.rates, threshold, 1.0)
         rows_x.append(data.regressor[keep])
         rows_y.append(data.motion.forces[keep])
@@ -117,44 +172,73 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
     nominal_base = base.from_standard(standard_parameters(model, structure))
     validation, signals = [], []
     for k, item in enumerate(config.validation):
-        data, _, paths = prepare(config_path, config, preset, model, base, item, f"validation[{k}]", True)
+        data, meas, paths = prepare(config_path, config, preset, model, base, item, f"validation[{k}]", True, warn)
         inputs += paths
-        validation += validation_rows(data, estimate.params, nominal_base)
-        signals.append(ValidationSignals(data.label, data.motion.time, data.motion.forces,
-                                         data.regressor @ estimate.params, data.regressor @ nominal_base))
+        honest = at_rest_unknown_sign(data.regressor, base, data.motion.rates, sign_threshold(config, preset, data, meas))
+        moving = np.abs(data.motion.rates) > config.moving_speed
+        item_signals = ValidationSignals(data.label, data.motion.time, data.motion.forces, honest @ estimate.params,
+                                         honest @ nominal_base, moving)
+        validation += validation_rows(data.label, data.motion.route, item_signals, config.moving_speed)
+        signals.append(item_signals)
     check_inputs(inputs, strict, warn)
     provenance = Provenance.from_config(config, inputs=inputs)
-    write_outputs(target, command_line, provenance, preset, base, estimate, nominal_base, validation, signals)
+    write_outputs(target, command_line, provenance, preset, base, estimate, nominal_base, validation, signals,
+                  config.moving_speed)
     return target, estimate, base
 
 
-def validation_rows(data: Dataset, params: np.ndarray, nominal_base: np.ndarray) -> list[dict]:
+def sign_threshold(config: IdentifyConfig, preset: MachinePreset, data: Dataset, meas: MeasurementRecord
+                   ) -> np.ndarray:
+    """Per strut (6,), m/s: below this speed the sign of the estimated strut speed, and so of the
+    Coulomb force, is uncertain (a few times the speed's noise-induced jitter)."""
+    jitter = speed_jitter(preset, data, meas.time, meas.lengths)
+    return np.maximum(config.coulomb_exclusion.min_speed, config.coulomb_exclusion.factor * jitter)
+
+
+def at_rest_unknown_sign(base_regressor: np.ndarray, base: BaseParameters, rates: np.ndarray,
+                         threshold: np.ndarray) -> np.ndarray:
+    """The base regressor (M, 6, B) for predicting forces honestly where a strut is (nearly) at rest.
+
+    The model's Coulomb force is fc sign(rate); at rest the true dry friction is anywhere in
+    [-fc, fc] and sign(noisy rate) is a coin toss, so the prediction +-fc is wrong by up to 2 fc.
+    Below `threshold` (per strut, m/s) the Coulomb column ramps linearly through zero,
+    fc rate / threshold: the middle of what the model allows at rest, never more than fc off."""
+    out = base_regressor.copy()
+    scale = np.minimum(1.0, np.abs(rates) / threshold)  # (M, 6)
+    for strut in range(6):
+        name = f"fc_{strut + 1}"
+        if name in base.names:
+            out[:, strut, base.names.index(name)] *= scale[:, strut]
+    return out
+
+
+def validation_rows(label: str, route: str, item: "ValidationSignals", moving_speed: float) -> list[dict]:
     """Per actuator: RMS of measured force, of measured minus modelled (identified and nominal
-    parameters), and the same residual over samples where that strut moves faster than FAST_STRUT."""
-    measured = data.motion.forces
-    identified = data.regressor @ params
-    nominal = data.regressor @ nominal_base
+    parameters), over all samples and over the samples where that strut moves faster than
+    `moving_speed` m/s (the headline figure: at rest the Coulomb force is unknown within +-fc)."""
+    rms = lambda x: float(np.sqrt(np.mean(x**2))) if x.size else ""  # noqa: E731  (no samples: empty cell)
     rows = []
     for i in range(6):
-        fast = np.abs(data.motion.rates[:, i]) > FAST_STRUT
-        rms = lambda x: float(np.sqrt(np.mean(x**2))) if x.size else ""  # noqa: E731  (no samples: empty cell)
-        force_rms = rms(measured[:, i])
+        moving = item.moving[:, i]
+        measured, identified, nominal = item.measured[:, i], item.identified[:, i], item.nominal[:, i]
+        force_rms = rms(measured)
         rows.append({
-            "measurement": data.label, "route": data.motion.route, "actuator": i + 1,
+            "measurement": label, "route": route, "actuator": i + 1,
             "rms_force_N": force_rms,
-            "rms_residual_N": rms(measured[:, i] - identified[:, i]),
-            "residual_ratio": rms(measured[:, i] - identified[:, i]) / force_rms,
-            "rms_residual_nominal_N": rms(measured[:, i] - nominal[:, i]),
-            "residual_ratio_nominal": rms(measured[:, i] - nominal[:, i]) / force_rms,
-            "rms_residual_fast_N": rms((measured[:, i] - identified[:, i])[fast]),
-            "fast_samples": int(fast.sum()),
+            "rms_residual_moving_N": rms((measured - identified)[moving]),
+            "rms_residual_N": rms(measured - identified),
+            "residual_ratio": rms(measured - identified) / force_rms,
+            "rms_residual_nominal_moving_N": rms((measured - nominal)[moving]),
+            "rms_residual_nominal_N": rms(measured - nominal),
+            "residual_ratio_nominal": rms(measured - nominal) / force_rms,
+            "moving_samples": int(moving.sum()), "samples": int(moving.size), "moving_speed_m_s": moving_speed,
         })
     return rows
 
 
 def write_outputs(target: Path, command_line: list[str], provenance: Provenance, preset: MachinePreset,
                   base: BaseParameters, estimate: Estimate, nominal_base: np.ndarray, validation: list[dict],
-                  signals: list[ValidationSignals]) -> None:
+                  signals: list[ValidationSignals], moving_speed: float) -> None:
     """The parameter artefact and its CSV tables beside it, all or none of them."""
     table = pd.DataFrame({
         "name": base.names, "value": estimate.params, "std": estimate.std, "relative_std": estimate.relative_std,
@@ -164,12 +248,13 @@ def write_outputs(target: Path, command_line: list[str], provenance: Provenance,
         atomic_write_csv(stem.with_name(stem.name + ".csv"), table)
         if validation:
             atomic_write_csv(stem.with_name(stem.name + "_validation.csv"), pd.DataFrame(validation))
-        write_parameter_artefact(target, command_line, provenance, preset, base, estimate, nominal_base, signals)
+        write_parameter_artefact(target, command_line, provenance, preset, base, estimate, nominal_base, signals,
+                                 moving_speed)
 
 
 def write_parameter_artefact(target: Path, command_line: list[str], provenance: Provenance, preset: MachinePreset,
                              base: BaseParameters, estimate: Estimate, nominal_base: np.ndarray,
-                             signals: list[ValidationSignals] = ()) -> None:
+                             signals: list[ValidationSignals] = (), moving_speed: float = 0.01) -> None:
     with atomic_h5(target, "parameters", command_line, provenance) as out:
         out.dataset("names", np.array(base.names), "", "base parameter names")
         out.dataset("units", np.array(base.units), "", "unit of each base parameter")
@@ -198,5 +283,7 @@ def write_parameter_artefact(target: Path, command_line: list[str], provenance: 
             out.dataset(f"{group}/measured_forces", item.measured, "N", "measured strut forces")
             out.dataset(f"{group}/identified_forces", item.identified, "N", "strut forces of the identified model")
             out.dataset(f"{group}/nominal_forces", item.nominal, "N", "strut forces of the nominal (CAD) model")
-            out.attrs(group, measurement=item.label)
+            out.dataset(f"{group}/moving", item.moving.astype(np.uint8), "1",
+                        "1 where the strut moves faster than moving_speed")
+            out.attrs(group, measurement=item.label, moving_speed=moving_speed)
         write_machine_identity(out, preset)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -57,12 +58,17 @@ _NUMBER = re.compile(r"^[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?$")
 _UNUSUAL = re.compile(r"[^0-9eE+\-.,\s\"]")
 
 
-def run(config_path: Path, output: Path | None, csv_path_option: Path | None, command_line: list[str]) -> Path:
-    """Import the CSV the config names (or `csv_path_option`) and write the measurement artefact."""
+def run(config_path: Path, output: Path | None, csv_path_option: Path | None, command_line: list[str],
+        warn: Callable[[str], None] | None = None) -> Path:
+    """Import the CSV the config names (or `csv_path_option`) and write the measurement artefact;
+    `warn` receives what the data did that the machine's limits do not allow (it happened)."""
     config, preset, machine_path = load_stage(config_path, ImportMeasurementsConfig)
     target = output_path(config_path, output, config.output)
     csv_path = input_path(config_path, csv_path_option, config.csv, "csv")
     data = read_measurement_csv(csv_path, preset, config.time_tolerance, config.max_gap_samples)
+    if warn is not None:
+        for message in data.warnings:
+            warn(f"warning: {message}")
     provenance = Provenance.from_config(config, inputs=[machine_path, csv_path])
     with atomic_h5(target, "measurement", command_line, provenance) as out:
         out.dataset("time", data.time, "s", "sample times")
@@ -82,6 +88,7 @@ class CsvMeasurement:
     time: np.ndarray
     signals: dict[str, np.ndarray]
     missing_samples: int
+    warnings: tuple[str, ...] = ()
 
 
 def read_measurement_csv(path: Path, preset: MachinePreset, time_tolerance: float = 1e-6,
@@ -109,8 +116,8 @@ def read_measurement_csv(path: Path, preset: MachinePreset, time_tolerance: floa
     for group in GROUPS:
         if group.columns()[0] in columns:
             signals[group.dataset] = values[:, [columns[name] for name in group.columns()]]
-    _check_stroke(path, rows, values, columns, preset)
-    return CsvMeasurement(time, signals, missing)
+    warnings = _check_stroke(path, rows, values, columns, preset)
+    return CsvMeasurement(time, signals, missing, warnings)
 
 
 def column_letter(index: int) -> str:
@@ -265,13 +272,25 @@ def _check_time(path: Path, rows: np.ndarray, time: np.ndarray, index: int, pres
 
 
 def _check_stroke(path: Path, rows: np.ndarray, values: np.ndarray, columns: dict[str, int],
-                  preset: MachinePreset) -> None:
+                  preset: MachinePreset) -> tuple[str, ...]:
+    """A length outside the stroke is a warning per strut (a measured motion may cross a limit: the
+    data are still data); one outside [stroke min / 2, 2 x stroke max] is not a length of this
+    machine in metres (millimetres? another machine?): an error."""
     lo, hi = preset.limits.stroke
     names = GROUPS[0].columns()
     lengths = values[:, [columns[name] for name in names]]
-    outside = (lengths < lo) | (lengths > hi)
-    if outside.any():
-        r, strut = (int(x) for x in np.argwhere(outside)[0])
+    absurd = (lengths < 0.5 * lo) | (lengths > 2.0 * hi)
+    if absurd.any():
+        r, strut = (int(x) for x in np.argwhere(absurd)[0])
         name = names[strut]
-        raise PkmUserError(f"{_where(path, int(rows[r]), columns[name], name)}: {lengths[r, strut]:.9g} m is outside "
-                           f"the stroke [{lo:g}, {hi:g}] m of machine {preset.name!r}")
+        raise PkmUserError(f"{_where(path, int(rows[r]), columns[name], name)}: {lengths[r, strut]:.9g} m is not a "
+                           f"strut length of machine {preset.name!r} (stroke [{lo:g}, {hi:g}] m); are the lengths in "
+                           "metres, and is this the machine's log?")
+    found = []
+    for strut in np.flatnonzero(((lengths < lo) | (lengths > hi)).any(axis=0)):
+        outside = (lengths[:, strut] < lo) | (lengths[:, strut] > hi)
+        r, name = int(np.argmax(outside)), names[strut]
+        found.append(f"{_where(path, int(rows[r]), columns[name], name)}: {lengths[r, strut]:.9g} m is outside the "
+                     f"stroke [{lo:g}, {hi:g}] m of machine {preset.name!r} ({int(outside.sum())} samples of strut "
+                     f"{strut + 1}); imported as measured")
+    return tuple(found)

@@ -37,7 +37,8 @@ class Source:
 @dataclass(frozen=True)
 class Parameters:
     """The identified base parameters (B,) with std, nominal values, names, units, definitions; the
-    identification's condition number; validation forces (M, 6) N at times (M,) s, or None."""
+    identification's condition number; validation forces (M, 6) N at times (M,) s, where each strut
+    moves faster than validation_moving_speed m/s (validation_moving (M, 6) bool), or None."""
 
     names: list[str]
     units: list[str]
@@ -52,6 +53,8 @@ class Parameters:
     validation_measured: np.ndarray | None
     validation_identified: np.ndarray | None
     validation_nominal: np.ndarray | None
+    validation_moving: np.ndarray | None
+    validation_moving_speed: float | None
 
 
 @dataclass(frozen=True)
@@ -188,12 +191,14 @@ def _read_parameters(path: Path, preset: MachinePreset) -> Parameters:
         names = _text_list(f, path, "names")
         b = len(names)
         values = {name: _shaped(f, path, name, (b,)) for name in ("estimate", "std", "nominal")}
-        validation = [None] * 5
+        validation = [None] * 7
         if "validation/0" in f:
             time = _shaped(f, path, "validation/0/time", (None,), "s")
             validation = [read_attribute(f, "measurement", str, "/validation/0", "validation"), time] + [
                 _shaped(f, path, f"validation/0/{name}", (len(time), 6), "N")
-                for name in ("measured_forces", "identified_forces", "nominal_forces")]
+                for name in ("measured_forces", "identified_forces", "nominal_forces")] + [
+                _shaped(f, path, "validation/0/moving", (len(time), 6), "1") > 0,
+                read_attribute(f, "moving_speed", float, "/validation/0")]
         return Parameters(names, _text_list(f, path, "units", b), _text_list(f, path, "definitions", b),
                           values["estimate"], values["std"], values["nominal"],
                           read_attribute(f, "condition_number", float), read_attribute(f, "model_structure", str, default=""), *validation)

@@ -24,9 +24,14 @@ class Table:
     caption: str = ""
 
 
-def _rms_per_actuator(x: np.ndarray) -> np.ndarray:
-    """RMS over time (6,) of a force difference (M, 6)."""
-    return np.sqrt(np.mean(x ** 2, axis=0))
+def _rms_per_actuator(x: np.ndarray, where: np.ndarray | None = None) -> np.ndarray:
+    """RMS over time (6,) of a force difference (M, 6), over the samples `where` (M, 6) is True if
+    given (NaN for an actuator without such a sample)."""
+    if where is None:
+        return np.sqrt(np.mean(x ** 2, axis=0))
+    counts = where.sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.sqrt(np.where(where, x ** 2, 0.0).sum(axis=0) / counts)
 
 
 def _ratio(a: float, b: float) -> float | str:
@@ -42,9 +47,10 @@ def summary(c: Campaign) -> Table:
     p, tr = c.parameters, c.tracking
     rows.append([f"identification: base parameters ({p.model_structure})", len(p.names), "1"])
     if p.validation_time is not None:
-        rows.append(["validation: RMS residual of the identified model, mean over actuators",
-                     float(np.mean(_rms_per_actuator(p.validation_measured - p.validation_identified))),
-                     "N"])
+        rows.append([f"validation: RMS residual of the identified model while moving (> {p.validation_moving_speed:g} "
+                     "m/s), mean over actuators",
+                     float(np.nanmean(_rms_per_actuator(p.validation_measured - p.validation_identified,
+                                                     p.validation_moving))), "N"])
     for v in ("pd", "rigid_body_friction"):
         if v in tr.path_error:
             rows.append([f"tracking: RMS path error while moving, {VARIANTS[v]}",
@@ -79,12 +85,19 @@ def validation(c: Campaign) -> Table | None:
     p = c.parameters
     if p.validation_time is None:
         return None
-    columns = [_rms_per_actuator(x) for x in (p.validation_measured, p.validation_measured - p.validation_identified,
-                                              p.validation_measured - p.validation_nominal)]
-    rows = [[i + 1] + [float(col[i]) for col in columns] for i in range(6)]
-    return Table("validation", "Validation residuals", ["actuator", "RMS force [N]", "RMS residual, identified [N]",
-                                                         "RMS residual, nominal [N]"], rows,
-                 f"Measured minus modelled strut force on {p.validation_label}.")
+    identified, nominal = p.validation_measured - p.validation_identified, p.validation_measured - p.validation_nominal
+    moving = p.validation_moving
+    columns = [_rms_per_actuator(p.validation_measured), _rms_per_actuator(identified, moving),
+               _rms_per_actuator(identified), _rms_per_actuator(nominal, moving), _rms_per_actuator(nominal)]
+    rows = [[i + 1] + [float(col[i]) if np.isfinite(col[i]) else "" for col in columns] + [int(moving[:, i].sum())]
+            for i in range(6)]
+    return Table("validation", "Validation residuals",
+                 ["actuator", "RMS force [N]", "RMS residual while moving, identified [N]",
+                  "RMS residual, identified [N]", "RMS residual while moving, nominal [N]", "RMS residual, nominal [N]",
+                  "moving samples"], rows,
+                 f"Measured minus modelled strut force on {p.validation_label}; 'while moving': the samples where "
+                 f"the strut moves faster than {p.validation_moving_speed:g} m/s (at rest the Coulomb force is "
+                 "anywhere within +-fc, and the model predicts the middle of that range there).")
 
 
 def tracking(c: Campaign) -> Table:
