@@ -33,7 +33,7 @@ from ruamel.yaml.error import YAMLError
 
 from pkmctl import __version__
 from pkmctl.configio import config_to_canonical_yaml, sha256_text
-from pkmctl.errors import PkmUserError
+from pkmctl.errors import PkmConfigError, PkmUserError
 from pkmctl.run_files import check_not_input, note_input
 from pkmctl.signals import raise_if_interrupted
 
@@ -203,6 +203,23 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
         temp.write_bytes(data)
 
 
+def write_json_schemas(models: dict[str, type[pydantic.BaseModel]], folder: Path) -> list[Path]:
+    """Write `<name>.schema.json` for each model into `folder` (made if its parent exists), all of
+    them or none; return the paths."""
+    from pkmctl.configio import json_schema_text
+
+    folder = Path(folder)
+    if not folder.is_dir():
+        if not folder.parent.is_dir():
+            raise PkmUserError(f"cannot write into {folder}: folder {folder.parent} does not exist")
+        folder.mkdir()
+    targets = [folder / f"{name}.schema.json" for name in sorted(models)]
+    with output_group():
+        for target, name in zip(targets, sorted(models)):
+            atomic_write_bytes(target, json_schema_text(models[name]).encode("utf-8"))
+    return targets
+
+
 # Open output groups: the (temporary, target) pairs written inside `output_group`, committed together.
 _GROUPS: list[list[tuple[Path, Path]]] = []
 
@@ -307,15 +324,29 @@ def read_dataset(file: h5py.File, name: str, units: str | None = None) -> np.nda
     dataset = file[name]
     if units is not None and _text(dataset.attrs.get("units", "")) != units:
         raise PkmUserError(f"{where} has units {_text(dataset.attrs.get('units', ''))!r}; expected {units!r}")
+    check_plausible_size(file, name, dataset)
     try:
         if h5py.check_string_dtype(dataset.dtype):
             return dataset.asstr()[()]
         data = np.asarray(dataset[()])
     except OSError:
         raise PkmUserError(f"{where} cannot be read (the file is corrupt)") from None
+    if data.dtype.kind not in "biufSUO":
+        raise PkmUserError(f"{where} holds {data.dtype} values; pkmctl stores real numbers or text")
     if data.dtype.kind in "fc" and not np.isfinite(data).all():
         raise PkmUserError(f"{where} holds NaN or Inf values")
     return data
+
+
+def check_plausible_size(file: h5py.File, name: str, dataset: h5py.Dataset) -> None:
+    """Refuse a dataset that claims more bytes than the file holds (pkmctl never compresses, so a
+    larger one is corrupt or crafted, and reading it would ask for its claimed size in memory)."""
+    if dataset.shape is None:
+        raise PkmUserError(f"{file.filename}: dataset {name!r} is empty (no dataspace)")
+    claimed = int(np.prod(dataset.shape, dtype=np.float64)) * dataset.dtype.itemsize
+    if claimed > os.path.getsize(file.filename) + (1 << 20):
+        raise PkmUserError(f"{file.filename}: dataset {name!r} claims shape {dataset.shape} ({claimed:.3g} bytes), "
+                           "more than the file holds: the file is corrupt")
 
 
 _NO_DEFAULT = object()
@@ -372,7 +403,7 @@ def read_provenance(file: h5py.File) -> Provenance:
             config_yaml=group["config_yaml"].asstr()[()],
             config_sha256=_text(group.attrs["config_sha256"]),
             seed_entropy=_text(group.attrs["seed_entropy"]),
-            package_versions=json.loads(_text(group.attrs["package_versions"])),
+            package_versions=_mapping(json.loads(_text(group.attrs["package_versions"]))),
             inputs=records,
         )
     except (KeyError, ValueError, TypeError):
@@ -392,6 +423,12 @@ def read_recorded_config(file: h5py.File, model: type[pydantic.BaseModel]) -> py
             f"is not {article(model.__name__)} {model.__name__}"
         raise PkmUserError(f"{file.filename}: its recorded config (/provenance/config_yaml) {problem}: "
                            f"{_short(' '.join(str(err).split()))}") from None
+
+
+def _mapping(value: Any) -> dict[str, str]:
+    if not isinstance(value, dict):
+        raise ValueError("package_versions is not a mapping")
+    return {str(k): str(v) for k, v in value.items()}
 
 
 def check_inputs_current(file: h5py.File, base_folder: Path | None = None) -> list[str]:
@@ -444,6 +481,9 @@ def _atomic_target(target: Path) -> Iterator[Path]:
     if not os.access(folder, os.W_OK | os.X_OK):
         raise PkmUserError(f"cannot write {target}: folder {folder} is not writable")
     check_not_input(target)
+    if _GROUPS and any(os.path.abspath(target) == os.path.abspath(staged) for _, staged in _GROUPS[-1]):
+        raise PkmConfigError(f"output {target} is also the name of another file this command writes (a table "
+                             "beside its artefact); choose another output name (nothing was written)")
     temp: Path | None = folder / f".{target.name}.{secrets.token_hex(6)}.tmp"
     try:  # created inside the try, so a signal right after creation still removes it
         try:

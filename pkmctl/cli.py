@@ -73,7 +73,8 @@ def report_error(error: PkmError, output: Path | None = None) -> None:
     if isinstance(error, PkmConfigError):
         lines = error.messages
     elif isinstance(error, PkmInterrupted):
-        lines = [f"pkmctl: interrupted by {error.signal_name}" + (f"; {output} was not written" if output else "")]
+        lines = [f"pkmctl: interrupted by {error.signal_name}; " + (f"{output} was not written" if output
+                                                                        else "nothing was written")]
     else:
         lines = [f"pkmctl: error: {error}"]
     for line in lines:
@@ -361,7 +362,7 @@ def schema_command(
     Example: pkmctl schema configs/schema
     """
     from pkmctl.config import STAGE_CONFIGS
-    from pkmctl.configio import write_json_schemas
+    from pkmctl.artefacts import write_json_schemas
 
     for path in write_json_schemas(STAGE_CONFIGS, folder):
         typer.echo(str(path))
@@ -386,9 +387,24 @@ def import_measurements_command(
 
 
 def main() -> None:
-    """Entry point of the `pkmctl` console script."""
+    """Run the command line (the console script is `pkmctl.entry:main`). Usage errors are one line
+    on stderr with exit 2, like config errors."""
+    from typer._click import exceptions as click  # typer's own copy of click (pinned typer version)
+
     try:
-        app(prog_name="pkmctl")
+        code = typer.main.get_command(app).main(prog_name="pkmctl", standalone_mode=False)
     except PkmError as error:  # raised outside a command body, e.g. in an option callback
         report_error(error)
         sys.exit(error.exit_code)
+    except click.UsageError as error:
+        where = f" (see pkmctl {error.ctx.command_path.removeprefix('pkmctl').strip()} --help)".replace("  ", " ") \
+            if error.ctx is not None else ""
+        typer.echo(f"pkmctl: usage: {_one_line(error.format_message())}{where}", err=True)
+        sys.exit(2)
+    except click.ClickException as error:
+        typer.echo(f"pkmctl: error: {_one_line(error.format_message())}", err=True)
+        sys.exit(error.exit_code)
+    except typer.Abort:
+        typer.echo("pkmctl: interrupted; nothing was written", err=True)
+        sys.exit(130)
+    sys.exit(code if isinstance(code, int) else 0)

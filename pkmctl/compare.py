@@ -19,7 +19,7 @@ import h5py
 import numpy as np
 from pydantic import Field
 
-from pkmctl.artefacts import KIND_VERSIONS, open_artefact
+from pkmctl.artefacts import KIND_VERSIONS, check_plausible_size, open_artefact
 from pkmctl.config import Strict
 from pkmctl.configio import load_config
 from pkmctl.errors import PkmConfigError, PkmUserError
@@ -136,9 +136,13 @@ def _compare_dataset(name: str, x: h5py.Dataset, y: h5py.Dataset, tolerances: To
         return [f"{name}: long_name differs"]
     if x.shape != y.shape:
         return [f"{name}: shape {x.shape} != {y.shape}"]
+    for dataset in (x, y):
+        check_plausible_size(dataset.file, name, dataset)
     vx, vy = np.asarray(x[()]), np.asarray(y[()])
-    if h5py.check_string_dtype(x.dtype) or vx.dtype.kind in "OSU" or vy.dtype.kind in "OSU":
-        return [] if np.array_equal(vx, vy) else [f"{name}: text differs"]
+    if vx.dtype.kind not in "biuf" or vy.dtype.kind not in "biuf":
+        if vx.dtype != vy.dtype:
+            return [f"{name}: values of type {vx.dtype} != {vy.dtype}"]
+        return [] if np.array_equal(vx, vy) else [f"{name}: {'text' if vx.dtype.kind in 'OSU' else 'values'} differ"]
     return _compare_numbers(name, vx, vy, *tolerances.for_value(name, ux))
 
 

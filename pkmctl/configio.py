@@ -9,7 +9,6 @@ import io
 import json
 import os
 import re
-import secrets
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -105,22 +104,6 @@ def sha256_text(text: str) -> str:
 def json_schema_text(model: type[pydantic.BaseModel]) -> str:
     """The JSON Schema of `model`, deterministic (sorted keys, indent 2, final newline)."""
     return json.dumps(model.model_json_schema(), sort_keys=True, indent=2) + "\n"
-
-
-def write_json_schemas(models: dict[str, type[pydantic.BaseModel]], folder: Path) -> list[Path]:
-    """Write `<name>.schema.json` for each model into `folder` (each atomically); return the paths."""
-    folder = Path(folder)
-    written = []
-    for name, model in sorted(models.items()):
-        target = folder / f"{name}.schema.json"
-        temp = folder / f".{target.name}.{secrets.token_hex(6)}.tmp"
-        try:
-            temp.write_text(json_schema_text(model), encoding="utf-8")
-            os.replace(temp, target)
-        finally:
-            temp.unlink(missing_ok=True)
-        written.append(target)
-    return written
 
 
 def _read_yaml(path: Path) -> CommentedMap:

@@ -212,7 +212,8 @@ def _read(f, path: Path, name: str, units: str | None = None) -> np.ndarray:
     if name not in f:
         raise PkmUserError(f"{path}: dataset {name!r} is missing")
     array = read_dataset(f, name, units)
-    if isinstance(array, str):
-        raise PkmUserError(f"{path}: dataset {name!r} holds text, expected numbers")
+    if isinstance(array, str) or array.dtype.kind not in "biuf":
+        raise PkmUserError(f"{path}: dataset {name!r} holds {'text' if isinstance(array, str) else array.dtype}, "
+                           "expected real numbers")
     return np.asarray(array, dtype=float)
 

@@ -3,6 +3,7 @@
 import os
 import signal
 import subprocess
+import time
 import sys
 from pathlib import Path
 
@@ -122,3 +123,31 @@ def test_signal_inside_atomic_write_leaves_nothing(tmp_path, signum, code):
     assert process.returncode == code
     assert stderr == f"pkmctl: interrupted by {signum.name}; {output} was not written\n"
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["diff", "a.h5", "b.h5", "--rtol", "abc"], "--rtol"),
+    (["nonsense"], "No such command"),
+    (["simulate"], "Missing argument"),
+    (["simulate", "x.yaml", "--bogus"], "--bogus"),
+])
+def test_usage_errors_are_one_line_with_exit_2(tmp_path, argv, needle):
+    result = subprocess.run([str(Path(sys.executable).parent / "pkmctl"), *argv], cwd=tmp_path, capture_output=True,
+                            text=True, env=python_env())
+    err = [line for line in result.stderr.splitlines() if line.strip()]
+    assert result.returncode == 2 and len(err) == 1 and err[0].startswith("pkmctl: usage: "), result.stderr
+    assert needle in err[0] and "--help" in err[0] and result.stdout == ""
+
+
+@pytest.mark.parametrize(("signum", "code"), [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_a_signal_before_the_command_starts_is_one_line(tmp_path, signum, code):
+    """During the imports (the first second): no traceback, no silent death."""
+    process = subprocess.Popen([str(Path(sys.executable).parent / "pkmctl"), "inspect", "x.h5"], cwd=tmp_path,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=python_env())
+    time.sleep(0.15)
+    process.send_signal(signum)
+    _, stderr = process.communicate(timeout=60)
+    if process.returncode == 1 and "no such file" in stderr:
+        pytest.skip("the command finished before the signal (a fast machine)")
+    assert process.returncode == code, stderr
+    assert stderr == f"pkmctl: interrupted by {signum.name} before the command started; nothing was written\n"

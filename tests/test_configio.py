@@ -8,6 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from pkmctl.artefacts import write_json_schemas
 from pkmctl.configio import (
     REPR_LIMIT,
     config_to_canonical_yaml,
@@ -15,7 +16,6 @@ from pkmctl.configio import (
     load_config,
     resolve_path,
     sha256_text,
-    write_json_schemas,
 )
 from pkmctl.errors import PkmConfigError
 

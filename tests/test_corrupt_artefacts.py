@@ -16,7 +16,7 @@ h5py, equal the original's; for `inspect` the file opens with h5py and everythin
 reads (a well-formed file with other values is described, not refused). The outcomes are asserted
 per corruption below and counted in the summary test.
 
-256 corrupted files, 512 runs: each starting pkmctl afresh would take minutes of imports, so they
+268 corrupted files, 536 runs: each starting pkmctl afresh would take minutes of imports, so they
 go through a small driver that imports pkmctl once and forks one child per run; the child runs the
 console script's entry point `pkmctl.cli:main` with the run's argv, cwd and stdout/stderr files,
 and an exception escaping it is printed as Python prints it (a traceback, exit 1). A sample of the
@@ -277,6 +277,17 @@ def linked_out(name: str):
     return edit
 
 
+def replaced(name: str, make):
+    """`name` replaced by the dataset `make(file, name, data)` creates (its attributes kept)."""
+    def edit(file):
+        data = file[name][()]
+        attrs = dict(file[name].attrs)
+        del file[name]
+        make(file, name, data)
+        file[name].attrs.update(attrs)
+    return edit
+
+
 def edits(kind: Kind) -> dict[str, object]:
     """The h5py edits of one kind (each on a fresh copy)."""
     other = {"trajectory": "measurement", "measurement": "parameters", "parameters": "trajectory"}[kind.name]
@@ -298,6 +309,12 @@ def edits(kind: Kind) -> dict[str, object]:
         "provenance_deleted": delete("provenance"),
     }
     found["external_link"] = linked_out(kind.reads[1])
+    found["dataset_complex"] = replaced(kind.float_dataset, lambda f, n, d: f.create_dataset(n, data=d + 0j))
+    found["dataset_compound"] = replaced(kind.float_dataset, lambda f, n, d: f.create_dataset(
+        n, data=np.zeros(d.shape[:1], dtype=[("x", "f8"), ("y", "i4")])))
+    found["dataset_empty"] = replaced(kind.float_dataset, lambda f, n, d: f.create_dataset(n, data=h5py.Empty("f8")))
+    found["dataset_claims_terabytes"] = replaced(kind.float_dataset, lambda f, n, d: f.create_dataset(
+        n, shape=(10**12,), chunks=(1024,), fillvalue=0.65))
     found["machine_name_number"] = set_attr("/", "machine_name", np.nan)
     if kind.name == "parameters":
         for key in ("per_leg", "cardan_friction", "strut_stiffness"):  # every attribute its reader uses
@@ -717,8 +734,8 @@ EXPECTED_FILES = {kind: TRUNCATIONS + RANDOM_FLIPS + METADATA_FLIPS + 4 + len(ed
 def test_summary_counts_the_corrupted_files(ran):
     per_kind = Counter(run.corrupted.kind for run in ran if run.command == "inspect")
     assert dict(per_kind) == EXPECTED_FILES
-    assert sum(per_kind.values()) == sum(EXPECTED_FILES.values()) == 256
-    assert len(ran) == 2 * 256
+    assert sum(per_kind.values()) == sum(EXPECTED_FILES.values()) == 268
+    assert len(ran) == 2 * 268
     verdicts = Counter((run.corrupted.kind, run.corrupted.group, "inspect" if run.command == "inspect" else "stage",
                         run.verdict) for run in ran)
     unnamed = sorted({run.stderr.strip() for run in ran if run.verdict == "refused"

@@ -511,3 +511,20 @@ def test_a_full_disk_is_one_clean_line_for_every_writing_command(inputs, small_d
         else:
             assert left == [], context
         shutil.rmtree(work)
+
+
+@pytest.mark.parametrize("name,suffix", [("identify", ".csv"), ("identify", "_validation.csv"),
+                                         ("evaluate-feedforward", ".csv")])
+def test_an_output_named_like_its_own_side_table_is_refused(inputs, tmp_path, name, suffix):
+    """`identify -o p.csv` would write the artefact and its table p.csv onto one file: refused,
+    exit 2, an existing p.csv unchanged."""
+    subcommand, config, _ = COMMANDS[name]
+    dump(tmp_path / "config.yaml", config(inputs))
+    target = tmp_path / f"p{suffix}"
+    target.write_bytes(b"OLD\n")
+    stem_output = tmp_path / ("p.csv" if suffix == ".csv" else "p_validation.csv")
+    result = invoke(subcommand, tmp_path / "config.yaml", "-q", "-o", stem_output)
+    err = [line for line in result.stderr.splitlines() if line.strip()]
+    assert result.exit_code == 2 and len(err) == 1 and "another file this command writes" in err[0], result.stderr
+    assert target.read_bytes() == b"OLD\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["config.yaml", target.name])

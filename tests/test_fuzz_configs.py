@@ -1009,3 +1009,30 @@ def test_cli_refuses_huge_trajectory_values_before_allocating(tmp_path, key, val
     assert result.returncode == 2 and len(err) == 1 and "Traceback" not in result.stderr, context
     assert err[0].startswith(f"{config}:") and needle in err[0], context
     assert not (tmp_path / "t.h5").exists()
+
+
+@pytest.mark.parametrize("trajectory,preset_change", [
+    ({"centre": [0.0, 0.0, 0.0]}, None),            # the platform in the base plane: a singular pose
+    ({"radius": 1e-320}, None),                     # accelerations that overflow
+    ({"ramp_time": 1e-320}, None),
+    ({}, ("platform", "mass", 1e308)),              # forces that overflow
+], ids=["singular", "tiny-radius", "tiny-ramp", "huge-mass"])
+def test_cli_refuses_motions_that_cannot_be_computed_in_one_line(tmp_path, trajectory, preset_change):
+    """Values of the right type whose motion or forces cannot be computed: exit 1, one line naming
+    the first sample, no warning printed, no output."""
+    preset = YAML(typ="safe", pure=True).load(REPO / "configs/machines/palida.yaml")
+    if preset_change:
+        section, key, value = preset_change
+        preset[section][key] = value
+    (tmp_path / "palida.yaml").write_text(dump(preset), encoding="utf-8")
+    circle = {"kind": "circle", "centre": [0.0, 0.0, 0.65], "radius": 0.02, "path_speed": 0.1, "laps": 1,
+              "ramp_time": 0.2, **trajectory}
+    config = tmp_path / "c.yaml"
+    config.write_text(dump({"machine": "palida.yaml", "trajectory": circle}), encoding="utf-8")
+    result = subprocess.run([str(PKMCTL), "design-trajectory", str(config), "-o", str(tmp_path / "t.h5")],
+                            capture_output=True, text=True, env=ENV, timeout=60)
+    err = [line for line in result.stderr.splitlines() if line.strip()]
+    context = f"exit {result.returncode}\n{result.stderr}"
+    assert result.returncode == 1 and len(err) == 1 and "Traceback" not in result.stderr, context
+    assert "infeasible" in err[0] and "sample" in err[0] and "Warning" not in result.stderr, context
+    assert not (tmp_path / "t.h5").exists()

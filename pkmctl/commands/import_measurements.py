@@ -94,7 +94,9 @@ def read_measurement_csv(path: Path, preset: MachinePreset, time_tolerance: floa
         raise PkmUserError(f"{path}: not UTF-8 text (byte {err.start}); save the CSV as UTF-8") from None
     except OSError as err:
         raise PkmUserError(f"cannot read {path}: {err.strerror}") from None
-    lines = text.splitlines()
+    # Rows are what a spreadsheet shows: split at line ends only (str.splitlines also splits at form
+    # feeds and Unicode separators, which would shift every row number after them).
+    lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
     header_index = next((i for i, line in enumerate(lines) if line.strip() and not line.lstrip().startswith("#")),
                         None)
     if header_index is None:

@@ -102,7 +102,11 @@ def run(folder: Path, machine: Path | None) -> list[Path]:
             os.replace(staging, folder)
     except OSError as err:
         shutil.rmtree(staging, ignore_errors=True)
-        raise PkmUserError(f"cannot create a campaign in {shown}: {err.strerror or err}") from None
+        reason = err.strerror
+        if reason is None and isinstance(err, shutil.Error) and err.args and err.args[0]:
+            reason = str(err.args[0][0][-1])  # the first failed copy of shutil.copytree
+        reason = " ".join(str(reason or err).split())
+        raise PkmUserError(f"cannot create a campaign in {shown}: {reason[:200]}") from None
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise

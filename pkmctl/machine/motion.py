@@ -23,12 +23,18 @@ def nominal_strut_forces(preset: MachinePreset, pose: np.ndarray, twist: np.ndar
 
 
 def strut_motion(preset: MachinePreset, samples: TrajectorySamples) -> TrajectoryRecord:
-    """The trajectory with twist, strut lengths, rates, accelerations and nominal forces."""
-    twist, twist_dot = pose_rates_to_twist(samples.pose, samples.pose_dot, samples.pose_ddot)
-    kin = inverse_kinematics(samples.pose, nominal_model(preset))
-    rates = kin.rates(twist)
-    accelerations = strut_accelerations(kin, twist, twist_dot)
-    forces = nominal_strut_forces(preset, samples.pose, twist, twist_dot, rates)
+    """The trajectory with twist, strut lengths, rates, accelerations and nominal forces. Where they
+    cannot be computed (a singular pose, numbers that overflow) they are NaN, which `check_motion`
+    refuses, naming the first such sample."""
+    with np.errstate(all="ignore"):
+        twist, twist_dot = pose_rates_to_twist(samples.pose, samples.pose_dot, samples.pose_ddot)
+        kin = inverse_kinematics(samples.pose, nominal_model(preset))
+        rates = kin.rates(twist)
+        accelerations = strut_accelerations(kin, twist, twist_dot)
+        try:
+            forces = nominal_strut_forces(preset, samples.pose, twist, twist_dot, rates)
+        except np.linalg.LinAlgError:  # a singular mass matrix or Jacobian somewhere on the motion
+            forces = np.full_like(rates, np.nan)
     return TrajectoryRecord(samples.time, samples.pose, samples.pose_dot, samples.pose_ddot, twist, twist_dot,
                             kin.lengths, rates, accelerations, forces, samples.description)
 
@@ -37,11 +43,13 @@ def check_motion(preset: MachinePreset, record: TrajectoryRecord, force_margin: 
     """Raise PkmUserError listing where the motion leaves the workspace or exceeds a limit: stroke,
     cardan and ball-joint ranges, Jacobian conditioning, strut speed and acceleration, and the
     nominal forces against `force_margin` times the force limit."""
-    if not np.isfinite(record.pose).all():
-        raise PkmUserError("the trajectory holds NaN or Inf poses")
-    kin = inverse_kinematics(record.pose, nominal_model(preset))
-    found = [v.describe(record.time) for v in
-             workspace_violations(kin, preset.limits, record.length_rates, record.length_accelerations)]
+    _refuse_non_finite(record, ("pose", "twist", "twist_dot", "lengths", "length_rates", "length_accelerations"))
+    with np.errstate(all="ignore"):
+        kin = inverse_kinematics(record.pose, nominal_model(preset))
+        found = [v.describe(record.time) for v in
+                 workspace_violations(kin, preset.limits, record.length_rates, record.length_accelerations)]
+    if not found:
+        _refuse_non_finite(record, ("nominal_forces",))
     bound = force_margin * preset.limits.force_max
     excess = np.abs(record.nominal_forces) > bound
     for strut in np.flatnonzero(excess.any(axis=0)):
@@ -52,3 +60,13 @@ def check_motion(preset: MachinePreset, record: TrajectoryRecord, force_margin: 
     if found:
         more = f" (and {len(found) - MAX_LISTED} more)" if len(found) > MAX_LISTED else ""
         raise PkmUserError("the trajectory is infeasible: " + "; ".join(found[:MAX_LISTED]) + more)
+
+
+def _refuse_non_finite(record: TrajectoryRecord, names: tuple[str, ...]) -> None:
+    for name in names:
+        bad = ~np.isfinite(getattr(record, name)).all(axis=1)
+        if bad.any():
+            n = int(np.argmax(bad))
+            raise PkmUserError(f"the trajectory is infeasible: sample {n} (t = {record.time[n]:.4f} s): its "
+                               f"{name.replace('_', ' ')} cannot be computed (a singular pose of the machine, or "
+                               "a motion or preset whose numbers overflow)")

@@ -157,7 +157,7 @@ def simulate_closed_loop(preset: MachinePreset, ref: Reference, settings: RunSet
         n_bad, strut = np.argwhere(outside)[0]
         raise PkmUserError(
             f"the strut reference leaves the stroke [{lo}, {hi}] m at sample {n_bad} (t = {ref.time[n_bad]:.4f} s), "
-            f"strut {strut + 1}: {ref.lengths[n_bad, strut]:.6f} m")
+            f"strut {strut + 1}: {ref.lengths[n_bad, strut]:.6g} m")
     seeds = np.random.SeedSequence(settings.seed).spawn(3)
     sens = preset.sensors
     len_noise = np.random.default_rng(seeds[0]).standard_normal((n, 6)) * sens.length_noise_rms * sens.noise_level

@@ -235,9 +235,12 @@ def describe(spec: AnySpec) -> str:
 
 
 def generate(spec: AnySpec) -> TrajectorySamples:
-    """Sample ``spec`` at ``sample_time`` from 0 to the end inclusive (see :func:`sample_times`)."""
+    """Sample ``spec`` at ``sample_time`` from 0 to the end inclusive (see :func:`sample_times`).
+    Numbers that overflow (a radius or a duration of 1e-320) give NaN or Inf samples, without a
+    warning: `pkmctl.machine.motion.check_motion` refuses them, naming the first."""
     time = sample_times(spec)
-    pose, pose_dot, pose_ddot = evaluate(spec, time)
+    with np.errstate(all="ignore"):
+        pose, pose_dot, pose_ddot = evaluate(spec, time)
     text = f"{describe(spec)}; {time.size} samples at {spec.sample_time:g} s, {time[-1]:g} s"
     return TrajectorySamples(time, pose, pose_dot, pose_ddot, text)
 
