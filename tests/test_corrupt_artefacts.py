@@ -314,7 +314,7 @@ def edits(kind: Kind) -> dict[str, object]:
         n, data=np.zeros(d.shape[:1], dtype=[("x", "f8"), ("y", "i4")])))
     found["dataset_empty"] = replaced(kind.float_dataset, lambda f, n, d: f.create_dataset(n, data=h5py.Empty("f8")))
     found["dataset_claims_terabytes"] = replaced(kind.float_dataset, lambda f, n, d: f.create_dataset(
-        n, shape=(10**12,), chunks=(1024,), fillvalue=0.65))
+        n, shape=(10**12,), dtype="f8", chunks=(1024,), fillvalue=0.65))
     found["machine_name_number"] = set_attr("/", "machine_name", np.nan)
     if kind.name == "parameters":
         for key in ("per_leg", "cardan_friction", "strut_stiffness"):  # every attribute its reader uses
