@@ -79,3 +79,19 @@ def test_stiffness_columns_are_the_extension_from_home(nominal):
     assert structure.names()[-6:] == [f"k_{i}" for i in range(1, 7)]
     np.testing.assert_allclose(np.einsum("nii->ni", a[:, :, -6:]), extension)
     np.testing.assert_array_equal(a[:, :, -6:] * (1 - np.eye(6)), 0.0)
+
+
+def test_limits_that_leave_no_room_are_refused_not_looped_on(nominal, preset):
+    """A preset whose joint limits admit no random pose about home: a clear error, at once."""
+    import time
+
+    from pkmctl.config import MachinePreset
+    from pkmctl.errors import PkmUserError
+
+    data = preset.model_dump()
+    data["limits"]["ball_max_deg"] = 1.0
+    tight = MachinePreset.model_validate(data)
+    start = time.perf_counter()
+    with pytest.raises(PkmUserError, match="admit only 0 of"):
+        base_parameters(nominal, tight.limits, ModelStructure())
+    assert time.perf_counter() - start < 10

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from pkmctl.errors import PkmUserError
 from pkmctl.identification.regressor import ModelStructure, regressor
 from pkmctl.machine.kinematics import inverse_kinematics
 from pkmctl.machine.model import MachineModel
@@ -96,6 +97,9 @@ class BaseParameters:
         return out
 
 
+MAX_DRAWS = 50  # batches of random poses tried for the admissible states of the rank decision
+
+
 def priority_order(structure: ModelStructure) -> np.ndarray:
     """Standard columns in the order of preference for base parameters: platform, sliders,
     stators, then friction and the rest."""
@@ -106,12 +110,22 @@ def priority_order(structure: ModelStructure) -> np.ndarray:
 
 def random_admissible_states(model: MachineModel, limits, n: int, rng: np.random.Generator
                              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """n random poses inside the workspace with random twists and accelerations."""
+    """n random poses inside the workspace with random twists and accelerations. Raises
+    PkmUserError when the limits leave (almost) no room about the home pose."""
     poses = []
     scale = np.array([0.1, 0.1, 0.1, 0.25, 0.25, 0.25])
-    while sum(len(p) for p in poses) < n:
+    for _ in range(MAX_DRAWS):
+        if sum(len(p) for p in poses) >= n:
+            break
         cand = model.home_pose + rng.uniform(-1, 1, (4 * n, 6)) * scale
-        poses.append(cand[_inside(inverse_kinematics(cand, model), limits)])
+        with np.errstate(all="ignore"):
+            poses.append(cand[_inside(inverse_kinematics(cand, model), limits)])
+    else:
+        found = sum(len(p) for p in poses)
+        if found < n:
+            raise PkmUserError(f"the machine's limits admit only {found} of {4 * n * MAX_DRAWS} random poses about the "
+                               f"home pose (within 0.1 m and 0.25 rad), {n} are needed to find the base parameters: "
+                               "are the stroke, cardan and ball-joint limits of the preset right?")
     pose = np.concatenate(poses)[:n]
     return pose, rng.normal(size=(n, 6)) * [0.5, 0.5, 0.5, 1, 1, 1], rng.normal(size=(n, 6)) * [10, 10, 10, 20, 20, 20]
 
