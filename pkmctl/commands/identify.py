@@ -22,7 +22,7 @@ from pkmctl.identification.alignment import align
 from pkmctl.identification.base import BaseParameters, base_parameters
 from pkmctl.identification.derivatives import zero_phase_derivatives
 from pkmctl.identification.estimation import Estimate, coulomb_exclusion_mask, fit
-from pkmctl.identification.motion import MotionEstimate, estimate_motion
+from pkmctl.identification.motion import MotionEstimate, estimate_motion, parallel_filter
 from pkmctl.identification.regressor import ModelStructure, regressor, standard_parameters
 from pkmctl.machine.model import MachineModel, nominal_model
 from pkmctl.machine.kinematics import inverse_kinematics, workspace_violations
@@ -163,9 +163,10 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
                                     warn)
         inputs += paths
         threshold = sign_threshold(config, preset, data, meas)
-        keep = coulomb_exclusion_mask(data.motion.rates, threshold, 1.0)
-        rows_x.append(data.regressor[keep])
-        rows_y.append(data.motion.forces[keep])
+        inner = data.motion.interior
+        keep = coulomb_exclusion_mask(data.motion.rates[inner], threshold, 1.0)
+        rows_x.append(parallel_filter(data.regressor, data.motion)[inner][keep])
+        rows_y.append(parallel_filter(data.motion.forces, data.motion)[inner][keep])
     estimate = fit(np.concatenate(rows_x), np.concatenate(rows_y), weights=config.estimator.weights,
                    hac_bandwidth=config.estimator.hac_bandwidth, names=base.names,
                    rank_tol=1.0 / config.estimator.max_condition)
@@ -174,10 +175,13 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
     for k, item in enumerate(config.validation):
         data, meas, paths = prepare(config_path, config, preset, model, base, item, f"validation[{k}]", True, warn)
         inputs += paths
-        honest = at_rest_unknown_sign(data.regressor, base, data.motion.rates, sign_threshold(config, preset, data, meas))
-        moving = np.abs(data.motion.rates) > config.moving_speed
-        item_signals = ValidationSignals(data.label, data.motion.time, data.motion.forces, honest @ estimate.params,
-                                         honest @ nominal_base, moving)
+        inner = data.motion.interior
+        honest = parallel_filter(at_rest_unknown_sign(data.regressor, base, data.motion.rates,
+                                                      sign_threshold(config, preset, data, meas)), data.motion)[inner]
+        moving = np.abs(data.motion.rates[inner]) > config.moving_speed
+        measured = parallel_filter(data.motion.forces, data.motion)[inner]
+        item_signals = ValidationSignals(data.label, data.motion.time[inner], measured,
+                                         honest @ estimate.params, honest @ nominal_base, moving)
         validation += validation_rows(data.label, data.motion.route, item_signals, config.moving_speed)
         signals.append(item_signals)
     check_inputs(inputs, strict, warn)

@@ -244,11 +244,18 @@ def zero_phase_derivatives(time: np.ndarray, signal: np.ndarray, cutoff_hz: floa
         raise PkmUserError(f"filter order must be an integer >= 1 (got {order})")
     smooth = np.empty_like(signal)
     for j, fc in enumerate(cutoffs):
-        sos = sps.butter(int(order), fc / nyquist, output="sos")
-        padlen = int(min(n - 1, np.ceil(3.0 / (fc * step))))
-        smooth[:, j] = sps.sosfiltfilt(sos, signal[:, j], padtype="odd", padlen=padlen)
+        smooth[:, j] = zero_phase_lowpass(signal[:, j], step, float(fc), int(order))
     first = np.gradient(smooth, step, axis=0, edge_order=2)
     return smooth, first, _second_difference(smooth, step)
+
+
+def zero_phase_lowpass(signal: np.ndarray, step: float, cutoff_hz: float, order: int = 4) -> np.ndarray:
+    """`signal` (N, ...) low-passed along time (axis 0, samples `step` s apart) by a Butterworth of
+    `order` at `cutoff_hz`, forward and backward (zero phase; odd extension of about 3 / cutoff s)."""
+    n = signal.shape[0]
+    sos = sps.butter(int(order), cutoff_hz / (0.5 / step), output="sos")
+    padlen = int(min(n - 1, np.ceil(3.0 / (cutoff_hz * step))))
+    return sps.sosfiltfilt(sos, signal, axis=0, padtype="odd", padlen=padlen)
 
 
 def _second_difference(x: np.ndarray, step: float) -> np.ndarray:

@@ -4,8 +4,12 @@ Forward kinematics of the Hall readings gives poses; their velocities and accele
 one of two routes:
 - "fourier": a least-squares Fourier series of the excitation's form (its fundamental, `harmonics`
   harmonics) over its whole periods, differentiated analytically (eq. 10);
-- "zero_phase": a forward-backward Butterworth low-pass and central differences, the cutoff chosen
-  for the sensor noise.
+- "zero_phase": a forward-backward Butterworth low-pass and central differences, one cutoff for
+  every coordinate: the lowest that the sensor noise asks of any of them (or the one given). The
+  measured forces and the model's regressor must go through the same filter (`parallel_filter`,
+  for the fit and for predictions): the measured forces hold the inertia of the closed loop's
+  vibrations above the cutoff, which the smoothed accelerations do not, and filtering both sides
+  alike removes it from both (unfiltered, it biased the fit by up to 9 sigma).
 A force held over [t_k, t_k + T) (its mean is what the current sensor reports) belongs to the model
 evaluated at t_k + T/2, so the states are evaluated there.
 """
@@ -15,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pkmctl.identification.derivatives import fourier_fit, zero_phase_derivatives
+from pkmctl.identification.derivatives import choose_cutoff, fourier_fit, zero_phase_derivatives, zero_phase_lowpass
 from pkmctl.machine.kinematics import forward_kinematics, inverse_kinematics, pose_rates_to_twist
 from pkmctl.machine.model import MachineModel
 from pkmctl.records import FourierExcitation
@@ -26,7 +30,8 @@ class MotionEstimate:
     """States at the M evaluation times, with the forces measured there (SI units).
 
     rows (M,) index the measurement's samples used; time (M,) the evaluation times t_k + T/2;
-    pose, twist, twist_dot (M, 6); rates (M, 6) strut speeds m/s; forces (M, 6) N."""
+    pose, twist, twist_dot (M, 6); rates (M, 6) strut speeds m/s; forces (M, 6) N as measured;
+    filter_hz the cutoff of `parallel_filter` on the zero-phase route (None on the Fourier route)."""
 
     route: str
     rows: np.ndarray
@@ -36,6 +41,14 @@ class MotionEstimate:
     twist_dot: np.ndarray
     rates: np.ndarray
     forces: np.ndarray
+    filter_hz: float | None = None
+    edge: int = 0
+
+    @property
+    def interior(self) -> slice:
+        """The rows away from the ends, where the zero-phase filter's end effects (`edge` rows, one
+        time constant 1 / filter_hz) do not reach: the rows to fit and to validate on."""
+        return slice(self.edge, len(self.time) - self.edge)
 
 
 def pose_noise_rms(model: MachineModel, length_noise: float) -> np.ndarray:
@@ -65,8 +78,10 @@ def estimate_motion(model: MachineModel, time: np.ndarray, lengths: np.ndarray, 
         t_eval = time[rows] + 0.5 * step
         pose, pose_dot, pose_ddot = fit.shifted(0.5 * step)
     else:
-        noise = pose_noise_rms(model, length_noise) if cutoff_hz is None else None
-        smooth, d1, d2 = zero_phase_derivatives(time, poses, cutoff_hz, noise_rms=noise)
+        if cutoff_hz is None:
+            cutoff_hz = choose_cutoff(time, poses, pose_noise_rms(model, length_noise))
+        lowest = float(np.min(cutoff_hz))
+        smooth, d1, d2 = zero_phase_derivatives(time, poses, lowest)
         rows = np.arange(len(time) - 1)
         t_eval = time[rows] + 0.5 * step
         # At the middle of each hold interval: cubic Hermite midpoints of the smoothed motion.
@@ -75,4 +90,17 @@ def estimate_motion(model: MachineModel, time: np.ndarray, lengths: np.ndarray, 
         pose_ddot = 0.5 * (d2[:-1] + d2[1:])
     twist, twist_dot = pose_rates_to_twist(pose, pose_dot, pose_ddot)
     rates = inverse_kinematics(pose, model).rates(twist)
-    return MotionEstimate(route, rows, t_eval, pose, twist, twist_dot, rates, forces[rows])
+    if route == "fourier":
+        return MotionEstimate(route, rows, t_eval, pose, twist, twist_dot, rates, forces[rows])
+    edge = min(int(np.ceil(1.0 / (lowest * step))), len(rows) // 4)
+    return MotionEstimate(route, rows, t_eval, pose, twist, twist_dot, rates, forces[rows], lowest, edge)
+
+
+def parallel_filter(signal: np.ndarray, motion: MotionEstimate) -> np.ndarray:
+    """`signal` (M, ...) on the rows of `motion` (its forces, or a regressor) low-passed at the
+    motion's filter_hz (unchanged on the Fourier route): apply it to measured and modelled forces
+    alike."""
+    if motion.filter_hz is None:
+        return signal
+    step = float(motion.time[1] - motion.time[0])
+    return zero_phase_lowpass(signal, step, motion.filter_hz)
