@@ -360,6 +360,13 @@ class MeasurementInput(Strict):
         return self
 
 
+class DesignedRun(Strict):
+    """A measurement artefact and the trajectory artefact it ran (both required)."""
+
+    measurement: ConfigPath
+    trajectory: ConfigPath
+
+
 class ModelConfig(Strict):
     """The identification model's structure (eqs. 1-5)."""
 
@@ -382,7 +389,8 @@ class DerivativeConfig(Strict):
 
 class EstimatorConfig(Strict):
     """Least squares (eqs. 6-7): ordinary, or weighted by each actuator's residual RMS; covariance
-    by a Newey-West sandwich with `hac_bandwidth` lags (automatic when absent, 0 for i.i.d.)."""
+    by a Newey-West sandwich with `hac_bandwidth` lags (automatic when absent, 0 for i.i.d.; counted in
+    blocks of summed scores when the rows were low-passed, see the artefact's `hac_score_block`)."""
 
     weights: Literal["ols", "wls"] = "ols"
     hac_bandwidth: Annotated[int, Field(ge=0)] | None = None
@@ -610,7 +618,7 @@ class ReportConfig(Strict):
     machine: ConfigPath
     output: ConfigPath | None = None
     title: Annotated[str, Field(min_length=1, max_length=200)] = "Identification and learning control campaign"
-    excitation: MeasurementInput
+    excitation: DesignedRun
     parameters: ConfigPath
     tracking: ConfigPath
     learning: Annotated[list[LearningRunRef], Field(min_length=1)]

@@ -228,6 +228,19 @@ def _fourier(draw, value: dict) -> dict:
     return value
 
 
+def _logged_excitation(draw, value: dict) -> dict:
+    lo, hi = sorted(value["window_s"])
+    value["window_s"] = [lo, hi if hi > lo else lo + 1.0]
+    return value
+
+
+def _one_description(draw, value: dict) -> dict:
+    """A measurement with its trajectory artefact or with a logged excitation, not both."""
+    if value.get("trajectory") is not None and value.get("excitation") is not None:
+        value[draw(st.sampled_from(["trajectory", "excitation"]))] = None
+    return value
+
+
 def _one_feedforward(draw, value: dict) -> dict:
     """Either a feedforward artefact or the nominal feedforward (whose default may be true)."""
     if value.get("feedforward") is not None:
@@ -264,6 +277,7 @@ FIXUPS = {
     "WorkspaceBox": _intervals, "FourierSpec": _fourier, "MachinePreset": _machine,
     "CircleSpec": _sized, "SquareSpec": _sized, "ExcitationSpec": _sized,
     "SimulateConfig": _one_feedforward, "IlcConfig": _ilc,
+    "LoggedExcitation": _logged_excitation, "MeasurementInput": _one_description,
 }
 
 

@@ -22,7 +22,7 @@ from pkmctl.identification.alignment import align
 from pkmctl.identification.base import BaseParameters, base_parameters
 from pkmctl.identification.derivatives import zero_phase_derivatives
 from pkmctl.identification.estimation import Estimate, coulomb_exclusion_mask, fit
-from pkmctl.identification.motion import MotionEstimate, estimate_motion, parallel_filter
+from pkmctl.identification.motion import MotionEstimate, estimate_motion, parallel_filter, score_block
 from pkmctl.identification.regressor import ModelStructure, regressor, standard_parameters
 from pkmctl.machine.model import MachineModel, nominal_model
 from pkmctl.machine.kinematics import inverse_kinematics, workspace_violations
@@ -62,19 +62,26 @@ def structure_of(config: IdentifyConfig) -> ModelStructure:
 
 
 def prepare(config_path: Path, config: IdentifyConfig, preset: MachinePreset, model: MachineModel,
-            base: BaseParameters, item: MeasurementInput, key: str, validation: bool,
+            base: BaseParameters, item: MeasurementInput, key: str, validation: bool, strict: bool = False,
             warn: Callable[[str], None] | None = None) -> tuple[Dataset, MeasurementRecord, list[Path]]:
     """Read a measurement (and the trajectory it ran, if given: their match is checked), estimate
     the motion, build the base regressor. A validation motion without a Fourier excitation takes the
-    zero-phase route; a measured motion outside a limit of the machine is a warning (it happened)."""
+    zero-phase route; a measured motion outside a limit of the machine is a warning (it happened).
+    A stale input (`check_inputs`) is a warning, or with `strict` an error."""
     meas_path = input_path(config_path, None, item.measurement, f"{key}.measurement")
     meas = read_measurement(meas_path, preset)
+    min_samples = 2 * base.count
+    if len(meas.time) < min_samples:
+        raise PkmUserError(f"{meas_path}: {len(meas.time)} samples are too few to identify {base.count} "
+                           f"base parameters (at least {min_samples} needed)")
     paths = [meas_path]
     excitation = None
     if item.trajectory is not None:
         traj_path = input_path(config_path, None, item.trajectory, f"{key}.trajectory")
         traj = read_trajectory(traj_path, preset)
         paths.append(traj_path)
+    check_inputs(paths, strict, warn)  # a stale pair is named as such before it is compared
+    if item.trajectory is not None:
         match = align(meas.time, meas.lengths, traj.time, traj.lengths, float(preset.controller.sample_time))
         if match.problem:
             raise PkmUserError(f"{meas_path} does not match the trajectory {traj_path} it is said to have run: "
@@ -91,15 +98,12 @@ def prepare(config_path: Path, config: IdentifyConfig, preset: MachinePreset, mo
             what = (f"{item.trajectory} is not a Fourier excitation" if item.trajectory is not None else
                     "it needs the excitation: give `trajectory` (the artefact that was run) or `excitation` "
                     "(fundamental_hz, harmonics, window_s of a logged run)")
-            raise PkmConfigError(f"{locate(config_path, key)}: {key}: the Fourier route of derivatives.route: {what}; "
-                                 "or use derivatives.route: zero_phase")
+            raise PkmConfigError(f"{locate(config_path, 'derivatives.route')}: derivatives.route: the Fourier route "
+                                 f"needs a Fourier excitation, and {key}: {what}; or use derivatives.route: "
+                                 "zero_phase")
         route = "zero_phase"
     if route == "fourier":
         _check_window(config_path, key, meas_path, meas.time, excitation, item.trajectory is not None)
-    min_samples = 2 * base.count
-    if len(meas.time) < min_samples:
-        raise PkmUserError(f"{meas_path}: {len(meas.time)} samples are too few to identify {base.count} "
-                           f"base parameters (at least {min_samples} needed)")
     motion = estimate_motion(model, meas.time, meas.lengths, meas.forces, route, excitation=excitation,
                              harmonics=config.derivatives.harmonics, cutoff_hz=config.derivatives.cutoff_hz,
                              length_noise=_length_noise(preset))
@@ -157,11 +161,12 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
     base = base_parameters(model, preset.limits, structure, seed=config.base.seed, n_states=config.base.states,
                            tol=config.base.tolerance)
     inputs = [machine_path]
-    rows_x, rows_y = [], []
+    rows_x, rows_y, datasets = [], [], []
     for k, item in enumerate(config.measurements):
         data, meas, paths = prepare(config_path, config, preset, model, base, item, f"measurements[{k}]", False,
-                                    warn)
+                                    strict, warn)
         inputs += paths
+        datasets.append(data)
         threshold = sign_threshold(config, preset, data, meas)
         inner = data.motion.interior
         keep = coulomb_exclusion_mask(data.motion.rates[inner], threshold, 1.0)
@@ -169,11 +174,12 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
         rows_y.append(parallel_filter(data.motion.forces, data.motion)[inner][keep])
     estimate = fit(np.concatenate(rows_x), np.concatenate(rows_y), weights=config.estimator.weights,
                    hac_bandwidth=config.estimator.hac_bandwidth, names=base.names,
-                   rank_tol=1.0 / config.estimator.max_condition)
+                   rank_tol=1.0 / config.estimator.max_condition, score_block=score_block([d.motion for d in datasets]))
     nominal_base = base.from_standard(standard_parameters(model, structure))
     validation, signals = [], []
     for k, item in enumerate(config.validation):
-        data, meas, paths = prepare(config_path, config, preset, model, base, item, f"validation[{k}]", True, warn)
+        data, meas, paths = prepare(config_path, config, preset, model, base, item, f"validation[{k}]", True, strict,
+                                    warn)
         inputs += paths
         inner = data.motion.interior
         honest = parallel_filter(at_rest_unknown_sign(data.regressor, base, data.motion.rates,
@@ -184,7 +190,6 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
                                          honest @ estimate.params, honest @ nominal_base, moving)
         validation += validation_rows(data.label, data.motion.route, item_signals, config.moving_speed)
         signals.append(item_signals)
-    check_inputs(inputs, strict, warn)
     provenance = Provenance.from_config(config, inputs=inputs)
     write_outputs(target, command_line, provenance, preset, base, estimate, nominal_base, validation, signals,
                   config.moving_speed)
@@ -277,7 +282,8 @@ def write_parameter_artefact(target: Path, command_line: list[str], provenance: 
         out.dataset("standard/grouping", base.grouping, "ratio of the parameters' units", "base = own + grouping @ dependent")
         out.dataset("standard/singular_values", base.singular_values, "1", "of the normalised stacked regressor")
         out.attrs("/", condition_number=estimate.condition_number, error_bound=estimate.error_bound,
-                  hac_bandwidth=int(estimate.hac_bandwidth), weights=estimate.weights,
+                  hac_bandwidth=int(estimate.hac_bandwidth), hac_score_block=int(estimate.score_block),
+                  prewhitening_order=int(estimate.prewhitening_order), weights=estimate.weights,
                   model_structure=base.structure.describe(), per_leg=base.structure.per_leg,
                   cardan_friction=base.structure.cardan_friction, strut_stiffness=base.structure.strut_stiffness,
                   base_count=base.count, smallest_kept_singular_ratio=base.smallest_kept_ratio)

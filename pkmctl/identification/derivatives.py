@@ -52,6 +52,7 @@ __all__ = [
     "fit_residual_rms",
     "zero_phase_derivatives",
     "choose_cutoff",
+    "common_cutoff",
     "white_noise_density",
 ]
 
@@ -303,6 +304,30 @@ def choose_cutoff(time: np.ndarray, signal: np.ndarray, noise_rms: float | np.nd
     over the weak floor at high frequencies (Hann windows of ``segment_seconds``, no overlap).
     fc is searched on a logarithmic grid from the lowest resolved frequency to 0.9 x Nyquist.
     """
+    candidates, risk = _cutoff_risks(time, signal, noise_rms, derivative, order, segment_seconds, false_alarm)
+    return candidates[np.argmin(risk, axis=1)]
+
+
+def common_cutoff(time: np.ndarray, signal: np.ndarray, noise_rms: float | np.ndarray,
+                  weights: np.ndarray | None = None, *, derivative: int = 2, order: int = 4,
+                  segment_seconds: float = 2.0, false_alarm: float = 0.01) -> float:
+    """One cutoff (Hz) for all columns of ``signal`` (N, k): the one minimising the sum over the
+    columns of ``weights`` (k,) squared times :func:`choose_cutoff`'s predicted mean-square error
+    (the other arguments as there; unit weights if None). With weights that turn each coordinate's
+    acceleration into force (mass, moments of inertia) it minimises the error of the inertial
+    force. Unlike the lowest of the per-column cutoffs, a coordinate that barely moves (the yaw of a
+    circle, whose few low lines ask for ~1 Hz) cannot smooth away the motion of the others."""
+    candidates, risk = _cutoff_risks(time, signal, noise_rms, derivative, order, segment_seconds, false_alarm)
+    w = np.ones(risk.shape[0]) if weights is None else np.broadcast_to(np.asarray(weights, dtype=float),
+                                                                       (risk.shape[0],))
+    if np.any(~np.isfinite(w)) or np.any(w < 0) or not np.any(w > 0):
+        raise PkmUserError(f"weights must be finite, >= 0 and not all 0 (got {weights})")
+    return float(candidates[int(np.argmin(w**2 @ risk))])
+
+
+def _cutoff_risks(time, signal, noise_rms, derivative, order, segment_seconds, false_alarm
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """The candidate cutoffs (C,) Hz and each column's predicted mean-square error at each (k, C)."""
     time, signal = _check_signal(time, signal, "signal")
     step = _uniform_step(time)
     n, k = signal.shape
@@ -332,14 +357,13 @@ def choose_cutoff(time: np.ndarray, signal: np.ndarray, noise_rms: float | np.nd
     filt = 1.0 / (1.0 + (freq[None, :] / candidates[:, None]) ** (2 * int(order)))  # (fc, f)
     lost = (filt * gain - exact) ** 2
     passed = (filt * gain) ** 2
-    cutoffs = np.empty(k)
+    risk = np.empty((k, len(candidates)))
     for j in range(k):
         floor = white_noise_density(sigmas[j], step)
         measured = psd_dd[:, j] / shaping
         spectrum = np.where(measured > factor * floor, measured - floor, 0.0)
-        risk = (lost @ spectrum + floor * passed.sum(axis=1)) * df
-        cutoffs[j] = candidates[int(np.argmin(risk))]
-    return cutoffs
+        risk[j] = (lost @ spectrum + floor * passed.sum(axis=1)) * df
+    return candidates, risk
 
 
 # ------------------------------------------------------------------------------------------------

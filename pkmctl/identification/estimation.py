@@ -30,6 +30,7 @@ __all__ = [
     "Estimate",
     "UnexcitedParameters",
     "automatic_bandwidth",
+    "block_sums",
     "column_scaling",
     "coulomb_exclusion_mask",
     "fit",
@@ -78,6 +79,7 @@ class Estimate:
     actuator_sigma  (m,)   RMS of the residuals of each actuator.
     hac_bandwidth          the Newey-West bandwidth L (lags) used; 0 means the classical covariance.
     prewhitening_order     order q of the VAR that prewhitened the scores (0: plain Newey-West or classical).
+    score_block            samples per block of summed scores (1: the scores themselves; see `fit`).
     dof                    m N - P.
     names                  the parameters' names.
     weights                "ols" or "wls".
@@ -94,6 +96,7 @@ class Estimate:
     actuator_sigma: np.ndarray
     hac_bandwidth: int
     prewhitening_order: int
+    score_block: int
     dof: int
     names: tuple[str, ...]
     weights: str
@@ -190,6 +193,16 @@ def long_run_covariance(scores: np.ndarray, bandwidth: int) -> np.ndarray:
     g = spectrum * np.sqrt(multiplicity * fejer / m)[:, None]
     out = g.real.T @ g.real + g.imag.T @ g.imag
     return 0.5 * (out + out.T)
+
+
+def block_sums(scores: np.ndarray, block: int) -> np.ndarray:
+    """Sums of `scores` (N, P) over consecutive blocks of `block` samples: (ceil(N / block), P), the
+    last block holding the remaining samples."""
+    n = scores.shape[0]
+    if block == 1:
+        return scores
+    starts = np.arange(0, n, block)
+    return np.add.reduceat(scores, starts, axis=0)
 
 
 def automatic_bandwidth(scores: np.ndarray, rule: Literal["newey-west", "andrews"] = "newey-west", pilot: int | None = None) -> int:
@@ -355,6 +368,7 @@ def fit(
     names: list[str] | None = None,
     rank_tol: float = 1e-8,
     prewhiten: bool = True,
+    score_block: int = 1,
 ) -> Estimate:
     """Least-squares estimate of p in y = X p + e, with a covariance valid for coloured, cross-correlated e.
 
@@ -378,6 +392,13 @@ def fit(
     (`prewhitened_long_run_covariance`, Andrews and Monahan 1992), which removes most of the
     Newey-West bias for strongly persistent or oscillating residuals; prewhiten=False gives the plain
     Newey-West S of the scores.
+    score_block: the scores are first summed over consecutive blocks of this many samples (the last
+      block may be shorter); S is the long-run covariance of the block sums, which has the same
+      target (the covariance of the sum of all scores: batch means). For rows low-passed at a cutoff
+      fc (parallel filtering) the scores are sampled far above their band (up to 2 fc): nearly
+      predictable, they make the prewhitening VAR near a unit root, whose recolouring
+      (I - sum A_k)^-1 amplifies round-off and overstates S; blocks of a few samples remove that
+      (`pkmctl.identification.motion.score_block` gives the rule). hac_bandwidth then counts blocks.
     hac_bandwidth (applied to the whitened scores if prewhitened):
       None: automatic (`automatic_bandwidth`: the Newey-West 1994 plug-in with a pilot reaching
             hundreds of lags, in [1, N/4]);
@@ -410,8 +431,11 @@ def fit(
         isinstance(hac_bandwidth, bool) or not isinstance(hac_bandwidth, numbers.Integral) or hac_bandwidth < 0
     ):
         raise ValueError(f"hac_bandwidth must be None or a non-negative integer, got {hac_bandwidth!r}")
-    if hac_bandwidth is not None and hac_bandwidth >= n:
-        raise ValueError(f"hac_bandwidth must be below the number of samples {n}, got {hac_bandwidth}")
+    if isinstance(score_block, bool) or not isinstance(score_block, numbers.Integral) or score_block < 1:
+        raise ValueError(f"score_block must be a positive integer, got {score_block!r}")
+    blocks = -(-n // int(score_block))
+    if hac_bandwidth is not None and hac_bandwidth >= blocks:
+        raise ValueError(f"hac_bandwidth must be below the number of score blocks {blocks}, got {hac_bandwidth}")
     if not (np.isfinite(rank_tol) and 0 < rank_tol < 1):
         raise ValueError(f"rank_tol must be in (0, 1), got {rank_tol}")
     if names is None:
@@ -448,7 +472,7 @@ def fit(
         order = 0
     else:
         # Scores in scaled coordinates: Z_t^T W^(1/2) e_t = diag(1/scale) X_t^T (w^2 * e_t).
-        scores = np.einsum("tip,ti->tp", X, sol.residuals * row_w**2) / sol.scale
+        scores = block_sums(np.einsum("tip,ti->tp", X, sol.residuals * row_w**2) / sol.scale, int(score_block))
         if prewhiten:
             meat, used, order = prewhitened_long_run_covariance(scores, hac_bandwidth)
         else:
@@ -478,6 +502,7 @@ def fit(
         actuator_sigma=_frozen(_rms(sol.residuals)),
         hac_bandwidth=used,
         prewhitening_order=order,
+        score_block=int(score_block),
         dof=dof,
         names=names_t,
         weights=weights,

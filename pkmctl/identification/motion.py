@@ -5,8 +5,9 @@ one of two routes:
 - "fourier": a least-squares Fourier series of the excitation's form (its fundamental, `harmonics`
   harmonics) over its whole periods, differentiated analytically (eq. 10);
 - "zero_phase": a forward-backward Butterworth low-pass and central differences, one cutoff for
-  every coordinate: the lowest that the sensor noise asks of any of them (or the one given). The
-  measured forces and the model's regressor must go through the same filter (`parallel_filter`,
+  every coordinate: the one that minimises the predicted error of the platform's inertial force
+  (`common_cutoff`, each coordinate weighted by the platform's mass or moment of inertia), or the
+  one given. The measured forces and the model's regressor must go through the same filter (`parallel_filter`,
   for the fit and for predictions): the measured forces hold the inertia of the closed loop's
   vibrations above the cutoff, which the smoothed accelerations do not, and filtering both sides
   alike removes it from both (unfiltered, it biased the fit by up to 9 sigma).
@@ -19,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pkmctl.identification.derivatives import choose_cutoff, fourier_fit, zero_phase_derivatives, zero_phase_lowpass
+from pkmctl.identification.derivatives import common_cutoff, fourier_fit, zero_phase_derivatives, zero_phase_lowpass
 from pkmctl.machine.kinematics import forward_kinematics, inverse_kinematics, pose_rates_to_twist
 from pkmctl.machine.model import MachineModel
 from pkmctl.records import FourierExcitation
@@ -79,8 +80,10 @@ def estimate_motion(model: MachineModel, time: np.ndarray, lengths: np.ndarray, 
         pose, pose_dot, pose_ddot = fit.shifted(0.5 * step)
     else:
         if cutoff_hz is None:
-            cutoff_hz = choose_cutoff(time, poses, pose_noise_rms(model, length_noise))
-        lowest = float(np.min(cutoff_hz))
+            inertia = np.r_[np.full(3, model.platform_mass), np.diag(model.platform_inertia)]
+            lowest = common_cutoff(time, poses, pose_noise_rms(model, length_noise), inertia)
+        else:
+            lowest = float(cutoff_hz)
         smooth, d1, d2 = zero_phase_derivatives(time, poses, lowest)
         rows = np.arange(len(time) - 1)
         t_eval = time[rows] + 0.5 * step
@@ -104,3 +107,16 @@ def parallel_filter(signal: np.ndarray, motion: MotionEstimate) -> np.ndarray:
         return signal
     step = float(motion.time[1] - motion.time[0])
     return zero_phase_lowpass(signal, step, motion.filter_hz)
+
+
+def score_block(motions: list[MotionEstimate]) -> int:
+    """Samples per block of summed scores for the covariance (`fit`): 1 / (16 fc T) for rows
+    low-passed at fc with sample time T, the smallest over the motions (3 at 20 Hz and 1 kHz); 1
+    when no rows were filtered (Fourier route). The blocks are then sampled 4 times above the
+    scores' band (up to 2 fc): unblocked, the prewhitening VAR of such oversampled scores is near a
+    unit root (its recolouring amplifies round-off and overstated S five-fold on a short run); with
+    blocks as long as the band allows (1 / (4 fc T)), too few remain and the sigmas came out 1.2 to
+    1.6 times too small (benchmarks/study_logged_identification.py)."""
+    blocks = [max(1, int(round(1.0 / (16.0 * m.filter_hz * (m.time[1] - m.time[0])))))
+              for m in motions if m.filter_hz is not None]
+    return min(blocks, default=1)
