@@ -21,7 +21,7 @@ from scipy import signal
 from pkmctl.config import DesignTrajectoryConfig
 from pkmctl.configio import load_config
 from pkmctl.errors import PkmUserError
-from pkmctl.identification.derivatives import (choose_cutoff, fit_residual_rms, fourier_derivatives, fourier_fit,
+from pkmctl.identification.derivatives import (choose_cutoff, common_cutoff, fit_residual_rms, fourier_derivatives, fourier_fit,
                                                white_noise_density, zero_phase_derivatives)
 from pkmctl.machine.kinematics import forward_kinematics, inverse_kinematics, pose_rates_to_twist
 from pkmctl.machine.model import nominal_model
@@ -134,6 +134,26 @@ def test_zero_phase_route_on_exact_data():
     low, high = (choose_cutoff(samples.time, hall(samples.pose, np.random.default_rng(1)), s)[0]
                  for s in (NOISE_RMS * 100, NOISE_RMS))
     assert low < high
+
+
+def test_common_cutoff_is_not_set_by_a_coordinate_that_barely_moves(synthetic):
+    """Five coordinates follow the excitation, the sixth creeps (a slow 2 mm drift, as the yaw of a
+    circle does): alone it asks for a cutoff near 1 Hz, which would smooth away the others' motion.
+    The common cutoff minimises the summed error: it stays at the moving coordinates' level; a
+    weight 0 takes a coordinate out; bad weights are refused."""
+    _, samples, _ = synthetic
+    pose = samples.pose.copy()
+    pose[:, 5] = 0.002 * np.sin(2 * np.pi * 0.05 * samples.time)
+    noisy = hall(pose, np.random.default_rng(3))
+    each = choose_cutoff(samples.time, noisy, NOISE_RMS)
+    assert each[5] < 0.3 * each[:5].min(), each
+    common = common_cutoff(samples.time, noisy, NOISE_RMS)
+    assert each[:5].min() * 0.7 < common < each[:5].max() * 1.3, (each, common)
+    alone = common_cutoff(samples.time, noisy, NOISE_RMS, [0, 0, 0, 0, 0, 1])
+    assert alone == pytest.approx(each[5])
+    for bad in ([0] * 6, [1, 1, 1, 1, 1, -1], [np.nan] * 6):
+        with pytest.raises(PkmUserError, match="weights"):
+            common_cutoff(samples.time, noisy, NOISE_RMS, bad)
 
 
 def test_white_noise_density():

@@ -15,6 +15,7 @@ from pkmctl.identification.estimation import (
     Estimate,
     UnexcitedParameters,
     automatic_bandwidth,
+    block_sums,
     column_scaling,
     coulomb_exclusion_mask,
     fit,
@@ -311,6 +312,56 @@ def test_hac_coverage_on_ar1_cross_correlated_residuals():
     assert np.all(ratio_iid >= 2.0), ratio_iid
     z_iid = (est - truth) / iid
     assert np.mean(np.abs(z_iid) < 3.0) < 0.6
+
+
+# ----------------------------------------------------------------------------- block-summed scores
+def test_block_sums_keep_the_total_and_the_remainder():
+    s = np.arange(20.0).reshape(10, 2)
+    b = block_sums(s, 3)
+    assert b.shape == (4, 2)
+    assert np.array_equal(b[-1], s[9])  # the short last block
+    assert np.array_equal(b.sum(axis=0), s.sum(axis=0))
+    assert block_sums(s, 1) is s
+
+
+def _lowpassed_regressor(rng: np.random.Generator, n: int, p: int, sos: np.ndarray) -> np.ndarray:
+    """A regressor (n, 6, p) low-passed by `sos` forward and backward, as parallel filtering does."""
+    return scipy.signal.sosfiltfilt(sos, _smooth_design(n, p) + 0.3 * rng.standard_normal((n, M, p)), axis=0)
+
+
+def test_low_passed_rows_covariance_is_calibrated_and_stable_with_blocks():
+    """Rows low-passed at 20 Hz (1 kHz samples), as on the zero-phase route: with blocks of 3 summed
+    scores the HAC standard errors are calibrated over 150 datasets (RMS z in [0.8, 1.25], 3-sigma
+    coverage >= 97 %), and a relative perturbation of 1e-13 of the data (another BLAS or SIMD path
+    does less) moves them by less than 1e-6."""
+    n, p, draws = 4000, 5, 150
+    sos = scipy.signal.butter(4, 20.0, fs=1000.0, output="sos")
+    rng = np.random.default_rng(17)
+    X = _lowpassed_regressor(rng, n, p, sos)
+    truth = np.array([2.0, -1.0, 0.5, 3.0, -0.2]) / column_scaling(X)
+    z = np.empty((draws, p))
+    for k in range(draws):
+        e = scipy.signal.sosfiltfilt(sos, rng.standard_normal((n, M)), axis=0)
+        a = fit(X, X @ truth + e, score_block=3)
+        z[k] = (a.params - truth) / a.std
+    rms = np.sqrt(np.mean(z**2, axis=0))
+    assert np.all((0.8 <= rms) & (rms <= 1.25)), rms
+    assert np.mean(np.abs(z) <= 3.0) >= 0.97
+    y = X @ truth + e
+    a = fit(X, y, score_block=3)
+    b = fit(X * (1 + 1e-13 * rng.standard_normal(X.shape)), y * (1 + 1e-13 * rng.standard_normal(y.shape)),
+            score_block=3)
+    assert (a.hac_bandwidth, a.prewhitening_order, a.score_block) == (b.hac_bandwidth, b.prewhitening_order, 3)
+    np.testing.assert_allclose(b.std, a.std, rtol=1e-6)
+
+
+def test_score_block_is_checked_and_bounds_the_bandwidth():
+    X, y = _smooth_design(40, 2), np.zeros((40, M))
+    for bad in (0, -1, 2.0, True):
+        with pytest.raises(ValueError, match="score_block"):
+            fit(X, y, score_block=bad)
+    with pytest.raises(ValueError, match="below the number of score blocks 4"):
+        fit(X, y, score_block=10, hac_bandwidth=4)
 
 
 # ----------------------------------------------------------------------------- WLS

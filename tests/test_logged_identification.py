@@ -249,3 +249,35 @@ def test_the_fourier_route_of_a_logged_run_equals_that_of_its_trajectory(logged)
     assert reference.returncode == 0, reference.stderr
     with h5py.File(logged / "fourier_logged.h5") as a, h5py.File(logged / "fourier_reference.h5") as b:
         np.testing.assert_allclose(a["estimate"][()], b["estimate"][()], rtol=1e-9, atol=1e-9)
+        assert a.attrs["hac_score_block"] == 1
+
+
+def test_sensors_noisier_than_the_preset_says_give_a_warning(logged, tmp_path):
+    """The zero-phase cutoff is chosen for the noise the preset states: a run whose Hall sensors are
+    three times noisier gives a warning naming the measured and the stated figure; the nominal run
+    none."""
+    for name in ("palida.yaml", "excitation.h5"):
+        shutil.copy(logged / name, tmp_path / name)
+    dump_yaml(tmp_path / "sim.yaml", {"machine": "palida.yaml", "trajectory": "excitation.h5", "seed": 5,
+                                      "nominal_feedforward": True, "effects": MODEL_ONLY, "noise_level": 3.0})
+    assert pkmctl(tmp_path, "simulate", "sim.yaml", "-o", "noisy.h5", "-q").returncode == 0
+    shutil.copy(logged / "excitation_run.h5", tmp_path / "nominal.h5")
+    for measurement, warned in (("noisy.h5", True), ("nominal.h5", False)):
+        dump_yaml(tmp_path / "id.yaml", {"machine": "palida.yaml", "output": f"p_{measurement}",
+                                         "derivatives": {"route": "zero_phase"},
+                                         "measurements": [{"measurement": measurement}]})
+        result = pkmctl(tmp_path, "identify", "id.yaml")
+        assert result.returncode == 0 and "Traceback" not in result.stderr, result.stderr
+        lines = [line for line in result.stderr.splitlines() if "noise floor" in line]
+        assert bool(lines) == warned, result.stderr
+        if warned:
+            (line,) = lines
+            ratio = float(re.search(r"m RMS .*?, ([\d.]+) times what machine 'palida' states", line).group(1))
+            assert 2.5 < ratio < 3.5 and measurement in line and "sensors.length_noise_rms" in line, line
+
+
+def test_the_covariance_sums_the_filtered_scores_in_blocks(example):
+    """A zero-phase fit near 20 Hz at 1 kHz: blocks of 3 scores (1 / (16 fc T)); the Fourier route
+    keeps single scores (test_the_fourier_route_of_a_logged_run_equals_that_of_its_trajectory)."""
+    with h5py.File(example / "parameters.h5") as f:
+        assert f.attrs["hac_score_block"] in (2, 3, 4) and f.attrs["hac_bandwidth"] >= 1

@@ -20,7 +20,7 @@ from pkmctl.config import IdentifyConfig, MachinePreset, MeasurementInput
 from pkmctl.errors import PkmConfigError, PkmUserError
 from pkmctl.identification.alignment import align
 from pkmctl.identification.base import BaseParameters, base_parameters
-from pkmctl.identification.derivatives import zero_phase_derivatives
+from pkmctl.identification.derivatives import noise_floor_rms, zero_phase_derivatives
 from pkmctl.identification.estimation import Estimate, coulomb_exclusion_mask, fit
 from pkmctl.identification.motion import MotionEstimate, estimate_motion, parallel_filter, score_block
 from pkmctl.identification.regressor import ModelStructure, regressor, standard_parameters
@@ -108,6 +108,8 @@ def prepare(config_path: Path, config: IdentifyConfig, preset: MachinePreset, mo
                              harmonics=config.derivatives.harmonics, cutoff_hz=config.derivatives.cutoff_hz,
                              length_noise=_length_noise(preset))
     _warn_limits(meas_path, preset, model, motion, warn)
+    if motion.route == "zero_phase" and config.derivatives.cutoff_hz is None:
+        _warn_noise(meas_path, preset, meas, warn)
     a_std = regressor(model, base.structure, motion.pose, motion.twist, motion.twist_dot)
     return Dataset(str(meas_path), motion, base.base_regressor(a_std)), meas, paths
 
@@ -138,6 +140,26 @@ def _warn_limits(meas_path: Path, preset: MachinePreset, model: MachineModel, mo
              f"{violation.describe(motion.time)}; the data are used as measured")
     if len(found) > MAX_LIMIT_WARNINGS:
         warn(f"warning: {meas_path}: and {len(found) - MAX_LIMIT_WARNINGS} more limit crossings")
+
+
+NOISE_RATIO_WARNED = 2.0  # measured / stated length noise beyond which (or below whose inverse) identify warns
+
+
+def _warn_noise(meas_path: Path, preset: MachinePreset, meas: MeasurementRecord,
+                warn: Callable[[str], None] | None) -> None:
+    """A warning when the measured lengths' noise floor is not the one the preset states: the
+    zero-phase cutoff is chosen for the stated noise (too high for noisier sensors: a fit off by
+    tens of sigma)."""
+    if warn is None or len(meas.time) < 64:
+        return
+    measured = float(np.median(noise_floor_rms(meas.time, meas.lengths)))
+    stated = _length_noise(preset)
+    if not 1.0 / NOISE_RATIO_WARNED <= measured / stated <= NOISE_RATIO_WARNED:
+        warn(f"warning: {meas_path}: the measured strut lengths' noise floor is {measured:.3g} m RMS (white "
+             f"equivalent, above half the Nyquist frequency), {measured / stated:.2g} times what machine "
+             f"{preset.name!r} states ({stated:.3g} m: sensors.length_noise_rms x noise_level, with the "
+             "quantisation); the zero-phase cutoff is chosen for the stated figure: correct the preset, or give "
+             "derivatives.cutoff_hz")
 
 
 def _length_noise(preset: MachinePreset) -> float:

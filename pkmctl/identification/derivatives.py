@@ -53,6 +53,7 @@ __all__ = [
     "zero_phase_derivatives",
     "choose_cutoff",
     "common_cutoff",
+    "noise_floor_rms",
     "white_noise_density",
 ]
 
@@ -274,6 +275,25 @@ def white_noise_density(noise_rms: float, step: float) -> float:
     """One-sided power spectral density (units^2/Hz) of white noise of RMS ``noise_rms`` sampled
     every ``step`` s: 2 sigma^2 step. Include quantisation q as sqrt(sigma^2 + q^2 / 12)."""
     return 2.0 * float(noise_rms) ** 2 * step
+
+
+def noise_floor_rms(time: np.ndarray, signal: np.ndarray, band: tuple[float, float] = (0.5, 0.9),
+                    segment_seconds: float = 2.0) -> np.ndarray:
+    """White-noise-equivalent RMS (k,) of each column of ``signal`` (N, k), in its units, from the
+    median of its spectrum over ``band`` (fractions of the Nyquist frequency), where a machine's
+    motion has long died out: sqrt(median P(f) / (2 step)). The spectrum is the second
+    difference's divided by its gain, as in :func:`choose_cutoff`; the median ignores a few lines
+    (a vibration) in the band."""
+    time, signal = _check_signal(time, signal, "signal")
+    step = _uniform_step(time)
+    dd = np.diff(signal, n=2, axis=0)
+    nperseg = int(min(len(dd), max(32, round(segment_seconds / step))))
+    freq, psd_dd = sps.welch(dd, fs=1.0 / step, window="hann", nperseg=nperseg, noverlap=0,
+                             detrend="constant", axis=0)
+    nyquist = 0.5 / step
+    inside = (freq >= band[0] * nyquist) & (freq <= band[1] * nyquist)
+    density = np.median(psd_dd[inside] / (2.0 * np.sin(np.pi * freq[inside, None] * step)) ** 4, axis=0)
+    return np.sqrt(density / (2.0 * step))
 
 
 def choose_cutoff(time: np.ndarray, signal: np.ndarray, noise_rms: float | np.ndarray, *,
