@@ -14,6 +14,20 @@
 rtol: 1.0e-6
 atol: 1.0e-9
 rules:
+  - paths: ["/std", "/relative_std"]
+    rtol: 1.0e-4
+    atol: 1.0e-9
+    why: >-
+      a parameter's uncertainty is itself an estimate, uncertain by tens of per cent (a Newey-West
+      sum over some 70 lags of about 700 blocks); the prewhitening VAR's recolouring amplifies the
+      closed loop's 1e-9 differences about a thousandfold (2e-6 relative seen): 1e-4 is 50 x that
+      and far below the uncertainty's own
+  - paths: ["/covariance"]
+    rtol: 1.0e-4
+    atol: 1.0e-11
+    why: >-
+      as the standard deviations; the absolute part, for covariances near zero, is 1e-6 of the
+      smallest variance (about 8e-6 in its parameter's units squared)
   - units: ["m", "m, m, m, rad, rad, rad", "rad"]
     atol: 1.0e-7
     why: "0.1 um (0.1 urad): 1/80 of the sensor noise floor, 30 x the largest round-off difference seen"
