@@ -364,6 +364,42 @@ def test_score_block_is_checked_and_bounds_the_bandwidth():
         fit(X, y, score_block=10, hac_bandwidth=4)
 
 
+# ----------------------------------------------------------------------------- instrumental variables
+def test_instruments_remove_the_errors_in_variables_bias_with_calibrated_sigmas():
+    """y = X0 p + e, but the regressor is measured with noise (X = X0 + N) that also drives y, as
+    sensor noise fed back through a control loop does: least squares is biased by many sigma;
+    with the noise-free X0 as instruments the estimate is centred and its HAC sigmas calibrated
+    over 150 datasets."""
+    n, p, draws = 3000, 3, 150
+    rng = np.random.default_rng(5)
+    X0 = _smooth_design(n, p)
+    truth = np.array([1.0, -2.0, 0.5]) / column_scaling(X0)
+    z_ls, z_iv = np.empty((2, draws, p))
+    for k in range(draws):
+        noise = 0.3 * rng.standard_normal((n, M, p)) * column_scaling(X0)
+        X = X0 + noise
+        y = X0 @ truth + 0.5 * (noise @ truth) + 0.2 * rng.standard_normal((n, M))
+        ls, iv = fit(X, y), fit(X, y, instruments=X0)
+        assert iv.instrumental and not ls.instrumental
+        z_ls[k], z_iv[k] = (ls.params - truth) / ls.std, (iv.params - truth) / iv.std
+    assert np.abs(z_ls.mean(axis=0)).max() > 5
+    assert np.abs(z_iv.mean(axis=0)).max() < 0.35, z_iv.mean(axis=0)
+    rms = np.sqrt(np.mean(z_iv**2, axis=0))
+    assert np.all((0.8 <= rms) & (rms <= 1.25)), rms
+
+
+def test_instruments_are_checked():
+    X = _smooth_design(100, 2)
+    y = X @ np.ones(2)
+    with pytest.raises(ValueError, match="instruments must have the shape"):
+        fit(X, y, instruments=X[:, :, :1])
+    with pytest.raises(PkmUserError, match="NaN"):
+        fit(X, y, instruments=np.full_like(X, np.nan))
+    with pytest.raises(UnexcitedParameters, match="instruments are uncorrelated"):
+        fit(X, y, instruments=np.zeros_like(X))
+    assert fit(X, y, instruments=X).params == pytest.approx(np.ones(2))
+
+
 # ----------------------------------------------------------------------------- WLS
 def test_wls_beats_ols_with_one_noisy_actuator():
     n, p, draws = 600, 4, 50

@@ -39,7 +39,8 @@ ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs/measurement-csv.md"
 MODEL_ONLY = {name: name == "coulomb" for name in EFFECTS}
 CLOCK = 1000.0  # s: the logger's time at the first sample
-NAMES = (["time_s"] + [f"length_{i}_m" for i in range(1, 7)] + [f"force_{i}_N" for i in range(1, 7)])
+NAMES = (["time_s"] + [f"length_{i}_m" for i in range(1, 7)] + [f"force_{i}_N" for i in range(1, 7)]
+         + [f"reference_{i}_m" for i in range(1, 7)])
 
 
 def doc_example() -> tuple[dict[str, str], list[list[str]]]:
@@ -51,12 +52,16 @@ def doc_example() -> tuple[dict[str, str], list[list[str]]]:
     return files, commands
 
 
-def write_log(measurement: Path, csv: Path, clock: float = CLOCK) -> None:
-    """A measurement artefact's time, Hall lengths and current forces as a logger's CSV."""
+def write_log(measurement: Path, csv: Path, clock: float = CLOCK, reference: bool = True) -> None:
+    """A measurement artefact's time, Hall lengths, current forces and (if `reference`) the
+    controller's reference lengths as a logger's CSV."""
     with h5py.File(measurement) as f:
-        columns = np.hstack([f["time"][()][:, None] + clock, f["measured/lengths"][()], f["measured/forces"][()]])
-    rows = [",".join(repr(float(x)) for x in row) for row in columns]
-    csv.write_text("\n".join(["# logged on the machine", ",".join(NAMES), *rows]) + "\n", encoding="utf-8")
+        columns = [f["time"][()][:, None] + clock, f["measured/lengths"][()], f["measured/forces"][()]]
+        if reference:
+            columns.append(f["measured/reference_lengths"][()])
+    names = NAMES[:len(NAMES) - (0 if reference else 6)]
+    rows = [",".join(repr(float(x)) for x in row) for row in np.hstack(columns)]
+    csv.write_text("\n".join(["# logged on the machine", ",".join(names), *rows]) + "\n", encoding="utf-8")
 
 
 @pytest.fixture(scope="module")
@@ -106,8 +111,9 @@ def test_the_doc_example_recovers_the_true_parameters_within_their_uncertainty(e
     assert list(table["name"]) == base.names
     z = (table["value"].to_numpy() - truth) / table["std"].to_numpy()
     inside = np.abs(z) <= 3
-    # one seed of 34 correlated parameters: at least 90 % inside 3 sigma, none beyond 4 sigma
-    assert inside.mean() >= 0.9 and np.abs(z).max() <= 4, dict(zip(base.names, np.round(z, 2)))
+    # the issue's criterion, on this seed (100 % and 2.5 sigma here; over ten seeds 99.4 % and 4.1,
+    # docs/measurement-csv.md)
+    assert inside.mean() >= 0.95 and np.abs(z).max() <= 4, dict(zip(base.names, np.round(z, 2)))
 
 
 def test_the_doc_example_predicts_the_validation_motion_within_1_newton_while_moving(example):
@@ -281,3 +287,19 @@ def test_the_covariance_sums_the_filtered_scores_in_blocks(example):
     keeps single scores (test_the_fourier_route_of_a_logged_run_equals_that_of_its_trajectory)."""
     with h5py.File(example / "parameters.h5") as f:
         assert f.attrs["hac_score_block"] in (2, 3, 4) and f.attrs["hac_bandwidth"] >= 1
+
+
+def test_reference_lengths_in_the_log_make_the_fit_instrumental(logged, example):
+    """The doc's logs hold the controller's reference lengths: their regressor is the instrument.
+    A log without them is fitted by least squares, and says so."""
+    with h5py.File(example / "parameters.h5") as f:
+        assert f.attrs["solution"].startswith("instrumental variables")
+    write_log(logged / "excitation_run.h5", logged / "plain_log.csv", reference=False)
+    import_log(logged, "plain_log.csv", "plain_log.h5")
+    config = dump_yaml(logged / "plain.yaml", {"machine": "palida.yaml", "output": "plain.h5",
+                                               "derivatives": {"route": "zero_phase"},
+                                               "measurements": [{"measurement": "plain_log.h5"}]})
+    result = pkmctl(logged, "identify", config.name, "-q")
+    assert result.returncode == 0, result.stderr
+    with h5py.File(logged / "plain.h5") as f:
+        assert f.attrs["solution"] == "least squares"

@@ -22,6 +22,7 @@ from pkmctl.identification.alignment import align
 from pkmctl.identification.base import BaseParameters, base_parameters
 from pkmctl.identification.derivatives import noise_floor_rms, zero_phase_derivatives
 from pkmctl.identification.estimation import Estimate, coulomb_exclusion_mask, fit
+from pkmctl.identification.instruments import reference_instruments
 from pkmctl.identification.motion import MotionEstimate, estimate_motion, parallel_filter, score_block
 from pkmctl.identification.regressor import ModelStructure, regressor, standard_parameters
 from pkmctl.machine.model import MachineModel, nominal_model
@@ -183,7 +184,7 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
     base = base_parameters(model, preset.limits, structure, seed=config.base.seed, n_states=config.base.states,
                            tol=config.base.tolerance)
     inputs = [machine_path]
-    rows_x, rows_y, datasets = [], [], []
+    rows_x, rows_y, rows_q, datasets = [], [], [], []
     for k, item in enumerate(config.measurements):
         data, meas, paths = prepare(config_path, config, preset, model, base, item, f"measurements[{k}]", False,
                                     strict, warn)
@@ -194,9 +195,13 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
         keep = coulomb_exclusion_mask(data.motion.rates[inner], threshold, 1.0)
         rows_x.append(parallel_filter(data.regressor, data.motion)[inner][keep])
         rows_y.append(parallel_filter(data.motion.forces, data.motion)[inner][keep])
+        q = reference_instruments(model, base, data.motion, meas.time, meas.reference_lengths)
+        rows_q.append(None if q is None else q[inner][keep])
+    instruments = None if any(q is None for q in rows_q) else np.concatenate(rows_q)
     estimate = fit(np.concatenate(rows_x), np.concatenate(rows_y), weights=config.estimator.weights,
                    hac_bandwidth=config.estimator.hac_bandwidth, names=base.names,
-                   rank_tol=1.0 / config.estimator.max_condition, score_block=score_block([d.motion for d in datasets]))
+                   rank_tol=1.0 / config.estimator.max_condition, score_block=score_block([d.motion for d in datasets]),
+                   instruments=instruments)
     nominal_base = base.from_standard(standard_parameters(model, structure))
     validation, signals = [], []
     for k, item in enumerate(config.validation):
@@ -305,6 +310,8 @@ def write_parameter_artefact(target: Path, command_line: list[str], provenance: 
         out.dataset("standard/singular_values", base.singular_values, "1", "of the normalised stacked regressor")
         out.attrs("/", condition_number=estimate.condition_number, error_bound=estimate.error_bound,
                   hac_bandwidth=int(estimate.hac_bandwidth), hac_score_block=int(estimate.score_block),
+                  solution="instrumental variables: the regressor of the logged reference lengths"
+                  if estimate.instrumental else "least squares",
                   prewhitening_order=int(estimate.prewhitening_order), weights=estimate.weights,
                   model_structure=base.structure.describe(), per_leg=base.structure.per_leg,
                   cardan_friction=base.structure.cardan_friction, strut_stiffness=base.structure.strut_stiffness,

@@ -17,7 +17,7 @@ Everything here is pure numerics: arrays in SI units from the caller, no I/O. Me
 from __future__ import annotations
 
 import numbers
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
@@ -80,6 +80,7 @@ class Estimate:
     hac_bandwidth          the Newey-West bandwidth L (lags) used; 0 means the classical covariance.
     prewhitening_order     order q of the VAR that prewhitened the scores (0: plain Newey-West or classical).
     score_block            samples per block of summed scores (1: the scores themselves; see `fit`).
+    instrumental           True if solved by instrumental variables (`fit`'s instruments).
     dof                    m N - P.
     names                  the parameters' names.
     weights                "ols" or "wls".
@@ -97,6 +98,7 @@ class Estimate:
     hac_bandwidth: int
     prewhitening_order: int
     score_block: int
+    instrumental: bool
     dof: int
     names: tuple[str, ...]
     weights: str
@@ -369,6 +371,7 @@ def fit(
     rank_tol: float = 1e-8,
     prewhiten: bool = True,
     score_block: int = 1,
+    instruments: np.ndarray | None = None,
 ) -> Estimate:
     """Least-squares estimate of p in y = X p + e, with a covariance valid for coloured, cross-correlated e.
 
@@ -399,6 +402,12 @@ def fit(
       predictable, they make the prewhitening VAR near a unit root, whose recolouring
       (I - sum A_k)^-1 amplifies round-off and overstates S; blocks of a few samples remove that
       (`pkmctl.identification.motion.score_block` gives the rule). hac_bandwidth then counts blocks.
+    instruments (N, m, P), optional: instrumental variables Q, correlated with X but not with the
+      error (e.g. the regressor of the controller's reference instead of the measured motion, whose
+      noise the closed loop feeds back into y). Then p = (Q^T W X)^-1 Q^T W y (the same row
+      weights and column scaling) and the covariance is A^-1 S A^-T with A = Q^T W X and S the
+      long-run covariance of the scores Q_t^T W e_t (hac_bandwidth 0 gives S without lags, never
+      the classical formula). The condition number is still that of the regressor.
     hac_bandwidth (applied to the whitened scores if prewhitened):
       None: automatic (`automatic_bandwidth`: the Newey-West 1994 plug-in with a pilot reaching
             hundreds of lags, in [1, N/4]);
@@ -454,6 +463,12 @@ def fit(
             first = np.flatnonzero(bad)[:5].tolist()
             raise PkmUserError(f"{label} has NaN or inf in {int(bad.sum())} samples (first: {first})")
 
+    if instruments is not None:
+        instruments = np.asarray(instruments, dtype=float)
+        if instruments.shape != X.shape:
+            raise ValueError(f"instruments must have the shape of X {X.shape}, got {instruments.shape}")
+        if not np.isfinite(instruments).all():
+            raise PkmUserError("the instruments have NaN or inf")
     row_w = np.ones(m)
     sol = _solve(X, y, row_w, names_t, rank_tol)
     if weights == "wls":
@@ -463,16 +478,20 @@ def fit(
         sol = _solve(X, y, row_w, names_t, rank_tol)
 
     r_inv = scipy.linalg.solve_triangular(sol.r, np.eye(p), check_finite=False)  # (Z^T Z)^-1 = R^-1 R^-T
+    score_rows, a_inv = X, None
+    if instruments is not None:
+        score_rows = instruments
+        sol, a_inv = _instrumental(X, y, instruments, row_w, sol)
     dof = m * n - p
     wres = sol.residuals * row_w  # W^(1/2) e
-    if hac_bandwidth == 0:
+    if hac_bandwidth == 0 and instruments is None:
         s2 = float(np.sum(wres**2)) / dof
         cov_q = s2 * (r_inv @ r_inv.T)
         used = 0
         order = 0
     else:
         # Scores in scaled coordinates: Z_t^T W^(1/2) e_t = diag(1/scale) X_t^T (w^2 * e_t).
-        scores = block_sums(np.einsum("tip,ti->tp", X, sol.residuals * row_w**2) / sol.scale, int(score_block))
+        scores = block_sums(np.einsum("tip,ti->tp", score_rows, sol.residuals * row_w**2) / sol.scale, int(score_block))
         if prewhiten:
             meat, used, order = prewhitened_long_run_covariance(scores, hac_bandwidth)
         else:
@@ -480,8 +499,11 @@ def fit(
             used = automatic_bandwidth(scores) if hac_bandwidth is None else int(hac_bandwidth)
             meat = long_run_covariance(scores, used)
         meat = meat * (m * n / dof)
-        half = r_inv.T @ meat @ r_inv
-        cov_q = r_inv @ (0.5 * (half + half.T)) @ r_inv.T
+        if a_inv is None:
+            half = r_inv.T @ meat @ r_inv
+            cov_q = r_inv @ (0.5 * (half + half.T)) @ r_inv.T
+        else:  # instrumental variables: A^-1 S A^-T, A = Q^T X in scaled coordinates
+            cov_q = a_inv @ meat @ a_inv.T
     cov = cov_q / np.outer(sol.scale, sol.scale)
     cov = 0.5 * (cov + cov.T)
     std = np.sqrt(np.clip(np.diag(cov), 0.0, None))
@@ -503,6 +525,7 @@ def fit(
         hac_bandwidth=used,
         prewhitening_order=order,
         score_block=int(score_block),
+        instrumental=instruments is not None,
         dof=dof,
         names=names_t,
         weights=weights,
@@ -511,6 +534,25 @@ def fit(
 
 
 # ----------------------------------------------------------------------------- internals
+def _instrumental(X: np.ndarray, y: np.ndarray, instruments: np.ndarray, row_w: np.ndarray, sol: "_Solution"
+                  ) -> tuple["_Solution", np.ndarray]:
+    """The instrumental-variable solution p = (Q^T X)^-1 Q^T y, rows weighted and columns scaled as
+    in `sol` (its residuals y - X p), and A^-1 = (Q^T X)^-1 in scaled coordinates for the sandwich
+    A^-1 S A^-T, S the long-run covariance of the scores Q_t^T W e_t."""
+    p = X.shape[2]
+    xs = (X * row_w[None, :, None]).reshape(-1, p) / sol.scale
+    qs = (instruments * row_w[None, :, None]).reshape(-1, p) / sol.scale
+    a = qs.T @ xs
+    singular = np.linalg.svd(a, compute_uv=False)
+    if not singular[-1] > 1e-10 * singular[0]:
+        raise UnexcitedParameters(f"the instruments are uncorrelated with a combination of the parameters "
+                                  f"(Q^T X has condition {singular[0] / max(singular[-1], 1e-300):.3g})")
+    q = np.linalg.solve(a, qs.T @ (y * row_w).reshape(-1))
+    params = q / sol.scale
+    residuals = y - np.einsum("tip,p->ti", X, params)
+    return replace(sol, params=params, residuals=residuals), np.linalg.inv(a)
+
+
 @dataclass(frozen=True)
 class _Solution:
     params: np.ndarray  # (P,) in the caller's units
