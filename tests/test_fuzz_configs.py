@@ -1002,6 +1002,17 @@ def test_huge_values_in_every_numeric_key_never_size_an_absurd_trajectory(folder
     assert seen["tried"] >= 20 and seen["refused"] >= seen["tried"] // 4, seen
 
 
+def design_in(folder: Path, trajectory: dict) -> tuple[Path, subprocess.CompletedProcess, list[str], str]:
+    """`pkmctl design-trajectory` of `trajectory` on the preset palida.yaml in `folder`, output t.h5:
+    the config, the result, its non-blank stderr lines, a context for assertion messages."""
+    config = folder / "c.yaml"
+    config.write_text(dump({"machine": "palida.yaml", "trajectory": trajectory}), encoding="utf-8")
+    result = subprocess.run([str(PKMCTL), "design-trajectory", str(config), "-o", str(folder / "t.h5")],
+                            capture_output=True, text=True, env=ENV, timeout=60)
+    err = [line for line in result.stderr.splitlines() if line.strip()]
+    return config, result, err, f"exit {result.returncode}\n{result.stderr}"
+
+
 @pytest.mark.parametrize("key,value,needle", [
     ("trajectory.radius", 1.0e308, "trajectory.radius"),
     ("trajectory.laps", 1_000_000_000_000, "at most 1000000 samples"),
@@ -1014,12 +1025,7 @@ def test_cli_refuses_huge_trajectory_values_before_allocating(tmp_path, key, val
     shutil_copy(REPO / "configs/machines/palida.yaml", tmp_path / "palida.yaml")
     trajectory = {"kind": "circle", "centre": [0.0, 0.0, 0.65], "radius": 0.05, "path_speed": 0.1, "laps": 1,
                   "ramp_time": 0.3, key.split(".")[1]: value}
-    config = tmp_path / "c.yaml"
-    config.write_text(dump({"machine": "palida.yaml", "trajectory": trajectory}), encoding="utf-8")
-    result = subprocess.run([str(PKMCTL), "design-trajectory", str(config), "-o", str(tmp_path / "t.h5")],
-                            capture_output=True, text=True, env=ENV, timeout=60)
-    err = [line for line in result.stderr.splitlines() if line.strip()]
-    context = f"exit {result.returncode}\n{result.stderr}"
+    config, result, err, context = design_in(tmp_path, trajectory)
     assert result.returncode == 2 and len(err) == 1 and "Traceback" not in result.stderr, context
     assert err[0].startswith(f"{config}:") and needle in err[0], context
     assert not (tmp_path / "t.h5").exists()
@@ -1041,12 +1047,7 @@ def test_cli_refuses_motions_that_cannot_be_computed_in_one_line(tmp_path, traje
     (tmp_path / "palida.yaml").write_text(dump(preset), encoding="utf-8")
     circle = {"kind": "circle", "centre": [0.0, 0.0, 0.65], "radius": 0.02, "path_speed": 0.1, "laps": 1,
               "ramp_time": 0.2, **trajectory}
-    config = tmp_path / "c.yaml"
-    config.write_text(dump({"machine": "palida.yaml", "trajectory": circle}), encoding="utf-8")
-    result = subprocess.run([str(PKMCTL), "design-trajectory", str(config), "-o", str(tmp_path / "t.h5")],
-                            capture_output=True, text=True, env=ENV, timeout=60)
-    err = [line for line in result.stderr.splitlines() if line.strip()]
-    context = f"exit {result.returncode}\n{result.stderr}"
+    _, result, err, context = design_in(tmp_path, circle)
     assert result.returncode == 1 and len(err) == 1 and "Traceback" not in result.stderr, context
     assert "infeasible" in err[0] and "sample" in err[0] and "Warning" not in result.stderr, context
     assert not (tmp_path / "t.h5").exists()
