@@ -988,24 +988,31 @@ def test_huge_values_in_every_numeric_key_never_size_an_absurd_trajectory(folder
     assert seen["tried"] >= 20 and seen["refused"] >= seen["tried"] // 4, seen
 
 
+def design_circle(folder: Path, trajectory: dict, preset: dict | None = None) -> tuple[Path, subprocess.CompletedProcess,
+                                                                                  list[str], str]:
+    """`pkmctl design-trajectory` on a small circle with `trajectory`'s keys changed, in `folder`
+    with the default preset (or `preset`): the config, the result, its stderr lines and a context."""
+    preset = preset or YAML(typ="safe", pure=True).load(REPO / "configs/machines/palida.yaml")
+    (folder / "palida.yaml").write_text(dump(preset), encoding="utf-8")
+    circle = {"kind": "circle", "centre": [0.0, 0.0, 0.65], "radius": 0.02, "path_speed": 0.1, "laps": 1,
+              "ramp_time": 0.2, **trajectory}
+    config = folder / "c.yaml"
+    config.write_text(dump({"machine": "palida.yaml", "trajectory": circle}), encoding="utf-8")
+    result = subprocess.run([str(PKMCTL), "design-trajectory", str(config), "-o", str(folder / "t.h5")],
+                            capture_output=True, text=True, env=ENV, timeout=60)
+    err = [line for line in result.stderr.splitlines() if line.strip()]
+    return config, result, err, f"exit {result.returncode}\n{result.stderr}"
+
+
 @pytest.mark.parametrize("key,value,needle", [
-    ("trajectory.radius", 1.0e308, "trajectory.radius"),
-    ("trajectory.laps", 1_000_000_000_000, "at most 1000000 samples"),
-    ("trajectory.rest_after", 1.0e12, "at most 1000000 samples"),
-    ("trajectory.ramp_time", 1.0e12, "at most 1000000 samples"),
+    ("radius", 1.0e308, "trajectory.radius"),
+    ("laps", 1_000_000_000_000, "at most 1000000 samples"),
+    ("rest_after", 1.0e12, "at most 1000000 samples"),
+    ("ramp_time", 1.0e12, "at most 1000000 samples"),
 ])
 def test_cli_refuses_huge_trajectory_values_before_allocating(tmp_path, key, value, needle):
     """Through the real command: exit 2, one located line, no output, within seconds."""
-    shutil_copy = __import__("shutil").copyfile
-    shutil_copy(REPO / "configs/machines/palida.yaml", tmp_path / "palida.yaml")
-    trajectory = {"kind": "circle", "centre": [0.0, 0.0, 0.65], "radius": 0.05, "path_speed": 0.1, "laps": 1,
-                  "ramp_time": 0.3, key.split(".")[1]: value}
-    config = tmp_path / "c.yaml"
-    config.write_text(dump({"machine": "palida.yaml", "trajectory": trajectory}), encoding="utf-8")
-    result = subprocess.run([str(PKMCTL), "design-trajectory", str(config), "-o", str(tmp_path / "t.h5")],
-                            capture_output=True, text=True, env=ENV, timeout=60)
-    err = [line for line in result.stderr.splitlines() if line.strip()]
-    context = f"exit {result.returncode}\n{result.stderr}"
+    config, result, err, context = design_circle(tmp_path, {key: value})
     assert result.returncode == 2 and len(err) == 1 and "Traceback" not in result.stderr, context
     assert err[0].startswith(f"{config}:") and needle in err[0], context
     assert not (tmp_path / "t.h5").exists()
@@ -1024,15 +1031,7 @@ def test_cli_refuses_motions_that_cannot_be_computed_in_one_line(tmp_path, traje
     if preset_change:
         section, key, value = preset_change
         preset[section][key] = value
-    (tmp_path / "palida.yaml").write_text(dump(preset), encoding="utf-8")
-    circle = {"kind": "circle", "centre": [0.0, 0.0, 0.65], "radius": 0.02, "path_speed": 0.1, "laps": 1,
-              "ramp_time": 0.2, **trajectory}
-    config = tmp_path / "c.yaml"
-    config.write_text(dump({"machine": "palida.yaml", "trajectory": circle}), encoding="utf-8")
-    result = subprocess.run([str(PKMCTL), "design-trajectory", str(config), "-o", str(tmp_path / "t.h5")],
-                            capture_output=True, text=True, env=ENV, timeout=60)
-    err = [line for line in result.stderr.splitlines() if line.strip()]
-    context = f"exit {result.returncode}\n{result.stderr}"
+    _, result, err, context = design_circle(tmp_path, trajectory, preset)
     assert result.returncode == 1 and len(err) == 1 and "Traceback" not in result.stderr, context
     assert "infeasible" in err[0] and "sample" in err[0] and "Warning" not in result.stderr, context
     assert not (tmp_path / "t.h5").exists()

@@ -109,7 +109,7 @@ def test_derivatives_match_central_differences(name):
     # the third derivative may jump at segment boundaries: there the second-derivative check
     # degrades to O(h), so those neighbourhoods are left out of it
     near = np.min(np.abs(t[:, None] - breakpoints(spec)[None, :]), axis=1) < 2 * h
-    pose, pose_dot, pose_ddot = evaluate(spec, t)
+    _, pose_dot, pose_ddot = evaluate(spec, t)
     plus, minus = evaluate(spec, t + h), evaluate(spec, t - h)
     fd_vel = (plus[0] - minus[0]) / (2 * h)
     fd_acc = (plus[1] - minus[1]) / (2 * h)
