@@ -31,11 +31,9 @@ def main() -> None:
     try:
         from pkmctl.cli import main as cli_main
 
-        phase = "after the command ended; what it reported is complete"
+        phase = "outside the command's work; no file was being written"
         cli_main()
     except _Stopped as stopped:
         name = signal.Signals(stopped.signum).name
         sys.stderr.write(f"pkmctl: interrupted by {name} {phase}\n")
         sys.exit(128 + stopped.signum)
-    except SystemExit:
-        raise

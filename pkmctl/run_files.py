@@ -40,11 +40,6 @@ def command_files() -> Iterator[RunFiles]:
         _RUNS.remove(run)
 
 
-def declared_outputs() -> list[Path]:
-    """The outputs declared so far by the innermost command run (empty outside one)."""
-    return list(_RUNS[-1].outputs) if _RUNS else []
-
-
 def note_input(path: Path) -> None:
     """Note `path` as an input of the current run; refuse it if it is one of the declared outputs."""
     if not _RUNS:
