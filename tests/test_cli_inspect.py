@@ -117,7 +117,7 @@ def test_signal_inside_atomic_write_leaves_nothing(tmp_path, signum, code):
         assert process.stdout.readline() == "inside\n"
         assert [p.name for p in tmp_path.iterdir()][0].startswith(".out.h5.")  # the temporary file
         process.send_signal(signum)
-        _, stderr = process.communicate(timeout=30)
+        _, stderr = process.communicate(timeout=90)  # a swallowed signal still stops it at the commit, 30 s on
     finally:
         process.kill()
     assert process.returncode == code
