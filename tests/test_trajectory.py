@@ -86,6 +86,7 @@ def test_quintic_move_and_speed_ramp_scale_with_time():
     t = np.array([0.5, 1.0, 1.5, 3.0])
     s, s_dot, _ = quintic_move(t, 1.0, 0.5)
     np.testing.assert_allclose(s, [0.0, 0.0, 1.0, 1.0])
+    np.testing.assert_allclose(s_dot, 0.0, atol=1e-12)  # at rest before, at both ends of, and after the move
     assert quintic_move(1.25, 1.0, 0.5)[1] == pytest.approx(1.875 / 0.5)
     dist, speed, acc = speed_ramp(np.array([0.0, 2.0, 3.0]), 0.0, 2.0, 0.4)
     np.testing.assert_allclose(dist, [0.0, 0.4 * 2.0 / 2, 0.4 * 2.0 / 2 + 0.4])
