@@ -489,7 +489,7 @@ def test_a_full_disk_is_one_clean_line_for_every_writing_command(inputs, small_d
         runs.append((name, work, [str(PKMCTL), COMMANDS[name][0], str(config), "-q", "-o", str(work / "out.h5")]))
 
     def run(case):
-        name, work, argv = case
+        argv = case[2]
         return subprocess.run(argv, cwd=inputs, capture_output=True, text=True, env=ENV, timeout=300,
                               preexec_fn=_limit_file_size(limit))
 
