@@ -84,8 +84,9 @@ def test_quintic_step_values_and_derivatives():
 
 def test_quintic_move_and_speed_ramp_scale_with_time():
     t = np.array([0.5, 1.0, 1.5, 3.0])
-    s, s_dot, s_ddot = quintic_move(t, 1.0, 0.5)
+    s, s_dot, _ = quintic_move(t, 1.0, 0.5)
     np.testing.assert_allclose(s, [0.0, 0.0, 1.0, 1.0])
+    np.testing.assert_allclose(s_dot, 0.0, atol=1e-12)  # at rest before, at both ends of, and after the move
     assert quintic_move(1.25, 1.0, 0.5)[1] == pytest.approx(1.875 / 0.5)
     dist, speed, acc = speed_ramp(np.array([0.0, 2.0, 3.0]), 0.0, 2.0, 0.4)
     np.testing.assert_allclose(dist, [0.0, 0.4 * 2.0 / 2, 0.4 * 2.0 / 2 + 0.4])
@@ -109,7 +110,7 @@ def test_derivatives_match_central_differences(name):
     # the third derivative may jump at segment boundaries: there the second-derivative check
     # degrades to O(h), so those neighbourhoods are left out of it
     near = np.min(np.abs(t[:, None] - breakpoints(spec)[None, :]), axis=1) < 2 * h
-    pose, pose_dot, pose_ddot = evaluate(spec, t)
+    _, pose_dot, pose_ddot = evaluate(spec, t)
     plus, minus = evaluate(spec, t + h), evaluate(spec, t - h)
     fd_vel = (plus[0] - minus[0]) / (2 * h)
     fd_acc = (plus[1] - minus[1]) / (2 * h)
