@@ -51,7 +51,7 @@ def identified_std(folder: Path, spec: FourierSpec, name: str) -> tuple[float, f
     simulate.run(folder / f"sim_{name}.yaml", folder / f"{name}_pd.h5", None, ["bench"], True)
     yaml.dump({"machine": "palida.yaml", "measurements": [{"measurement": f"{name}_pd.h5", "trajectory": f"{name}.h5"}]},
               folder / f"id_{name}.yaml")
-    _, estimate, _ = identify.run(folder / f"id_{name}.yaml", folder / f"p_{name}.h5", ["bench"])
+    estimate = identify.run(folder / f"id_{name}.yaml", folder / f"p_{name}.h5", ["bench"])[1].estimate
     rel = estimate.relative_std[np.isfinite(estimate.relative_std)]
     return float(np.median(rel)), float(rel.max())
 

@@ -4,8 +4,8 @@ trajectory artefact, parallel filtering, the covariance of block-summed scores.
 Run: OPENBLAS_NUM_THREADS=1 NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/study_logged_identification.py [SEEDS] [BLOCK|auto] [NOISE_LEVEL]
 For each seed: the campaign's excitation and validation circle simulated with the plant reduced to
 the identification model (every unmodelled effect off, the Coulomb friction on; so the true base
-parameters are the nominal ones), nominal sensor noise, a new noise seed; then `identify` from the
-measurement artefacts alone (zero-phase route). Printed: the share of base parameters within 3 and
+parameters are the nominal ones), nominal sensor noise, a new noise seed; then
+`pkmctl.identify` of the measurements alone (zero-phase route). Printed: the share of base parameters within 3 and
 2 sigma of the truth over all parameter-seed pairs and per seed, the largest |z|, the RMS of z
 (1 for honest sigmas), and the largest validation residual while moving (N). BLOCK (optional) forces
 the samples per block of summed scores instead of the automatic 1 / (4 fc T), for comparison;
@@ -20,16 +20,15 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 from ruamel.yaml import YAML
 
-import pkmctl.commands.identify as identify
-from pkmctl.config import MachinePreset
+import pkmctl.identification.stage as stage
+from pkmctl.config import DerivativeConfig, MachinePreset
 from pkmctl.configio import load_config
-from pkmctl.identification.base import base_parameters
 from pkmctl.identification.regressor import ModelStructure, standard_parameters
 from pkmctl.machine.model import nominal_model
 from pkmctl.plant.simulate import EFFECTS
+from pkmctl.records import read_measurement
 
 ROOT = Path(__file__).resolve().parents[1]
 PKMCTL = Path(sys.executable).with_name("pkmctl")
@@ -55,22 +54,18 @@ def one_seed(folder: Path, seed: int, noise_level: float = 1.0) -> tuple[np.ndar
                                            "nominal_feedforward": True, "effects": MODEL_ONLY,
                                            "noise_level": noise_level})
         pkmctl(folder, "simulate", f"sim_{name}.yaml", "-o", f"{name}_run.h5")
-    dump(folder / "identify.yaml", {"machine": "palida.yaml", "output": "parameters.h5",
-                                    "derivatives": {"route": "zero_phase"},
-                                    "measurements": [{"measurement": "excitation_run.h5"}],
-                                    "validation": [{"measurement": "validation_circle_run.h5"}]})
-    (folder / "parameters.h5").unlink(missing_ok=True)
-    _, estimate, base = identify.run(folder / "identify.yaml", None, ["study"], warn=lambda message: None)
     preset = load_config(folder / "palida.yaml", MachinePreset)
-    model = nominal_model(preset)
-    truth = base.from_standard(standard_parameters(model, ModelStructure()))
-    residual = pd.read_csv(folder / "parameters_validation.csv")["rms_residual_moving_N"].max()
+    fitted, circle = (stage.LoggedRun(name, read_measurement(folder / f"{name}_run.h5", preset)) for name in MOTIONS)
+    result = stage.identify(preset, [fitted], [circle], derivatives=DerivativeConfig(route="zero_phase"))
+    estimate, base = result.estimate, result.base
+    truth = base.from_standard(standard_parameters(nominal_model(preset), ModelStructure()))
+    residual = max(row["rms_residual_moving_N"] for row in result.validation_table)
     return (estimate.params - truth) / estimate.std, float(residual), base.names
 
 
 def main(seeds: int, block: int | None, noise_level: float) -> None:
     if block is not None:
-        identify.score_block = lambda datasets: block
+        stage.score_block = lambda motions: block
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         (folder / "palida.yaml").write_text((ROOT / "configs/machines/palida.yaml").read_text())

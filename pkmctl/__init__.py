@@ -8,3 +8,19 @@ import os as _os
 
 for _var in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS", "NUMBA_NUM_THREADS"):
     _os.environ.setdefault(_var, "1")
+
+# The library's stages, loaded on first use (the CLI's start-up does not pay for them).
+_EXPORTS = {
+    "identify": "pkmctl.identification.stage",
+    "LoggedRun": "pkmctl.identification.stage",
+    "Identification": "pkmctl.identification.stage",
+}
+__all__ = ["__version__", *_EXPORTS]
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        import importlib
+
+        return getattr(importlib.import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'pkmctl' has no attribute {name!r}")

@@ -223,9 +223,9 @@ def identify_command(
     """
     from pkmctl.commands import identify
 
-    target, estimate, base = identify.run(config, output, command_line(), strict=strict, warn=warner(quiet))
-    note(f"{base.count} base parameters ({base.structure.describe()}); condition number "
-         f"{estimate.condition_number:.1f}; wrote {target}", quiet)
+    target, result = identify.run(config, output, command_line(), strict=strict, warn=warner(quiet))
+    note(f"{result.base.count} base parameters ({result.base.structure.describe()}); condition number "
+         f"{result.estimate.condition_number:.1f}; wrote {target}", quiet)
 
 
 @command("feedforward")

@@ -76,13 +76,13 @@ def identify_config(folder: Path, **extra) -> Path:
 
 def test_whole_route_predicts_a_validation_motion(campaign, preset):
     """(b) of the issue: noise-free measured lengths and forces through the whole route."""
-    target, estimate, base = identify.run(identify_config(campaign), None, ["test"])
+    target, result = identify.run(identify_config(campaign), None, ["test"])
     table = pd.read_csv(target.with_name("params_validation.csv"))
     with h5py.File(campaign / "circle_run.h5") as f:
         largest = np.abs(f["measured/forces"][()]).max()
     assert (table["rms_residual_moving_N"] <= 1e-3 * largest).all(), table[["actuator", "rms_residual_moving_N"]]
     params = pd.read_csv(target.with_suffix(".csv"))
-    assert list(params["name"]) == base.names and (params["std"] > 0).all()
+    assert list(params["name"]) == result.base.names and (params["std"] > 0).all()
 
 
 def test_identify_never_reads_the_ground_truth(campaign, preset, tmp_path):
@@ -92,7 +92,7 @@ def test_identify_never_reads_the_ground_truth(campaign, preset, tmp_path):
         shutil.copy(campaign / run, tmp_path / run)
         with h5py.File(tmp_path / run, "r+") as f:
             del f["truth"]
-    _, with_truth, _ = identify.run(identify_config(campaign), campaign / "a.h5", ["test"])
-    _, without, _ = identify.run(identify_config(tmp_path), tmp_path / "b.h5", ["test"])
+    with_truth = identify.run(identify_config(campaign), campaign / "a.h5", ["test"])[1].estimate
+    without = identify.run(identify_config(tmp_path), tmp_path / "b.h5", ["test"])[1].estimate
     np.testing.assert_array_equal(with_truth.params, without.params)
     np.testing.assert_array_equal(with_truth.covariance, without.covariance)

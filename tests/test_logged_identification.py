@@ -303,3 +303,29 @@ def test_reference_lengths_in_the_log_make_the_fit_instrumental(logged, example)
     assert result.returncode == 0, result.stderr
     with h5py.File(logged / "plain.h5") as f:
         assert f.attrs["solution"] == "least squares"
+
+
+def test_the_library_identifies_the_same_runs_as_the_command_and_prints_nothing(example, capsys):
+    """`pkmctl.identify` on the records the doc example imported: the command's numbers, the truth
+    within the issue's criterion, warnings returned as lines (none printed), and a fitted run on
+    the Fourier route without its excitation refused with a ValueError."""
+    import pkmctl
+    from pkmctl.config import DerivativeConfig
+    from pkmctl.records import read_measurement
+
+    preset = load_config(example / "palida.yaml", MachinePreset)
+    runs = [pkmctl.LoggedRun(name, read_measurement(example / f"{name}.h5", preset))
+            for name in ("excitation_log", "circle_log")]
+    result = pkmctl.identify(preset, runs[:1], runs[1:], derivatives=DerivativeConfig(route="zero_phase"))
+    assert isinstance(result, pkmctl.Identification) and result.estimate.instrumental
+    with h5py.File(example / "parameters.h5") as f:
+        np.testing.assert_allclose(result.estimate.params, f["estimate"][()], rtol=1e-12, atol=0)
+        np.testing.assert_allclose(result.estimate.std, f["std"][()], rtol=1e-12, atol=0)
+    truth = result.base.from_standard(standard_parameters(nominal_model(preset), ModelStructure()))
+    z = (result.estimate.params - truth) / result.estimate.std
+    assert np.mean(np.abs(z) <= 3) >= 0.95 and np.abs(z).max() <= 4
+    assert [row["actuator"] for row in result.validation_table] == [1, 2, 3, 4, 5, 6]
+    assert all(row["rms_residual_moving_N"] <= 1.0 for row in result.validation_table)
+    assert capsys.readouterr() == ("", "")
+    with pytest.raises(ValueError, match="excitation_log: the Fourier route needs the excitation"):
+        pkmctl.identify(preset, runs[:1])
