@@ -13,7 +13,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from pkmctl.commands.feedforward import compute, read_identified
+from pkmctl.control.feedforward import feedforward
+from pkmctl.parameter_artefact import read_identified
 from pkmctl.config import MachinePreset
 from pkmctl.configio import load_config
 from pkmctl.machine.motion import strut_motion
@@ -27,11 +28,11 @@ def main() -> None:
     identified = read_identified(ROOT / "campaign/parameters.h5", preset)
     spec = CircleSpec(kind="circle", centre=(0.0, 0.0, 0.65), radius=0.2, path_speed=0.5, laps=24, ramp_time=0.5)
     record = strut_motion(preset, generate(spec))
-    compute(preset, record, identified, "rigid_body_friction", 0.0)
+    feedforward(preset, record, identified, "rigid_body_friction", 0.0)
     times = []
     for _ in range(5):
         t0 = time.perf_counter()
-        compute(preset, record, identified, "rigid_body_friction", 0.0)
+        feedforward(preset, record, identified, "rigid_body_friction", 0.0)
         times.append(time.perf_counter() - t0)
     print(f"feedforward for {record.time[-1]:.1f} s at 1 kHz: median {statistics.median(times) * 1e3:.0f} ms "
           f"of {[round(t * 1e3) for t in times]}")

@@ -18,7 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pkmctl.commands.feedforward import compute, read_identified
+from pkmctl.control.feedforward import feedforward
+from pkmctl.parameter_artefact import read_identified
 from pkmctl.config import MachinePreset
 from pkmctl.configio import load_config
 from pkmctl.control.feedforward import feedforward_forces, mean_leg_base_parameters
@@ -63,7 +64,7 @@ def main() -> None:
     print(f"  exact  {fmt(np.median(exact_rms, 0), d=2)}")
     for path in args.parameters:
         identified = read_identified(path, preset)
-        forces = compute(preset, record, identified, "rigid_body_friction", 0.0)
+        forces = feedforward(preset, record, identified, "rigid_body_friction", 0.0)
         diff = (forces - exact)[moving]
         ident_rms = np.array([rms_errors(plant, record, forces, s, moving) for s in seeds])
         ratio = ident_rms / exact_rms

@@ -14,6 +14,8 @@ _EXPORTS = {
     "identify": "pkmctl.identification.stage",
     "LoggedRun": "pkmctl.identification.stage",
     "Identification": "pkmctl.identification.stage",
+    "feedforward": "pkmctl.control.feedforward",
+    "read_identified": "pkmctl.parameter_artefact",
 }
 __all__ = ["__version__", *_EXPORTS]
 

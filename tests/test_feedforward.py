@@ -107,3 +107,23 @@ def test_parameters_of_another_machine_are_refused(chain, tmp_path):
     with pytest.raises(PkmUserError, match="made for machine"):
         feedforward.run(ff_config(tmp_path), tmp_path / "ff.h5", ["test"])
     assert not (tmp_path / "ff.h5").exists()
+
+
+def test_the_library_stage_predicts_the_nominal_forces_of_the_trajectory(chain):
+    """`pkmctl.feedforward` with the nominal variant (the regressor times the CAD base parameters)
+    gives the strut forces that design-trajectory computed by the machine's inverse dynamics (a
+    second formulation) within 1e-6 of their scale; forces beyond a lowered limit are refused."""
+    import pkmctl
+    from pkmctl.config import MachinePreset
+    from pkmctl.configio import load_config
+    from pkmctl.records import read_trajectory
+
+    preset = load_config(chain / "palida.yaml", MachinePreset)
+    record = read_trajectory(chain / "circle.h5", preset)
+    identified = pkmctl.read_identified(chain / "params.h5", preset)
+    forces = pkmctl.feedforward(preset, record, identified, "nominal")
+    scale = np.abs(record.nominal_forces).max()
+    assert np.abs(forces - record.nominal_forces).max() <= 1e-6 * scale
+    lowered = preset.model_copy(update={"limits": preset.limits.model_copy(update={"force_max": 0.5 * scale})})
+    with pytest.raises(PkmUserError, match="beyond the .* N force limit"):
+        pkmctl.feedforward(lowered, record, identified, "nominal")

@@ -15,7 +15,8 @@ import pandas as pd
 
 from pkmctl.artefacts import Provenance, atomic_h5, atomic_write_csv, output_group
 from pkmctl.commands.common import load_stage, output_path, progress_printer
-from pkmctl.commands.feedforward import compute, load_inputs
+from pkmctl.commands.feedforward import load_inputs
+from pkmctl.control.feedforward import feedforward
 from pkmctl.config import EvaluateFeedforwardConfig
 from pkmctl.control.feedforward import mean_leg_base_parameters, feedforward_forces
 from pkmctl.control.tracking import motion_phases, path_error, tracking_row
@@ -40,7 +41,7 @@ def run(config_path: Path, output: Path | None, command_line: list[str], quiet: 
             forces = feedforward_forces(model, identified, mean_leg_base_parameters(truth_model(plant), identified, plant),
                                         record.pose, record.twist, record.twist_dot, config.sign_smoothing_velocity)
         else:
-            forces = compute(preset, record, identified, variant, config.sign_smoothing_velocity)
+            forces = feedforward(preset, record, identified, variant, config.sign_smoothing_velocity)
         ref = Reference(record.time, record.pose, record.twist, record.twist_dot, record.lengths,
                         record.length_rates, forces)
         result = simulate_closed_loop(plant, ref, RunSettings(seed=config.seed),

@@ -5,64 +5,12 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-import numpy as np
-
-from pkmctl.artefacts import Provenance, atomic_h5, open_artefact, read_attribute, read_dataset
+from pkmctl.artefacts import Provenance, atomic_h5
 from pkmctl.commands.common import check_inputs, input_path, load_stage, output_path
 from pkmctl.config import FeedforwardConfig, MachinePreset
-from pkmctl.control.feedforward import IdentifiedModel, feedforward_forces
-from pkmctl.errors import PkmUserError
-from pkmctl.identification.regressor import ModelStructure
-from pkmctl.machine.model import nominal_model
-from pkmctl.records import TrajectoryRecord, check_machine, read_numbers, read_trajectory, write_machine_identity
-
-
-def read_identified(path: Path, preset: MachinePreset) -> IdentifiedModel:
-    """The model of a parameter artefact made for `preset`, its structure checked for consistency."""
-    with open_artefact(path, "parameters") as f:
-        check_machine(path, f, preset, "parameter artefact")
-        structure = ModelStructure(**{key: read_attribute(f, key, bool)
-                                      for key in ("per_leg", "cardan_friction", "strut_stiffness")})
-        names = _texts(f, path, "names")
-        standard_names = _texts(f, path, "standard/names")
-        numbers = {name: read_numbers(f, path, name, units) for name, units in (
-            ("standard/base_columns", "1"), ("standard/dependent_columns", "1"),
-            ("standard/grouping", "ratio of the parameters' units"), ("estimate", "per parameter (see units)"),
-            ("nominal", "per parameter (see units)"))}
-        model = IdentifiedModel(structure, names, numbers["standard/base_columns"].astype(int),
-                                numbers["standard/dependent_columns"].astype(int), numbers["standard/grouping"],
-                                numbers["estimate"], numbers["nominal"])
-    columns = model.base_columns
-    if (standard_names != structure.names() or columns.shape != (len(names),)
-            or columns.min(initial=0) < 0 or columns.max(initial=0) >= len(standard_names)
-            or [standard_names[c] for c in columns] != names or model.estimate.shape != (len(names),)
-            or model.nominal.shape != (len(names),)
-            or model.grouping.shape != (len(names), len(model.dependent_columns))):
-        raise PkmUserError(f"{path}: its parameters do not match the model structure it names "
-                           f"({structure.describe()}); it was made by another pkmctl model")
-    return model
-
-
-def _texts(f, path: Path, name: str) -> list[str]:
-    values = read_dataset(f, name)
-    if isinstance(values, str) or np.ndim(values) != 1:
-        raise PkmUserError(f"{path}: dataset {name!r} must be a list of names")
-    return [str(v) for v in values]
-
-
-def compute(preset: MachinePreset, record: TrajectoryRecord, identified: IdentifiedModel, variant: str,
-            sign_smoothing: float) -> np.ndarray:
-    """Feedforward forces (N, 6) N; refuses forces beyond the actuator limit, naming where."""
-    forces = feedforward_forces(nominal_model(preset), identified, identified.values(variant), record.pose,
-                                record.twist, record.twist_dot, sign_smoothing)
-    limit = preset.limits.force_max
-    excess = np.abs(forces) > limit
-    if excess.any():
-        n, strut = np.argwhere(excess)[0]
-        raise PkmUserError(f"the feedforward needs {forces[n, strut]:.1f} N on strut {strut + 1} at sample {n} "
-                           f"(t = {record.time[n]:.4f} s), beyond the {limit:g} N force limit "
-                           f"({int(excess.sum())} strut-samples in all)")
-    return forces
+from pkmctl.control.feedforward import IdentifiedModel, feedforward
+from pkmctl.parameter_artefact import read_identified
+from pkmctl.records import TrajectoryRecord, read_trajectory, write_machine_identity
 
 
 def load_inputs(config_path: Path, config, preset: MachinePreset, strict: bool,
@@ -81,7 +29,7 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
     config, preset, machine_path = load_stage(config_path, FeedforwardConfig)
     target = output_path(config_path, output, config.output)
     (traj_path, params_path), record, identified = load_inputs(config_path, config, preset, strict, warn)
-    forces = compute(preset, record, identified, config.variant, config.sign_smoothing_velocity)
+    forces = feedforward(preset, record, identified, config.variant, config.sign_smoothing_velocity)
     provenance = Provenance.from_config(config, inputs=[machine_path, traj_path, params_path])
     with atomic_h5(target, "feedforward", command_line, provenance) as out:
         out.dataset("time", record.time, "s", "sample times of the trajectory")

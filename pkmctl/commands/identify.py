@@ -13,17 +13,17 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pkmctl.artefacts import Provenance, atomic_h5, atomic_write_csv, output_group
+from pkmctl.artefacts import Provenance, atomic_write_csv, output_group
 from pkmctl.commands.common import check_inputs, input_path, load_stage, output_path
 from pkmctl.configio import locate
 from pkmctl.config import IdentifyConfig, MachinePreset, MeasurementInput
 from pkmctl.errors import PkmConfigError, PkmUserError
 from pkmctl.identification.alignment import align
 from pkmctl.identification.base import BaseParameters
-from pkmctl.identification.estimation import Estimate
-from pkmctl.identification.stage import (Identification, LoggedRun, ValidationSignals, identification_basis,
+from pkmctl.identification.stage import (Identification, LoggedRun, identification_basis,
                                          identify, require_samples)
-from pkmctl.records import FourierExcitation, read_measurement, read_trajectory, write_machine_identity
+from pkmctl.parameter_artefact import write_parameter_artefact
+from pkmctl.records import FourierExcitation, read_measurement, read_trajectory
 
 
 def run(config_path: Path, output: Path | None, command_line: list[str], *, strict: bool = False,
@@ -119,43 +119,3 @@ def write_outputs(target: Path, command_line: list[str], provenance: Provenance,
             atomic_write_csv(stem.with_name(stem.name + "_validation.csv"), pd.DataFrame(list(result.validation_table)))
         write_parameter_artefact(target, command_line, provenance, preset, base, estimate, result.nominal,
                                  result.validation, result.moving_speed)
-
-
-def write_parameter_artefact(target: Path, command_line: list[str], provenance: Provenance, preset: MachinePreset,
-                             base: BaseParameters, estimate: Estimate, nominal_base: np.ndarray,
-                             signals: tuple[ValidationSignals, ...] = (), moving_speed: float = 0.01) -> None:
-    with atomic_h5(target, "parameters", command_line, provenance) as out:
-        out.dataset("names", np.array(base.names), "", "base parameter names")
-        out.dataset("units", np.array(base.units), "", "unit of each base parameter")
-        out.dataset("definitions", np.array(base.definitions()), "", "base parameters as standard combinations")
-        out.dataset("estimate", estimate.params, "per parameter (see units)", "least-squares estimate")
-        out.dataset("std", estimate.std, "per parameter (see units)", "standard deviation")
-        out.dataset("relative_std", np.where(np.isfinite(estimate.relative_std), estimate.relative_std, -1.0), "1",
-                    "std / |estimate| (-1 where the estimate is 0)")
-        out.dataset("covariance", estimate.covariance, "product of the parameters' units", "covariance")
-        out.dataset("nominal", nominal_base, "per parameter (see units)", "base parameters of the nominal preset")
-        out.dataset("residuals", estimate.residuals, "N", "measured minus modelled force of the fitted samples")
-        out.dataset("actuator_sigma", estimate.actuator_sigma, "N", "residual RMS per actuator")
-        out.dataset("standard/names", np.array(base.standard_names), "", "standard parameter names")
-        out.dataset("standard/base_columns", base.base_columns, "1", "standard index of each base parameter")
-        out.dataset("standard/dependent_columns", base.dependent_columns, "1", "standard indices regrouped")
-        out.dataset("standard/grouping", base.grouping, "ratio of the parameters' units", "base = own + grouping @ dependent")
-        out.dataset("standard/singular_values", base.singular_values, "1", "of the normalised stacked regressor")
-        out.attrs("/", condition_number=estimate.condition_number, error_bound=estimate.error_bound,
-                  hac_bandwidth=int(estimate.hac_bandwidth), hac_score_block=int(estimate.score_block),
-                  solution="instrumental variables: the regressor of the logged reference lengths"
-                  if estimate.instrumental else "least squares",
-                  prewhitening_order=int(estimate.prewhitening_order), weights=estimate.weights,
-                  model_structure=base.structure.describe(), per_leg=base.structure.per_leg,
-                  cardan_friction=base.structure.cardan_friction, strut_stiffness=base.structure.strut_stiffness,
-                  base_count=base.count, smallest_kept_singular_ratio=base.smallest_kept_ratio)
-        for k, item in enumerate(signals):
-            group = f"validation/{k}"
-            out.dataset(f"{group}/time", item.time, "s", "evaluation times of the validation motion")
-            out.dataset(f"{group}/measured_forces", item.measured, "N", "measured strut forces")
-            out.dataset(f"{group}/identified_forces", item.identified, "N", "strut forces of the identified model")
-            out.dataset(f"{group}/nominal_forces", item.nominal, "N", "strut forces of the nominal (CAD) model")
-            out.dataset(f"{group}/moving", item.moving.astype(np.uint8), "1",
-                        "1 where the strut moves faster than moving_speed")
-            out.attrs(group, measurement=item.label, moving_speed=moving_speed)
-        write_machine_identity(out, preset)

@@ -11,6 +11,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from pkmctl.errors import PkmUserError
 from pkmctl.identification.regressor import ModelStructure, regressor, standard_parameters
 from pkmctl.machine.model import MachineModel, nominal_model
 
@@ -64,3 +65,26 @@ def mean_leg_base_parameters(truth: MachineModel, identified: IdentifiedModel, p
     mean = replace(nominal_model(preset), **legs)
     cardan = preset.truth.cardan_friction.viscous if identified.structure.cardan_friction else 0.0
     return identified.from_standard(standard_parameters(mean, identified.structure, cardan))
+
+
+def feedforward(preset, trajectory, identified: IdentifiedModel, variant: str = "rigid_body_friction",
+                sign_smoothing: float = 0.0) -> np.ndarray:
+    """The feedforward stage: strut forces (N, 6) N of the identified model (`variant`: which
+    parameters and terms, as `IdentifiedModel.values`) along a trajectory record (pose, twist,
+    twist_dot (N, 6) at its times), the Coulomb sign smoothed over `sign_smoothing` m/s (0: sharp).
+    Forces beyond the preset's actuator limit are refused (PkmUserError), naming where.
+
+    Example: ``forces = pkmctl.feedforward(preset, read_trajectory(path, preset),
+    read_identified(parameters_path, preset))``"""
+    forces = feedforward_forces(nominal_model(preset), identified, identified.values(variant), trajectory.pose,
+                                trajectory.twist, trajectory.twist_dot, sign_smoothing)
+    limit = preset.limits.force_max
+    excess = np.abs(forces) > limit
+    if excess.any():
+        n, strut = np.argwhere(excess)[0]
+        raise PkmUserError(f"the feedforward needs {forces[n, strut]:.1f} N on strut {strut + 1} at sample {n} "
+                           f"(t = {trajectory.time[n]:.4f} s), beyond the {limit:g} N force limit "
+                           f"({int(excess.sum())} strut-samples in all)")
+    return forces
+
+
