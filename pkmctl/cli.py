@@ -101,6 +101,26 @@ def run_command(func: Callable[[], T], output: Path | None = None) -> T:
             typer.echo(f"pkmctl: error: {_one_line(error.strerror or str(error))}{where}"
                        + (f"; {target} was not written" if target else ""), err=True)
             raise typer.Exit(1) from None
+        except Exception as error:
+            # A signal that arrives inside a C extension's callback (h5py visiting links) raises there,
+            # and the extension may wrap it (SystemError "returned a result with an exception set"):
+            # still an interruption.
+            interrupted = _interruption(error)
+            if interrupted is None:
+                raise
+            report_error(interrupted, output or _first(files.outputs))
+            raise typer.Exit(interrupted.exit_code) from None
+
+
+def _interruption(error: BaseException) -> PkmInterrupted | None:
+    """The PkmInterrupted among the exceptions `error` was raised from or while handling, if any."""
+    seen = set()
+    while error is not None and id(error) not in seen:
+        if isinstance(error, PkmInterrupted):
+            return error
+        seen.add(id(error))
+        error = error.__cause__ or error.__context__
+    return None
 
 
 def _first(paths: list[Path]) -> Path | None:

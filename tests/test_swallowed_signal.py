@@ -64,3 +64,34 @@ def test_other_unraisable_exceptions_are_still_reported(monkeypatch):
         broken = Broken()
         del broken
     assert [str(e) for e in seen] == ["a real bug in a finaliser"]
+
+
+def test_a_signal_wrapped_by_a_c_extension_is_still_an_interruption(capsys):
+    """h5py raises SystemError ("returned a result with an exception set") when the handler's
+    exception arrives inside its link-visiting callback: the command reports the interruption in
+    one line with its exit code, no traceback."""
+    import typer
+
+    from pkmctl.cli import run_command
+
+    def work():
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+        except PkmInterrupted:
+            raise SystemError("<cyfunction FastRLock.__exit__> returned a result with an exception set")
+
+    with pytest.raises(typer.Exit) as stopped:
+        run_command(work)
+    assert stopped.value.exit_code == 143
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["pkmctl: interrupted by SIGTERM; nothing was written"], err
+
+
+def test_other_exceptions_of_a_command_are_not_taken_for_interruptions():
+    from pkmctl.cli import run_command
+
+    def work():
+        raise SystemError("a real bug")
+
+    with pytest.raises(SystemError, match="a real bug"):
+        run_command(work)
