@@ -11,9 +11,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from pkmctl.config import MachinePreset
 from pkmctl.errors import PkmUserError
 from pkmctl.identification.regressor import ModelStructure, regressor, standard_parameters
 from pkmctl.machine.model import MachineModel, nominal_model
+from pkmctl.records import TrajectoryRecord
 
 VARIANTS = ("rigid_body", "rigid_body_friction", "nominal")
 FRICTION_PREFIXES = ("fv_", "fc_", "k_")  # friction and strut stiffness
@@ -67,8 +69,8 @@ def mean_leg_base_parameters(truth: MachineModel, identified: IdentifiedModel, p
     return identified.from_standard(standard_parameters(mean, identified.structure, cardan))
 
 
-def feedforward(preset, trajectory, identified: IdentifiedModel, variant: str = "rigid_body_friction",
-                sign_smoothing: float = 0.0) -> np.ndarray:
+def feedforward(preset: MachinePreset, trajectory: TrajectoryRecord, identified: IdentifiedModel,
+                variant: str = "rigid_body_friction", sign_smoothing: float = 0.0) -> np.ndarray:
     """The feedforward stage: strut forces (N, 6) N of the identified model (`variant`: which
     parameters and terms, as `IdentifiedModel.values`) along a trajectory record (pose, twist,
     twist_dot (N, 6) at its times), the Coulomb sign smoothed over `sign_smoothing` m/s (0: sharp).
