@@ -46,8 +46,8 @@ def run(config_path: Path, output: Path | None, command_line: list[str], quiet: 
                         record.length_rates, forces)
         result = simulate_closed_loop(plant, ref, RunSettings(seed=config.seed),
                                       progress_printer(len(record.time), f"evaluate {variant}", quiet))
-        true_err = result.true_lengths - record.lengths
-        meas_err = result.measured_lengths - record.lengths
+        true_err = record.lengths - result.true_lengths  # e = desired - actual (docs/conventions.md)
+        meas_err = record.lengths - result.measured_lengths
         path = path_error(model, result.measured_lengths, record.pose)
         signals[variant] = (true_err, meas_err, path, forces)
         for strut in range(6):
@@ -63,8 +63,8 @@ def run(config_path: Path, output: Path | None, command_line: list[str], quiet: 
             out.dataset("moving", moving.astype(np.uint8), "1", "1 where the desired motion moves")
             out.dataset("constant_velocity", constant.astype(np.uint8), "1", "1 in the constant-velocity phase")
             for variant, (true_err, meas_err, path, forces) in signals.items():
-                out.dataset(f"{variant}/error_true", true_err, "m", "true minus desired strut length")
-                out.dataset(f"{variant}/error_measured", meas_err, "m", "measured minus desired strut length")
+                out.dataset(f"{variant}/error_true", true_err, "m", "desired minus true strut length")
+                out.dataset(f"{variant}/error_measured", meas_err, "m", "desired minus measured strut length")
                 out.dataset(f"{variant}/path_error", path, "m", "Cartesian path error of the measured pose")
                 out.dataset(f"{variant}/feedforward", forces, "N", "feedforward strut forces")
             write_machine_identity(out, preset)

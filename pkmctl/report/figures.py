@@ -130,7 +130,7 @@ def tracking_struts(c: Campaign) -> ReportFigure:
     data = {"time": Series(tr.time, "s", f"{src}:time")}
     data.update({f"{v}_error_true": Series(tr.error_true[v], "m", f"{src}:{v}/error_true") for v in shown})
     return ReportFigure("tracking_struts", "Strut tracking errors with and without feedforward",
-                        "True minus desired strut length on the validation motion.", fig, data)
+                        "Desired minus true strut length on the validation motion.", fig, data)
 
 
 def tracking_path(c: Campaign) -> ReportFigure:
