@@ -19,18 +19,18 @@ from pkmctl.artefacts import Provenance, atomic_h5, open_artefact, read_attribut
 from pkmctl.config import MachinePreset
 from pkmctl.control.feedforward import IdentifiedModel
 from pkmctl.errors import PkmUserError
-from pkmctl.identification.base import BaseParameters
-from pkmctl.identification.estimation import Estimate
 from pkmctl.identification.regressor import ModelStructure
-from pkmctl.identification.stage import ValidationSignals
+from pkmctl.identification.stage import Identification
 from pkmctl.records import check_machine, read_numbers, write_machine_identity
 
 __all__ = ["read_identified", "write_parameter_artefact"]
 
 
 def write_parameter_artefact(target: Path, command_line: list[str], provenance: Provenance, preset: MachinePreset,
-                             base: BaseParameters, estimate: Estimate, nominal_base: np.ndarray,
-                             signals: tuple[ValidationSignals, ...] = (), moving_speed: float = 0.01) -> None:
+                             result: Identification) -> None:
+    """The parameter artefact of an identification (atomically)."""
+    base, estimate, nominal_base = result.base, result.estimate, result.nominal
+    signals, moving_speed = result.validation, result.moving_speed
     with atomic_h5(target, "parameters", command_line, provenance) as out:
         out.dataset("names", np.array(base.names), "", "base parameter names")
         out.dataset("units", np.array(base.units), "", "unit of each base parameter")

@@ -117,5 +117,4 @@ def write_outputs(target: Path, command_line: list[str], provenance: Provenance,
         atomic_write_csv(stem.with_name(stem.name + ".csv"), table)
         if result.validation_table:
             atomic_write_csv(stem.with_name(stem.name + "_validation.csv"), pd.DataFrame(list(result.validation_table)))
-        write_parameter_artefact(target, command_line, provenance, preset, base, estimate, result.nominal,
-                                 result.validation, result.moving_speed)
+        write_parameter_artefact(target, command_line, provenance, preset, result)

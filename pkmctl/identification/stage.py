@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pkmctl.config import (BaseParameterConfig, CoulombExclusionConfig, DerivativeConfig, EstimatorConfig,
-                           MachinePreset, ModelConfig)
+                           IdentifyConfig, MachinePreset, ModelConfig)
 from pkmctl.errors import PkmUserError
 from pkmctl.identification.base import BaseParameters, base_parameters
 from pkmctl.identification.derivatives import noise_floor_rms, zero_phase_derivatives
@@ -40,6 +40,7 @@ from pkmctl.records import FourierExcitation, MeasurementRecord
 __all__ = ["Identification", "LoggedRun", "ValidationSignals", "identification_basis", "identify",
            "require_samples"]
 
+MOVING_SPEED = IdentifyConfig.model_fields["moving_speed"].default  # m/s, the config's default
 MAX_LIMIT_WARNINGS = 6  # limit crossings of a measured motion named one by one
 NOISE_RATIO_WARNED = 2.0  # measured / stated length noise beyond which (or below whose inverse) a warning
 
@@ -118,7 +119,7 @@ def identify(preset: MachinePreset, runs: Sequence[LoggedRun], validation: Seque
              model: ModelConfig = ModelConfig(), derivatives: DerivativeConfig = DerivativeConfig(),
              estimator: EstimatorConfig = EstimatorConfig(),
              coulomb_exclusion: CoulombExclusionConfig = CoulombExclusionConfig(),
-             base: BaseParameterConfig = BaseParameterConfig(), moving_speed: float = 0.01,
+             base: BaseParameterConfig = BaseParameterConfig(), moving_speed: float = MOVING_SPEED,
              basis: BaseParameters | None = None) -> Identification:
     """Base parameters of the rigid-body and friction model by least squares (or instrumental
     variables) from `runs`, validated on `validation`; the options are the identify config's
@@ -127,6 +128,8 @@ def identify(preset: MachinePreset, runs: Sequence[LoggedRun], validation: Seque
     non-finite values) and ValueError for a fitted run on the Fourier route without an excitation."""
     if not runs:
         raise ValueError("identify needs at least one run to fit")
+    if not np.isfinite(moving_speed) or moving_speed <= 0:
+        raise ValueError(f"moving_speed must be a positive speed in m/s, got {moving_speed!r}")
     machine = nominal_model(preset)
     basis = basis or identification_basis(preset, model, base)
     warnings: list[str] = []
