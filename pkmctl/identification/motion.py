@@ -7,10 +7,10 @@ one of two routes:
 - "zero_phase": a forward-backward Butterworth low-pass and central differences, one cutoff for
   every coordinate: the one that minimises the predicted error of the platform's inertial force
   (`common_cutoff`, each coordinate weighted by the platform's mass or moment of inertia), or the
-  one given. The measured forces and the model's regressor must go through the same filter (`parallel_filter`,
-  for the fit and for predictions): the measured forces hold the inertia of the closed loop's
-  vibrations above the cutoff, which the smoothed accelerations do not, and filtering both sides
-  alike removes it from both (unfiltered, it biased the fit by up to 9 sigma).
+  one given. The measured forces and the model's regressor must go through the same filter
+  (`parallel_filter`, for the fit and for predictions): the measured forces hold the inertia of the
+  closed loop's vibrations above the cutoff, which the smoothed accelerations do not, and filtering
+  both sides alike removes it from both (unfiltered, it biased the fit by up to 9 sigma).
 A force held over [t_k, t_k + T) (its mean is what the current sensor reports) belongs to the model
 evaluated at t_k + T/2, so the states are evaluated there.
 """
@@ -81,10 +81,10 @@ def estimate_motion(model: MachineModel, time: np.ndarray, lengths: np.ndarray, 
     else:
         if cutoff_hz is None:
             inertia = np.r_[np.full(3, model.platform_mass), np.diag(model.platform_inertia)]
-            lowest = common_cutoff(time, poses, pose_noise_rms(model, length_noise), inertia)
+            cutoff = common_cutoff(time, poses, pose_noise_rms(model, length_noise), inertia)
         else:
-            lowest = float(cutoff_hz)
-        smooth, d1, d2 = zero_phase_derivatives(time, poses, lowest)
+            cutoff = float(cutoff_hz)
+        smooth, d1, d2 = zero_phase_derivatives(time, poses, cutoff)
         rows = np.arange(len(time) - 1)
         t_eval = time[rows] + 0.5 * step
         # At the middle of each hold interval: cubic Hermite midpoints of the smoothed motion.
@@ -95,8 +95,8 @@ def estimate_motion(model: MachineModel, time: np.ndarray, lengths: np.ndarray, 
     rates = inverse_kinematics(pose, model).rates(twist)
     if route == "fourier":
         return MotionEstimate(route, rows, t_eval, pose, twist, twist_dot, rates, forces[rows])
-    edge = min(int(np.ceil(1.0 / (lowest * step))), len(rows) // 4)
-    return MotionEstimate(route, rows, t_eval, pose, twist, twist_dot, rates, forces[rows], lowest, edge)
+    edge = min(int(np.ceil(1.0 / (cutoff * step))), len(rows) // 4)
+    return MotionEstimate(route, rows, t_eval, pose, twist, twist_dot, rates, forces[rows], cutoff, edge)
 
 
 def parallel_filter(signal: np.ndarray, motion: MotionEstimate) -> np.ndarray:
