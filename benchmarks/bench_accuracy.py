@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pkmctl.config import MachinePreset
+from pkmctl.config import IntegratorConfig, MachinePreset
 from pkmctl.configio import load_config
 from pkmctl.plant.simulate import RunSettings, effective_preset, simulate_closed_loop
 
@@ -33,7 +33,7 @@ def smooth_preset(preset: MachinePreset) -> MachinePreset:
 def step_halving(preset: MachinePreset, seconds: float, substeps: list[int]) -> list[tuple[int, float, float]]:
     """Rows (substeps, largest length change against twice the substeps, observed order)."""
     ref = circle_reference(preset, seconds)
-    lengths = [simulate_closed_loop(preset, ref, RunSettings(seed=3, min_substeps=s, adaptive_substeps=False)).true_lengths
+    lengths = [simulate_closed_loop(preset, ref, RunSettings(integrator=IntegratorConfig(substeps=s, adaptive=False), seed=3)).true_lengths
                for s in substeps]
     changes = [float(np.abs(a - b).max()) for a, b in zip(lengths, lengths[1:])]
     orders = [float(np.log2(a / b)) for a, b in zip(changes, changes[1:])] + [float("nan")]

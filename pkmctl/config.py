@@ -556,12 +556,11 @@ class GateConfig(Strict):
     force: bool = False
 
 
-class IlcConfig(Strict):
-    """`pkmctl ilc-run`: iterative learning control of the strut references over `trials` trials."""
+class LearningConfig(Strict):
+    """How a learning run is made, files aside (the library's `pkmctl.learn` takes it): the law
+    and its tuning, the response measurement, the gate, the trials. `measurement.trajectory` is a
+    file, read by `pkmctl ilc-run`; the library takes that motion as an argument."""
 
-    machine: ConfigPath
-    trajectory: ConfigPath
-    output: ConfigPath | None = None
     seed: Seed = Field(0, description="trial j uses noise seed seed + j")
     trials: Annotated[int, Field(ge=1, le=10000)] = 20
     freeze_after: Annotated[int, Field(ge=0)] | None = Field(None, description=(
@@ -570,7 +569,6 @@ class IlcConfig(Strict):
     law: Literal["phase_lead", "contraction_mapping"] = "phase_lead"
     feedback: FeedbackConfig = FeedbackConfig()
     nominal_feedforward: bool = True
-    feedforward: ConfigPath | None = None
     phase_lead: PhaseLeadConfig = PhaseLeadConfig()
     contraction: ContractionConfig = ContractionConfig()
     measurement: PlantMeasurementConfig = PlantMeasurementConfig()
@@ -581,16 +579,30 @@ class IlcConfig(Strict):
     effects: dict[EffectName, bool] = Field(default_factory=dict)
 
     @model_validator(mode="after")
+    def _frozen_trials_run(self) -> "LearningConfig":
+        if self.freeze_after is not None and self.freeze_after >= self.trials:
+            raise ValueError(f"freeze_after ({self.freeze_after}) must be below trials ({self.trials}): "
+                             "no trial would run with the frozen correction")
+        return self
+
+
+class IlcConfig(LearningConfig):
+    """`pkmctl ilc-run`: iterative learning control of the strut references over `trials` trials."""
+
+    machine: ConfigPath
+    trajectory: ConfigPath
+    output: ConfigPath | None = None
+    feedforward: ConfigPath | None = None
+
+    @model_validator(mode="after")
     def _one_feedforward(self) -> "IlcConfig":
         if self.nominal_feedforward and self.feedforward is not None:
             raise ValueError("give either feedforward (an artefact) or nominal_feedforward: true, not both")
         if self.measurement.trajectory is not None and self.feedforward is not None:
             raise ValueError("measurement.trajectory cannot be combined with a feedforward artefact (made for the "
                              "task, not for the motion of the measurement); use nominal_feedforward: true")
-        if self.freeze_after is not None and self.freeze_after >= self.trials:
-            raise ValueError(f"freeze_after ({self.freeze_after}) must be below trials ({self.trials}): "
-                             "no trial would run with the frozen correction")
         return self
+
 
 
 class LearningRunRef(Strict):

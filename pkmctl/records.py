@@ -18,13 +18,20 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+import pandas as pd
 
 from pkmctl.artefacts import ArtefactWriter, open_artefact, read_attribute, read_dataset
 from pkmctl.config import MachinePreset
 from pkmctl.configio import config_to_canonical_yaml, sha256_text
 from pkmctl.errors import PkmUserError
+from pkmctl.identification.excitation import MARGIN_NAMES
+
+if TYPE_CHECKING:
+    from pkmctl.control.evaluation import FeedforwardEvaluation
+    from pkmctl.trajectory.design import TrajectoryDesign
 
 
 def machine_sha256(preset: MachinePreset) -> str:
@@ -217,3 +224,47 @@ def _read(f, path: Path, name: str, units: str | None = None) -> np.ndarray:
                            "expected real numbers")
     return np.asarray(array, dtype=float)
 
+
+
+def write_design(out: ArtefactWriter, design: "TrajectoryDesign") -> None:
+    """The optimised excitation's series and condition numbers, group `/design` of its trajectory."""
+    spec, optimisation = design.spec, design.optimisation
+    out.dataset("design/a", np.asarray(spec.a), "m, rad", "sine coefficients (6, n)")
+    out.dataset("design/b", np.asarray(spec.b), "m, rad", "cosine coefficients (6, n)")
+    out.dataset("design/offset", np.asarray(spec.offset), "m, rad", "pose the motion oscillates about")
+    randoms = optimisation.random_condition_numbers
+    out.attrs("/design", condition_number=optimisation.condition_number,
+              random_median_condition_number=float(np.median(randoms)) if randoms.size else -1.0)
+
+
+def design_history_table(design: "TrajectoryDesign") -> pd.DataFrame:
+    """The condition number per optimiser run and iteration (`<stem>_design.csv`)."""
+    return pd.DataFrame(design.optimisation.history, columns=["run", "iteration", "condition_number"])
+
+
+def design_summary_table(design: "TrajectoryDesign") -> pd.DataFrame:
+    """Final and random-design condition numbers and the margin to every constraint
+    (`<stem>_design_summary.csv`: columns quantity, value)."""
+    randoms = design.optimisation.random_condition_numbers
+    rows = [{"quantity": "condition_number", "value": design.optimisation.condition_number},
+            {"quantity": "random_feasible_median_condition_number",
+             "value": float(np.median(randoms)) if randoms.size else float("nan")},
+            {"quantity": "random_feasible_designs", "value": float(randoms.size)}]
+    rows += [{"quantity": f"margin_{name}", "value": float(m)} for name, m in zip(MARGIN_NAMES, design.margins)]
+    rows.append({"quantity": f"binding_constraint_{design.binding_constraint}", "value": float(design.margins.min())})
+    return pd.DataFrame(rows)
+
+
+def write_tracking(out: ArtefactWriter, evaluation: "FeedforwardEvaluation", preset: MachinePreset) -> None:
+    """The tracking artefact (kind "tracking"): times, phase masks, and per variant the errors
+    e = desired - actual of the true and measured lengths, the path error and the feedforward."""
+    out.dataset("time", evaluation.time, "s", "sample times")
+    out.dataset("moving", evaluation.moving.astype(np.uint8), "1", "1 where the desired motion moves")
+    out.dataset("constant_velocity", evaluation.constant_velocity.astype(np.uint8), "1",
+                "1 in the constant-velocity phase")
+    for variant, run in evaluation.runs.items():
+        out.dataset(f"{variant}/error_true", run.error_true, "m", "desired minus true strut length")
+        out.dataset(f"{variant}/error_measured", run.error_measured, "m", "desired minus measured strut length")
+        out.dataset(f"{variant}/path_error", run.path_error, "m", "Cartesian path error of the measured pose")
+        out.dataset(f"{variant}/feedforward", run.feedforward, "N", "feedforward strut forces")
+    write_machine_identity(out, preset)

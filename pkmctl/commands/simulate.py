@@ -1,4 +1,5 @@
-"""`pkmctl simulate`: the closed loop of the truth plant on a trajectory artefact."""
+"""`pkmctl simulate`: the closed loop of the truth plant on a trajectory artefact
+(`pkmctl.simulate`)."""
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -9,9 +10,7 @@ import numpy as np
 from pkmctl.artefacts import Provenance, atomic_h5
 from pkmctl.commands.common import check_inputs, input_path, load_stage, output_path, progress_printer
 from pkmctl.config import SimulateConfig
-from pkmctl.machine.model import nominal_model
-from pkmctl.plant.simulate import (Reference, RunSettings, effective_preset, rigid_body_feedforward,
-                                   simulate_closed_loop)
+from pkmctl.plant.simulate import RunSettings, simulate
 from pkmctl.records import read_strut_signal, read_trajectory, write_measurement
 
 
@@ -24,31 +23,21 @@ def run(config_path: Path, output: Path | None, trajectory: Path | None, command
     record = read_trajectory(traj_path, preset)
     n = len(record.time)
     inputs = [machine_path, traj_path]
-    feedforward = np.zeros((n, 6))
+    feedforward = record.nominal_forces if config.nominal_feedforward else None
+    correction = None
     if config.feedforward is not None:
-        ff_path = input_path(config_path, None, config.feedforward, "feedforward")
-        feedforward = read_strut_signal(ff_path, "feedforward", "force", "N", preset, n)
-        inputs.append(ff_path)
-    if config.nominal_feedforward:
-        feedforward = record.nominal_forces
-    lengths = record.lengths
+        inputs.append(input_path(config_path, None, config.feedforward, "feedforward"))
+        feedforward = read_strut_signal(inputs[-1], "feedforward", "force", "N", preset, n)
     if config.reference_correction is not None:
-        corr_path = input_path(config_path, None, config.reference_correction, "reference_correction")
-        lengths = lengths + read_strut_signal(corr_path, "correction", "length_correction", "m", preset, n)
-        inputs.append(corr_path)
-    ref = Reference(record.time, record.pose, record.twist, record.twist_dot, lengths, record.length_rates,
-                    feedforward)
-    if config.feedback.law == "computed_force" and config.feedforward is None and not config.nominal_feedforward:
-        ref = Reference(**{**ref.__dict__, "feedforward": rigid_body_feedforward(nominal_model(preset), ref)})
+        inputs.append(input_path(config_path, None, config.reference_correction, "reference_correction"))
+        correction = read_strut_signal(inputs[-1], "correction", "length_correction", "m", preset, n)
     check_inputs(inputs, strict, warn)
-    plant_preset = effective_preset(preset, config.effects, config.noise_level)
-    settings = RunSettings(controller=config.feedback.law, cf_bandwidth_hz=config.feedback.bandwidth_hz,
-                           cf_damping=config.feedback.damping, min_substeps=config.integrator.substeps,
-                           adaptive_substeps=config.integrator.adaptive, seed=config.seed)
-    result = simulate_closed_loop(plant_preset, ref, settings, progress_printer(n, "simulate", quiet))
+    result = simulate(preset, record, RunSettings(config.feedback, config.integrator, config.seed),
+                      feedforward=feedforward, length_correction=correction, effects=config.effects,
+                      noise_level=config.noise_level, progress=progress_printer(n, "simulate", quiet))
     provenance = Provenance.from_config(config, seed_entropy=config.seed, inputs=inputs)
     with atomic_h5(target, "measurement", command_line, provenance) as out:
         write_measurement(out, result, preset)
         out.attrs("/", feedback_law=config.feedback.law, seed=config.seed,
-                  noise_level=float(plant_preset.sensors.noise_level))
+                  noise_level=float(preset.sensors.noise_level if config.noise_level is None else config.noise_level))
     return target, result.saturation_count

@@ -18,7 +18,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from pkmctl.config import IlcConfig
+from pkmctl.config import LearningConfig
 from pkmctl.control import armax, frequency, ilc
 from pkmctl.control.plant_measurement import FrequencyResponse
 from pkmctl.errors import PkmUserError
@@ -71,7 +71,7 @@ def _factors(fr: FrequencyResponse, learning: np.ndarray, band_hz: float) -> tup
     return float(rho[k]), float(fr.freqs[k]), float(rho_diag[band].max()), rho
 
 
-def design_phase_lead(config: IlcConfig, fr: FrequencyResponse) -> LearningDesign:
+def design_phase_lead(config: LearningConfig, fr: FrequencyResponse) -> LearningDesign:
     pl = config.phase_lead
     leads = range(pl.leads[0], pl.leads[1] + 1)
     designs = [frequency.phase_lead_design(fr.freqs, fr.response[:, i, i], fr.sample_time, leads=leads, gain=pl.gain,
@@ -136,7 +136,7 @@ def mimo_norm(h: np.ndarray, n: int, iterations: int = 60, seed: int = 0,
     return value
 
 
-def error_weighting(config: IlcConfig, sample_time: float) -> ilc.ErrorWeighting | None:
+def error_weighting(config: LearningConfig, sample_time: float) -> ilc.ErrorWeighting | None:
     """The contraction-mapping weighting W of the config (None: the paper's L = Phi P^T)."""
     w = config.contraction.weighting
     if w is None:
@@ -158,7 +158,7 @@ def _fraction_of_bound(cm, bound: float, weighting: ilc.ErrorWeighting | None, s
     return gain
 
 
-def design_contraction(config: IlcConfig, fr: FrequencyResponse, n_samples: int) -> LearningDesign:
+def design_contraction(config: LearningConfig, fr: FrequencyResponse, n_samples: int) -> LearningDesign:
     cm = config.contraction
     if cm.design == "coupled":
         return design_contraction_coupled(config, fr, n_samples)
@@ -182,7 +182,7 @@ def design_contraction(config: IlcConfig, fr: FrequencyResponse, n_samples: int)
                           weighting)
 
 
-def design_contraction_coupled(config: IlcConfig, fr: FrequencyResponse, n_samples: int) -> LearningDesign:
+def design_contraction_coupled(config: LearningConfig, fr: FrequencyResponse, n_samples: int) -> LearningDesign:
     """L = Phi P^T with the full strut-to-strut P: I - Phi P P^T is a contraction for any Phi
     below 2 / ||P||^2 when P matches the plant, coupling included."""
     cm = config.contraction
@@ -229,7 +229,7 @@ class TrialRecord:
     freeze_after: int
 
 
-def run_trials(preset, ref: Reference, design: LearningDesign, config: IlcConfig,
+def run_trials(preset, ref: Reference, design: LearningDesign, config: LearningConfig,
                progress: Callable[[int, np.ndarray], None] | None = None) -> TrialRecord:
     """Iterative learning over the trials: u_{j+1} = u_j + L e_j on the strut references, learning
     from the measured lengths, the corrected reference kept inside the stroke; stops early when
@@ -277,6 +277,5 @@ def run_trials(preset, ref: Reference, design: LearningDesign, config: IlcConfig
 NOISE_FLOOR_SEED_OFFSET = 1_000_003  # the twin run's seed, far from the trials' seeds
 
 
-def _settings(config: IlcConfig, seed: int) -> RunSettings:
-    return RunSettings(controller=config.feedback.law, cf_bandwidth_hz=config.feedback.bandwidth_hz,
-                       cf_damping=config.feedback.damping, seed=seed)
+def _settings(config: LearningConfig, seed: int) -> RunSettings:
+    return RunSettings(config.feedback, seed=seed)

@@ -6,18 +6,22 @@ computed-force gain matrices along the reference) vectorised, then runs the comp
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import signal
 
-from pkmctl.config import MachinePreset
+from pkmctl.config import FeedbackConfig, IntegratorConfig, MachinePreset
 from pkmctl.errors import PkmUserError
 from pkmctl.machine.dynamics import inverse_dynamics, mass_matrix_and_bias, pack
 from pkmctl.machine.kinematics import inverse_kinematics, workspace_violations
 from pkmctl.machine.model import MachineModel, nominal_model, truth_model
 from pkmctl.plant import kernel
 from pkmctl.signals import raise_if_interrupted
+
+if TYPE_CHECKING:
+    from pkmctl.records import TrajectoryRecord
 
 EFFECTS = ("coulomb", "leg_spread", "stribeck", "force_ripple", "current_loop", "cardan_friction",
            "cable_drag", "random_force")
@@ -129,13 +133,11 @@ def rigid_body_feedforward(model: MachineModel, ref: Reference) -> np.ndarray:
 
 @dataclass(frozen=True)
 class RunSettings:
-    """How one run is made: feedback law, gains, sub-steps, seed."""
+    """How one run is made: the feedback law, the integrator's sub-steps, the seed of the noise and
+    the random force (the options and defaults of `SimulateConfig`)."""
 
-    controller: str = "pd"  # "pd" or "computed_force"
-    cf_bandwidth_hz: float = 20.0
-    cf_damping: float = 0.7
-    min_substeps: int = 1
-    adaptive_substeps: bool = True
+    feedback: FeedbackConfig = FeedbackConfig()
+    integrator: IntegratorConfig = IntegratorConfig()
     seed: int = 0
 
 
@@ -166,11 +168,11 @@ def simulate_closed_loop(preset: MachinePreset, ref: Reference, settings: RunSet
     disturbance = (band_limited_force(np.random.default_rng(seeds[2]), n, h, rf.rms, rf.bandwidth)
                    if rf.enabled else np.zeros((n, 6)))
     feedforward = ref.feedforward
-    if settings.controller == "computed_force":
+    if settings.feedback.law == "computed_force":
         nominal = nominal_model(preset)
         gain = strut_space_gain(nominal, ref)
-        omega = 2 * np.pi * settings.cf_bandwidth_hz
-        kp, kd = omega**2, 2 * settings.cf_damping * omega
+        omega = 2 * np.pi * settings.feedback.bandwidth_hz
+        kp, kd = omega**2, 2 * settings.feedback.damping * omega
         use_gain = True
     else:
         gain = np.zeros((1, 6, 6))
@@ -178,7 +180,7 @@ def simulate_closed_loop(preset: MachinePreset, ref: Reference, settings: RunSet
         use_gain = False
     quant = sens.length_quantisation if sens.noise_level > 0 else 0.0
     filt_a = float(np.exp(-2 * np.pi * ctrl_cfg.pd.derivative_cutoff_hz * h))
-    ctrl = (float(h), int(settings.min_substeps), bool(settings.adaptive_substeps), float(kp), float(kd),
+    ctrl = (float(h), int(settings.integrator.substeps), bool(settings.integrator.adaptive), float(kp), float(kd),
             filt_a, float(quant), float(preset.limits.force_max), float(lo), float(hi), use_gain)
     out = {k: np.empty((n, 6)) for k in ("pose", "twist", "len", "ldot", "fcmd", "fmean", "meas", "acc")}
     substeps = np.empty(n, dtype=np.int64)
@@ -221,6 +223,39 @@ def reference_from_motion(model: MachineModel, time: np.ndarray, pose: np.ndarra
     kin = inverse_kinematics(pose, model)
     ff = np.zeros_like(pose) if feedforward is None else feedforward
     return Reference(time, pose, twist, twist_dot, kin.lengths, kin.rates(twist), ff)
+
+
+def trajectory_reference(preset: MachinePreset, trajectory: "TrajectoryRecord", feedforward: np.ndarray | None = None,
+                         *, feedback_law: str = "pd", length_correction: np.ndarray | None = None) -> Reference:
+    """The reference of a trajectory record: its strut lengths (plus `length_correction` (N, 6) m)
+    and rates, and `feedforward` (N, 6) N. Computed-force feedback without a feedforward gets the
+    nominal model's rigid-body forces, the other laws none."""
+    lengths = trajectory.lengths if length_correction is None else trajectory.lengths + length_correction
+    ref = Reference(trajectory.time, trajectory.pose, trajectory.twist, trajectory.twist_dot, lengths,
+                    trajectory.length_rates, np.zeros_like(lengths) if feedforward is None else feedforward)
+    if feedforward is None and feedback_law == "computed_force":
+        ref = replace(ref, feedforward=rigid_body_feedforward(nominal_model(preset), ref))
+    return ref
+
+
+def simulate(preset: MachinePreset, trajectory: "TrajectoryRecord", settings: RunSettings = RunSettings(), *,
+             feedforward: np.ndarray | None = None, length_correction: np.ndarray | None = None,
+             effects: dict[str, bool] | None = None, noise_level: float | None = None,
+             progress: Callable[[int], None] | None = None) -> SimulationResult:
+    """The closed loop of the truth plant of `preset` (truth effects switched by `effects`, sensor
+    noise scaled to `noise_level` when given) tracking `trajectory`, with `feedforward` (N, 6) N
+    and a strut reference correction (N, 6) m.
+
+    >>> import pkmctl
+    >>> preset = pkmctl.load_preset("palida")
+    >>> circle = pkmctl.design_trajectory(preset, pkmctl.CircleSpec(duration=1.0)).trajectory
+    >>> run = pkmctl.simulate(preset, circle, pkmctl.RunSettings(seed=1))
+    >>> run.measured_lengths.shape
+    (1001, 6)
+    """
+    ref = trajectory_reference(preset, trajectory, feedforward, feedback_law=settings.feedback.law,
+                               length_correction=length_correction)
+    return simulate_closed_loop(effective_preset(preset, effects, noise_level), ref, settings, progress)
 
 
 def _c(a: np.ndarray) -> np.ndarray:
