@@ -11,10 +11,39 @@ for _var in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS", "NUMB
 
 # The library's stages, loaded on first use (the CLI's start-up does not pay for them).
 _EXPORTS = {
+    # machine presets and trajectory specifications
+    "load_preset": "pkmctl.presets",
+    "MachinePreset": "pkmctl.config",
+    "CircleSpec": "pkmctl.trajectory.spec",
+    "SquareSpec": "pkmctl.trajectory.spec",
+    "FourierSpec": "pkmctl.trajectory.spec",
+    "ExcitationSpec": "pkmctl.config",
+    # the stages and their results
+    "design_trajectory": "pkmctl.trajectory.design",
+    "TrajectoryDesign": "pkmctl.trajectory.design",
+    "simulate": "pkmctl.plant.simulate",
+    "RunSettings": "pkmctl.plant.simulate",
+    "SimulationResult": "pkmctl.plant.simulate",
     "identify": "pkmctl.identification.stage",
     "LoggedRun": "pkmctl.identification.stage",
     "Identification": "pkmctl.identification.stage",
     "feedforward": "pkmctl.control.feedforward",
+    "evaluate_feedforward": "pkmctl.control.evaluation",
+    "FeedforwardEvaluation": "pkmctl.control.evaluation",
+    "learn": "pkmctl.control.learning_run",
+    "LearningRun": "pkmctl.control.learning_run",
+    # the options of the stages (the config sections, with their defaults and bounds)
+    "FeedbackConfig": "pkmctl.config",
+    "IntegratorConfig": "pkmctl.config",
+    "ModelConfig": "pkmctl.config",
+    "DerivativeConfig": "pkmctl.config",
+    "EstimatorConfig": "pkmctl.config",
+    "LearningConfig": "pkmctl.config",
+    # records the stages exchange, and the artefact readers
+    "TrajectoryRecord": "pkmctl.records",
+    "MeasurementRecord": "pkmctl.records",
+    "read_trajectory": "pkmctl.records",
+    "read_measurement": "pkmctl.records",
     "read_identified": "pkmctl.parameter_artefact",
 }
 __all__ = ["__version__", *_EXPORTS]

@@ -145,6 +145,14 @@ class MeasurementRecord:
     feedforward: np.ndarray | None = None
     truth: dict[str, np.ndarray] | None = None
 
+    @classmethod
+    def from_simulation(cls, result) -> "MeasurementRecord":
+        """What a `SimulationResult` measured, with its truth (the measurement artefact's content)."""
+        truth = {"pose": result.true_pose, "twist": result.true_twist, "twist_dot": result.true_twist_dot,
+                 "lengths": result.true_lengths, "length_rates": result.true_rates, "disturbance": result.disturbance}
+        return cls(result.time, result.measured_lengths, result.measured_forces, result.commanded_forces,
+                   result.reference_lengths, result.feedforward, truth)
+
 
 MEASURED = {
     "lengths": ("m", "strut lengths from the Hall sensors"),
@@ -165,16 +173,12 @@ TRUTH = {
 
 def write_measurement(out: ArtefactWriter, result, preset: MachinePreset) -> None:
     """Write a `SimulationResult` as a measurement artefact."""
-    out.dataset("time", result.time, "s", "sample times")
-    values = {"lengths": result.measured_lengths, "forces": result.measured_forces,
-              "commanded_forces": result.commanded_forces, "reference_lengths": result.reference_lengths,
-              "feedforward": result.feedforward}
+    record = MeasurementRecord.from_simulation(result)
+    out.dataset("time", record.time, "s", "sample times")
     for name, (units, long_name) in MEASURED.items():
-        out.dataset(f"measured/{name}", values[name], units, long_name)
-    truth = {"pose": result.true_pose, "twist": result.true_twist, "twist_dot": result.true_twist_dot, "lengths": result.true_lengths,
-             "length_rates": result.true_rates, "disturbance": result.disturbance}
+        out.dataset(f"measured/{name}", getattr(record, name), units, long_name)
     for name, (units, long_name) in TRUTH.items():
-        out.dataset(f"truth/{name}", truth[name], units, long_name)
+        out.dataset(f"truth/{name}", record.truth[name], units, long_name)
     out.dataset("diagnostics/substeps", result.substeps, "1", "RK4 sub-steps after each sample")
     out.dataset("diagnostics/saturated", result.saturated.astype(np.uint8), "1", "1 where the command was clipped")
     out.attrs("/", sample_time=float(preset.controller.sample_time))

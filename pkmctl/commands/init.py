@@ -14,6 +14,7 @@ import pkmctl
 from pkmctl.config import MachinePreset
 from pkmctl.configio import load_config
 from pkmctl.errors import PkmUserError
+from pkmctl.presets import defaults_folder
 
 DEFAULT_MACHINE = "palida.yaml"
 SUBFOLDERS = ("machines", "campaign", "studies", "schema")
@@ -48,17 +49,6 @@ report to `campaign/report/report.html`. A changed config reruns only what depen
 Every path in a config is relative to that config's file. `pkmctl inspect FILE` describes any
 artefact; `pkmctl diff A B` compares two by content.
 """
-
-
-def defaults_folder() -> Path:
-    """The default configs: shipped in the package (pkmctl/defaults/, from the wheel), or, in an
-    editable install, the checkout's configs/ folder."""
-    package = Path(pkmctl.__file__).resolve().parent
-    for folder in (package / "defaults", package.parent / "configs"):
-        if (folder / "campaign.mk").is_file():
-            return folder
-    raise PkmUserError("the default configs are not installed with this pkmctl (no pkmctl.defaults package and "
-                       "no configs/ folder beside the package); reinstall pkmctl")
 
 
 def run(folder: Path, machine: Path | None) -> list[Path]:

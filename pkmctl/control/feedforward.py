@@ -76,8 +76,9 @@ def feedforward(preset: MachinePreset, trajectory: TrajectoryRecord, identified:
     twist_dot (N, 6) at its times), the Coulomb sign smoothed over `sign_smoothing` m/s (0: sharp).
     Forces beyond the preset's actuator limit are refused (PkmUserError), naming where.
 
-    Example: ``forces = pkmctl.feedforward(preset, read_trajectory(path, preset),
-    read_identified(parameters_path, preset))``"""
+    Example: ``forces = pkmctl.feedforward(preset, pkmctl.read_trajectory(path, preset),
+    pkmctl.read_identified(parameters_path, preset))``, or with the `.model` of an
+    `Identification` (docs/library.md)."""
     forces = feedforward_forces(nominal_model(preset), identified, identified.values(variant), trajectory.pose,
                                 trajectory.twist, trajectory.twist_dot, sign_smoothing)
     limit = preset.limits.force_max

@@ -1,14 +1,14 @@
 """The identification stage as a library function: runs in, base parameters with their
 uncertainty and validation out. No files are read or written here (`pkmctl identify` does that).
 
-Example (records from `pkmctl.records.read_measurement`, or `MeasurementRecord`s of your own
-arrays; `preset` a `pkmctl.config.MachinePreset`)::
+Example (records from `pkmctl.read_measurement`, `pkmctl.MeasurementRecord.from_simulation`, or
+`MeasurementRecord`s of your own arrays; a whole example in docs/library.md)::
 
     import pkmctl
-    from pkmctl.config import DerivativeConfig
+    preset = pkmctl.load_preset("palida")
     result = pkmctl.identify(preset, [pkmctl.LoggedRun("run 1", record)],
                              [pkmctl.LoggedRun("circle", other)],
-                             derivatives=DerivativeConfig(route="zero_phase"))
+                             derivatives=pkmctl.DerivativeConfig(route="zero_phase"))
     result.estimate.params, result.estimate.std, result.validation_table
 
 Each run takes the Fourier route when it carries the excitation it followed and the route asks for
@@ -26,6 +26,7 @@ import numpy as np
 
 from pkmctl.config import (BaseParameterConfig, CoulombExclusionConfig, DerivativeConfig, EstimatorConfig,
                            IdentifyConfig, MachinePreset, ModelConfig)
+from pkmctl.control.feedforward import IdentifiedModel
 from pkmctl.errors import PkmUserError
 from pkmctl.identification.base import BaseParameters, base_parameters
 from pkmctl.identification.derivatives import noise_floor_rms, zero_phase_derivatives
@@ -86,6 +87,13 @@ class Identification:
     validation_table: tuple[dict, ...]
     warnings: tuple[str, ...]
     moving_speed: float
+
+    @property
+    def model(self) -> IdentifiedModel:
+        """The identified model as feedforward takes it (`pkmctl.feedforward`)."""
+        base = self.base
+        return IdentifiedModel(base.structure, list(base.names), base.base_columns, base.dependent_columns,
+                               base.grouping, self.estimate.params, self.nominal)
 
 
 @dataclass(frozen=True)

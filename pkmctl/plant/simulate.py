@@ -248,10 +248,11 @@ def simulate(preset: MachinePreset, trajectory: "TrajectoryRecord", settings: Ru
 
     >>> import pkmctl
     >>> preset = pkmctl.load_preset("palida")
-    >>> circle = pkmctl.design_trajectory(preset, pkmctl.CircleSpec(duration=1.0)).trajectory
+    >>> circle = pkmctl.design_trajectory(preset, pkmctl.CircleSpec(
+    ...     centre=[0, 0, 0.65], radius=0.05, path_speed=0.1, ramp_time=0.2)).trajectory
     >>> run = pkmctl.simulate(preset, circle, pkmctl.RunSettings(seed=1))
-    >>> run.measured_lengths.shape
-    (1001, 6)
+    >>> run.measured_lengths.shape == circle.lengths.shape
+    True
     """
     ref = trajectory_reference(preset, trajectory, feedforward, feedback_law=settings.feedback.law,
                                length_correction=length_correction)
