@@ -10,21 +10,19 @@ standard deviation of the identified base parameters (nominal noise, every plant
 """
 from __future__ import annotations
 
-import shutil
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
-from ruamel.yaml import YAML
 
-from pkmctl.commands import design_trajectory, identify, simulate
-from pkmctl.config import DesignTrajectoryConfig, MachinePreset
+import pkmctl
+from pkmctl.config import DesignTrajectoryConfig
 from pkmctl.configio import load_config
 from pkmctl.identification import excitation as ex
 from pkmctl.identification.regressor import regressor
 from pkmctl.machine.kinematics import pose_rates_to_twist
 from pkmctl.trajectory import FourierSpec, generate
+from pkmctl.trajectory.design import excitation_problem, feasible_at_sample_rate
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -42,16 +40,13 @@ def task_condition(problem, spec) -> tuple[float, int, float]:
     return (float("inf") if unexcited else float(s[0] / s[-1])), unexcited, float(s[0] / s[-1])
 
 
-def identified_std(folder: Path, spec: FourierSpec, name: str) -> tuple[float, float]:
-    yaml = YAML(typ="safe", pure=True)
-    yaml.dump({"machine": "palida.yaml", "trajectory": spec.model_dump()}, folder / f"{name}.yaml")
-    design_trajectory.run(folder / f"{name}.yaml", folder / f"{name}.h5", ["bench"])
-    yaml.dump({"machine": "palida.yaml", "trajectory": f"{name}.h5", "seed": 1, "nominal_feedforward": True},
-              folder / f"sim_{name}.yaml")
-    simulate.run(folder / f"sim_{name}.yaml", folder / f"{name}_pd.h5", None, ["bench"], True)
-    yaml.dump({"machine": "palida.yaml", "measurements": [{"measurement": f"{name}_pd.h5", "trajectory": f"{name}.h5"}]},
-              folder / f"id_{name}.yaml")
-    estimate = identify.run(folder / f"id_{name}.yaml", folder / f"p_{name}.h5", ["bench"])[1].estimate
+def identified_std(preset, spec: FourierSpec) -> tuple[float, float]:
+    """Median and largest relative std of the base parameters identified (the identify defaults:
+    Fourier route) from one run on `spec` with the nominal feedforward, seed 1."""
+    record = pkmctl.design_trajectory(preset, spec).trajectory
+    result = pkmctl.simulate(preset, record, pkmctl.RunSettings(seed=1), feedforward=record.nominal_forces)
+    run = pkmctl.LoggedRun(spec.kind, pkmctl.MeasurementRecord.from_simulation(result), record.excitation)
+    estimate = pkmctl.identify(preset, [run]).estimate
     rel = estimate.relative_std[np.isfinite(estimate.relative_std)]
     return float(np.median(rel)), float(rel.max())
 
@@ -59,14 +54,14 @@ def identified_std(folder: Path, spec: FourierSpec, name: str) -> tuple[float, f
 def main() -> None:
     path = ROOT / "configs/campaign/excitation_optimal.yaml"
     config = load_config(path, DesignTrajectoryConfig)
-    preset = load_config(ROOT / "configs/machines/palida.yaml", MachinePreset)
+    preset = pkmctl.load_preset("palida")
     spec = config.trajectory
     t0 = time.perf_counter()
-    problem = design_trajectory.excitation_problem(preset, spec)
+    problem = excitation_problem(preset, spec)
     t1 = time.perf_counter()
     result = ex.optimise(problem)
     t2 = time.perf_counter()
-    final, _ = design_trajectory.feasible_at_sample_rate(preset, spec, result.spec, config.force_margin)
+    final, _ = feasible_at_sample_rate(preset, spec, result.spec, config.force_margin)
     t3 = time.perf_counter()
     evaluations = spec.starts * 31
     print(f"design n = {spec.harmonics}: {t3 - t0:.1f} s in all (base parameters {t1 - t0:.1f} s, starts and "
@@ -85,18 +80,14 @@ def main() -> None:
     print()
     print(f"binding constraint: {ex.MARGIN_NAMES[int(np.argmin(result.margins))]}")
     rng = np.random.default_rng(np.random.SeedSequence(spec.seed))
-    with tempfile.TemporaryDirectory() as tmp:
-        folder = Path(tmp)
-        shutil.copy(ROOT / "configs/machines/palida.yaml", folder / "palida.yaml")
-        med, top = identified_std(folder, final, "optimal")
-        print(f"identified relative std, optimised design: median {med:.3f}, largest {top:.2f}")
-        for k in range(3):
-            theta, _ = ex.scale_to_feasible(problem, ex.random_design(problem, rng))
-            candidate, _ = design_trajectory.feasible_at_sample_rate(preset, spec, ex.fourier_spec(problem, theta),
-                                                                     config.force_margin)
-            med, top = identified_std(folder, candidate, f"random{k}")
-            print(f"identified relative std, random design {k}: median {med:.3f}, largest {top:.2f} "
-                  f"(condition number {ex.condition_number(problem, candidate):.1f})")
+    med, top = identified_std(preset, final)
+    print(f"identified relative std, optimised design: median {med:.3f}, largest {top:.2f}")
+    for k in range(3):
+        theta, _ = ex.scale_to_feasible(problem, ex.random_design(problem, rng))
+        candidate, _ = feasible_at_sample_rate(preset, spec, ex.fourier_spec(problem, theta), config.force_margin)
+        med, top = identified_std(preset, candidate)
+        print(f"identified relative std, random design {k}: median {med:.3f}, largest {top:.2f} "
+              f"(condition number {ex.condition_number(problem, candidate):.1f})")
 
 
 if __name__ == "__main__":

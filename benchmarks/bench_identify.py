@@ -2,27 +2,29 @@
 
 Run: OPENBLAS_NUM_THREADS=1 NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/bench_identify.py
 Prints the median of 5 runs of the full standard regressor for 100 000 samples (allocating its
-output, compile time excluded) and of `identify` end to end on 60 s of 1 kHz measurements (an
-excitation of 24 periods at 0.4 Hz simulated once, then the command's run function: reading,
-forward kinematics, derivatives, regressor, base parameters, least squares with HAC covariance,
-writing the artefact and tables).
+output, compile time excluded) and of identification end to end on 60 s of 1 kHz measurements (an
+excitation of 24 periods at 0.4 Hz simulated once and written as an artefact, then what
+`pkmctl identify` does with the campaign's options: reading the artefacts, forward kinematics,
+derivatives, regressor, base parameters, least squares with HAC covariance, writing the parameter
+artefact).
 """
 from __future__ import annotations
 
-import shutil
 import statistics
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
-from ruamel.yaml import YAML
 
-from pkmctl.commands import design_trajectory, identify, simulate
-from pkmctl.config import MachinePreset
+import pkmctl
+from pkmctl.artefacts import Provenance, atomic_h5
+from pkmctl.config import DesignTrajectoryConfig, IdentifyConfig
 from pkmctl.configio import load_config
 from pkmctl.identification.regressor import ModelStructure, regressor
 from pkmctl.machine.model import nominal_model
+from pkmctl.parameter_artefact import write_parameter_artefact
+from pkmctl.records import write_measurement, write_trajectory
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -37,7 +39,7 @@ def median_time(func, runs: int = 5) -> tuple[float, list[float]]:
 
 
 def main() -> None:
-    preset = load_config(ROOT / "configs/machines/palida.yaml", MachinePreset)
+    preset = pkmctl.load_preset("palida")
     model = nominal_model(preset)
     rng = np.random.default_rng(0)
     n = 100_000
@@ -47,26 +49,31 @@ def main() -> None:
     med, times = median_time(lambda: regressor(model, ModelStructure(), pose, twist, twist_dot))
     print(f"standard regressor (42 columns), {n} samples: median {med * 1e3:.0f} ms of {[round(t * 1e3) for t in times]}")
 
-    yaml = YAML(typ="safe", pure=True)
+    spec = load_config(ROOT / "configs/campaign/excitation.yaml", DesignTrajectoryConfig,
+                       overrides={"machine": "x", "trajectory.periods": 24}).trajectory  # 60 s at 0.4 Hz
+    record = pkmctl.design_trajectory(preset, spec).trajectory
+    result = pkmctl.simulate(preset, record, pkmctl.RunSettings(seed=1), feedforward=record.nominal_forces)
+    config = load_config(ROOT / "configs/campaign/identify.yaml", IdentifyConfig)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        shutil.copy(ROOT / "configs/machines/palida.yaml", folder / "palida.yaml")
-        spec = yaml.load(ROOT / "configs/campaign/excitation.yaml")["trajectory"]
-        spec["periods"] = 24  # 60 s of whole periods at 0.4 Hz
-        yaml.dump({"machine": "palida.yaml", "trajectory": spec}, folder / "traj.yaml")
-        design_trajectory.run(folder / "traj.yaml", folder / "traj.h5", ["bench"])
-        yaml.dump({"machine": "palida.yaml", "trajectory": "traj.h5", "seed": 1, "nominal_feedforward": True},
-                  folder / "sim.yaml")
-        simulate.run(folder / "sim.yaml", folder / "meas.h5", None, ["bench"], True)
-        config = yaml.load(ROOT / "configs/campaign/identify.yaml")
-        config.update({"machine": "palida.yaml", "output": "params.h5", "validation": [],
-                       "measurements": [{"measurement": "meas.h5", "trajectory": "traj.h5"}]})
-        yaml.dump(config, folder / "identify.yaml")
+        provenance = Provenance.from_config(config)
+        with atomic_h5(folder / "traj.h5", "trajectory", ["bench"], provenance) as out:
+            write_trajectory(out, record, preset)
+        with atomic_h5(folder / "meas.h5", "measurement", ["bench"], provenance) as out:
+            write_measurement(out, result, preset)
+
+        def identify_from_files(route: str) -> None:
+            trajectory = pkmctl.read_trajectory(folder / "traj.h5", preset)
+            run = pkmctl.LoggedRun("excitation", pkmctl.read_measurement(folder / "meas.h5", preset),
+                                   trajectory.excitation)
+            identified = pkmctl.identify(preset, [run], model=config.model,
+                                         derivatives=config.derivatives.model_copy(update={"route": route}),
+                                         estimator=config.estimator, coulomb_exclusion=config.coulomb_exclusion)
+            write_parameter_artefact(folder / "params.h5", ["bench"], provenance, preset, identified)
+
         for route in ("zero_phase", "fourier"):
-            config["derivatives"] = {"route": route}
-            yaml.dump(config, folder / "identify.yaml")
-            identify.run(folder / "identify.yaml", None, ["bench"])  # compile and warm up
-            med, times = median_time(lambda: identify.run(folder / "identify.yaml", None, ["bench"]))
+            identify_from_files(route)  # compile and warm up
+            med, times = median_time(lambda: identify_from_files(route))
             print(f"identify on 60 s of 1 kHz measurements, {route} route: median {med:.2f} s of "
                   f"{[round(t, 2) for t in times]}")
 

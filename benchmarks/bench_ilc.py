@@ -19,29 +19,34 @@ from pathlib import Path
 import h5py
 from ruamel.yaml import YAML
 
-from pkmctl.commands import ilc_run
+import pkmctl
+from pkmctl.config import IlcConfig
+from pkmctl.configio import load_config, resolve_path
 
 ROOT = Path(__file__).resolve().parents[1]
 PKMCTL = Path(sys.executable).parent / "pkmctl"
 STUDIES = {"phase lead": "circle_pl_decentralised", "contraction mapping": "circle_cm_decentralised"}
 
 
-def timed_run(config: Path, output: Path) -> tuple[float, float]:
+def timed_run(path: Path) -> tuple[float, float]:
     """(seconds until the first trial starts: loading, plant measurement, design, the noise-floor
-    twin run; seconds of the trials) of one in-process run."""
+    twin run; seconds of the trials) of one run of `pkmctl.learn` on the config at `path`."""
     marks: list[tuple[float, str]] = []
     t0 = time.perf_counter()
-    ilc_run.run(config, output, ["bench"], progress=lambda text: marks.append((time.perf_counter(), text)))
+    config = load_config(path, IlcConfig)
+    preset = pkmctl.load_preset(resolve_path(path, config.machine))
+    trajectory = pkmctl.read_trajectory(resolve_path(path, config.trajectory), preset)
+    pkmctl.learn(preset, trajectory, config, progress=lambda text: marks.append((time.perf_counter(), text)))
     end = time.perf_counter()
     trial_marks = [t for t, text in marks if text.startswith("trial ")]
     first_trial = trial_marks[0] - (trial_marks[1] - trial_marks[0])  # the end of trial 1 minus one trial
     return first_trial - t0, end - first_trial
 
 
-def speed(folder: Path) -> None:
+def speed() -> None:
     for law, study in STUDIES.items():
         config = ROOT / "configs/studies" / f"{study}.yaml"
-        runs = [timed_run(config, folder / f"{study}.h5") for _ in range(3)]
+        runs = [timed_run(config) for _ in range(3)]
         setup, trials = (statistics.median(r[i] for r in runs) for i in (0, 1))
         print(f"{law}: 20 trials on the circle {setup + trials:.1f} s (median of 3): plant measurement, design "
               f"and noise-floor run {setup:.1f} s, trials {trials:.1f} s ({trials / 20:.2f} s per trial)")
@@ -92,6 +97,6 @@ def memory(folder: Path) -> None:
 
 if __name__ == "__main__":
     with tempfile.TemporaryDirectory() as scratch:
-        speed(Path(scratch))
+        speed()
         compile_time(Path(scratch))
         memory(Path(scratch))

@@ -4,8 +4,8 @@ identified model with every plant effect on.
 Run: OPENBLAS_NUM_THREADS=1 NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/study_identification.py [SEEDS]
 Part 1: the plant reduced to the identification model (every unmodelled effect off, the Coulomb
 friction on), nominal sensor noise, the campaign's excitation; for each seed a new simulation and
-the whole route (forward kinematics of the Hall readings, Fourier derivatives, least squares with
-the HAC covariance): coverage of the true base parameters by the reported 3-sigma intervals, and
+`pkmctl.identify` with its defaults (forward kinematics of the Hall readings, Fourier derivatives,
+the Coulomb exclusion, instrumental variables from the logged reference, the HAC covariance): coverage of the true base parameters by the reported 3-sigma intervals, and
 the RMS of (estimate - truth) / sigma over all parameter-seed pairs. Also the classical i.i.d.
 standard deviations for comparison.
 """
@@ -15,54 +15,39 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from ruamel.yaml import YAML
 
-from pkmctl.config import MachinePreset
+import pkmctl
+from pkmctl.config import DesignTrajectoryConfig
 from pkmctl.configio import load_config
-from pkmctl.identification.base import base_parameters
-from pkmctl.identification.estimation import fit
-from pkmctl.identification.motion import estimate_motion
-from pkmctl.identification.regressor import ModelStructure, regressor, standard_parameters
+from pkmctl.identification.regressor import standard_parameters
+from pkmctl.identification.stage import identification_basis
 from pkmctl.machine.model import nominal_model
-from pkmctl.machine.motion import strut_motion
-from pkmctl.plant.simulate import EFFECTS, Reference, RunSettings, effective_preset, simulate_closed_loop
-from pkmctl.records import FourierExcitation
-from pkmctl.trajectory import generate, parse_trajectory_spec, periodic_window
+from pkmctl.plant.simulate import EFFECTS
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL_ONLY = {name: name == "coulomb" for name in EFFECTS}
-MIN_SPEED = 0.02  # m/s, the identify default
 
 
-def excitation(preset: MachinePreset):
-    spec = parse_trajectory_spec(YAML(typ="safe").load(ROOT / "configs/campaign/excitation.yaml")["trajectory"])
-    record = strut_motion(preset, generate(spec))
-    ref = Reference(record.time, record.pose, record.twist, record.twist_dot, record.lengths,
-                    record.length_rates, record.nominal_forces)
-    return ref, FourierExcitation(spec.fundamental_hz, spec.n_harmonics, periodic_window(spec))
-
-
-def one_seed(preset, plant, ref, ex, base, seed: int, hac_bandwidth=None):
-    model = nominal_model(preset)
-    res = simulate_closed_loop(plant, ref, RunSettings(seed=seed))
-    motion = estimate_motion(model, res.time, res.measured_lengths, res.measured_forces, "fourier", excitation=ex)
-    a_base = base.base_regressor(regressor(model, base.structure, motion.pose, motion.twist, motion.twist_dot))
-    keep = (np.abs(motion.rates) > MIN_SPEED).all(axis=1)
-    return fit(a_base[keep], motion.forces[keep], names=base.names, hac_bandwidth=hac_bandwidth)
+def one_seed(preset, record, basis, seed: int, hac_bandwidth=None):
+    """The estimate of one run of the plant reduced to the model, nominal noise, noise seed `seed`."""
+    result = pkmctl.simulate(preset, record, pkmctl.RunSettings(seed=seed), feedforward=record.nominal_forces,
+                             effects=MODEL_ONLY, noise_level=1.0)
+    run = pkmctl.LoggedRun(f"seed {seed}", pkmctl.MeasurementRecord.from_simulation(result), record.excitation)
+    return pkmctl.identify(preset, [run], estimator=pkmctl.EstimatorConfig(hac_bandwidth=hac_bandwidth),
+                           basis=basis).estimate
 
 
 def main() -> None:
     seeds = int(sys.argv[1]) if len(sys.argv) > 1 else 20
-    preset = load_config(ROOT / "configs/machines/palida.yaml", MachinePreset)
-    model = nominal_model(preset)
-    base = base_parameters(model, preset.limits, ModelStructure())
-    truth = base.from_standard(standard_parameters(model, ModelStructure()))
-    ref, ex = excitation(preset)
-    plant = effective_preset(preset, MODEL_ONLY, 1.0)
+    preset = pkmctl.load_preset("palida")
+    basis = identification_basis(preset)
+    truth = basis.from_standard(standard_parameters(nominal_model(preset), basis.structure))
+    spec = load_config(ROOT / "configs/campaign/excitation.yaml", DesignTrajectoryConfig, overrides={"machine": "x"})
+    record = pkmctl.design_trajectory(preset, spec.trajectory).trajectory
     z_hac, z_iid, rel_std = [], [], []
     for seed in range(seeds):
-        est = one_seed(preset, plant, ref, ex, base, seed)
-        iid = one_seed(preset, plant, ref, ex, base, seed, hac_bandwidth=0)
+        est = one_seed(preset, record, basis, seed)
+        iid = one_seed(preset, record, basis, seed, hac_bandwidth=0)
         z_hac.append((est.params - truth) / est.std)
         z_iid.append((iid.params - truth) / iid.std)
         rel_std.append(np.median(est.relative_std[np.isfinite(est.relative_std)]))

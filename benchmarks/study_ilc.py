@@ -11,16 +11,16 @@ Then the time of one update for 10 000 samples on 6 actuators for both laws (med
 from __future__ import annotations
 
 import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
 
+import h5py
 import numpy as np
 
-from pkmctl.commands import ilc_run
-from pkmctl.errors import PkmUserError
-
 ROOT = Path(__file__).resolve().parents[1]
+PKMCTL = Path(sys.executable).parent / "pkmctl"
 DEFAULT = [f"{task}_{law}_{loop}" for task in ("circle", "square") for law in ("pl", "cm")
            for loop in ("decentralised", "decentralised_ff", "centralised")] + [
     f"square_{law}_{loop}_circle_frf" for law in ("pl", "cm") for loop in ("decentralised_ff", "centralised")] + [
@@ -29,24 +29,27 @@ DEFAULT = [f"{task}_{law}_{loop}" for task in ("circle", "square") for law in ("
 
 
 def study(name: str) -> None:
+    """Run one study with `pkmctl ilc-run` (its artefact in campaign/studies/) and print its figures."""
     path = ROOT / "configs/studies" / f"{name}.yaml"
     t0 = time.perf_counter()
-    try:
-        _, design, trials = ilc_run.run(path, None, ["study"])
-    except PkmUserError as error:
-        print(f"{name}: refused: {error}")
+    run = subprocess.run([str(PKMCTL), "ilc-run", str(path), "--quiet"], capture_output=True, text=True)
+    if run.returncode != 0:
+        print(f"{name}: refused: {run.stderr.strip()}")
         return
-    if design.phase_lead is not None:
-        cutoffs = [d.cutoff_hz for d in design.phase_lead]
-        print(f"{name}: phase-lead cutoff {min(cutoffs):.2f}-{max(cutoffs):.2f} Hz, leads "
-              f"{[d.lead for d in design.phase_lead]}")
-    if design.armax_models is not None:
-        print(f"{name}: ARMAX (na, nb, nc, delay) " + "; ".join(
-            f"{m.orders} one-step {m.one_step_fit:.1f} % simulation {m.simulation_fit:.1f} %" for m in design.armax_models))
-    first, last, floor = (1e6 * trials.e_rms_true[0].max(), 1e6 * trials.e_rms_true[-1].max(),
-                          1e6 * trials.noise_floor.max())
-    print(f"{name}: factor {design.factor:.3f} at {design.factor_freq_hz:.1f} Hz (per strut alone "
-          f"{design.per_strut_factor:.3f}); e_RMS trial 0 {first:.1f} um, trial {len(trials.e_rms_true) - 1} "
+    with h5py.File(ROOT / "campaign/studies" / f"{name}.h5") as f:
+        attrs, rms, floor = dict(f.attrs), f["e_rms_true"][()], f["noise_floor"][()]
+        if "design/cutoffs" in f:
+            cutoffs = f["design/cutoffs"][()]
+            print(f"{name}: phase-lead cutoff {cutoffs.min():.2f}-{cutoffs.max():.2f} Hz, leads "
+                  f"{f['design/leads'][()].astype(int).tolist()}")
+        if "design/armax" in f:
+            armax = f["design/armax"]
+            print(f"{name}: ARMAX (na, nb, nc, delay) " + "; ".join(
+                f"{tuple(int(v) for v in orders)} one-step {one:.1f} % simulation {sim:.1f} %" for orders, one, sim in
+                zip(armax["orders"][()], armax["one_step_fit"][()], armax["simulation_fit"][()])))
+    first, last, floor = 1e6 * rms[0].max(), 1e6 * rms[-1].max(), 1e6 * floor.max()
+    print(f"{name}: factor {attrs['coupled_factor']:.3f} at {attrs['coupled_factor_freq_hz']:.1f} Hz (per strut alone "
+          f"{attrs['per_strut_factor']:.3f}); e_RMS trial 0 {first:.1f} um, trial {len(rms) - 1} "
           f"{last:.1f} um, floor {floor:.1f} um: {last / floor:.2f} x floor, {last / first:.3f} x trial 0 "
           f"({time.perf_counter() - t0:.1f} s)", flush=True)
 

@@ -15,15 +15,16 @@ more than 5 %. Definitions:
 """
 from __future__ import annotations
 
+import subprocess
 import sys
 from pathlib import Path
 
 import h5py
 import numpy as np
 
-from pkmctl.commands import ilc_run
 
 ROOT = Path(__file__).resolve().parents[1]
+PKMCTL = Path(sys.executable).parent / "pkmctl"
 BLOCK = 5
 TOLERANCE = 0.05
 DEFAULT = ["long_circle_pl", "long_circle_pl_qfilter", "long_circle_cm"]
@@ -41,7 +42,7 @@ def converged_block(blocks: np.ndarray, tolerance: float = TOLERANCE) -> int | N
 def study(name: str, reuse: bool) -> bool:
     target = ROOT / "campaign/studies" / f"{name}.h5"
     if not (reuse and target.exists()):
-        ilc_run.run(ROOT / "configs/studies" / f"{name}.yaml", None, ["study_ilc_long"])
+        subprocess.run([str(PKMCTL), "ilc-run", str(ROOT / "configs/studies" / f"{name}.yaml"), "--quiet"], check=True)
     with h5py.File(target) as f:
         rms = f["e_rms_true"][()].sum(axis=1)
         floor = float(f["noise_floor"][()].sum())

@@ -36,6 +36,7 @@ Definitions (all on the true strut lengths, per strut, then the worst strut is r
 """
 from __future__ import annotations
 
+import subprocess
 import sys
 from pathlib import Path
 
@@ -43,10 +44,10 @@ import h5py
 import numpy as np
 from ruamel.yaml import YAML
 
-from pkmctl.commands import ilc_run
 from pkmctl.control import spectrum
 
 ROOT = Path(__file__).resolve().parents[1]
+PKMCTL = Path(sys.executable).parent / "pkmctl"
 STUDIES = ROOT / "configs/studies"
 LEVELS = ("0", "0p5", "1", "2", "4")
 FLOOR_SMOOTH_BINS = 10
@@ -68,7 +69,7 @@ def artefact(name: str, reuse: bool) -> Path:
     config = STUDIES / f"{name}.yaml"
     target = ROOT / "campaign/studies" / f"{name}.h5"
     if not (reuse and target.exists()):
-        ilc_run.run(config, None, ["study_ilc_noise"])
+        subprocess.run([str(PKMCTL), "ilc-run", str(config), "--quiet"], check=True)
     return target
 
 
