@@ -14,7 +14,7 @@ from pathlib import Path
 import pandas as pd
 
 from pkmctl.control.feedforward import feedforward
-from pkmctl.parameter_artefact import read_identified
+from pkmctl.layouts.parameters import read_identified
 from pkmctl.config import MachinePreset
 from pkmctl.configio import load_config
 from pkmctl.machine.motion import strut_motion

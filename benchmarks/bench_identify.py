@@ -23,8 +23,9 @@ from pkmctl.config import DesignTrajectoryConfig, IdentifyConfig
 from pkmctl.configio import load_config
 from pkmctl.identification.regressor import ModelStructure, regressor
 from pkmctl.machine.model import nominal_model
-from pkmctl.parameter_artefact import write_parameter_artefact
-from pkmctl.records import write_measurement, write_trajectory
+from pkmctl.layouts.parameters import write_parameter_artefact
+from pkmctl.layouts.measurement import write_measurement
+from pkmctl.layouts.trajectory import write_trajectory
 
 ROOT = Path(__file__).resolve().parents[1]
 

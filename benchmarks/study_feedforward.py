@@ -19,14 +19,14 @@ from pathlib import Path
 import numpy as np
 
 from pkmctl.control.feedforward import feedforward
-from pkmctl.parameter_artefact import read_identified
+from pkmctl.layouts.parameters import read_identified
 from pkmctl.config import MachinePreset
 from pkmctl.configio import load_config
 from pkmctl.control.feedforward import feedforward_forces, mean_leg_base_parameters
 from pkmctl.control.tracking import motion_phases
 from pkmctl.machine.model import nominal_model, truth_model
 from pkmctl.plant.simulate import Reference, RunSettings, effective_preset, simulate_closed_loop
-from pkmctl.records import read_trajectory
+from pkmctl.layouts.trajectory import read_trajectory
 
 ROOT = Path(__file__).resolve().parents[1]
 

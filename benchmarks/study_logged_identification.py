@@ -28,7 +28,7 @@ from pkmctl.configio import load_config
 from pkmctl.identification.regressor import ModelStructure, standard_parameters
 from pkmctl.machine.model import nominal_model
 from pkmctl.plant.simulate import EFFECTS
-from pkmctl.records import read_measurement
+from pkmctl.layouts.measurement import read_measurement
 
 ROOT = Path(__file__).resolve().parents[1]
 PKMCTL = Path(sys.executable).with_name("pkmctl")

@@ -40,11 +40,11 @@ _EXPORTS = {
     "EstimatorConfig": "pkmctl.config",
     "LearningConfig": "pkmctl.config",
     # records the stages exchange, and the artefact readers
-    "TrajectoryRecord": "pkmctl.records",
-    "MeasurementRecord": "pkmctl.records",
-    "read_trajectory": "pkmctl.records",
-    "read_measurement": "pkmctl.records",
-    "read_identified": "pkmctl.parameter_artefact",
+    "TrajectoryRecord": "pkmctl.layouts.trajectory",
+    "MeasurementRecord": "pkmctl.layouts.measurement",
+    "read_trajectory": "pkmctl.layouts.trajectory",
+    "read_measurement": "pkmctl.layouts.measurement",
+    "read_identified": "pkmctl.layouts.parameters",
 }
 __all__ = ["__version__", *_EXPORTS]
 

@@ -376,7 +376,7 @@ def test_trajectory_given_as_measurement(ran):
 def test_measurement_of_another_machine(ran):
     from pkmctl.config import MachinePreset
     from pkmctl.configio import load_config
-    from pkmctl.records import machine_sha256
+    from pkmctl.layouts.fields import machine_sha256
 
     folder, result = ran["other_machine"]
     made = machine_sha256(load_config(folder / "machines" / "heavier.yaml", MachinePreset))[:12]

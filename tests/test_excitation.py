@@ -13,7 +13,7 @@ from ruamel.yaml import YAML
 from pkmctl.commands import design_trajectory
 from pkmctl.errors import PkmUserError
 from pkmctl.machine.motion import check_motion
-from pkmctl.records import read_trajectory
+from pkmctl.layouts.trajectory import read_trajectory
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = {"kind": "excitation", "fundamental_hz": 0.5, "harmonics": 2, "periods": 2, "starts": 6, "refine": 1,

@@ -116,7 +116,7 @@ def test_the_library_stage_predicts_the_nominal_forces_of_the_trajectory(chain):
     import pkmctl
     from pkmctl.config import MachinePreset
     from pkmctl.configio import load_config
-    from pkmctl.records import read_trajectory
+    from pkmctl.layouts.trajectory import read_trajectory
 
     preset = load_config(chain / "palida.yaml", MachinePreset)
     record = read_trajectory(chain / "circle.h5", preset)

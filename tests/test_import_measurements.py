@@ -22,7 +22,7 @@ from pkmctl.commands.import_measurements import column_letter
 from pkmctl.machine.kinematics import pose_rates_to_twist
 from pkmctl.machine.model import nominal_model
 from pkmctl.plant.simulate import RunSettings, reference_from_motion, simulate_closed_loop
-from pkmctl.records import MEASURED, read_measurement
+from pkmctl.layouts.measurement import MEASURED, read_measurement
 from pkmctl.trajectory import CircleSpec, generate
 
 REPO = Path(__file__).resolve().parents[1]

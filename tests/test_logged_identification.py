@@ -311,7 +311,7 @@ def test_the_library_identifies_the_same_runs_as_the_command_and_prints_nothing(
     the Fourier route without its excitation refused with a ValueError."""
     import pkmctl
     from pkmctl.config import DerivativeConfig
-    from pkmctl.records import read_measurement
+    from pkmctl.layouts.measurement import read_measurement
 
     preset = load_config(example / "palida.yaml", MachinePreset)
     runs = [pkmctl.LoggedRun(name, read_measurement(example / f"{name}.h5", preset))

@@ -14,7 +14,7 @@ from pkmctl.artefacts import Provenance, atomic_h5, atomic_write_csv, output_gro
 from pkmctl.commands.common import load_stage, output_path
 from pkmctl.config import DesignTrajectoryConfig
 from pkmctl.errors import PkmConfigError
-from pkmctl.records import design_history_table, design_summary_table, write_design, write_trajectory
+from pkmctl.layouts.trajectory import design_history_table, design_summary_table, write_design, write_trajectory
 from pkmctl.trajectory.design import design_trajectory
 
 

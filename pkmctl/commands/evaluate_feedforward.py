@@ -18,7 +18,7 @@ from pkmctl.commands.common import load_stage, output_path, progress_printer
 from pkmctl.commands.feedforward import load_inputs
 from pkmctl.config import EvaluateFeedforwardConfig
 from pkmctl.control.evaluation import evaluate_feedforward
-from pkmctl.records import write_tracking
+from pkmctl.layouts.tracking import write_tracking
 
 
 def run(config_path: Path, output: Path | None, command_line: list[str], quiet: bool, *, strict: bool = False,

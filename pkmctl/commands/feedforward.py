@@ -9,8 +9,9 @@ from pkmctl.artefacts import Provenance, atomic_h5
 from pkmctl.commands.common import check_inputs, input_path, load_stage, output_path
 from pkmctl.config import FeedforwardConfig, MachinePreset
 from pkmctl.control.feedforward import IdentifiedModel, feedforward
-from pkmctl.parameter_artefact import read_identified
-from pkmctl.records import TrajectoryRecord, read_trajectory, write_machine_identity
+from pkmctl.layouts.parameters import read_identified
+from pkmctl.layouts.strut_signal import write_strut_signal
+from pkmctl.layouts.trajectory import TrajectoryRecord, read_trajectory
 
 
 def load_inputs(config_path: Path, config, preset: MachinePreset, strict: bool,
@@ -32,8 +33,6 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
     forces = feedforward(preset, record, identified, config.variant, config.sign_smoothing_velocity)
     provenance = Provenance.from_config(config, inputs=[machine_path, traj_path, params_path])
     with atomic_h5(target, "feedforward", command_line, provenance) as out:
-        out.dataset("time", record.time, "s", "sample times of the trajectory")
-        out.dataset("force", forces, "N", f"feedforward strut forces ({config.variant})")
-        out.attrs("/", variant=config.variant, model_structure=identified.structure.describe())
-        write_machine_identity(out, preset)
+        write_strut_signal(out, "feedforward", record.time, forces, preset, variant=config.variant,
+                           model_structure=identified.structure.describe())
     return target

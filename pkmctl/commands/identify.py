@@ -22,8 +22,9 @@ from pkmctl.identification.alignment import align
 from pkmctl.identification.base import BaseParameters
 from pkmctl.identification.stage import (Identification, LoggedRun, identification_basis,
                                          identify, require_samples)
-from pkmctl.parameter_artefact import write_parameter_artefact
-from pkmctl.records import FourierExcitation, read_measurement, read_trajectory
+from pkmctl.layouts.parameters import write_parameter_artefact
+from pkmctl.layouts.measurement import read_measurement
+from pkmctl.layouts.trajectory import FourierExcitation, read_trajectory
 
 
 def run(config_path: Path, output: Path | None, command_line: list[str], *, strict: bool = False,

@@ -14,7 +14,8 @@ from pkmctl.configio import locate
 from pkmctl.control.learning_run import LearningRun, config_problems, learn, require_measurable
 from pkmctl.errors import PkmConfigError, PkmUserError
 from pkmctl.layouts.learning import trial_table, write_learning
-from pkmctl.records import read_strut_signal, read_trajectory
+from pkmctl.layouts.strut_signal import read_strut_signal
+from pkmctl.layouts.trajectory import read_trajectory
 
 
 def run(config_path: Path, output: Path | None, command_line: list[str], *, strict: bool = False,
@@ -30,7 +31,7 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
     forces = around = None
     if config.feedforward is not None:
         inputs.append(input_path(config_path, None, config.feedforward, "feedforward"))
-        forces = read_strut_signal(inputs[-1], "feedforward", "force", "N", preset, len(record.time))
+        forces = read_strut_signal(inputs[-1], "feedforward", preset, len(record.time))
     if config.measurement.trajectory is not None:
         inputs.append(input_path(config_path, None, config.measurement.trajectory, "measurement.trajectory"))
         around = read_trajectory(inputs[-1], preset)

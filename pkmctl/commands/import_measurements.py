@@ -21,7 +21,8 @@ from pkmctl.artefacts import Provenance, atomic_h5
 from pkmctl.commands.common import input_path, load_stage, output_path
 from pkmctl.config import ImportMeasurementsConfig, MachinePreset
 from pkmctl.errors import PkmUserError
-from pkmctl.records import MEASURED, write_machine_identity
+from pkmctl.layouts.fields import write_machine_identity
+from pkmctl.layouts.measurement import MEASURED
 from pkmctl.run_files import note_input
 
 
@@ -49,7 +50,7 @@ GROUPS = (
 )
 TIME = "time_s"
 for _group in GROUPS:  # the CSV units are the artefact's (records.MEASURED)
-    assert MEASURED[_group.dataset][0] == _group.unit, _group
+    assert MEASURED[_group.dataset].units == _group.unit, _group
 EXPECTED = (f"expected columns: {TIME}, length_1_m ... length_6_m, force_1_N ... force_6_N, and optionally "
             "command_1_N ... command_6_N, reference_1_m ... reference_6_m, feedforward_1_N ... feedforward_6_N "
             "(see docs/measurement-csv.md)")
@@ -73,7 +74,7 @@ def run(config_path: Path, output: Path | None, csv_path_option: Path | None, co
     with atomic_h5(target, "measurement", command_line, provenance) as out:
         out.dataset("time", data.time, "s", "sample times")
         for name, values in data.signals.items():
-            units, long_name = MEASURED[name]
+            units, long_name = MEASURED[name].units, MEASURED[name].long_name
             out.dataset(f"measured/{name}", values, units, long_name)
         out.attrs("/", sample_time=float(preset.controller.sample_time), source="csv",
                   missing_samples=int(data.missing_samples))

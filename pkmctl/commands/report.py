@@ -18,7 +18,7 @@ from pkmctl.report import html
 from pkmctl.report.figures import ReportFigure, all_figures
 from pkmctl.report.sources import load_campaign
 from pkmctl.report.tables import Table, all_tables
-from pkmctl.records import write_machine_identity
+from pkmctl.layouts.report import write_figure_data
 
 PNG_DPI = 110
 # no creation date in the PDF (the same artefacts give the same files); matplotlib's PNG has none
@@ -51,10 +51,7 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
             for t in tables:
                 atomic_write_csv(folder / "tables" / f"{t.name}.csv", pd.DataFrame(t.rows, columns=t.columns, dtype=object))
             with atomic_h5(folder / "figure_data.h5", "report", command_line, provenance) as out:
-                for f in figures:
-                    for name, series in f.data.items():
-                        out.dataset(f"{f.name}/{name}", series.values, series.units, series.source)
-                write_machine_identity(out, preset)
+                write_figure_data(out, figures, preset)
             page = html.render(campaign, [(f, png) for f, png, _ in rendered], tables)
             atomic_write_bytes(folder / "report.html", page.encode("utf-8"))
     except BaseException:

@@ -11,7 +11,9 @@ from pkmctl.artefacts import Provenance, atomic_h5
 from pkmctl.commands.common import check_inputs, input_path, load_stage, output_path, progress_printer
 from pkmctl.config import SimulateConfig
 from pkmctl.plant.simulate import RunSettings, simulate
-from pkmctl.records import read_strut_signal, read_trajectory, write_measurement
+from pkmctl.layouts.measurement import write_measurement
+from pkmctl.layouts.strut_signal import read_strut_signal
+from pkmctl.layouts.trajectory import read_trajectory
 
 
 def run(config_path: Path, output: Path | None, trajectory: Path | None, command_line: list[str],
@@ -27,10 +29,10 @@ def run(config_path: Path, output: Path | None, trajectory: Path | None, command
     correction = None
     if config.feedforward is not None:
         inputs.append(input_path(config_path, None, config.feedforward, "feedforward"))
-        feedforward = read_strut_signal(inputs[-1], "feedforward", "force", "N", preset, n)
+        feedforward = read_strut_signal(inputs[-1], "feedforward", preset, n)
     if config.reference_correction is not None:
         inputs.append(input_path(config_path, None, config.reference_correction, "reference_correction"))
-        correction = read_strut_signal(inputs[-1], "correction", "length_correction", "m", preset, n)
+        correction = read_strut_signal(inputs[-1], "correction", preset, n)
     check_inputs(inputs, strict, warn)
     result = simulate(preset, record, RunSettings(config.feedback, config.integrator, config.seed),
                       feedforward=feedforward, length_correction=correction, effects=config.effects,

@@ -13,7 +13,7 @@ from pkmctl.control.feedforward import IdentifiedModel, feedforward, feedforward
 from pkmctl.control.tracking import motion_phases, path_error, tracking_row
 from pkmctl.machine.model import nominal_model, truth_model
 from pkmctl.plant.simulate import RunSettings, effective_preset, simulate
-from pkmctl.records import TrajectoryRecord
+from pkmctl.layouts.trajectory import TrajectoryRecord
 
 VARIANTS = tuple(EvaluateFeedforwardConfig.model_fields["variants"].default)
 

@@ -15,7 +15,7 @@ from pkmctl.config import MachinePreset
 from pkmctl.errors import PkmUserError
 from pkmctl.identification.regressor import ModelStructure, regressor, standard_parameters
 from pkmctl.machine.model import MachineModel, nominal_model
-from pkmctl.records import TrajectoryRecord
+from pkmctl.layouts.trajectory import TrajectoryRecord
 
 VARIANTS = ("rigid_body", "rigid_body_friction", "nominal")
 FRICTION_PREFIXES = ("fv_", "fc_", "k_")  # friction and strut stiffness

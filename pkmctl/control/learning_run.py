@@ -12,7 +12,7 @@ from pkmctl.control.learning import LearningDesign, TrialRecord, design_contract
 from pkmctl.control.plant_measurement import FrequencyResponse, measure_response
 from pkmctl.errors import PkmUserError
 from pkmctl.plant.simulate import RunSettings, effective_preset, trajectory_reference
-from pkmctl.records import TrajectoryRecord
+from pkmctl.layouts.trajectory import TrajectoryRecord
 
 #: The most trial-samples (trials x samples of the trajectory) one run keeps: each is stored for
 #: every strut as error (true and measured) and correction, about 0.7 GB at this bound.

@@ -23,7 +23,7 @@ import numpy as np
 from pkmctl.identification.derivatives import common_cutoff, fourier_fit, zero_phase_derivatives, zero_phase_lowpass
 from pkmctl.machine.kinematics import forward_kinematics, inverse_kinematics, pose_rates_to_twist
 from pkmctl.machine.model import MachineModel
-from pkmctl.records import FourierExcitation
+from pkmctl.layouts.trajectory import FourierExcitation
 
 
 @dataclass(frozen=True)

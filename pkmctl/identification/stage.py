@@ -36,7 +36,8 @@ from pkmctl.identification.motion import MotionEstimate, estimate_motion, parall
 from pkmctl.identification.regressor import ModelStructure, regressor, standard_parameters
 from pkmctl.machine.kinematics import inverse_kinematics, workspace_violations
 from pkmctl.machine.model import MachineModel, nominal_model
-from pkmctl.records import FourierExcitation, MeasurementRecord
+from pkmctl.layouts.measurement import MeasurementRecord
+from pkmctl.layouts.trajectory import FourierExcitation
 
 __all__ = ["Identification", "LoggedRun", "ValidationSignals", "identification_basis", "identify",
            "require_samples"]

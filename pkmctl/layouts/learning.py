@@ -11,15 +11,18 @@ diverged, freeze_after, and the machine's identity.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 
-from pkmctl.artefacts import ArtefactWriter
-from pkmctl.config import MachinePreset
+from pkmctl.artefacts import ArtefactWriter, open_artefact, read_attribute, read_recorded_config
+from pkmctl.config import IlcConfig, MachinePreset
 from pkmctl.control import armax
-from pkmctl.records import write_machine_identity
+from pkmctl.errors import PkmUserError
+from pkmctl.layouts.fields import Field, check_machine, read_fields, write_fields, write_machine_identity
 
 if TYPE_CHECKING:
     from pkmctl.control.learning import TrialRecord
@@ -34,64 +37,154 @@ def trial_table(trials: "TrialRecord") -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+TUNING = "Phi e^{j(1+l)wT} G_ii per strut at the tuning gain"
+FIELDS = {
+    "time": Field("time", "s", "sample times of a trial", ("N",)),
+    "corrections": Field("trials/correction", "m", "strut reference correction of each trial", ("J", "N", 6)),
+    "errors_measured": Field("trials/error_measured", "m", "desired minus measured strut length", ("J", "N", 6)),
+    "errors_true": Field("trials/error_true", "m", "desired minus true strut length", ("J", "N", 6)),
+    "e_rms_measured": Field("e_rms_measured", "m", "eq. 29 per trial and strut, measured", ("J", 6)),
+    "e_rms_true": Field("e_rms_true", "m", "eq. 29 per trial and strut, true", ("J", 6)),
+    "noise_floor": Field("noise_floor", "m", "eq. 29 of two runs without learning, per strut", (6,)),
+    "freqs": Field("plant/freqs", "Hz", "frequencies of the measured response", ("F",)),
+    "response_real": Field("plant/response_real", "1", "G (F, output, input), real part", ("F", 6, 6)),
+    "response_imag": Field("plant/response_imag", "1", "G (F, output, input), imaginary part", ("F", 6, 6)),
+    "coherence": Field("plant/coherence", "1", "quality of each response entry", ("F", 6, 6)),
+    "gains": Field("design/gains", "1", "learning gain per strut", (6,)),
+    "rho": Field("design/rho", "1", "spectral radius of I - G L per frequency", ("F",)),
+    "floor_error": Field("noise_floor_error", "m",
+                         "(e_a - e_b) / sqrt(2), true lengths: trial 0 against a run without learning, other seed",
+                         ("N", 6)),
+}
+PHASE_LEAD = {
+    "leads": Field("design/leads", "1", "lead in samples", (6,)),
+    "cutoffs": Field("design/cutoffs", "Hz", "filter cutoff", (6,)),
+    "nyquist_real": Field("design/nyquist_real", "1", f"{TUNING}, real part", (6, "Q")),
+    "nyquist_imag": Field("design/nyquist_imag", "1", f"{TUNING}, imaginary part", (6, "Q")),
+    "nyquist_freqs": Field("design/nyquist_freqs", "Hz", "frequencies of the Nyquist data", ("Q",)),
+}
+CONTRACTION = {
+    "weighting": Field("design/weighting", "1", "W(f) of the contraction update L = Phi P^T W at the measured frequencies",
+                       ("F",)),
+    "impulse": Field("design/impulse", "1", "P: ARMAX impulse response per strut (6, M), or strut-to-strut FIR (6, 6, M)",
+                     (6, "M")),
+}
+ARMAX = {
+    "orders": Field("design/armax/orders", "1", "ARMAX orders per strut: na, nb, nc, delay (samples), chosen by BIC",
+                    (6, 4)),
+    "one_step_fit": Field("design/armax/one_step_fit", "%",
+                          "one-step-prediction fit 100 (1 - |y - yhat| / |y - mean y|) per strut", (6,)),
+    "simulation_fit": Field("design/armax/simulation_fit", "%", "free-run simulation fit per strut", (6,)),
+    "a": Field("design/armax/a", "1", "A: a1 .. a_na per strut, zero-padded beyond the orders", (6, "na")),
+    "b": Field("design/armax/b", "1", "B: b0 .. b_(nb-1) per strut, zero-padded beyond the orders", (6, "nb")),
+    "c": Field("design/armax/c", "1", "C: c1 .. c_nc per strut, zero-padded beyond the orders", (6, "nc")),
+    "unit_impulse": Field("design/armax/unit_impulse", "1",
+                          "impulse response per strut scaled to unit height (h / max |h|)", (6, "M")),
+    "impulse_scale": Field("design/armax/impulse_scale", "1", "max |h| per strut", (6,)),
+    "response_real": Field("design/armax/response_real", "1",
+                           "frequency response of each strut's model at plant/freqs (F, strut), real part", ("F", 6)),
+    "response_imag": Field("design/armax/response_imag", "1",
+                           "frequency response of each strut's model at plant/freqs (F, strut), imaginary part", ("F", 6)),
+}
+
+
 def write_learning(out: ArtefactWriter, run: "LearningRun", preset: MachinePreset) -> None:
     """The learning-run artefact (kind "ilc"): every trial's correction and errors, e_RMS per trial,
     the noise floor, the measured response, the design and its gate."""
-    time, fr, design, trials = run.time, run.response, run.design, run.trials
-    out.dataset("time", time, "s", "sample times of a trial")
-    out.dataset("trials/correction", trials.corrections, "m", "strut reference correction of each trial")
-    out.dataset("trials/error_measured", trials.errors_measured, "m", "desired minus measured strut length")
-    out.dataset("trials/error_true", trials.errors_true, "m", "desired minus true strut length")
-    out.dataset("e_rms_measured", trials.e_rms_measured, "m", "eq. 29 per trial and strut, measured")
-    out.dataset("e_rms_true", trials.e_rms_true, "m", "eq. 29 per trial and strut, true")
-    out.dataset("noise_floor", trials.noise_floor, "m", "eq. 29 of two runs without learning, per strut")
-    out.dataset("plant/freqs", fr.freqs, "Hz", "frequencies of the measured response")
-    out.dataset("plant/response_real", fr.response.real, "1", "G (F, output, input), real part")
-    out.dataset("plant/response_imag", fr.response.imag, "1", "G (F, output, input), imaginary part")
-    out.dataset("plant/coherence", fr.coherence, "1", "quality of each response entry")
-    out.dataset("design/gains", design.gains, "1", "learning gain per strut")
-    out.dataset("design/rho", design.rho, "1", "spectral radius of I - G L per frequency")
+    fr, design, trials = run.response, run.design, run.trials
+    write_fields(out, FIELDS, {
+        "time": run.time, "corrections": trials.corrections, "errors_measured": trials.errors_measured,
+        "errors_true": trials.errors_true, "e_rms_measured": trials.e_rms_measured, "e_rms_true": trials.e_rms_true,
+        "noise_floor": trials.noise_floor, "freqs": fr.freqs, "response_real": fr.response.real,
+        "response_imag": fr.response.imag, "coherence": fr.coherence, "gains": design.gains, "rho": design.rho})
     if design.phase_lead is not None:
-        out.dataset("design/leads", np.array([d.lead for d in design.phase_lead]), "1", "lead in samples")
-        out.dataset("design/cutoffs", np.array([d.cutoff_hz for d in design.phase_lead]), "Hz", "filter cutoff")
-        nyquist = np.array([d.nyquist for d in design.phase_lead])  # (6, F) for the report's Figure 8
-        tuning = "Phi e^{j(1+l)wT} G_ii per strut at the tuning gain"
-        out.dataset("design/nyquist_real", nyquist.real, "1", f"{tuning}, real part")
-        out.dataset("design/nyquist_imag", nyquist.imag, "1", f"{tuning}, imaginary part")
-        out.dataset("design/nyquist_freqs", design.phase_lead[0].freqs_hz, "Hz", "frequencies of the Nyquist data")
+        nyquist = np.array([d.nyquist for d in design.phase_lead])  # (6, Q) for the report's Figure 8
+        write_fields(out, PHASE_LEAD, {
+            "leads": np.array([d.lead for d in design.phase_lead]),
+            "cutoffs": np.array([d.cutoff_hz for d in design.phase_lead]), "nyquist_real": nyquist.real,
+            "nyquist_imag": nyquist.imag, "nyquist_freqs": design.phase_lead[0].freqs_hz})
     if design.weighting is not None:
-        out.dataset("design/weighting", design.weighting.gain(fr.freqs), "1",
-                    "W(f) of the contraction update L = Phi P^T W at the measured frequencies")
+        write_fields(out, CONTRACTION, {"weighting": design.weighting.gain(fr.freqs)})
     if design.impulse is not None:
-        out.dataset("design/impulse", design.impulse, "1",
-                    "P: ARMAX impulse response per strut (6, M), or strut-to-strut FIR (6, 6, M)")
+        write_fields(out, CONTRACTION, {"impulse": design.impulse})
     if design.armax_models is not None:
-        models = design.armax_models
-        out.dataset("design/armax/orders", np.array([m.orders for m in models]), "1",
-                    "ARMAX orders per strut: na, nb, nc, delay (samples), chosen by BIC")
-        out.dataset("design/armax/one_step_fit", np.array([m.one_step_fit for m in models]), "%",
-                    "one-step-prediction fit 100 (1 - |y - yhat| / |y - mean y|) per strut")
-        out.dataset("design/armax/simulation_fit", np.array([m.simulation_fit for m in models]), "%",
-                    "free-run simulation fit per strut")
-        for name, label in (("a", "A: a1 .. a_na"), ("b", "B: b0 .. b_(nb-1)"), ("c", "C: c1 .. c_nc")):
-            width = max(len(getattr(m, name)) for m in models)
-            coefficients = np.zeros((6, max(width, 1)))
-            for i, m in enumerate(models):
-                coefficients[i, :len(getattr(m, name))] = getattr(m, name)
-            out.dataset(f"design/armax/{name}", coefficients, "1",
-                        f"{label} per strut, zero-padded beyond the orders")
-        unit = [armax.unit_height_impulse_response(m, design.impulse.shape[-1]) for m in models]
-        out.dataset("design/armax/unit_impulse", np.array([h for h, _ in unit]), "1",
-                    "impulse response per strut scaled to unit height (h / max |h|)")
-        out.dataset("design/armax/impulse_scale", np.array([s for _, s in unit]), "1", "max |h| per strut")
-        model_response = np.array([armax.frequency_response(m, fr.freqs, fr.sample_time) for m in models]).T
-        out.dataset("design/armax/response_real", model_response.real, "1",
-                    "frequency response of each strut's model at plant/freqs (F, strut), real part")
-        out.dataset("design/armax/response_imag", model_response.imag, "1",
-                    "frequency response of each strut's model at plant/freqs (F, strut), imaginary part")
-    out.dataset("noise_floor_error", trials.floor_error, "m",
-                "(e_a - e_b) / sqrt(2), true lengths: trial 0 against a run without learning, other seed")
+        write_fields(out, ARMAX, armax_values(design.armax_models, design.impulse.shape[-1], fr))
+    write_fields(out, FIELDS, {"floor_error": trials.floor_error})
     out.attrs("/", law=design.law, coupled_factor=design.factor, coupled_factor_freq_hz=design.factor_freq_hz,
               per_strut_factor=design.per_strut_factor, band_hz=design.band_hz, diverged=trials.diverged,
               freeze_after=trials.freeze_after)
     write_machine_identity(out, preset)
+
+
+def armax_values(models: list, taps: int, fr) -> dict[str, np.ndarray]:
+    """The `ARMAX` fields of per-strut models: orders, fits, zero-padded coefficients, unit-height
+    impulse responses of `taps` samples, and the models' responses at the measured frequencies."""
+    values = {"orders": np.array([m.orders for m in models]), "one_step_fit": np.array([m.one_step_fit for m in models]),
+              "simulation_fit": np.array([m.simulation_fit for m in models])}
+    for name in ("a", "b", "c"):
+        coefficients = np.zeros((6, max(max(len(getattr(m, name)) for m in models), 1)))
+        for i, m in enumerate(models):
+            coefficients[i, :len(getattr(m, name))] = getattr(m, name)
+        values[name] = coefficients
+    unit = [armax.unit_height_impulse_response(m, taps) for m in models]
+    values["unit_impulse"] = np.array([h for h, _ in unit])
+    values["impulse_scale"] = np.array([s for _, s in unit])
+    response = np.array([armax.frequency_response(m, fr.freqs, fr.sample_time) for m in models]).T
+    values["response_real"], values["response_imag"] = response.real, response.imag
+    return values
+
+
+LAWS = ("phase_lead", "contraction_mapping")
+
+
+@dataclass(frozen=True, eq=False)
+class LearningSummary:
+    """What the report reads of a learning run: its law and recorded config, times (N,) s, e_RMS
+    (J, 6) m per trial on the true lengths, the noise floor (6,) m, the true errors (N, 6) m of the
+    first and last trial (or None), the gate (factor, its frequency Hz, the per-strut factor, the
+    band Hz), gains (6,), phase-lead cutoffs (6,) Hz and Nyquist data (6, Q) or None, diverged."""
+
+    law: str
+    config: IlcConfig
+    time: np.ndarray
+    e_rms_true: np.ndarray
+    noise_floor: np.ndarray
+    first_error: np.ndarray | None
+    last_error: np.ndarray | None
+    factor: float
+    factor_freq_hz: float
+    per_strut_factor: float
+    band_hz: float
+    gains: np.ndarray
+    cutoffs: np.ndarray | None
+    nyquist: np.ndarray | None
+    diverged: bool
+
+
+def read_learning_summary(path: Path, preset: MachinePreset, with_signals: bool) -> LearningSummary:
+    """The summary of a learning-run artefact made for `preset` (the trial signals only with
+    `with_signals`: the first and the last trial, read alone)."""
+    with open_artefact(path, "ilc") as f:
+        check_machine(path, f, preset, "learning run")
+        law = read_attribute(f, "law", str, default="")
+        if law not in LAWS:
+            raise PkmUserError(f"{path}: attribute 'law' is {law!r}; expected one of {', '.join(LAWS)}")
+        dims: dict[str, int] = {}
+        values = read_fields(f, path, FIELDS, dims, keys=("time", "e_rms_true", "noise_floor", "gains"))
+        if dims["J"] == 0:
+            raise PkmUserError(f"{path}: the run holds no trial")
+        errors = f.get(FIELDS["errors_true"].path)
+        if errors is None or errors.ndim != 3 or errors.shape != (dims["J"], dims["N"], 6):
+            raise PkmUserError(f"{path}: dataset 'trials/error_true' is missing or does not match its "
+                               f"{dims['J']} trials of {dims['N']} samples")
+        first, last = (np.asarray(errors[j], dtype=float) for j in (0, -1)) if with_signals else (None, None)
+        cutoffs = nyquist = None
+        if law == "phase_lead":
+            lead = read_fields(f, path, PHASE_LEAD, dims, keys=("cutoffs", "nyquist_freqs", "nyquist_real", "nyquist_imag"))
+            cutoffs, nyquist = lead["cutoffs"], lead["nyquist_real"] + 1j * lead["nyquist_imag"]
+        attrs = {key: read_attribute(f, key, float)
+                 for key in ("coupled_factor", "coupled_factor_freq_hz", "per_strut_factor", "band_hz")}
+        return LearningSummary(law, read_recorded_config(f, IlcConfig), values["time"], values["e_rms_true"],
+                               values["noise_floor"], first, last, attrs["coupled_factor"],
+                               attrs["coupled_factor_freq_hz"], attrs["per_strut_factor"], attrs["band_hz"],
+                               values["gains"], cutoffs, nyquist, read_attribute(f, "diverged", bool, default=False))

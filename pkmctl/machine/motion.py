@@ -8,7 +8,7 @@ from pkmctl.errors import PkmUserError
 from pkmctl.machine.dynamics import inverse_dynamics
 from pkmctl.machine.kinematics import inverse_kinematics, pose_rates_to_twist, strut_accelerations, workspace_violations
 from pkmctl.machine.model import nominal_model
-from pkmctl.records import TrajectoryRecord
+from pkmctl.layouts.trajectory import TrajectoryRecord
 from pkmctl.trajectory import TrajectorySamples
 
 MAX_LISTED = 5

@@ -21,7 +21,7 @@ from pkmctl.plant import kernel
 from pkmctl.signals import raise_if_interrupted
 
 if TYPE_CHECKING:
-    from pkmctl.records import TrajectoryRecord
+    from pkmctl.layouts.trajectory import TrajectoryRecord
 
 EFFECTS = ("coulomb", "leg_spread", "stribeck", "force_ripple", "current_loop", "cardan_friction",
            "cable_drag", "random_force")

@@ -92,13 +92,13 @@ def excitation(c: Campaign) -> ReportFigure:
 def validation_forces(c: Campaign) -> ReportFigure | None:
     """Measured against modelled strut forces on the validation motion, per actuator."""
     p = c.parameters
-    if p.validation_time is None:
+    if p.validation is None:
         return None
     fig, axes = _figure(3, 2, height=2.2)
     for i, ax in zip(STRUTS, axes):
-        ax.plot(p.validation_time, p.validation_measured[:, i], lw=0.6, color="0.6", label="measured")
-        ax.plot(p.validation_time, p.validation_identified[:, i], lw=1.0, label="identified model")
-        ax.plot(p.validation_time, p.validation_nominal[:, i], lw=0.8, ls="--", label="nominal (CAD) model")
+        ax.plot(p.validation.time, p.validation.measured[:, i], lw=0.6, color="0.6", label="measured")
+        ax.plot(p.validation.time, p.validation.identified[:, i], lw=1.0, label="identified model")
+        ax.plot(p.validation.time, p.validation.nominal[:, i], lw=0.8, ls="--", label="nominal (CAD) model")
         ax.set_title(f"actuator {i + 1}", fontsize=9)
         ax.set_ylabel("force [N]")
     for ax in axes[-2:]:
@@ -106,12 +106,12 @@ def validation_forces(c: Campaign) -> ReportFigure | None:
     axes[0].legend(fontsize=7)
     src = c.config.parameters
     return ReportFigure("validation_forces", "Validation: measured and modelled forces",
-                        f"Strut forces on the validation motion ({p.validation_label}): measured, and predicted by "
+                        f"Strut forces on the validation motion ({p.validation.label}): measured, and predicted by "
                         "the identified and by the nominal model.", fig, {
-                            "time": Series(p.validation_time, "s", f"{src}:validation/0/time"),
-                            "measured": Series(p.validation_measured, "N", f"{src}:validation/0/measured_forces"),
-                            "identified": Series(p.validation_identified, "N", f"{src}:validation/0/identified_forces"),
-                            "nominal": Series(p.validation_nominal, "N", f"{src}:validation/0/nominal_forces")})
+                            "time": Series(p.validation.time, "s", f"{src}:validation/0/time"),
+                            "measured": Series(p.validation.measured, "N", f"{src}:validation/0/measured_forces"),
+                            "identified": Series(p.validation.identified, "N", f"{src}:validation/0/identified_forces"),
+                            "nominal": Series(p.validation.nominal, "N", f"{src}:validation/0/nominal_forces")})
 
 
 def tracking_struts(c: Campaign) -> ReportFigure:

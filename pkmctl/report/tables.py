@@ -46,11 +46,11 @@ def summary(c: Campaign) -> Table:
                      "1"])
     p, tr = c.parameters, c.tracking
     rows.append([f"identification: base parameters ({p.model_structure})", len(p.names), "1"])
-    if p.validation_time is not None:
-        rows.append([f"validation: RMS residual of the identified model while moving (> {p.validation_moving_speed:g} "
+    if p.validation is not None:
+        rows.append([f"validation: RMS residual of the identified model while moving (> {p.validation.moving_speed:g} "
                      "m/s), mean over actuators",
-                     float(np.nanmean(_rms_per_actuator(p.validation_measured - p.validation_identified,
-                                                     p.validation_moving))), "N"])
+                     float(np.nanmean(_rms_per_actuator(p.validation.measured - p.validation.identified,
+                                                     p.validation.moving))), "N"])
     for v in ("pd", "rigid_body_friction"):
         if v in tr.path_error:
             rows.append([f"tracking: RMS path error while moving, {VARIANTS[v]}",
@@ -83,11 +83,11 @@ def conditioning(c: Campaign) -> Table:
 
 def validation(c: Campaign) -> Table | None:
     p = c.parameters
-    if p.validation_time is None:
+    if p.validation is None:
         return None
-    identified, nominal = p.validation_measured - p.validation_identified, p.validation_measured - p.validation_nominal
-    moving = p.validation_moving
-    columns = [_rms_per_actuator(p.validation_measured), _rms_per_actuator(identified, moving),
+    identified, nominal = p.validation.measured - p.validation.identified, p.validation.measured - p.validation.nominal
+    moving = p.validation.moving
+    columns = [_rms_per_actuator(p.validation.measured), _rms_per_actuator(identified, moving),
                _rms_per_actuator(identified), _rms_per_actuator(nominal, moving), _rms_per_actuator(nominal)]
     rows = [[i + 1] + [float(col[i]) if np.isfinite(col[i]) else "" for col in columns] + [int(moving[:, i].sum())]
             for i in range(6)]
@@ -95,8 +95,8 @@ def validation(c: Campaign) -> Table | None:
                  ["actuator", "RMS force [N]", "RMS residual while moving, identified [N]",
                   "RMS residual, identified [N]", "RMS residual while moving, nominal [N]", "RMS residual, nominal [N]",
                   "moving samples"], rows,
-                 f"Measured minus modelled strut force on {p.validation_label}; 'while moving': the samples where "
-                 f"the strut moves faster than {p.validation_moving_speed:g} m/s (at rest the Coulomb force is "
+                 f"Measured minus modelled strut force on {p.validation.label}; 'while moving': the samples where "
+                 f"the strut moves faster than {p.validation.moving_speed:g} m/s (at rest the Coulomb force is "
                  "anywhere within +-fc, and the model predicts the middle of that range there).")
 
 

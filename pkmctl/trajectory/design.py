@@ -16,7 +16,7 @@ from pkmctl.identification.excitation import (MARGIN_NAMES, DesignProblem, Desig
 from pkmctl.identification.regressor import ModelStructure
 from pkmctl.machine.model import nominal_model
 from pkmctl.machine.motion import check_motion, strut_motion
-from pkmctl.records import FourierExcitation, TrajectoryRecord
+from pkmctl.layouts.trajectory import FourierExcitation, TrajectoryRecord
 from pkmctl.trajectory.fourier import periodic_window
 from pkmctl.trajectory.spec import FourierSpec, TrajectorySpec
 from pkmctl.trajectory.tasks import generate

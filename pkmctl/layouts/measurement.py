@@ -1,0 +1,93 @@
+"""Layout of the measurement artefact (kind "measurement", written by `pkmctl simulate` and
+`pkmctl import-measurements`).
+
+time (N,) s; measured/lengths (Hall sensors) m, measured/forces (motor current) N, and optionally
+measured/commanded_forces N, measured/reference_lengths m, measured/feedforward N, each (N, 6);
+a simulation only: truth/pose, truth/twist, truth/twist_dot, truth/lengths, truth/length_rates,
+truth/disturbance (N, 6), diagnostics/substeps (N,), diagnostics/saturated (N, 6). Root
+attributes: sample_time s and the machine's identity.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pkmctl.artefacts import ArtefactWriter, open_artefact
+from pkmctl.config import MachinePreset
+from pkmctl.layouts.fields import Field, check_machine, read_field, read_fields, write_fields, write_machine_identity
+
+TIME = Field("time", "s", "sample times", ("N",))
+MEASURED = {
+    "lengths": Field("measured/lengths", "m", "strut lengths from the Hall sensors", ("N", 6)),
+    "forces": Field("measured/forces", "N", "strut forces from motor current, mean over each hold interval", ("N", 6)),
+    "commanded_forces": Field("measured/commanded_forces", "N", "force commands held over each sample (after saturation)",
+                              ("N", 6)),
+    "reference_lengths": Field("measured/reference_lengths", "m", "strut length reference of the controller", ("N", 6)),
+    "feedforward": Field("measured/feedforward", "N", "feedforward strut forces", ("N", 6)),
+}
+REQUIRED_MEASURED = ("lengths", "forces")
+TRUTH = {
+    "pose": Field("truth/pose", "m, m, m, rad, rad, rad", "true platform pose at the samples", ("N", 6)),
+    "twist": Field("truth/twist", "m/s, rad/s", "true platform twist at the samples", ("N", 6)),
+    "twist_dot": Field("truth/twist_dot", "m/s^2, rad/s^2",
+                       "true twist derivative at the samples, under that sample's command", ("N", 6)),
+    "lengths": Field("truth/lengths", "m", "true strut lengths", ("N", 6)),
+    "length_rates": Field("truth/length_rates", "m/s", "true strut velocities", ("N", 6)),
+    "disturbance": Field("truth/disturbance", "N", "random exogenous strut force", ("N", 6)),
+}
+DIAGNOSTICS = {
+    "substeps": Field("diagnostics/substeps", "1", "RK4 sub-steps after each sample", ("N",)),
+    "saturated": Field("diagnostics/saturated", "1", "1 where the command was clipped", ("N", 6)),
+}
+
+
+@dataclass(frozen=True)
+class MeasurementRecord:
+    """What a machine measured (fields and units: `MEASURED`); `truth` (fields: `TRUTH`) is None when
+    read without it or absent."""
+
+    time: np.ndarray
+    lengths: np.ndarray
+    forces: np.ndarray
+    commanded_forces: np.ndarray | None = None  # optional in an imported measurement
+    reference_lengths: np.ndarray | None = None
+    feedforward: np.ndarray | None = None
+    truth: dict[str, np.ndarray] | None = None
+
+    @classmethod
+    def from_simulation(cls, result) -> "MeasurementRecord":
+        """What a `SimulationResult` measured, with its truth (the measurement artefact's content)."""
+        truth = {"pose": result.true_pose, "twist": result.true_twist, "twist_dot": result.true_twist_dot,
+                 "lengths": result.true_lengths, "length_rates": result.true_rates, "disturbance": result.disturbance}
+        return cls(result.time, result.measured_lengths, result.measured_forces, result.commanded_forces,
+                   result.reference_lengths, result.feedforward, truth)
+
+
+def write_measured(out: ArtefactWriter, record: MeasurementRecord) -> None:
+    """The time and the measured signals the record holds (the optional ones only if present)."""
+    write_fields(out, {"time": TIME}, {"time": record.time})
+    write_fields(out, MEASURED, {key: getattr(record, key) for key in MEASURED if getattr(record, key) is not None})
+
+
+def write_measurement(out: ArtefactWriter, result, preset: MachinePreset) -> None:
+    """Write a `SimulationResult` as a measurement artefact, truth and diagnostics included."""
+    record = MeasurementRecord.from_simulation(result)
+    write_measured(out, record)
+    write_fields(out, TRUTH, record.truth)
+    write_fields(out, DIAGNOSTICS, {"substeps": result.substeps, "saturated": result.saturated.astype(np.uint8)})
+    out.attrs("/", sample_time=float(preset.controller.sample_time))
+    write_machine_identity(out, preset)
+
+
+def read_measurement(path: Path, preset: MachinePreset, with_truth: bool = False) -> MeasurementRecord:
+    """Read and check a measurement artefact made for `preset`; the truth group only on request."""
+    with open_artefact(path, "measurement") as f:
+        check_machine(path, f, preset, "measurement")
+        dims: dict[str, int] = {}
+        time = read_field(f, path, TIME, dims)
+        measured = read_fields(f, path, MEASURED, dims, keys=[key for key, field in MEASURED.items()
+                                                               if key in REQUIRED_MEASURED or field.path in f])
+        truth = read_fields(f, path, TRUTH, dims) if with_truth and "truth" in f else None
+    return MeasurementRecord(time, truth=truth, **measured)
