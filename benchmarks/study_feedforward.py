@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+import pkmctl
 from pkmctl.control.feedforward import feedforward
 from pkmctl.layouts.parameters import read_identified
 from pkmctl.config import MachinePreset
@@ -25,18 +26,15 @@ from pkmctl.configio import load_config
 from pkmctl.control.feedforward import feedforward_forces, mean_leg_base_parameters
 from pkmctl.control.tracking import motion_phases
 from pkmctl.machine.model import nominal_model, truth_model
-from pkmctl.plant.simulate import Reference, RunSettings, effective_preset, simulate_closed_loop
 from pkmctl.layouts.trajectory import read_trajectory
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def rms_errors(plant, record, forces: np.ndarray, seed: int, moving: np.ndarray) -> np.ndarray:
+def rms_errors(preset, record, forces: np.ndarray, seed: int, moving: np.ndarray) -> np.ndarray:
     """RMS true strut tracking error (6,) m while the desired motion moves."""
-    ref = Reference(record.time, record.pose, record.twist, record.twist_dot, record.lengths,
-                    record.length_rates, forces)
-    result = simulate_closed_loop(plant, ref, RunSettings(seed=seed), None)
-    err = (result.true_lengths - record.lengths)[moving]
+    result = pkmctl.simulate(preset, record, pkmctl.RunSettings(seed=seed), feedforward=forces)
+    err = (record.lengths - result.true_lengths)[moving]
     return np.sqrt(np.mean(err**2, axis=0))
 
 
@@ -50,7 +48,7 @@ def main() -> None:
     seeds = [int(s) for s in args.seeds.split(",")]
     preset = load_config(args.machine, MachinePreset)
     record = read_trajectory(args.trajectory, preset)
-    plant = effective_preset(preset, {}, None)
+    plant = preset  # every truth effect as the preset says
     model = nominal_model(preset)
     moving, _ = motion_phases(record.twist, record.length_rates)
     fmt = lambda a, scale=1e6, d=1: " ".join(f"{v:7.{d}f}" for v in np.asarray(a) * scale)  # noqa: E731

@@ -94,7 +94,7 @@ def run_command(func: Callable[[], T], output: Path | None = None) -> T:
                 return func()
         except PkmError as error:
             report_error(error, output or _first(files.outputs))
-            raise typer.Exit(error.exit_code) from None
+            raise typer.Exit(exit_code(error)) from None
         except OSError as error:  # the disk or the file system, not a bug: say so in one line
             target = output or _first(files.outputs)
             where = f" ({error.filename})" if error.filename else ""
@@ -109,7 +109,15 @@ def run_command(func: Callable[[], T], output: Path | None = None) -> T:
             if interrupted is None:
                 raise
             report_error(interrupted, output or _first(files.outputs))
-            raise typer.Exit(interrupted.exit_code) from None
+            raise typer.Exit(exit_code(interrupted)) from None
+
+
+def exit_code(error: PkmError) -> int:
+    """The exit code of an error: 2 for a config or usage error, 128 + the signal for an
+    interruption, 1 for any other bad input."""
+    if isinstance(error, PkmInterrupted):
+        return 128 + error.signum
+    return 2 if isinstance(error, PkmConfigError) else 1
 
 
 def _interruption(error: BaseException) -> PkmInterrupted | None:
@@ -416,7 +424,7 @@ def main() -> None:
         code = typer.main.get_command(app).main(prog_name="pkmctl", standalone_mode=False)
     except PkmError as error:  # raised outside a command body, e.g. in an option callback
         report_error(error)
-        sys.exit(error.exit_code)
+        sys.exit(exit_code(error))
     except click.UsageError as error:
         where = f" (see pkmctl {error.ctx.command_path.removeprefix('pkmctl').strip()} --help)".replace("  ", " ") \
             if error.ctx is not None else ""

@@ -1,5 +1,6 @@
-"""Errors a user can cause, each with the exit code the CLI returns.
+"""Errors a user can cause (the CLI maps each to its exit code: `cli.exit_code`).
 
+Bad data and bad configs are also ValueErrors, so that library callers can catch them as such.
 Anything else that escapes a command is a bug and shows a traceback.
 """
 
@@ -9,19 +10,13 @@ import signal
 class PkmError(Exception):
     """Base of the errors the CLI reports in one line, without a traceback."""
 
-    exit_code = 1
 
-
-class PkmUserError(PkmError):
+class PkmUserError(PkmError, ValueError):
     """Bad input that is not a config error: a bad artefact, an infeasible trajectory, a divergence."""
 
-    exit_code = 1
 
-
-class PkmConfigError(PkmError):
+class PkmConfigError(PkmError, ValueError):
     """A bad config or bad usage; `messages` holds one located line per problem (`FILE:LINE:COL: ...`)."""
-
-    exit_code = 2
 
     def __init__(self, messages: list[str] | str):
         self.messages = [messages] if isinstance(messages, str) else list(messages)
@@ -34,5 +29,4 @@ class PkmInterrupted(PkmError):
     def __init__(self, signum: int):
         self.signum = signum
         self.signal_name = signal.Signals(signum).name
-        self.exit_code = 128 + signum
         super().__init__(f"interrupted by {self.signal_name}")

@@ -39,7 +39,7 @@ PKMCTL = Path(sys.executable).parent / "pkmctl"
 ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1", OMP_NUM_THREADS="1")
 YAML_OUT = YAML(typ="safe", pure=True)
 TEMP = re.compile(r"^\..+\.tmp$")
-WAIT = 2.0  # s after the start: past the imports (about 0.6 s), well before the end of the work (>= 5 s)
+WAIT = 3.0  # s after the start: past the imports and the config (about 0.6 s, 2 s on a loaded machine), before the end of the work (>= 5 s)
 
 LONG_CIRCLE = {"kind": "circle", "centre": [0.0, 0.0, 0.65], "radius": 0.05, "path_speed": 0.1, "laps": 10,
                "ramp_time": 0.3}

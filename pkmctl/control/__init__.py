@@ -1,1 +1,2 @@
-"""Control: model-based feedforward (and, later, learning control)."""
+"""Control: model-based feedforward, its evaluation on the simulated plant, the measured closed-loop
+response, and iterative learning control (designs, gate, trials)."""

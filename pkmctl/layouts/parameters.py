@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from pkmctl.artefacts import Provenance, atomic_h5, open_artefact, read_attribute
 from pkmctl.config import MachinePreset
@@ -82,6 +83,15 @@ def write_parameter_artefact(target: Path, command_line: list[str], provenance: 
                                            "nominal": item.nominal, "moving": item.moving.astype(np.uint8)}, k=str(k))
             out.attrs(f"validation/{k}", measurement=item.label, moving_speed=result.moving_speed)
         write_machine_identity(out, preset)
+
+
+def parameter_table(result: Identification) -> pd.DataFrame:
+    """The table beside the artefact (`<stem>.csv`): one row per base parameter, its value, std,
+    relative std and nominal value in its unit, and its definition."""
+    base, estimate = result.base, result.estimate
+    return pd.DataFrame({
+        "name": base.names, "value": estimate.params, "std": estimate.std, "relative_std": estimate.relative_std,
+        "unit": base.units, "nominal_value": result.nominal, "definition": base.definitions()})
 
 
 def read_identified(path: Path, preset: MachinePreset) -> IdentifiedModel:
