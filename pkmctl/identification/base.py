@@ -5,7 +5,8 @@ random twists and accelerations), its columns are normalised, and a QR factorisa
 fixed priority order (platform, slider, stator, friction): a column whose diagonal R entry is below
 `tol` times the largest is a combination of the columns before it and is dropped. The kept columns
 are the base parameters' columns; each dropped column's coefficients on them (R11^-1 R12) regroup
-the standard parameters into base parameters, printed as readable combinations.
+the standard parameters into base parameters, printed as readable combinations
+(docs/machine-model.md, Base parameters).
 
 Derivation for the default machine with symmetric legs (the count the tests check, 22 + 12):
 - platform: all 10 parameters stay;

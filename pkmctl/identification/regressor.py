@@ -1,4 +1,5 @@
-"""The identification model in parameter-linear form, Q_a = A(x, theta_dot, theta_ddot) p (eq. 5).
+"""The identification model in parameter-linear form, Q_a = A(x, theta_dot, theta_ddot) p
+(docs/machine-model.md, Standard parameters).
 
 Standard parameters of a rigid body (about a body-fixed origin O, in the body frame):
     m, m c_x, m c_y, m c_z, I_xx, I_xy, I_xz, I_yy, I_yz, I_zz        (kg, kg m, kg m^2)
@@ -12,9 +13,10 @@ twist coordinates as (q, r x q); the strut forces follow from J^T F = Q.
 
 Columns, in this order: platform (10); legs as one symmetric group, stator (10) then slider (10),
 or per leg (stator_i, slider_i for i = 1..6); viscous friction per strut (6, N s/m) and Coulomb
-friction per strut (6, N), eq. 2; optionally viscous cardan friction shared by all hinges
-(1, N m s/rad, eqs. 3-4) and, with `strut_stiffness`, a stiffness per strut about its length in the home
-pose (6, N/m): the force k_i (l_i - l_home,i) of cables, hoses or springs. The truth plant's cable
+friction per strut (6, N) (docs/machine-model.md, Drive and friction); optionally viscous cardan
+friction shared by all hinges (1, N m s/rad; docs/machine-model.md, Cardan friction) and, with
+`strut_stiffness`, a stiffness per strut about its length in the home pose (6, N/m): the force
+k_i (l_i - l_home,i) of cables, hoses or springs. The truth plant's cable
 drag is such a force; left out of the model it biases the gravity parameters (docs/feedforward.md).
 A constant offset per strut as well is not identifiable enough from the campaign's excitation.
 """

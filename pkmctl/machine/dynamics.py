@@ -15,7 +15,9 @@ d = p - a, l = |d|, u = d / l, P = I - u u^T:
 
 and the cardan rates alpha_dot = k / (1 - c^2), beta_dot = p_dot . x1 / l. The acceleration maps
 are the velocity maps plus velocity products; the mass matrix uses the linear parts only, so M is
-assembled directly, never by differencing the inverse dynamics.
+assembled directly, never by differencing the inverse dynamics. Written out, with the bodies of a leg
+and the symbols mapped to the code: docs/machine-model.md, Rigid-body dynamics (Platform, Legs,
+Cardan friction).
 """
 from __future__ import annotations
 
@@ -118,7 +120,7 @@ def leg_kinematics(a, x0, p, pdot, pddot):
     axis) for the joint's motion p, pdot, pddot: (length, 1/length, u, l_dot, u_dot, l_ddot,
     u_ddot, c = x0 . u, 1 - c^2, k = x0 . (u x u_dot), omega_leg, alpha_leg, x1, y1, x0 x u), the
     leg's angular velocity and acceleration including the spin the cardan imposes, and its frame
-    [x1 y1 u] (see the module docstring)."""
+    [x1 y1 u] (see the module docstring and docs/machine-model.md, Legs)."""
     d = (p[0] - a[0], p[1] - a[1], p[2] - a[2])
     length = np.sqrt(_dot(d, d))
     inv_l = 1.0 / length
@@ -148,7 +150,8 @@ def leg_tip_force(params, i, p, pdot, pddot, cardan_viscous, want_mass, mass3, b
     """Force q at the platform joint of leg i that the leg's bodies demand (inertia, gravity,
     cardan viscous friction) for the tip motion p, pdot, pddot (3-tuples, m, m/s, m/s^2); its power
     is q . pdot. If want_mass, mass3 (3, 3) receives the leg's mass matrix with respect to pddot.
-    blk (2, 3, 3): scratch. Returns (q, strut length m)."""
+    blk (2, 3, 3): scratch. Returns (q, strut length m). See docs/machine-model.md, Legs and Cardan
+    friction."""
     grav = _vec(params[3])
     m_s, e_s, inr_s = params[7][i], params[8][i], params[9]
     m_l, e_l, inr_l = params[10][i], params[11][i], params[12]

@@ -2,7 +2,10 @@
 
 Pose x = (x, y, z, roll, pitch, yaw) in m and rad, R = Rz(yaw) Ry(pitch) Rx(roll); the platform
 origin is the centre of its joint circle. Twist = (v, omega) of the platform origin in the world
-frame, m/s and rad/s. Strut i runs from base point a_i to the platform joint p_i = r + R b_i.
+frame, m/s and rad/s. Strut i runs from base point a_i to the platform joint p_i = o + r_i, o the
+platform origin and r_i = R b_i its offset (`StrutKinematics.offsets`).
+The equations: docs/machine-model.md, sections Pose and rotation, Inverse kinematics, Jacobian,
+Forward kinematics and Limits.
 """
 from __future__ import annotations
 

@@ -4,7 +4,8 @@ Conventions (docs/conventions.md): world frame z up, base joints in z = 0. Leg i
 cardan centre a_i on the base, ball joint centre b_i on the platform (platform frame). The stator
 frame has z along the strut (from a_i towards the platform), x along the first cardan hinge
 x0_i = normalise(e_z x u_home_i) when the cardan angles are 0, y = z x x. Body inertias are about
-the body's COM, in the body's own frame (kg m^2).
+the body's COM, in the body's own frame (kg m^2). The equations and the symbols:
+docs/machine-model.md, Geometry (the bodies: Rigid-body dynamics).
 """
 from __future__ import annotations
 
@@ -20,6 +21,7 @@ def joint_points(geometry: GeometryConfig) -> tuple[np.ndarray, np.ndarray]:
 
     Leg 2k joins base point (centre k + spread/2) to platform point (platform centre k - spread/2);
     leg 2k+1 joins base point (centre k+1 - spread/2) to platform point (platform centre k + spread/2).
+    See docs/machine-model.md, Geometry.
     """
     half_b = 0.5 * geometry.base_pair_spread_deg
     half_p = 0.5 * geometry.platform_pair_spread_deg
@@ -63,7 +65,8 @@ class MachineModel:
     def with_leg_spread(self, fraction: float, rng: np.random.Generator) -> "MachineModel":
         """Each leg's masses, COM offsets and inertia tensors scaled by factors in [1-f, 1+f].
 
-        An inertia tensor is scaled as a whole, so it stays physical.
+        An inertia tensor is scaled as a whole, so it stays physical (docs/machine-model.md,
+        Truth plant).
         """
         def spread(shape: tuple[int, ...]) -> np.ndarray:
             return 1.0 + rng.uniform(-fraction, fraction, size=shape)

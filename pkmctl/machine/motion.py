@@ -16,7 +16,8 @@ MAX_LISTED = 5
 
 def nominal_strut_forces(preset: MachinePreset, pose: np.ndarray, twist: np.ndarray, twist_dot: np.ndarray,
                          rates: np.ndarray) -> np.ndarray:
-    """Strut forces (N, 6) N of the nominal model: rigid bodies, viscous and Coulomb friction."""
+    """Strut forces (N, 6) N of the nominal model: rigid bodies, viscous and Coulomb friction (exact
+    sign; docs/machine-model.md, Drive and friction)."""
     model = nominal_model(preset)
     rigid = inverse_dynamics(model, pose, twist, twist_dot)
     return rigid + model.viscous * rates + model.coulomb * np.sign(rates)

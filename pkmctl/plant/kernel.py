@@ -3,7 +3,9 @@ sub-steps of the task-space forward dynamics between samples (SI units throughou
 
 State: pose (6,) (position m, roll-pitch-yaw rad) and twist (6,) (v m/s, omega rad/s, world).
 Between samples the commanded force F_c is held; the produced force follows the current loop,
-F(t) = F_c + (F_k - F_c) exp(-(t - t_k) / tau), evaluated exactly at every stage time.
+F(t) = F_c + (F_k - F_c) exp(-(t - t_k) / tau), whose transient enters the RK4 stages through
+values matched to its exact moments over each step (`lag_stage_values`), and is exact at the samples.
+The equations: docs/machine-model.md, Truth plant, Closed loop and Integrator.
 """
 from __future__ import annotations
 
@@ -58,7 +60,8 @@ def _cholesky_solve(a, b, out):
 
 @nb.njit(**_JIT)
 def strut_friction(v, viscous, coulomb, static, v_stribeck, v_sign, dry_on, stribeck_on):
-    """Friction force (N) opposing strut velocity v (m/s): viscous + smoothed Coulomb/Stribeck."""
+    """Friction force (N) opposing strut velocity v (m/s): viscous + smoothed Coulomb/Stribeck
+    (docs/machine-model.md, Drive and friction)."""
     f = viscous * v
     if dry_on:
         level = coulomb
@@ -148,7 +151,8 @@ def lag_stage_values(t0, dt, tau):
     exp(-t0 / tau) phi_k(-dt / tau):
         e1 = e(t0),  e2 = e3 = 3 m1 - e1 / 2,  e4 = 6 m0 - 12 m1 + e1.
     For a polynomial of degree <= 2 they are its values at the RK4 nodes, so the method keeps its
-    order; sampling exp(-t / tau) at the nodes instead gives a large quadrature error."""
+    order; sampling exp(-t / tau) at the nodes instead gives a large quadrature error. See
+    docs/machine-model.md, Integrator."""
     if tau <= 0.0:
         return 0.0, 0.0, 0.0, 0.0
     base = np.exp(-t0 / tau)
@@ -171,7 +175,8 @@ def _stiffness_substeps(plant, work, ldot, h_sample, min_sub):
     """Sub-steps: min_sub times the number that keeps RK4 stable against the stiff smoothed dry
     friction (so doubling min_sub halves every step). With the friction slopes d_i (N s/m) and
     Y = L^-1 J^T (M = L L^T), the stiff eigenvalues are those of C = D^1/2 Y^T Y D^1/2, bounded by
-    its largest absolute row sum (Gershgorin), from the mechanics in work."""
+    its largest absolute row sum (Gershgorin), from the mechanics in work. See docs/machine-model.md,
+    Integrator."""
     viscous, coulomb, static, v_sign, dry_on, stribeck_on = plant[0], plant[1], plant[2], plant[4], plant[5], plant[6]
     if not dry_on:
         return min_sub
@@ -217,7 +222,8 @@ def closed_loop(params, plant, ctrl, ref_len, ref_vel, feedforward, gain_matrix,
     the strut-space mass matrix along the reference (computed-force feedback); e = ref - measured,
     e_dot = ref_vel - low-pass filtered difference of the measured length. out_acc receives the twist
     derivative at each sample (with that sample's command). out_fmean is the produced
-    force averaged over the hold interval [t_k, t_k + T) (what a current sensor integrates).
+    force averaged over the hold interval [t_k, t_k + T) (what a current sensor integrates). The
+    equations: docs/machine-model.md, Closed loop.
     """
     (h, min_sub, adaptive, kp, kd, filt_a, quant, force_max, lo, hi, use_gain) = ctrl
     tau = plant[7]
