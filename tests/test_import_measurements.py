@@ -3,7 +3,8 @@
 A good CSV, written from the measured arrays of a short closed-loop simulation, imports into a
 measurement artefact whose `measured/*` datasets equal the CSV's columns. Every bad CSV fails with
 exit code 1 (2 for a config error), one line on stderr naming the file, the row (1-based line of
-the file) and the column, and no output file (nor a temporary one) in the folder.
+the file) and the column, and no output file (nor a temporary one) in the folder. The reader
+(`pkmctl.measurement_csv`) is also called directly, as a library.
 """
 from __future__ import annotations
 
@@ -18,9 +19,10 @@ import h5py
 import numpy as np
 import pytest
 
-from pkmctl.commands.import_measurements import column_letter
+from pkmctl.errors import PkmUserError
 from pkmctl.machine.kinematics import pose_rates_to_twist
 from pkmctl.machine.model import nominal_model
+from pkmctl.measurement_csv import column_letter, read_measurement_csv
 from pkmctl.plant.simulate import RunSettings, reference_from_motion, simulate_closed_loop
 from pkmctl.records import MEASURED, read_measurement
 from pkmctl.trajectory import CircleSpec, generate
@@ -105,6 +107,46 @@ def test_good_csv_with_every_column(tmp_path, measured, preset):
         assert f["measured/lengths"].attrs["units"] == "m"
         inputs = f["provenance/inputs"]
         assert sorted(inputs[k].attrs["path"] for k in inputs) == ["machines/palida.yaml", "run.csv"]
+
+
+def test_library_reader_recovers_the_columns(tmp_path, measured, preset, capsys):
+    """The reader returns the CSV's columns as a MeasurementRecord, the gaps and the warnings as
+    data, and prints nothing."""
+    rows = table(measured)
+    rows[90][4] = "1.2"  # strut 4 outside the stroke at sample 90
+    del rows[50]
+    write_csv(tmp_path / "run.csv", header(), rows)
+    data = read_measurement_csv(tmp_path / "run.csv", preset, max_gap_samples=1)
+    keep = np.arange(len(measured["time"])) != 50
+    np.testing.assert_array_equal(data.record.time, measured["time"][keep])
+    lengths = measured["lengths"][keep].copy()
+    lengths[89, 3] = 1.2
+    np.testing.assert_array_equal(data.record.lengths, lengths)
+    for name in ("forces", "commanded_forces", "reference_lengths", "feedforward"):
+        np.testing.assert_array_equal(getattr(data.record, name), measured[name][keep], err_msg=name)
+    assert data.record.truth is None and data.missing_samples == 1
+    assert len(data.warnings) == 1
+    assert data.warnings[0].startswith(f"{tmp_path / 'run.csv'}: row {FIRST_DATA_ROW + 89}, column E (length_4_m): 1.2 m is "
+                                       "outside the stroke [0.5, 1] m")
+    assert capsys.readouterr() == ("", "")
+    write_csv(tmp_path / "short.csv", header(("length", "force")), table(measured, ("length", "force"))[:3])
+    record = read_measurement_csv(tmp_path / "short.csv", preset).record
+    assert record.lengths.shape == (3, 6) and record.commanded_forces is None and record.feedforward is None
+
+
+def test_library_reader_locates_errors(tmp_path, measured, preset):
+    """A bad cell is a PkmUserError naming the file, row and column; a bad option a ValueError."""
+    names, rows = header(("length", "force")), table(measured, ("length", "force"))[:20]
+    rows[7][9] = '"1,5e-3"'  # a decimal comma, quoted: one cell
+    write_csv(tmp_path / "run.csv", names, rows)
+    with pytest.raises(PkmUserError) as raised:
+        read_measurement_csv(tmp_path / "run.csv", preset)
+    assert str(raised.value) == (f"{tmp_path / 'run.csv'}: row {FIRST_DATA_ROW + 7}, column J (force_3_N): '1,5e-3' is not a "
+                                 "number (write numbers with a decimal point, e.g. 0.6512 or -1.5e-3)")
+    with pytest.raises(ValueError, match="time_tolerance"):
+        read_measurement_csv(tmp_path / "run.csv", preset, time_tolerance=0.0)
+    with pytest.raises(ValueError, match="max_gap_samples"):
+        read_measurement_csv(tmp_path / "run.csv", preset, max_gap_samples=-1)
 
 
 def test_good_csv_required_columns_only_any_order_option_csv(tmp_path, measured, preset):
