@@ -17,6 +17,7 @@ from pkmctl.configio import (
     resolve_path,
     sha256_text,
 )
+from pkmctl.cli import exit_code
 from pkmctl.errors import PkmConfigError
 
 
@@ -45,7 +46,7 @@ def write(tmp_path: Path, text: str, name: str = "c.yaml") -> Path:
 def errors_of(path: Path, model=Campaign, **kwargs) -> list[str]:
     with pytest.raises(PkmConfigError) as caught:
         load_config(path, model, **kwargs)
-    assert caught.value.exit_code == 2
+    assert exit_code(caught.value) == 2
     return caught.value.messages
 
 

@@ -311,7 +311,7 @@ def test_a_failed_write_leaves_every_old_output_and_no_temporary_file(inputs, go
     assert result.exit_code != 0, context
     assert result.stdout == "", context
     if result.exception is not fault.error:  # not the OSError itself: then a PkmError mapped to one line
-        assert isinstance(result.exception, SystemExit) and result.exit_code == PkmError.exit_code, context
+        assert isinstance(result.exception, SystemExit) and result.exit_code == 1, context
         err = [line for line in result.stderr.splitlines() if line.strip()]
         assert len(err) == 1 and err[0].startswith("pkmctl: error: "), context
         assert fault.error.strerror in err[0], context

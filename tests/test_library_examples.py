@@ -6,6 +6,7 @@ from __future__ import annotations
 import ast
 import builtins
 import doctest
+import os
 import re
 from pathlib import Path
 
@@ -35,13 +36,19 @@ def pkmctl_names(code: str) -> set[str]:
     return names
 
 
+def numba_cache(path: Path) -> bool:
+    """A file of numba's compiled-function cache (beside the sources, or in NUMBA_CACHE_DIR)."""
+    folder = os.environ.get("NUMBA_CACHE_DIR")
+    return "__pycache__" in path.parts or (folder is not None and path.is_relative_to(folder))
+
+
 @pytest.fixture
 def no_files(monkeypatch, tmp_path):
     """Refuse every HDF5 file, CSV write and file opened for writing; run in an empty folder."""
     real_open = builtins.open
 
     def guarded_open(file, mode="r", *args, **kwargs):
-        if any(flag in mode for flag in "wax+"):
+        if any(flag in mode for flag in "wax+") and not numba_cache(Path(str(file))):
             raise AssertionError(f"the example opened {file} for writing")
         return real_open(file, mode, *args, **kwargs)
 

@@ -39,7 +39,11 @@ PKMCTL = Path(sys.executable).parent / "pkmctl"
 ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1", OMP_NUM_THREADS="1")
 YAML_OUT = YAML(typ="safe", pure=True)
 TEMP = re.compile(r"^\..+\.tmp$")
-WAIT = 3.0  # s after the start: past the imports and the config (about 0.6 s, 2 s on a loaded machine), before the end of the work (>= 5 s)
+# CPU time the command has used before the signal: past the imports and the config (about 0.6 s),
+# well before the end of the work (>= 5 s). CPU time, not wall time: a loaded machine stretches
+# the wall time of the imports but not their CPU time.
+WAIT = 2.0
+TICKS = os.sysconf("SC_CLK_TCK")
 
 LONG_CIRCLE = {"kind": "circle", "centre": [0.0, 0.0, 0.65], "radius": 0.05, "path_speed": 0.1, "laps": 10,
                "ramp_time": 0.3}
@@ -104,12 +108,19 @@ def start(folder: Path, *args: str) -> subprocess.Popen:
                             stderr=subprocess.PIPE, text=True)
 
 
+def cpu_seconds(pid: int) -> float:
+    """User and system CPU time (s) of a running process (Linux /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / TICKS
+
+
 def interrupt(process: subprocess.Popen, signum: int, wait: float = WAIT) -> tuple[str, str]:
-    """Send `signum` once the process has run `wait` seconds (it must still be working); its output."""
+    """Send `signum` once the process has used `wait` s of CPU time (it must still be working); its output."""
     try:
         began = time.monotonic()
-        while time.monotonic() - began < wait:
+        while cpu_seconds(process.pid) < wait:
             assert process.poll() is None, ("finished before the signal", process.communicate())
+            assert time.monotonic() - began < 120, "the command used no CPU time for two minutes"
             time.sleep(0.05)
         assert process.poll() is None, "finished before the signal"
         process.send_signal(signum)

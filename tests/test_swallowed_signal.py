@@ -7,6 +7,7 @@ import pytest
 
 from pkmctl.artefacts import Provenance, atomic_h5
 from pkmctl.config import SimulateConfig
+from pkmctl.cli import exit_code
 from pkmctl.errors import PkmInterrupted
 from pkmctl.signals import graceful_signals
 
@@ -22,7 +23,7 @@ def test_swallowed_sigterm_still_prevents_the_commit(tmp_path):
                     os.kill(os.getpid(), signal.SIGTERM)
                 except PkmInterrupted:
                     pass  # what a C callback does with the handler's exception
-    assert caught.value.exit_code == 143
+    assert exit_code(caught.value) == 143
     assert not target.exists()
     assert not list(tmp_path.glob(".*.tmp"))
 
