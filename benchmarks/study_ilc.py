@@ -56,7 +56,7 @@ def study(name: str) -> None:
 
 def update_speed() -> None:
     from pkmctl.control import frequency, ilc
-    from pkmctl.control.learning import mimo_apply
+    from pkmctl.control.laws.contraction_mapping import mimo_apply
 
     rng = np.random.default_rng(0)
     u, e = rng.standard_normal((10_000, 6)), rng.standard_normal((10_000, 6))

@@ -479,7 +479,16 @@ class EvaluateFeedforwardConfig(Strict):
     effects: dict[EffectName, bool] = Field(default_factory=dict)
 
 
-class PhaseLeadConfig(Strict):
+class LawConfig(Strict):
+    """Base of the learning laws' options (one subclass per law, its `kind` the law's module under
+    `pkmctl/control/laws/`): every law config in this module joins the `law` union."""
+
+    def frequencies(self) -> list[tuple[str, float]]:
+        """(key, Hz) of every frequency option set, each to be checked against the Nyquist frequency."""
+        return []
+
+
+class PhaseLeadLaw(LawConfig):
     """Phase-lead ILC (eqs. 20-22), tuned from the measured response: gain 1/|G(0)| unless given,
     the lead in `leads` that maximises the frequency where the Nyquist plot leaves the unit circle
     centred at +1, cutoff at half that frequency, a zero-phase Butterworth of `order`. `design`:
@@ -489,6 +498,7 @@ class PhaseLeadConfig(Strict):
     and cutoff kept as tuned at the full gain (a lower gain copies less of each trial's noise into
     the correction: about a / (2 - a) x the noise floor for a learning gain a = |L G|)."""
 
+    kind: Literal["phase_lead"] = "phase_lead"
     gain: PositiveFloat | None = None
     gain_fraction: Annotated[float, Field(gt=0, le=1)] = 1.0
     leads: Annotated[list[Annotated[int, Field(ge=0, le=200)]], Field(min_length=2, max_length=2)] = [0, 30]
@@ -496,6 +506,9 @@ class PhaseLeadConfig(Strict):
     form: Literal["error", "q_filter"] = "error"
     order: Annotated[int, Field(ge=1, le=20)] = 10
     cutoff_hz: PositiveFloat | None = None
+
+    def frequencies(self) -> list[tuple[str, float]]:
+        return [] if self.cutoff_hz is None else [("law.cutoff_hz", self.cutoff_hz)]
 
 
 class OrderRange(Strict):
@@ -518,13 +531,14 @@ class WeightingConfig(Strict):
     order: Annotated[int, Field(ge=1, le=10)] = 2
 
 
-class ContractionConfig(Strict):
+class ContractionLaw(LawConfig):
     """Contraction-mapping ILC (eqs. 23-28): L = Phi P^T, Phi = gain_fraction x 2 / ||P||^2, with P
     per strut from ARMAX impulse responses (`design: per_strut`, orders chosen by BIC within
     `orders`), or the full 6 x 6 strut-to-strut impulse responses estimated as FIR filters of
     `impulse_length` taps from the same multisine data (`design: coupled`). `weighting`: an
     optional frequency weighting W of the update (L = Phi P^T W, Phi from 2 / ||W^{1/2} P||^2)."""
 
+    kind: Literal["contraction_mapping"] = "contraction_mapping"
     design: Literal["per_strut", "coupled"] = "coupled"
     gain_fraction: Annotated[float, Field(gt=0)] = 0.5
     band_hz: PositiveFloat = Field(50.0, description=(
@@ -534,6 +548,10 @@ class ContractionConfig(Strict):
     min_simulation_fit: Annotated[float, Field(ge=0, le=100)] = 50.0
     force: bool = Field(False, description="allow a gain beyond the bound 2 / ||P||^2")
     weighting: WeightingConfig | None = None
+
+    def frequencies(self) -> list[tuple[str, float]]:
+        out = [("law.band_hz", self.band_hz)]
+        return out if self.weighting is None else out + [("law.weighting.corner_hz", self.weighting.corner_hz)]
 
 
 class PlantMeasurementConfig(Strict):
@@ -547,6 +565,15 @@ class PlantMeasurementConfig(Strict):
     top_hz: PositiveFloat = 450.0
     rms: PositiveFloat = 2e-5
     seed: Seed = 0
+
+
+def _law_union():
+    """Every `LawConfig` subclass defined above, discriminated by `kind`."""
+    laws = tuple(LawConfig.__subclasses__())
+    return Annotated[Union[laws], Field(discriminator="kind")] if len(laws) > 1 else laws[0]
+
+
+LawSpec = _law_union()
 
 
 class GateConfig(Strict):
@@ -566,11 +593,9 @@ class LearningConfig(Strict):
     freeze_after: Annotated[int, Field(ge=0)] | None = Field(None, description=(
         "learn in trials 0 .. freeze_after - 1 only: every later trial runs with the correction learned "
         "from those trials, unchanged (null: learn in every trial)"))
-    law: Literal["phase_lead", "contraction_mapping"] = "phase_lead"
+    law: LawSpec = Field(PhaseLeadLaw(), description="the learning law and its options, by `kind`")
     feedback: FeedbackConfig = FeedbackConfig()
     nominal_feedforward: bool = True
-    phase_lead: PhaseLeadConfig = PhaseLeadConfig()
-    contraction: ContractionConfig = ContractionConfig()
     measurement: PlantMeasurementConfig = PlantMeasurementConfig()
     gate: GateConfig = GateConfig()
     divergence_factor: Annotated[float, Field(gt=1)] = 3.0

@@ -42,7 +42,6 @@ from typer.testing import CliRunner
 
 import pkmctl.artefacts as artefacts
 from pkmctl.cli import app
-from pkmctl.errors import PkmError
 
 REPO = Path(__file__).resolve().parents[1]
 PRESET = REPO / "configs" / "machines" / "palida.yaml"

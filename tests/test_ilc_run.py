@@ -27,15 +27,15 @@ def folder(tmp_path_factory):
 
 
 def config(folder: Path, name: str, **changes) -> str:
-    data = {"machine": "palida.yaml", "trajectory": "task.h5", "seed": 5, "trials": 6, "law": "phase_lead",
-            "feedback": {"law": "pd"}, "nominal_feedforward": True, **changes}
+    data = {"machine": "palida.yaml", "trajectory": "task.h5", "seed": 5, "trials": 6,
+            "law": {"kind": "phase_lead"}, "feedback": {"law": "pd"}, "nominal_feedforward": True, **changes}
     YAML(typ="safe", pure=True).dump(data, folder / f"{name}.yaml")
     return f"{name}.yaml"
 
 
 @pytest.mark.parametrize("law", ["phase_lead", "contraction_mapping"])
 def test_a_design_that_passes_the_gate_learns(folder, law):
-    result = pkmctl(folder, "ilc-run", config(folder, law, law=law), "-o", f"{law}.h5")
+    result = pkmctl(folder, "ilc-run", config(folder, law, law={"kind": law}), "-o", f"{law}.h5")
     assert result.returncode == 0, result.stderr
     table = pd.read_csv(folder / f"{law}.csv")
     worst = table.groupby("trial").e_rms_true_m.max()
@@ -49,16 +49,17 @@ def test_a_design_that_passes_the_gate_learns(folder, law):
 
 
 def test_the_per_strut_phase_lead_is_refused_by_the_coupled_gate(folder):
-    result = pkmctl(folder, "ilc-run", config(folder, "per_strut", phase_lead={"design": "per_strut"}), "-o", "ps.h5")
+    per_strut = config(folder, "per_strut", law={"kind": "phase_lead", "design": "per_strut"})
+    result = pkmctl(folder, "ilc-run", per_strut, "-o", "ps.h5")
     assert result.returncode == 1
-    assert "does not pass the coupled-convergence gate" in result.stderr and "per strut alone" in result.stderr
+    assert "does not pass the coupled-convergence gate" in result.stderr and "per channel alone" in result.stderr
     assert "Traceback" not in result.stderr and not (folder / "ps.h5").exists()
 
 
 def test_a_forced_diverging_design_stops_and_keeps_its_trials_apart(folder):
     (folder / "div.h5").write_bytes(b"OLD")
-    name = config(folder, "diverge", trials=40, divergence_factor=1.5, phase_lead={"design": "per_strut"},
-                  gate={"force": True})
+    name = config(folder, "diverge", trials=40, divergence_factor=1.5,
+                  law={"kind": "phase_lead", "design": "per_strut"}, gate={"force": True})
     result = pkmctl(folder, "ilc-run", name, "-o", "div.h5")
     assert result.returncode == 1, result.stderr
     assert "learning diverged" in result.stderr and "div_diverged.h5" in result.stderr
@@ -70,12 +71,12 @@ def test_a_forced_diverging_design_stops_and_keeps_its_trials_apart(folder):
 
 
 @pytest.mark.parametrize(("changes", "message"), [
-    ({"law": "contraction_mapping", "contraction": {"gain_fraction": 1.5, "design": "per_strut"}}, "bound"),
-    ({"phase_lead": {"cutoff_hz": 800.0}}, "Nyquist"),
-    ({"law": "contraction_mapping", "contraction": {"weighting": {"corner_hz": 600.0, "high_fraction": 0.2}}},
-     "contraction.weighting.corner_hz"),
-    ({"law": "contraction_mapping",
-      "contraction": {"gain_fraction": 1.2, "weighting": {"corner_hz": 7.0, "high_fraction": 0.2}}},
+    ({"law": {"kind": "contraction_mapping", "gain_fraction": 1.5, "design": "per_strut"}}, "bound"),
+    ({"law": {"kind": "phase_lead", "cutoff_hz": 800.0}}, "Nyquist"),
+    ({"law": {"kind": "contraction_mapping", "weighting": {"corner_hz": 600.0, "high_fraction": 0.2}}},
+     "law.weighting.corner_hz"),
+    ({"law": {"kind": "contraction_mapping", "gain_fraction": 1.2,
+              "weighting": {"corner_hz": 7.0, "high_fraction": 0.2}}},
      "bound 2/||W^{1/2} P||^2"),
 ])
 def test_bad_learning_settings_are_refused(folder, changes, message):
@@ -87,8 +88,8 @@ def test_bad_learning_settings_are_refused(folder, changes, message):
 
 def test_frozen_learning_reuses_the_last_correction_and_the_armax_fits_are_written(folder):
     # the per-strut ARMAX design sits just outside the gate on this small task (factor ~1.03): forced, 5 trials
-    name = config(folder, "frozen", trials=5, freeze_after=2, law="contraction_mapping", gate={"force": True},
-                  contraction={"design": "per_strut", "gain_fraction": 0.5})
+    name = config(folder, "frozen", trials=5, freeze_after=2, gate={"force": True},
+                  law={"kind": "contraction_mapping", "design": "per_strut", "gain_fraction": 0.5})
     result = pkmctl(folder, "ilc-run", name, "-o", "frozen.h5")
     assert result.returncode == 0, result.stderr
     with h5py.File(folder / "frozen.h5") as f:
@@ -146,11 +147,11 @@ def test_the_response_can_be_measured_around_another_trajectory(folder):
 
 
 @pytest.mark.parametrize("changes,key,needle", [
-    ({"phase_lead": {"cutoff_hz": 800.0}}, "phase_lead.cutoff_hz", "below the Nyquist frequency 500 Hz"),
+    ({"law": {"kind": "phase_lead", "cutoff_hz": 800.0}}, "law.cutoff_hz", "below the Nyquist frequency 500 Hz"),
     ({"measurement": {"top_hz": 600.0}}, "measurement.top_hz", "below the Nyquist frequency 500 Hz"),
-    ({"law": "contraction_mapping", "contraction": {"band_hz": 501.0}}, "contraction.band_hz", "Nyquist"),
-    ({"contraction": {"weighting": {"corner_hz": 700.0, "high_fraction": 0.1}}}, "contraction.weighting.corner_hz",
-     "Nyquist"),
+    ({"law": {"kind": "contraction_mapping", "band_hz": 501.0}}, "law.band_hz", "Nyquist"),
+    ({"law": {"kind": "contraction_mapping", "weighting": {"corner_hz": 700.0, "high_fraction": 0.1}}},
+     "law.weighting.corner_hz", "Nyquist"),
     ({"measurement": {"period_s": 0.001}}, "measurement.period_s", "excites no frequency"),
     ({"trials": 10000}, "trials", "trial-samples"),
 ])

@@ -5,9 +5,7 @@ trajectory: ../../campaign/circle.h5
 output: ../../campaign/ilc_circle_pl.h5
 seed: 100
 trials: 20
-law: phase_lead
+# phase lead: lead and cutoff tuned at the full gain 1/G(0), learning at half of it (docs/ilc-studies.md)
+law: {kind: phase_lead, design: coupled, form: error, gain_fraction: 0.5}
 feedback: {law: pd}
 nominal_feedforward: true
-# phase lead: lead and cutoff tuned at the full gain 1/G(0), learning at half of it (docs/ilc-studies.md)
-phase_lead: {design: coupled, form: error, gain_fraction: 0.5}
-contraction: {gain_fraction: 0.5}

@@ -5,9 +5,7 @@ trajectory: ../../campaign/square.h5
 output: ../../campaign/ilc_square_cm.h5
 seed: 100
 trials: 20
-law: contraction_mapping
+# contraction mapping weighted below the strut-space modes, 0.3 of its bound (docs/ilc-studies.md)
+law: {kind: contraction_mapping, gain_fraction: 0.3, weighting: {corner_hz: 7.0, high_fraction: 0.2}}
 feedback: {law: pd}
 nominal_feedforward: true
-phase_lead: {design: coupled, form: error}
-# contraction mapping weighted below the strut-space modes, 0.3 of its bound (docs/ilc-studies.md)
-contraction: {gain_fraction: 0.3, weighting: {corner_hz: 7.0, high_fraction: 0.2}}

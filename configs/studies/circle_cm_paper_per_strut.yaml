@@ -7,8 +7,6 @@ trajectory: ../../campaign/circle.h5
 output: ../../campaign/studies/circle_cm_paper_per_strut.h5
 seed: 200
 trials: 20
-law: contraction_mapping
+law: {kind: contraction_mapping, design: per_strut}
 feedback: {law: pd}
 nominal_feedforward: true
-phase_lead: {design: per_strut}
-contraction: {design: per_strut}

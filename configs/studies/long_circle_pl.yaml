@@ -7,9 +7,7 @@ trajectory: ../../campaign/circle.h5
 output: ../../campaign/studies/long_circle_pl.h5
 seed: 400
 trials: 200
-law: phase_lead
+# phase lead: lead and cutoff tuned at the full gain 1/G(0), learning at half of it (docs/ilc-studies.md)
+law: {kind: phase_lead, design: coupled, gain_fraction: 0.5}
 feedback: {law: pd}
 nominal_feedforward: true
-# phase lead: lead and cutoff tuned at the full gain 1/G(0), learning at half of it (docs/ilc-studies.md)
-phase_lead: {design: coupled, gain_fraction: 0.5}
-contraction: {design: coupled}

@@ -7,10 +7,8 @@ trajectory: ../../campaign/circle.h5
 output: ../../campaign/studies/noise_2_circle_cm.h5
 seed: 300
 trials: 20
-law: contraction_mapping
+# contraction mapping weighted below the strut-space modes, 0.3 of its bound (docs/ilc-studies.md)
+law: {kind: contraction_mapping, design: coupled, gain_fraction: 0.3, weighting: {corner_hz: 7.0, high_fraction: 0.2}}
 feedback: {law: pd}
 nominal_feedforward: true
 noise_level: 2
-phase_lead: {design: coupled}
-# contraction mapping weighted below the strut-space modes, 0.3 of its bound (docs/ilc-studies.md)
-contraction: {design: coupled, gain_fraction: 0.3, weighting: {corner_hz: 7.0, high_fraction: 0.2}}

@@ -7,10 +7,8 @@ trajectory: ../../campaign/circle.h5
 output: ../../campaign/studies/noise_2_circle_pl.h5
 seed: 300
 trials: 20
-law: phase_lead
+# phase lead: lead and cutoff tuned at the full gain 1/G(0), learning at half of it (docs/ilc-studies.md)
+law: {kind: phase_lead, design: coupled, gain_fraction: 0.5}
 feedback: {law: pd}
 nominal_feedforward: true
 noise_level: 2
-# phase lead: lead and cutoff tuned at the full gain 1/G(0), learning at half of it (docs/ilc-studies.md)
-phase_lead: {design: coupled, gain_fraction: 0.5}
-contraction: {design: coupled}

@@ -7,8 +7,6 @@ trajectory: ../../campaign/square.h5
 output: ../../campaign/studies/square_pl_centralised.h5
 seed: 200
 trials: 20
-law: phase_lead
+law: {kind: phase_lead, design: coupled}
 feedback: {law: computed_force}
 nominal_feedforward: true
-phase_lead: {design: coupled}
-contraction: {design: coupled}

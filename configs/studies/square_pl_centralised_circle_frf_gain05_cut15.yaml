@@ -7,9 +7,7 @@ trajectory: ../../campaign/square.h5
 output: ../../campaign/studies/square_pl_centralised_circle_frf_gain05_cut15.h5
 seed: 200
 trials: 20
-law: phase_lead
+law: {kind: phase_lead, design: coupled, gain: 0.5, cutoff_hz: 15}
 feedback: {law: computed_force}
 nominal_feedforward: true
-phase_lead: {design: coupled, gain: 0.5, cutoff_hz: 15}
-contraction: {design: coupled}
 measurement: {trajectory: ../../campaign/circle.h5}  # the square's dwells at rest spoil a response measured around it

@@ -7,10 +7,8 @@ trajectory: ../../campaign/square.h5
 output: ../../campaign/studies/square_pl_decentralised.h5
 seed: 200
 trials: 20
-law: phase_lead
+# phase lead: lead and cutoff tuned at the full gain 1/G(0), learning at half of it (docs/ilc-studies.md)
+law: {kind: phase_lead, design: coupled, gain_fraction: 0.5}
 feedback: {law: pd}
 nominal_feedforward: false
-# phase lead: lead and cutoff tuned at the full gain 1/G(0), learning at half of it (docs/ilc-studies.md)
-phase_lead: {design: coupled, gain_fraction: 0.5}
 measurement: {trajectory: ../../campaign/circle.h5}  # the square's dwells at rest spoil a response measured around it
-contraction: {design: coupled}

@@ -8,9 +8,7 @@ trajectory: ../../campaign/square.h5
 output: ../../campaign/studies/square_pl_paper_per_strut_cf.h5
 seed: 200
 trials: 20
-law: phase_lead
+law: {kind: phase_lead, design: per_strut}
 feedback: {law: computed_force}
 nominal_feedforward: true
-phase_lead: {design: per_strut}
-contraction: {design: per_strut}
 measurement: {trajectory: ../../campaign/circle.h5}  # the square's dwells spoil a response measured around it

@@ -8,7 +8,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from pkmctl.config import LearningConfig, MachinePreset
-from pkmctl.control.learning import LearningDesign, TrialRecord, design_contraction, design_phase_lead, gate, run_trials
+from pkmctl.control.laws import design_law
+from pkmctl.control.laws.base import GatedDesign, coupled_factors, gate
+from pkmctl.control.learning import Schedule, SimulatedPlant, TrialRecord, run_trials
 from pkmctl.control.plant_measurement import FrequencyResponse, measure_response
 from pkmctl.errors import PkmUserError
 from pkmctl.plant.simulate import RunSettings, effective_preset, trajectory_reference
@@ -21,13 +23,13 @@ MAX_TRIAL_SAMPLES = 5_000_000
 
 @dataclass(frozen=True)
 class LearningRun:
-    """A learning run: the measured 6 x 6 response it was designed from, the design (gains, gate
-    factor), and the trials (corrections and errors e = desired - actual per trial, e_RMS, the
+    """A learning run: the measured k x k response it was designed from, the law's design with its
+    gate factors, and the trials (corrections and errors e = desired - actual per trial, e_RMS, the
     noise floor; `trials.diverged` when it stopped on the divergence factor)."""
 
     time: np.ndarray
     response: FrequencyResponse
-    design: LearningDesign
+    design: GatedDesign
     trials: TrialRecord
 
 
@@ -37,13 +39,10 @@ def config_problems(config: LearningConfig, sample_time: float, n_samples: int) 
     multisine period that excites at least one bin, trials that fit in memory."""
     nyquist = 0.5 / sample_time
     m = config.measurement
-    frequencies = [("measurement.top_hz", m.top_hz), ("phase_lead.cutoff_hz", config.phase_lead.cutoff_hz),
-                   ("contraction.band_hz", config.contraction.band_hz)]
-    if config.contraction.weighting is not None:
-        frequencies.append(("contraction.weighting.corner_hz", config.contraction.weighting.corner_hz))
+    frequencies = [("measurement.top_hz", m.top_hz), *config.law.frequencies()]
     problems = [(key, f"{value:g} Hz must be below the Nyquist frequency {nyquist:g} Hz of the machine's "
                       f"controller (sample time {sample_time:g} s)")
-                for key, value in frequencies if value is not None and not value < nyquist]
+                for key, value in frequencies if not value < nyquist]
     n_period = int(round(m.period_s / sample_time))
     if n_period < 4 or int(m.top_hz * n_period * sample_time) < 1:
         problems.append(("measurement.period_s", f"{m.period_s:g} s with top_hz {m.top_hz:g} Hz excites no "
@@ -101,9 +100,10 @@ def learn(preset: MachinePreset, trajectory: TrajectoryRecord, config: LearningC
     plant = effective_preset(preset, config.effects, config.noise_level)
     response = measure_response(plant, ref if around is None else reference(around, None),
                                 RunSettings(config.feedback, seed=config.seed), config.measurement, progress)
-    design = (design_phase_lead(config, response) if config.law == "phase_lead"
-              else design_contraction(config, response, len(trajectory.time)))
+    design = coupled_factors(response, design_law(config.law, response, len(trajectory.time)))
     gate(design, config.gate.force)
     show = None if progress is None else (
         lambda j, rms: progress(f"trial {j + 1}/{config.trials}: e_RMS {1e6 * rms.max():.1f} um"))
-    return LearningRun(trajectory.time, response, design, run_trials(plant, ref, design, config, show))
+    trials = run_trials(SimulatedPlant(plant, ref, config.feedback, config.seed, config.stroke_margin), design.law,
+                        Schedule(config.trials, config.freeze_after, config.divergence_factor), show)
+    return LearningRun(trajectory.time, response, design, trials)

@@ -90,3 +90,17 @@ def measure_response(preset, ref: Reference, settings: RunSettings,
         spread = np.mean(np.abs(ratio - mean) ** 2, axis=0) / max(ratio.shape[0] - 1, 1)
         coherence[:, :, i] = np.abs(mean) ** 2 / (np.abs(mean) ** 2 + spread + 1e-300)
     return FrequencyResponse(freqs, response, coherence, np.array(inputs), np.array(outputs), h)
+
+
+def fir_from_multisine(response: FrequencyResponse, taps: int) -> np.ndarray:
+    """Channel-to-channel impulse responses h (k outputs, k inputs, taps) by least squares on the
+    multisine data: y_j = h_ji * u_i for the run that excites channel i alone."""
+    k = len(response.inputs)
+    h = np.empty((k, k, taps))
+    for i in range(k):
+        u = response.inputs[i]
+        lagged = np.zeros((len(u), taps))
+        for m in range(taps):
+            lagged[m:, m] = u[: len(u) - m]
+        h[:, i, :] = np.linalg.lstsq(lagged, response.outputs[i], rcond=None)[0].T
+    return h

@@ -4,7 +4,7 @@ per-trial table `<stem>.csv`.
 time (N,) s; trials/correction, trials/error_measured, trials/error_true (J, N, 6) m, errors
 e = desired - actual; e_rms_measured, e_rms_true (J, 6) m (eq. 29); noise_floor (6,) m and
 noise_floor_error (N, 6) m; plant/freqs (F,) Hz, plant/response_real, _imag, plant/coherence
-(F, 6, 6) 1; design/gains (6,), design/rho (F,), and per law its tuning (phase lead: leads,
+(F, 6, 6) 1; design/gains (6,), design/rho (F,), and what the law stores of its tuning (phase lead: leads,
 cutoffs Hz, Nyquist data; contraction mapping: weighting, impulse responses, ARMAX models).
 Root attributes: law, coupled_factor, coupled_factor_freq_hz, per_strut_factor, band_hz,
 diverged, freeze_after, and the machine's identity.
@@ -20,7 +20,7 @@ import pandas as pd
 
 from pkmctl.artefacts import ArtefactWriter, open_artefact, read_attribute, read_recorded_config
 from pkmctl.config import IlcConfig, MachinePreset
-from pkmctl.control import armax
+from pkmctl.control.laws import law_modules
 from pkmctl.errors import PkmUserError
 from pkmctl.layouts.fields import Field, check_machine, read_fields, write_fields, write_machine_identity
 
@@ -56,35 +56,11 @@ FIELDS = {
                          "(e_a - e_b) / sqrt(2), true lengths: trial 0 against a run without learning, other seed",
                          ("N", 6)),
 }
-PHASE_LEAD = {
-    "leads": Field("design/leads", "1", "lead in samples", (6,)),
+PHASE_LEAD_FIGURE = {  # what the report's Nyquist figure reads, where a law stores it
     "cutoffs": Field("design/cutoffs", "Hz", "filter cutoff", (6,)),
-    "nyquist_real": Field("design/nyquist_real", "1", f"{TUNING}, real part", (6, "Q")),
-    "nyquist_imag": Field("design/nyquist_imag", "1", f"{TUNING}, imaginary part", (6, "Q")),
+    "nyquist_real": Field("design/nyquist_real", "1", "Nyquist data, real part", (6, "Q")),
+    "nyquist_imag": Field("design/nyquist_imag", "1", "Nyquist data, imaginary part", (6, "Q")),
     "nyquist_freqs": Field("design/nyquist_freqs", "Hz", "frequencies of the Nyquist data", ("Q",)),
-}
-CONTRACTION = {
-    "weighting": Field("design/weighting", "1", "W(f) of the contraction update L = Phi P^T W at the measured frequencies",
-                       ("F",)),
-    "impulse": Field("design/impulse", "1", "P: ARMAX impulse response per strut (6, M), or strut-to-strut FIR (6, 6, M)",
-                     (6, "M")),
-}
-ARMAX = {
-    "orders": Field("design/armax/orders", "1", "ARMAX orders per strut: na, nb, nc, delay (samples), chosen by BIC",
-                    (6, 4)),
-    "one_step_fit": Field("design/armax/one_step_fit", "%",
-                          "one-step-prediction fit 100 (1 - |y - yhat| / |y - mean y|) per strut", (6,)),
-    "simulation_fit": Field("design/armax/simulation_fit", "%", "free-run simulation fit per strut", (6,)),
-    "a": Field("design/armax/a", "1", "A: a1 .. a_na per strut, zero-padded beyond the orders", (6, "na")),
-    "b": Field("design/armax/b", "1", "B: b0 .. b_(nb-1) per strut, zero-padded beyond the orders", (6, "nb")),
-    "c": Field("design/armax/c", "1", "C: c1 .. c_nc per strut, zero-padded beyond the orders", (6, "nc")),
-    "unit_impulse": Field("design/armax/unit_impulse", "1",
-                          "impulse response per strut scaled to unit height (h / max |h|)", (6, "M")),
-    "impulse_scale": Field("design/armax/impulse_scale", "1", "max |h| per strut", (6,)),
-    "response_real": Field("design/armax/response_real", "1",
-                           "frequency response of each strut's model at plant/freqs (F, strut), real part", ("F", 6)),
-    "response_imag": Field("design/armax/response_imag", "1",
-                           "frequency response of each strut's model at plant/freqs (F, strut), imaginary part", ("F", 6)),
 }
 
 
@@ -96,45 +72,14 @@ def write_learning(out: ArtefactWriter, run: "LearningRun", preset: MachinePrese
         "time": run.time, "corrections": trials.corrections, "errors_measured": trials.errors_measured,
         "errors_true": trials.errors_true, "e_rms_measured": trials.e_rms_measured, "e_rms_true": trials.e_rms_true,
         "noise_floor": trials.noise_floor, "freqs": fr.freqs, "response_real": fr.response.real,
-        "response_imag": fr.response.imag, "coherence": fr.coherence, "gains": design.gains, "rho": design.rho})
-    if design.phase_lead is not None:
-        nyquist = np.array([d.nyquist for d in design.phase_lead])  # (6, Q) for the report's Figure 8
-        write_fields(out, PHASE_LEAD, {
-            "leads": np.array([d.lead for d in design.phase_lead]),
-            "cutoffs": np.array([d.cutoff_hz for d in design.phase_lead]), "nyquist_real": nyquist.real,
-            "nyquist_imag": nyquist.imag, "nyquist_freqs": design.phase_lead[0].freqs_hz})
-    if design.weighting is not None:
-        write_fields(out, CONTRACTION, {"weighting": design.weighting.gain(fr.freqs)})
-    if design.impulse is not None:
-        write_fields(out, CONTRACTION, {"impulse": design.impulse})
-    if design.armax_models is not None:
-        write_fields(out, ARMAX, armax_values(design.armax_models, design.impulse.shape[-1], fr))
+        "response_imag": fr.response.imag, "coherence": fr.coherence, "gains": design.law.gains, "rho": design.rho})
+    for name, (values, units, long_name) in design.law.datasets(fr.freqs).items():
+        out.dataset(f"design/{name}", values, units, long_name)
     write_fields(out, FIELDS, {"floor_error": trials.floor_error})
-    out.attrs("/", law=design.law, coupled_factor=design.factor, coupled_factor_freq_hz=design.factor_freq_hz,
-              per_strut_factor=design.per_strut_factor, band_hz=design.band_hz, diverged=trials.diverged,
+    out.attrs("/", law=design.kind, coupled_factor=design.factor, coupled_factor_freq_hz=design.factor_freq_hz,
+              per_strut_factor=design.per_channel_factor, band_hz=design.law.band_hz, diverged=trials.diverged,
               freeze_after=trials.freeze_after)
     write_machine_identity(out, preset)
-
-
-def armax_values(models: list, taps: int, fr) -> dict[str, np.ndarray]:
-    """The `ARMAX` fields of per-strut models: orders, fits, zero-padded coefficients, unit-height
-    impulse responses of `taps` samples, and the models' responses at the measured frequencies."""
-    values = {"orders": np.array([m.orders for m in models]), "one_step_fit": np.array([m.one_step_fit for m in models]),
-              "simulation_fit": np.array([m.simulation_fit for m in models])}
-    for name in ("a", "b", "c"):
-        coefficients = np.zeros((6, max(max(len(getattr(m, name)) for m in models), 1)))
-        for i, m in enumerate(models):
-            coefficients[i, :len(getattr(m, name))] = getattr(m, name)
-        values[name] = coefficients
-    unit = [armax.unit_height_impulse_response(m, taps) for m in models]
-    values["unit_impulse"] = np.array([h for h, _ in unit])
-    values["impulse_scale"] = np.array([s for _, s in unit])
-    response = np.array([armax.frequency_response(m, fr.freqs, fr.sample_time) for m in models]).T
-    values["response_real"], values["response_imag"] = response.real, response.imag
-    return values
-
-
-LAWS = ("phase_lead", "contraction_mapping")
 
 
 @dataclass(frozen=True, eq=False)
@@ -142,7 +87,8 @@ class LearningSummary:
     """What the report reads of a learning run: its law and recorded config, times (N,) s, e_RMS
     (J, 6) m per trial on the true lengths, the noise floor (6,) m, the true errors (N, 6) m of the
     first and last trial (or None), the gate (factor, its frequency Hz, the per-strut factor, the
-    band Hz), gains (6,), phase-lead cutoffs (6,) Hz and Nyquist data (6, Q) or None, diverged."""
+    band Hz), gains (6,), and where the law stores them (phase lead), its cutoffs (6,) Hz and
+    Nyquist data (6, Q), else None; diverged."""
 
     law: str
     config: IlcConfig
@@ -167,8 +113,8 @@ def read_learning_summary(path: Path, preset: MachinePreset, with_signals: bool)
     with open_artefact(path, "ilc") as f:
         check_machine(path, f, preset, "learning run")
         law = read_attribute(f, "law", str, default="")
-        if law not in LAWS:
-            raise PkmUserError(f"{path}: attribute 'law' is {law!r}; expected one of {', '.join(LAWS)}")
+        if law not in law_modules():
+            raise PkmUserError(f"{path}: attribute 'law' is {law!r}; expected one of {', '.join(law_modules())}")
         dims: dict[str, int] = {}
         values = read_fields(f, path, FIELDS, dims, keys=("time", "e_rms_true", "noise_floor", "gains"))
         if dims["J"] == 0:
@@ -179,8 +125,9 @@ def read_learning_summary(path: Path, preset: MachinePreset, with_signals: bool)
                                f"{dims['J']} trials of {dims['N']} samples")
         first, last = (np.asarray(errors[j], dtype=float) for j in (0, -1)) if with_signals else (None, None)
         cutoffs = nyquist = None
-        if law == "phase_lead":
-            lead = read_fields(f, path, PHASE_LEAD, dims, keys=("cutoffs", "nyquist_freqs", "nyquist_real", "nyquist_imag"))
+        if PHASE_LEAD_FIGURE["nyquist_real"].path in f:
+            lead = read_fields(f, path, PHASE_LEAD_FIGURE, dims, keys=("cutoffs", "nyquist_freqs", "nyquist_real",
+                                                                        "nyquist_imag"))
             cutoffs, nyquist = lead["cutoffs"], lead["nyquist_real"] + 1j * lead["nyquist_imag"]
         attrs = {key: read_attribute(f, key, float)
                  for key in ("coupled_factor", "coupled_factor_freq_hz", "per_strut_factor", "band_hz")}

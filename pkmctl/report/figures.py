@@ -16,7 +16,8 @@ from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from pkmctl.control.spectrum import periodogram
-from pkmctl.report.sources import LAWS, LOOPS, Campaign, LearningRun
+from pkmctl.control.laws import label as law_label
+from pkmctl.report.sources import LOOPS, Campaign, LearningRun
 
 UM = 1e6  # m -> um for the axes
 VARIANTS = {"pd": "PD only", "rigid_body": "PD + rigid-body feedforward",
@@ -206,7 +207,7 @@ def learning_curves(c: Campaign) -> ReportFigure:
     data: dict[str, Series] = {}
     for task, ax in zip(tasks, axes):
         runs = [r for r in c.learning if r.task == task]
-        _erms_axes(ax, [(f"{LAWS.get(r.law, r.law)}, {LOOPS[r.loop]}", r) for r in runs], data, f"{task}_")
+        _erms_axes(ax, [(f"{law_label(r.law)}, {LOOPS[r.loop]}", r) for r in runs], data, f"{task}_")
         ax.set_title(task, fontsize=10)
     return ReportFigure("learning_curves", "Learning: e_RMS over the trials",
                         "Sum over the struts of the RMS error on the true lengths per trial (eq. 29); dotted: the "
@@ -223,7 +224,7 @@ def noise_study(c: Campaign) -> ReportFigure | None:
     for law, ax in zip(laws, axes):
         runs = [(f"noise x {level:g}", run) for level, run in c.noise_study if run.law == law]
         _erms_axes(ax, runs, data, f"{law}_")
-        ax.set_title(LAWS.get(law, law), fontsize=10)
+        ax.set_title(law_label(law), fontsize=10)
     return ReportFigure("noise_study", "Noise study", "e_RMS over the trials for sensor-noise levels relative to "
                         "the machine's nominal noise; dotted: each run's noise floor.", fig, data)
 
@@ -240,7 +241,7 @@ def loops(c: Campaign) -> ReportFigure | None:
     data: dict[str, Series] = {}
     for ((task, law), runs), ax in zip(groups.items(), axes):
         _erms_axes(ax, [(LOOPS[r.loop], r) for r in runs], data, f"{task}_{law}_")
-        ax.set_title(f"{task}, {LAWS.get(law, law)}", fontsize=10)
+        ax.set_title(f"{task}, {law_label(law)}", fontsize=10)
     return ReportFigure("loops", "Centralised against decentralised control",
                         "e_RMS over the trials in the decentralised PD loop, with feedforward, and with computed-force "
                         "feedback and feedforward.", fig, data)

@@ -12,6 +12,7 @@ import numpy as np
 from pkmctl.artefacts import article, open_artefact, read_header, read_provenance, sha256_file
 from pkmctl.config import LearningRunRef, MachinePreset, ReportConfig
 from pkmctl.configio import locate, resolve_path
+from pkmctl.control.laws import label as law_label
 from pkmctl.errors import PkmUserError
 from pkmctl.layouts.fields import check_machine
 from pkmctl.layouts.learning import LearningSummary, read_learning_summary
@@ -22,7 +23,6 @@ from pkmctl.layouts.trajectory import TrajectoryRecord, read_design_figures, rea
 # the stage that makes each kind of artefact, for the message about a missing one
 MADE_BY = {"trajectory": "design-trajectory", "measurement": "simulate", "parameters": "identify",
            "tracking": "evaluate-feedforward", "ilc": "ilc-run"}
-LAWS = {"phase_lead": "phase lead", "contraction_mapping": "contraction mapping"}
 LOOPS = {"decentralised": "PD", "decentralised_ff": "PD + feedforward", "centralised": "computed force + feedforward"}
 
 
@@ -54,7 +54,7 @@ class LearningRun:
 
     @property
     def label(self) -> str:
-        return f"{self.task}, {LAWS.get(self.law, self.law)}, {LOOPS[self.loop]}"
+        return f"{self.task}, {law_label(self.law)}, {LOOPS[self.loop]}"
 
 
 @dataclass(frozen=True)

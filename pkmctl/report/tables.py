@@ -8,7 +8,8 @@ import numpy as np
 
 from pkmctl.control.tracking import tracking_row
 from pkmctl.report.figures import VARIANTS
-from pkmctl.report.sources import LAWS, Campaign, LearningRun
+from pkmctl.control.laws import label as law_label
+from pkmctl.report.sources import Campaign, LearningRun
 
 UM = 1e6
 
@@ -124,7 +125,7 @@ def _runs(c: Campaign) -> list[LearningRun]:
 def _run_label(c: Campaign, run: LearningRun) -> str:
     for level, r in c.noise_study:
         if r is run:
-            return f"noise x {level:g}, {LAWS.get(run.law, run.law)}"
+            return f"noise x {level:g}, {law_label(run.law)}"
     return run.label + (f", {len(run.e_rms_true)} trials" if run in c.long_runs else "")
 
 

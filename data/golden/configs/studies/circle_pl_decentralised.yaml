@@ -4,8 +4,6 @@ trajectory: ../../campaign/circle.h5
 output: ../../campaign/studies/circle_pl_decentralised.h5
 seed: 200
 trials: 3
-law: phase_lead
+law: {kind: phase_lead, design: coupled, gain_fraction: 0.5}
 feedback: {law: pd}
 nominal_feedforward: false
-phase_lead: {design: coupled, gain_fraction: 0.5}
-contraction: {design: coupled}
