@@ -567,6 +567,27 @@ class PlantMeasurementConfig(Strict):
     seed: Seed = 0
 
 
+class NormOptimalLaw(LawConfig):
+    """Norm-optimal ILC (Amann et al. 1996; not the paper's): each trial's change of correction
+    minimises ||e_{j+1}||^2 + change_weight ||u_{j+1} - u_j||^2 for the model of the plant, the
+    channel-to-channel FIR of `impulse_length` taps estimated from the multisine data:
+    u_{j+1} = u_j + (P^T P + r I)^{-1} P^T e_j, solved by preconditioned conjugate gradients to the
+    relative residual `tolerance` in at most `max_iterations` iterations. Per frequency the error
+    shrinks by r / (|P|^2 + r) when P is the plant: a smaller `change_weight` learns faster and
+    copies more of each trial's noise into the correction."""
+
+    kind: Literal["norm_optimal"] = "norm_optimal"
+    change_weight: PositiveFloat = Field(0.5, description=(
+        "r / q: weight of the change of correction against that of the error (P is m/m, so 1 is neutral)"))
+    band_hz: PositiveFloat = Field(50.0, description="top of the learning band for the gate")
+    impulse_length: Annotated[int, Field(ge=10, le=100000)] = 300
+    tolerance: Annotated[float, Field(gt=0, lt=1e-2)] = 1e-10
+    max_iterations: Annotated[int, Field(ge=1, le=100000)] = 500
+
+    def frequencies(self) -> list[tuple[str, float]]:
+        return [("law.band_hz", self.band_hz)]
+
+
 def _law_union():
     """Every `LawConfig` subclass defined above, discriminated by `kind`."""
     laws = tuple(LawConfig.__subclasses__())
