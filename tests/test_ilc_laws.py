@@ -202,16 +202,20 @@ def test_contraction_learning_response_is_the_conjugate():
 # --- phase lead ---------------------------------------------------------------------------------------
 
 def brute_force_design(freqs, g, gain, leads):
-    """The paper's tuning written out point by point: for every lead the first frequency where the
-    Nyquist plot leaves the circle |z - 1| < 1, the lead with the highest one."""
+    """The paper's tuning written out point by point: for every lead the frequency where the Nyquist
+    plot leaves the circle |z - 1| < 1 (between the last grid point inside and the first outside,
+    where |1 - z| - 1 changes sign, interpolated), the lead with the highest one."""
     best = None
     for lead in leads:
         exit_freq = freqs[-1]
+        previous = None
         for f, gk in zip(freqs, g):
-            z = gain * cmath.exp(1j * (1 + lead) * 2 * math.pi * f * T) * gk
-            if abs(1 - z) >= 1:
-                exit_freq = f
+            distance = abs(1 - gain * cmath.exp(1j * (1 + lead) * 2 * math.pi * f * T) * gk) - 1
+            if distance >= 0:
+                exit_freq = f if previous is None else previous[0] + (f - previous[0]) * (-previous[1]) / (
+                    distance - previous[1])
                 break
+            previous = (f, distance)
         if best is None or exit_freq > best[1]:
             best = (lead, exit_freq)
     return best
@@ -229,9 +233,9 @@ def test_phase_lead_design_matches_brute_force(double_mass):
     design = phase_lead_design(freqs, g, T)
     assert design.gain == pytest.approx(1 / abs(g[0]))
     lead, w_max = brute_force_design(freqs, g, design.gain, range(31))
-    assert (design.lead, design.w_max_hz) == (lead, w_max)
-    assert (design.lead, design.w_max_hz) == (13, 32.5)  # the figures of this plant
-    assert design.w_max_hz > 3 * design.w_max_per_lead[0]  # the lead widens the learning band (9.25 Hz at l = 0)
+    assert design.lead == lead and design.w_max_hz == pytest.approx(w_max, rel=1e-12)
+    assert design.lead == 13 and 32.25 < design.w_max_hz <= 32.5  # the figures of this plant (0.25 Hz grid)
+    assert design.w_max_hz > 3 * design.w_max_per_lead[0]  # the lead widens the learning band (9.0-9.25 Hz at l = 0)
     assert design.cutoff_hz == pytest.approx(w_max / 2)
     hsq = butterworth_squared(freqs, design.cutoff_hz)
     np.testing.assert_allclose(lowpass_gain_squared(freqs, design.cutoff_hz, sample_time=T), hsq, atol=1e-9)

@@ -1,4 +1,5 @@
 """Bugs of the learning designs, each pinned by a test that failed before its fix:
+- the phase-lead tuning read its exit frequency on the measurement grid (up to a grid step off);
 - the phase-lead gate checked the error-filter operator I - L G for a Q-filter design, which runs
   Q (I - L0 G);
 - the norm of the channel-to-channel FIR operator (the contraction bound) came from 60 plain power
@@ -59,3 +60,22 @@ def test_the_fir_operator_norm_is_exact():
     exact = max(sla.svdvals(sla.toeplitz(np.r_[h[i, i], np.zeros(n - taps)], np.zeros(n)))[0] for i in (0, 1))
     bound = mimo_norm(h, n)
     assert exact <= bound <= exact * (1 + 1e-6), (bound, exact)
+
+
+def first_order(freqs: np.ndarray, corner_hz: float = 30.0) -> np.ndarray:
+    """G = 1 / (1 + j f / corner) sampled (a unit-gain low-pass: G(0) = 1)."""
+    return 1.0 / (1.0 + 1j * freqs / corner_hz)
+
+
+def test_the_exit_frequency_is_interpolated_between_the_grid_points():
+    """On a 1 Hz grid the exit frequency was a grid point (up to 1 Hz off); it is the crossing."""
+    from scipy.optimize import brentq
+    freqs = np.arange(0.0, 500.0, 1.0)
+    design = frequency.phase_lead_design(freqs, first_order(freqs), T, leads=[0], gain=1.0)
+
+    def distance(f: float) -> float:
+        return abs(1 - np.exp(2j * np.pi * f * T) * first_order(np.array([f]))[0]) - 1
+
+    exact = brentq(distance, 1.0, 499.0)
+    assert design.w_max_hz == pytest.approx(exact, abs=0.02)
+    assert abs(exact - round(exact)) > 0.1  # the crossing lies between grid points: the grid value would miss it

@@ -206,14 +206,27 @@ def default_gain(response_at_lowest: complex) -> float:
     return float(np.sign(g0.real) / abs(g0))
 
 
+def _exit_frequencies(freqs: np.ndarray, distance: np.ndarray, first: np.ndarray, leaves: np.ndarray) -> np.ndarray:
+    """Per lead, where |1 - Phi e^{j(1+l)wT} G| - 1 (`distance`, (L, F)) first reaches 0: linear
+    interpolation between the last grid point inside and the first outside (the last grid frequency
+    where it never leaves; the first where it starts outside)."""
+    rows = np.arange(len(first))
+    before = np.maximum(first - 1, 0)
+    d0, d1 = distance[rows, before], distance[rows, first]
+    fraction = np.where(first > 0, -d0 / np.where(d1 - d0 > 0, d1 - d0, 1.0), 0.0)
+    crossing = freqs[before] + np.clip(fraction, 0.0, 1.0) * (freqs[first] - freqs[before])
+    return np.where(leaves, crossing, freqs[-1])
+
+
 def phase_lead_design(freqs_hz: np.ndarray, response: np.ndarray, sample_time: float,
                       leads: Iterable[int] = DEFAULT_LEADS, gain: float | None = None,
                       order: int = DEFAULT_ORDER) -> PhaseLeadDesign:
     """Tune the phase-lead law of one channel as the paper does (eqs. 20-22 and its Nyquist plot).
 
     freqs_hz (F,): increasing grid in [0, Nyquist]; response (F,): G(e^{jwT}) of the channel.
-    For every lead l the exit frequency is the first grid frequency where
-    |1 - Phi e^{j(1+l)wT} G| >= 1; the lead with the highest one wins (the smallest lead on a tie);
+    Phi = 1/|G| at the lowest grid frequency unless given (`default_gain`). For every lead l
+    the exit frequency is where |1 - Phi e^{j(1+l)wT} G| first reaches 1, interpolated between the
+    grid points around it; the lead with the highest one wins (the smallest lead on a tie);
     cutoff = w_max / 2; then the final check with |H|^2 of the order-`order` zero-phase Butterworth.
     PkmUserError when no lead keeps the plot inside the circle even at the lowest frequency."""
     sample_time = _check_sample_time(sample_time)
@@ -230,10 +243,11 @@ def phase_lead_design(freqs_hz: np.ndarray, response: np.ndarray, sample_time: f
         raise PkmUserError(f"learning gain must be finite and non-zero (got {phi})")
 
     nyq = phi * _lead_factor(freqs, 1 + lead_arr, sample_time) * g  # (L, F)
-    outside = np.abs(1.0 - nyq) >= 1.0
+    distance = np.abs(1.0 - nyq) - 1.0
+    outside = distance >= 0.0
     leaves = outside.any(axis=1)
     first = np.where(leaves, outside.argmax(axis=1), freqs.size - 1)
-    w_max_per_lead = freqs[first]
+    w_max_per_lead = _exit_frequencies(freqs, distance, first, leaves)
     inside_somewhere = first > 0
     if not inside_somewhere.any():
         raise PkmUserError(f"with gain {phi:g} the Nyquist plot lies outside the unit circle at +1 already at "
