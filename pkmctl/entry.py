@@ -19,8 +19,17 @@ class _Stopped(BaseException):
         self.signum = signum
 
 
+_RECEIVED: list[int] = []  # the signals this handler raised on, first first
+
+
 def _stop(signum: int, _frame: object) -> None:
+    _RECEIVED.append(signum)
     raise _Stopped(signum)
+
+
+def _report(signum: int, phase: str) -> None:
+    sys.stderr.write(f"pkmctl: interrupted by {signal.Signals(signum).name} {phase}\n")
+    sys.exit(128 + signum)
 
 
 def main() -> None:
@@ -34,6 +43,10 @@ def main() -> None:
         phase = "outside the command's work; no file was being written"
         cli_main()
     except _Stopped as stopped:
-        name = signal.Signals(stopped.signum).name
-        sys.stderr.write(f"pkmctl: interrupted by {name} {phase}\n")
-        sys.exit(128 + stopped.signum)
+        _report(stopped.signum, phase)
+    except Exception:
+        # A C extension that catches the handler's exception during its import re-raises it as
+        # something else (pandas: ImportError "could not import module pandas"): still the signal.
+        if _RECEIVED:
+            _report(_RECEIVED[0], phase)
+        raise
