@@ -224,7 +224,7 @@ def simulate_command(
     feedback, optional feedforward and reference correction, sensors with noise; writes what the
     machine measures apart from the simulation's ground truth.
 
-    Example: pkmctl simulate configs/campaign/simulate_circle.yaml -o campaign/circle_pd.h5
+    Example: pkmctl simulate configs/campaign/simulate_circle_pd.yaml -o campaign/circle_pd.h5
     """
     from pkmctl.commands import simulate
 
@@ -266,7 +266,7 @@ def feedforward_command(
     """Compute the strut forces that the identified model predicts along a trajectory (rigid body
     only, rigid body and friction, or the nominal CAD parameters), for `simulate` to feed forward.
 
-    Example: pkmctl feedforward configs/campaign/feedforward.yaml -o campaign/validation_circle_ff.h5
+    Example: pkmctl feedforward my_feedforward.yaml -o campaign/validation_circle_ff.h5
     """
     from pkmctl.commands import feedforward
 
@@ -304,7 +304,7 @@ def ilc_run_command(
     tune phase-lead or contraction-mapping learning, refuse a design that fails the coupled
     convergence gate, run the trials, and write every trial (<stem>.csv: e_RMS per trial and strut).
 
-    Example: pkmctl ilc-run configs/campaign/ilc_circle_phase_lead.yaml -o campaign/ilc_circle_pl.h5
+    Example: pkmctl ilc-run configs/campaign/ilc_circle_pl.yaml -o campaign/ilc_circle_pl.h5
     """
     from pkmctl.commands import ilc_run
     from pkmctl.commands.common import progress_printer
