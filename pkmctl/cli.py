@@ -27,6 +27,7 @@ import typer
 from pkmctl import __version__
 from pkmctl.artefacts import KIND_VERSIONS, inspect_artefact, open_artefact, read_provenance
 from pkmctl.errors import PkmConfigError, PkmError, PkmInterrupted
+from pkmctl.progress import end_line, status_printer
 from pkmctl.run_files import command_files
 from pkmctl.signals import graceful_signals
 
@@ -56,20 +57,16 @@ def command_line() -> list[str]:
     return ["pkmctl", *sys.argv[1:]]
 
 
-def show_line(text: str) -> None:
-    """Overwrite the current progress line on stderr."""
-    sys.stderr.write(f"\r\033[K{text}")
-    sys.stderr.flush()
-
-
 def note(message: str, quiet: bool = False) -> None:
     """A diagnostic line on stderr, unless `quiet`."""
     if not quiet:
+        end_line()
         typer.echo(f"pkmctl: {message}", err=True)
 
 
 def report_error(error: PkmError, output: Path | None = None) -> None:
     """Print `error` on stderr: the located lines of a config error, else one line."""
+    end_line()
     if isinstance(error, PkmConfigError):
         lines = error.messages
     elif isinstance(error, PkmInterrupted):
@@ -98,6 +95,7 @@ def run_command(func: Callable[[], T], output: Path | None = None) -> T:
         except OSError as error:  # the disk or the file system, not a bug: say so in one line
             target = output or _first(files.outputs)
             where = f" ({error.filename})" if error.filename else ""
+            end_line()
             typer.echo(f"pkmctl: error: {_one_line(error.strerror or str(error))}{where}"
                        + (f"; {target} was not written" if target else ""), err=True)
             raise typer.Exit(1) from None
@@ -204,11 +202,7 @@ def design_trajectory_command(
     Example: pkmctl design-trajectory configs/campaign/circle.yaml -o campaign/circle.h5
     """
     from pkmctl.commands import design_trajectory
-    from pkmctl.commands.common import progress_printer
-
-    show = progress_printer(1, "design-trajectory", quiet)
-    target = design_trajectory.run(config, output, command_line(),
-                                   (lambda text: show_line(text)) if show else None)
+    target = design_trajectory.run(config, output, command_line(), status_printer(quiet))
     note(f"wrote {target}", quiet)
 
 
@@ -307,11 +301,8 @@ def ilc_run_command(
     Example: pkmctl ilc-run configs/campaign/ilc_circle_pl.yaml -o campaign/ilc_circle_pl.h5
     """
     from pkmctl.commands import ilc_run
-    from pkmctl.commands.common import progress_printer
-
-    show = progress_printer(1, "ilc-run", quiet)
     target, result = ilc_run.run(config, output, command_line(), strict=strict, warn=warner(quiet),
-                                 progress=(lambda text: show_line(text)) if show else None)
+                                 progress=status_printer(quiet))
     design, trials = result.design, result.trials
     note(f"{design.kind}: coupled convergence factor {design.factor:.3f} at {design.factor_freq_hz:.1f} Hz; "
          f"e_RMS {1e6 * trials.e_rms_true[0].max():.1f} -> {1e6 * trials.e_rms_true[-1].max():.1f} um "

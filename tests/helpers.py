@@ -1,7 +1,9 @@
 """Helpers shared by the tests that run the real console script."""
 from __future__ import annotations
 
+import functools
 import os
+import resource
 import subprocess
 import sys
 from pathlib import Path
@@ -41,3 +43,22 @@ def check_clean_failure(result: subprocess.CompletedProcess, code: int, needles:
     for needle in needles:
         assert needle in result.stderr, f"{needle!r} not in stderr\n{context}"
     return err, context
+
+
+_TICKS = os.sysconf("SC_CLK_TCK")
+
+
+def cpu_seconds(pid: int) -> float:
+    """User and system CPU time (s) of a running process (Linux /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / _TICKS
+
+
+@functools.cache
+def startup_cpu_seconds() -> float:
+    """CPU time (s) the console script spends before a command starts (its imports), measured on
+    this machine by `pkmctl --help`: a slower CPU makes it longer, a loaded machine does not."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    subprocess.run([str(PKMCTL), "--help"], capture_output=True, env=ENV, check=True, timeout=120)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)

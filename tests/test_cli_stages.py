@@ -11,7 +11,9 @@ failing cases run concurrently once per module, so that the file takes well unde
 from __future__ import annotations
 
 import os
+import pty
 import re
+import select
 import shutil
 import signal
 import subprocess
@@ -396,32 +398,54 @@ def test_simulate_failure_leaves_an_existing_output_byte_identical(ran, good):
                          old=good["measurement"].read_bytes())
 
 
-def test_sigterm_during_simulate_writes_nothing(tmp_path):
+def read_terminal(primary: int, until: Callable[[bytes], bool], process: subprocess.Popen, timeout: float) -> bytes:
+    """What the process wrote to the terminal `primary` until `until(text)` holds, or to the end (EOF)."""
+    seen = b""
+    deadline = time.monotonic() + timeout
+    while not until(seen):
+        assert time.monotonic() < deadline, ("nothing more on the terminal", seen, process.poll())
+        if select.select([primary], [], [], 0.5)[0]:
+            try:
+                chunk = os.read(primary, 4096)
+            except OSError:  # EIO: every writer has closed the terminal
+                chunk = b""
+            if not chunk:
+                break
+            seen += chunk
+    return seen
+
+
+def test_sigterm_during_simulate_ends_the_progress_line_and_writes_nothing(tmp_path):
+    """On a terminal, SIGTERM once the progress line shows the loop running: exit 143, the progress
+    line ended and the message on a line of its own, no output, no temporary file."""
     stage_folder(tmp_path)
     write(tmp_path, "long.yaml", circle_config(laps=5))  # about 17 s of motion
     made = pkmctl(tmp_path, "design-trajectory", "long.yaml", "-o", "long.h5")
     assert made.returncode == 0, made.stderr
     # 10 RK4 sub-steps per sample make the run last several seconds, in chunks of 2000 samples.
     write(tmp_path, "sim.yaml", simulate_config("long.h5", extra="integrator: {substeps: 10}\n"))
+    primary, secondary = pty.openpty()
     process = subprocess.Popen([str(PKMCTL), "simulate", "sim.yaml", "-o", "out.h5"], cwd=tmp_path, env=ENV,
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                               stdout=subprocess.PIPE, stderr=secondary)
+    os.close(secondary)
     try:
-        start = time.monotonic()
-        while time.monotonic() - start < 2.0:
-            assert process.poll() is None, process.communicate()
-            time.sleep(0.05)
-        assert process.poll() is None, "simulate finished before the signal"
+        shown = read_terminal(primary, lambda text: b"samples)" in text, process, 300)
+        assert b"100.0 %" not in shown and process.poll() is None, ("simulate finished before the signal", shown)
         process.send_signal(signal.SIGTERM)
-        stdout, stderr = process.communicate(timeout=30)
+        shown += read_terminal(primary, lambda text: False, process, 60)
+        stdout = process.stdout.read()
+        process.wait(timeout=60)
     finally:
+        os.close(primary)
         if process.poll() is None:
             process.kill()
             process.wait()
-    assert process.returncode == 143, stderr
-    assert "Traceback" not in stderr
-    assert "interrupted by SIGTERM" in stderr and "was not written" in stderr, stderr
-    assert stderr == "pkmctl: interrupted by SIGTERM; out.h5 was not written\n"
-    assert stdout == ""
+    lines = shown.decode().replace("\r\n", "\n").split("\n")
+    assert process.returncode == 143, lines
+    assert len(lines) == 3 and lines[-1] == "", lines
+    assert re.fullmatch(r"(\r\x1b\[Ksimulate: +[0-9.]+ % \([0-9]+/[0-9]+ samples\))+", lines[0]), lines
+    assert lines[1] == "pkmctl: interrupted by SIGTERM; out.h5 was not written", lines
+    assert stdout == b""
     assert not (tmp_path / "out.h5").exists()
     assert temp_files(tmp_path) == []
 

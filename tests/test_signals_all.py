@@ -1,7 +1,8 @@
 """SIGINT (Ctrl-C) and SIGTERM (what Make sends) stop the long-running commands cleanly.
 
-`simulate`, `identify` and `design-trajectory` (kind: excitation) run as the real console script; 2 s
-after the start (well past the imports, in the middle of the work) the process gets the signal. It must
+`simulate`, `identify` and `design-trajectory` (kind: excitation) run as the real console script; once
+it has used 2 s of CPU time (at least three times its imports, in the middle of the work) the process
+gets the signal. It must
 exit with 128 + the signal (130 / 143), print exactly the one stderr line
 `pkmctl: interrupted by SIG...; out.h5 was not written` and nothing on stdout, and leave the folder as
 it was: every old output (the .h5 and the CSV tables beside it) byte-identical, no new output, no
@@ -32,6 +33,7 @@ from ruamel.yaml import YAML
 from typer.testing import CliRunner
 
 from pkmctl.cli import app
+from tests.helpers import cpu_seconds, startup_cpu_seconds
 
 REPO = Path(__file__).resolve().parents[1]
 PRESET = REPO / "configs" / "machines" / "palida.yaml"
@@ -39,11 +41,10 @@ PKMCTL = Path(sys.executable).parent / "pkmctl"
 ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1", OMP_NUM_THREADS="1")
 YAML_OUT = YAML(typ="safe", pure=True)
 TEMP = re.compile(r"^\..+\.tmp$")
-# CPU time the command has used before the signal: past the imports and the config (about 0.6 s),
-# well before the end of the work (>= 5 s). CPU time, not wall time: a loaded machine stretches
-# the wall time of the imports but not their CPU time.
-WAIT = 2.0
-TICKS = os.sysconf("SC_CLK_TCK")
+# CPU time the command has used before the signal: at least 2 s and three times what the imports
+# take on this CPU (about 0.6 s here), well before the end of the work (>= 5 s). CPU time, not wall
+# time: a loaded machine stretches the wall time of the imports but not their CPU time.
+MIN_WAIT = 2.0
 
 LONG_CIRCLE = {"kind": "circle", "centre": [0.0, 0.0, 0.65], "radius": 0.05, "path_speed": 0.1, "laps": 10,
                "ramp_time": 0.3}
@@ -108,14 +109,10 @@ def start(folder: Path, *args: str) -> subprocess.Popen:
                             stderr=subprocess.PIPE, text=True)
 
 
-def cpu_seconds(pid: int) -> float:
-    """User and system CPU time (s) of a running process (Linux /proc)."""
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / TICKS
-
-
-def interrupt(process: subprocess.Popen, signum: int, wait: float = WAIT) -> tuple[str, str]:
-    """Send `signum` once the process has used `wait` s of CPU time (it must still be working); its output."""
+def interrupt(process: subprocess.Popen, signum: int) -> tuple[str, str]:
+    """Send `signum` once the process is well into its work by the CPU time it has used (it must still
+    be working); its output."""
+    wait = max(MIN_WAIT, 3 * startup_cpu_seconds())
     try:
         began = time.monotonic()
         while cpu_seconds(process.pid) < wait:

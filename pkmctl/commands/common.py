@@ -1,7 +1,6 @@
 """What every stage runner does: load its config and machine, resolve paths, report progress."""
 from __future__ import annotations
 
-import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -40,19 +39,6 @@ def input_path(config_path: Path, option: Path | None, configured: str, key: str
         where = f"command line (--{key})" if option is not None else f"{locate(config_path, key)}: {key}"
         raise PkmConfigError(f"{where}: no such file {path}")
     return path
-
-
-def progress_printer(total: int, label: str, quiet: bool) -> Callable[[int], None] | None:
-    """A progress line on stderr (only on a terminal and unless quiet): label and percentage."""
-    if quiet or not sys.stderr.isatty():
-        return None
-
-    def show(done: int) -> None:
-        end = "\n" if done >= total else ""
-        sys.stderr.write(f"\r{label}: {100 * done / total:5.1f} % ({done}/{total} samples){end}")
-        sys.stderr.flush()
-
-    return show
 
 
 def check_inputs(paths: list[Path], strict: bool, warn: Callable[[str], None] | None) -> None:

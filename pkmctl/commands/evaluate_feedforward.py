@@ -14,7 +14,8 @@ from pathlib import Path
 import pandas as pd
 
 from pkmctl.artefacts import Provenance, atomic_h5, atomic_write_csv, output_group
-from pkmctl.commands.common import load_stage, output_path, progress_printer
+from pkmctl.progress import progress_printer
+from pkmctl.commands.common import load_stage, output_path
 from pkmctl.commands.feedforward import load_inputs
 from pkmctl.config import EvaluateFeedforwardConfig
 from pkmctl.control.evaluation import evaluate_feedforward

@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from pkmctl.artefacts import Provenance, atomic_h5
-from pkmctl.commands.common import check_inputs, input_path, load_stage, output_path, progress_printer
+from pkmctl.progress import progress_printer
+from pkmctl.commands.common import check_inputs, input_path, load_stage, output_path
 from pkmctl.config import SimulateConfig
 from pkmctl.plant.simulate import RunSettings, simulate
 from pkmctl.layouts.measurement import write_measurement
