@@ -14,6 +14,8 @@ _EXPORTS = {
     # machine presets and trajectory specifications
     "load_preset": "pkmctl.presets",
     "MachinePreset": "pkmctl.config",
+    "build_machine": "pkmctl.presets",
+    "Machine": "pkmctl.machine.machine",
     "CircleSpec": "pkmctl.trajectory.spec",
     "SquareSpec": "pkmctl.trajectory.spec",
     "FourierSpec": "pkmctl.trajectory.spec",

@@ -10,6 +10,8 @@ from typing import Annotated, Literal, Union
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from pkmctl.machine.kinematics import strut_lengths
+from pkmctl.machine.model import joint_points
 from pkmctl.trajectory.spec import CircleSpec, FourierSpec, SquareSpec, check_sample_count
 
 PositiveFloat = Annotated[float, Field(gt=0)]
@@ -183,8 +185,28 @@ class ControllerConfig(Strict):
     pd: PDConfig
 
 
+class ActuatorConfig(Strict):
+    """The actuator kind of a machine (`kind`, one module of pkmctl/plant/actuators); a kind's own
+    numbers are in its subclass."""
+
+
+class DirectDriveConfig(ActuatorConfig):
+    """Linear direct drives (PaLiDA): their friction is the preset's `friction`, their effects the
+    drive effects of `truth` (coulomb, stribeck, force_ripple, current_loop, cable_drag)."""
+
+    kind: Literal["direct_drive"] = "direct_drive"
+
+
+def _actuator_union():
+    kinds = ActuatorConfig.__subclasses__()
+    return kinds[0] if len(kinds) == 1 else Annotated[Union[tuple(kinds)], Field(discriminator="kind")]
+
+
+ActuatorSpec = _actuator_union()
+
+
 class MachinePreset(Strict):
-    """A hexapod: geometry, bodies, limits, friction, truth effects, sensors and PD gains."""
+    """A hexapod: geometry, bodies, limits, friction, actuators, truth effects, sensors and PD gains."""
 
     name: Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")]
     description: Annotated[str, Field(max_length=500)] = ""
@@ -195,17 +217,16 @@ class MachinePreset(Strict):
     slider: SliderConfig
     limits: LimitsConfig
     friction: FrictionConfig
+    actuator: ActuatorSpec = DirectDriveConfig()
     truth: TruthConfig
     sensors: SensorConfig
     controller: ControllerConfig
 
     @model_validator(mode="after")
     def _home_inside_stroke(self) -> "MachinePreset":
-        from pkmctl.machine.model import joint_points  # local: model imports this module
-
-        base, plat = joint_points(self.geometry)
-        from pkmctl.machine.kinematics import strut_lengths
-
+        g = self.geometry
+        base, plat = joint_points(g.base_radius, g.base_pair_centres_deg, g.base_pair_spread_deg, g.platform_radius,
+                                  g.platform_pair_centres_deg, g.platform_pair_spread_deg)
         lengths = strut_lengths(np.asarray(self.geometry.home_pose, dtype=float)[None, :], base, plat)[0]
         lo, hi = self.limits.stroke
         bad = [i + 1 for i, length in enumerate(lengths) if not lo <= length <= hi]
@@ -303,8 +324,13 @@ class IntegratorConfig(Strict):
     adaptive: bool = True
 
 
-EffectName = Literal["coulomb", "leg_spread", "stribeck", "force_ripple", "current_loop", "cardan_friction",
-                     "cable_drag", "random_force"]
+def truth_effect_names() -> tuple[str, ...]:
+    """Every truth effect a run can switch: the switches of `TruthConfig`, the one place they are named."""
+    return tuple(name for name, field in TruthConfig.model_fields.items()
+                 if isinstance(field.annotation, type) and issubclass(field.annotation, Switch))
+
+
+EffectName = Literal[truth_effect_names()]
 
 
 class SimulateConfig(Strict):

@@ -7,10 +7,10 @@ signals as a `MeasurementRecord` (no truth) and what it found as data; every pro
 PkmUserError naming the file, the row (1-based line of the file, as a spreadsheet shows it) and the
 column. `pkmctl import-measurements` writes the result as a measurement artefact.
 
-Example (`preset` a `pkmctl.config.MachinePreset`)::
+Example (`machine` a `pkmctl.Machine`)::
 
     from pkmctl.measurement_csv import read_measurement_csv
-    data = read_measurement_csv("logs/run1.csv", preset, max_gap_samples=2)
+    data = read_measurement_csv("logs/run1.csv", machine, max_gap_samples=2)
     data.record.time, data.record.lengths, data.missing_samples, data.warnings
 """
 from __future__ import annotations
@@ -22,10 +22,11 @@ from pathlib import Path
 
 import numpy as np
 
-from pkmctl.config import ImportMeasurementsConfig, MachinePreset
+from pkmctl.config import ImportMeasurementsConfig
 from pkmctl.errors import PkmUserError
 from pkmctl.layouts.measurement import MEASURED, MeasurementRecord
 from pkmctl.run_files import note_input
+from pkmctl.machine.machine import Machine
 
 __all__ = ["MeasurementCsv", "column_letter", "read_measurement_csv"]
 
@@ -82,9 +83,9 @@ class MeasurementCsv:
     warnings: tuple[str, ...] = ()
 
 
-def read_measurement_csv(path: Path | str, preset: MachinePreset, *, time_tolerance: float = TIME_TOLERANCE,
+def read_measurement_csv(path: Path | str, machine: Machine, *, time_tolerance: float = TIME_TOLERANCE,
                          max_gap_samples: int = MAX_GAP_SAMPLES) -> MeasurementCsv:
-    """Parse and check a measurement CSV (docs/measurement-csv.md) for the machine `preset`; the
+    """Parse and check a measurement CSV (docs/measurement-csv.md) for `machine`; the
     options are the import config's, with its defaults: `time_tolerance` the relative deviation of
     each sample step from the machine's sample time allowed, `max_gap_samples` the missing samples
     allowed in one gap. Raises PkmUserError for a CSV that cannot be used (located by file, row and
@@ -112,10 +113,10 @@ def read_measurement_csv(path: Path | str, preset: MachinePreset, *, time_tolera
     columns = _check_header(path, header_row, names)
     rows, values = _parse_cells(path, lines, header_index, names)
     time = values[:, columns[TIME]]
-    missing = _check_time(path, rows, time, columns[TIME], preset, time_tolerance, max_gap_samples)
+    missing = _check_time(path, rows, time, columns[TIME], machine, time_tolerance, max_gap_samples)
     signals = {group.dataset: values[:, [columns[name] for name in group.columns()]]
                for group in GROUPS if group.columns()[0] in columns}
-    warnings = _check_stroke(path, rows, values, columns, preset)
+    warnings = _check_stroke(path, rows, values, columns, machine)
     return MeasurementCsv(MeasurementRecord(time, **signals), missing, warnings)
 
 
@@ -239,10 +240,10 @@ def _locate_bad_cell(path: Path, rows: list[int], cells: list[list[str]], names:
                                f"e.g. 0.6512 or -1.5e-3)")
 
 
-def _check_time(path: Path, rows: np.ndarray, time: np.ndarray, index: int, preset: MachinePreset,
+def _check_time(path: Path, rows: np.ndarray, time: np.ndarray, index: int, machine: Machine,
                 tolerance: float, max_gap: int) -> int:
     """Strictly increasing, at the machine's sample time; returns the number of missing samples."""
-    h = float(preset.controller.sample_time)
+    h = float(machine.controller.sample_time)
     steps = np.diff(time)
     bad = np.flatnonzero(steps <= 0)
     if bad.size:
@@ -252,7 +253,7 @@ def _check_time(path: Path, rows: np.ndarray, time: np.ndarray, index: int, pres
     median = float(np.median(steps))
     if abs(median - h) > tolerance * h:
         raise PkmUserError(f"{_where(path, int(rows[0]), index, TIME)}: the samples are {median:.9g} s apart "
-                           f"(median step), but machine {preset.name!r} has controller.sample_time {h:g} s")
+                           f"(median step), but machine {machine.name!r} has controller.sample_time {h:g} s")
     multiple = np.rint(steps / h)
     jitter = np.abs(steps - multiple * h) > tolerance * h
     if jitter.any():
@@ -271,11 +272,11 @@ def _check_time(path: Path, rows: np.ndarray, time: np.ndarray, index: int, pres
 
 
 def _check_stroke(path: Path, rows: np.ndarray, values: np.ndarray, columns: dict[str, int],
-                  preset: MachinePreset) -> tuple[str, ...]:
+                  machine: Machine) -> tuple[str, ...]:
     """A length outside the stroke is a warning per strut (a measured motion may cross a limit: the
     data are still data); one outside [stroke min / 2, 2 x stroke max] is not a length of this
     machine in metres (millimetres? another machine?): an error."""
-    lo, hi = preset.limits.stroke
+    lo, hi = machine.limits.stroke
     names = GROUPS[0].columns()
     lengths = values[:, [columns[name] for name in names]]
     absurd = (lengths < 0.5 * lo) | (lengths > 2.0 * hi)
@@ -283,13 +284,13 @@ def _check_stroke(path: Path, rows: np.ndarray, values: np.ndarray, columns: dic
         r, strut = (int(x) for x in np.argwhere(absurd)[0])
         name = names[strut]
         raise PkmUserError(f"{_where(path, int(rows[r]), columns[name], name)}: {lengths[r, strut]:.9g} m is not a "
-                           f"strut length of machine {preset.name!r} (stroke [{lo:g}, {hi:g}] m); are the lengths in "
+                           f"strut length of machine {machine.name!r} (stroke [{lo:g}, {hi:g}] m); are the lengths in "
                            "metres, and is this the machine's log?")
     found = []
     for strut in np.flatnonzero(((lengths < lo) | (lengths > hi)).any(axis=0)):
         outside = (lengths[:, strut] < lo) | (lengths[:, strut] > hi)
         r, name = int(np.argmax(outside)), names[strut]
         found.append(f"{_where(path, int(rows[r]), columns[name], name)}: {lengths[r, strut]:.9g} m is outside the "
-                     f"stroke [{lo:g}, {hi:g}] m of machine {preset.name!r} ({int(outside.sum())} samples of strut "
+                     f"stroke [{lo:g}, {hi:g}] m of machine {machine.name!r} ({int(outside.sum())} samples of strut "
                      f"{strut + 1}); imported as measured")
     return tuple(found)

@@ -1,13 +1,18 @@
-"""The machine presets pkmctl ships (`configs/machines/*.yaml`, installed as `pkmctl.defaults`) and
-`load_preset`, which gives one as a validated `MachinePreset`."""
+"""The machine presets pkmctl ships (`configs/machines/*.yaml`, installed as `pkmctl.defaults`):
+`load_preset` gives one as a validated `MachinePreset`, `build_machine` makes it a `Machine`."""
 from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 import pkmctl
 from pkmctl.config import MachinePreset
-from pkmctl.configio import load_config
+from pkmctl.configio import config_to_canonical_yaml, load_config, sha256_text
 from pkmctl.errors import PkmUserError
+from pkmctl.machine.machine import Controller, Limits, Machine, MechanismTruth, Sensors
+from pkmctl.machine.model import MachineModel, cardan_axes, joint_points
+from pkmctl.plant.actuators import kind_module
 
 
 def defaults_folder() -> Path:
@@ -40,3 +45,73 @@ def load_preset(preset: str | Path) -> MachinePreset:
             raise ValueError(f"no shipped preset {preset!r}; shipped: {', '.join(names)} (or give a YAML file)")
         return load_config(defaults_folder() / "machines" / f"{preset}.yaml", MachinePreset)
     return load_config(Path(preset), MachinePreset)
+
+
+def build_machine(preset: MachinePreset) -> Machine:
+    """The `Machine` of a validated preset: its nominal model, the truth (mechanism effects, the
+    leg spread drawn from the truth seed, the actuators of the preset's kind), limits, sensors and
+    controller, as plain objects.
+
+    >>> import pkmctl
+    >>> pkmctl.build_machine(pkmctl.load_preset("palida")).actuator.kind
+    'direct_drive'
+    """
+    model = nominal_model(preset)
+    truth = preset.truth
+    spread_rng = np.random.default_rng(np.random.SeedSequence(truth.seed).spawn(1)[0])
+    spread = truth.leg_spread
+    limits = preset.limits
+    return Machine(
+        name=preset.name,
+        identity=sha256_text(config_to_canonical_yaml(preset)),
+        model=model,
+        limits=Limits(stroke=(float(limits.stroke[0]), float(limits.stroke[1])), cardan_max_deg=limits.cardan_max_deg,
+                      ball_max_deg=limits.ball_max_deg, force_max=limits.force_max, velocity_max=limits.velocity_max,
+                      acceleration_max=limits.acceleration_max, jacobian_condition_max=limits.jacobian_condition_max),
+        sensors=Sensors(**preset.sensors.model_dump()),
+        controller=Controller(sample_time=preset.controller.sample_time, kp=preset.controller.pd.kp,
+                              kd=preset.controller.pd.kd, derivative_cutoff_hz=preset.controller.pd.derivative_cutoff_hz),
+        actuator=kind_module(preset.actuator.kind).from_preset(preset),
+        truth=MechanismTruth(
+            seed=truth.seed, leg_spread=spread.enabled and spread.fraction > 0,
+            spread_model=model.with_leg_spread(spread.fraction, spread_rng),
+            cardan_friction=truth.cardan_friction.enabled, cardan_viscous=truth.cardan_friction.viscous,
+            random_force=truth.random_force.enabled, random_force_rms=truth.random_force.rms,
+            random_force_bandwidth_hz=truth.random_force.bandwidth),
+    )
+
+
+def nominal_model(preset: MachinePreset) -> MachineModel:
+    """The preset's nominal (CAD) machine: identical legs, no spread."""
+    geometry = preset.geometry
+    base, plat = joint_points(geometry.base_radius, geometry.base_pair_centres_deg, geometry.base_pair_spread_deg,
+                              geometry.platform_radius, geometry.platform_pair_centres_deg,
+                              geometry.platform_pair_spread_deg)
+    home = np.asarray(geometry.home_pose, dtype=float)
+    ones = np.ones(6)
+    axes, u_home = cardan_axes(base, plat, home)
+    return MachineModel(
+        base_points=base,
+        platform_points=plat,
+        cardan_axes=axes,
+        home_directions=u_home,
+        home_pose=home,
+        gravity=np.array([0.0, 0.0, -preset.gravity]),
+        platform_mass=float(preset.platform.mass),
+        platform_com=np.asarray(preset.platform.com, dtype=float),
+        platform_inertia=np.asarray(preset.platform.inertia, dtype=float),
+        stator_mass=preset.stator.mass * ones,
+        stator_com=preset.stator.com_distance * ones,
+        stator_inertia=np.repeat(np.asarray(preset.stator.inertia, dtype=float)[None], 6, axis=0),
+        slider_mass=preset.slider.mass * ones,
+        slider_com=preset.slider.com_from_tip * ones,
+        slider_inertia=np.repeat(np.asarray(preset.slider.inertia, dtype=float)[None], 6, axis=0),
+        viscous=preset.friction.viscous * ones,
+        coulomb=preset.friction.coulomb * ones,
+    )
+
+
+def truth_model(preset: MachinePreset) -> MachineModel:
+    """The truth plant's bodies: the nominal machine with the per-leg spread when enabled (drawn
+    from the truth seed, stream 0 of its SeedSequence, so fixed per preset)."""
+    return build_machine(preset).truth_model

@@ -6,20 +6,22 @@ from pathlib import Path
 
 from pydantic import BaseModel
 
-from pkmctl.config import MachinePreset
 from pkmctl.configio import load_config, locate, resolve_path
 from pkmctl.artefacts import KIND_VERSIONS, check_inputs_current, open_artefact
 from pkmctl.errors import PkmConfigError, PkmUserError
 from pkmctl.run_files import note_output
+from pkmctl.config import MachinePreset
+from pkmctl.machine.machine import Machine
+from pkmctl.presets import build_machine
 
 
-def load_stage(config_path: Path, model: type[BaseModel]) -> tuple[BaseModel, MachinePreset, Path]:
-    """The stage config, the machine preset it names, and the preset's path."""
+def load_stage(config_path: Path, model: type[BaseModel]) -> tuple[BaseModel, Machine, Path]:
+    """The stage config, the machine of the preset it names (`build_machine`), and the preset's path."""
     config = load_config(config_path, model)
     machine_path = resolve_path(config_path, config.machine)
     if not machine_path.is_file():
         raise PkmConfigError(f"{locate(config_path, 'machine')}: machine: no such file {machine_path}")
-    return config, load_config(machine_path, MachinePreset), machine_path
+    return config, build_machine(load_config(machine_path, MachinePreset)), machine_path
 
 
 def output_path(config_path: Path, option: Path | None, configured: str | None) -> Path:

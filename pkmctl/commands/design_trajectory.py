@@ -20,13 +20,13 @@ from pkmctl.trajectory.design import design_trajectory
 
 def run(config_path: Path, output: Path | None, command_line: list[str],
         progress: Callable[[str], None] | None = None) -> Path:
-    config, preset, machine_path = load_stage(config_path, DesignTrajectoryConfig)
+    config, machine, machine_path = load_stage(config_path, DesignTrajectoryConfig)
     target = output_path(config_path, output, config.output)
-    if abs(config.trajectory.sample_time - preset.controller.sample_time) > 1e-12:
+    if abs(config.trajectory.sample_time - machine.controller.sample_time) > 1e-12:
         raise PkmConfigError(
             f"{config_path}: trajectory.sample_time: must equal the machine's controller.sample_time "
-            f"{preset.controller.sample_time} s (got {config.trajectory.sample_time})")
-    design = design_trajectory(preset, config.trajectory, force_margin=config.force_margin, progress=progress)
+            f"{machine.controller.sample_time} s (got {config.trajectory.sample_time})")
+    design = design_trajectory(machine, config.trajectory, force_margin=config.force_margin, progress=progress)
     provenance = Provenance.from_config(config, inputs=[machine_path])
     stem = target.with_suffix("")
     with output_group():
@@ -34,7 +34,7 @@ def run(config_path: Path, output: Path | None, command_line: list[str],
             atomic_write_csv(stem.with_name(stem.name + "_design.csv"), design_history_table(design))
             atomic_write_csv(stem.with_name(stem.name + "_design_summary.csv"), design_summary_table(design))
         with atomic_h5(target, "trajectory", command_line, provenance) as out:
-            write_trajectory(out, design.trajectory, preset)
+            write_trajectory(out, design.trajectory, machine)
             if design.optimisation is not None:
                 write_design(out, design)
     return target

@@ -24,12 +24,12 @@ from pkmctl.layouts.tracking import write_tracking
 
 def run(config_path: Path, output: Path | None, command_line: list[str], quiet: bool, *, strict: bool = False,
         warn: Callable[[str], None] | None = None) -> tuple[Path, pd.DataFrame]:
-    config, preset, machine_path = load_stage(config_path, EvaluateFeedforwardConfig)
+    config, machine, machine_path = load_stage(config_path, EvaluateFeedforwardConfig)
     target = output_path(config_path, output, config.output)
-    (traj_path, params_path), record, identified = load_inputs(config_path, config, preset, strict, warn)
+    (traj_path, params_path), record, identified = load_inputs(config_path, config, machine, strict, warn)
     printers = {v: progress_printer(len(record.time), f"evaluate {v}", quiet) for v in config.variants}
     evaluation = evaluate_feedforward(
-        preset, record, identified, variants=config.variants, seed=config.seed,
+        machine, record, identified, variants=config.variants, seed=config.seed,
         sign_smoothing=config.sign_smoothing_velocity, effects=config.effects, noise_level=config.noise_level,
         progress=None if quiet else lambda variant, done: printers[variant] and printers[variant](done))
     provenance = Provenance.from_config(config, seed_entropy=config.seed, inputs=[machine_path, traj_path, params_path])
@@ -37,5 +37,5 @@ def run(config_path: Path, output: Path | None, command_line: list[str], quiet: 
     with output_group():
         atomic_write_csv(stem.with_name(stem.name + ".csv"), evaluation.table)
         with atomic_h5(target, "tracking", command_line, provenance) as out:
-            write_tracking(out, evaluation, preset)
+            write_tracking(out, evaluation, machine)
     return target, evaluation.table

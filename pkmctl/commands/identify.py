@@ -23,25 +23,25 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
         warn: Callable[[str], None] | None = None) -> tuple[Path, Identification]:
     """Read the config and its runs, identify (`pkmctl.identification.stage.identify`), write the
     parameter artefact and its tables."""
-    config, preset, machine_path = load_stage(config_path, IdentifyConfig)
+    config, machine, machine_path = load_stage(config_path, IdentifyConfig)
     target = output_path(config_path, output, config.output)
-    basis = identification_basis(preset, config.model, config.base)
+    basis = identification_basis(machine, config.model, config.base)
     inputs = [machine_path]
-    runs = [read_run(config_path, config, preset, basis, item, f"measurements[{k}]", False, strict, warn, inputs)
+    runs = [read_run(config_path, config, machine, basis, item, f"measurements[{k}]", False, strict, warn, inputs)
             for k, item in enumerate(config.measurements)]
-    validation = [read_run(config_path, config, preset, basis, item, f"validation[{k}]", True, strict, warn, inputs)
+    validation = [read_run(config_path, config, machine, basis, item, f"validation[{k}]", True, strict, warn, inputs)
                   for k, item in enumerate(config.validation)]
-    result = identify(preset, runs, validation, model=config.model, derivatives=config.derivatives,
+    result = identify(machine, runs, validation, model=config.model, derivatives=config.derivatives,
                       estimator=config.estimator, coulomb_exclusion=config.coulomb_exclusion, base=config.base,
                       moving_speed=config.moving_speed, basis=basis)
     for line in result.warnings:
         if warn is not None:
             warn(f"warning: {line}")
-    write_outputs(target, command_line, Provenance.from_config(config, inputs=inputs), preset, result)
+    write_outputs(target, command_line, Provenance.from_config(config, inputs=inputs), machine, result)
     return target, result
 
 
-def write_outputs(target: Path, command_line: list[str], provenance: Provenance, preset,
+def write_outputs(target: Path, command_line: list[str], provenance: Provenance, machine,
                   result: Identification) -> None:
     """The parameter artefact and its CSV tables beside it, all or none of them."""
     stem = target.with_suffix("")
@@ -49,4 +49,4 @@ def write_outputs(target: Path, command_line: list[str], provenance: Provenance,
         atomic_write_csv(stem.with_name(stem.name + ".csv"), parameter_table(result))
         if result.validation_table:
             atomic_write_csv(stem.with_name(stem.name + "_validation.csv"), pd.DataFrame(list(result.validation_table)))
-        write_parameter_artefact(target, command_line, provenance, preset, result)
+        write_parameter_artefact(target, command_line, provenance, machine, result)

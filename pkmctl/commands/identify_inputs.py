@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from pkmctl.commands.common import check_inputs, input_path
-from pkmctl.config import IdentifyConfig, MachinePreset, MeasurementInput
+from pkmctl.config import IdentifyConfig, MeasurementInput
 from pkmctl.configio import locate
 from pkmctl.errors import PkmConfigError, PkmUserError
 from pkmctl.identification.alignment import align
@@ -18,9 +18,10 @@ from pkmctl.identification.base import BaseParameters
 from pkmctl.identification.stage import LoggedRun, require_samples
 from pkmctl.layouts.measurement import read_measurement
 from pkmctl.layouts.trajectory import FourierExcitation, read_trajectory
+from pkmctl.machine.machine import Machine
 
 
-def read_run(config_path: Path, config: IdentifyConfig, preset: MachinePreset, basis: BaseParameters,
+def read_run(config_path: Path, config: IdentifyConfig, machine: Machine, basis: BaseParameters,
              item: MeasurementInput, key: str, validation: bool, strict: bool,
              warn: Callable[[str], None] | None, inputs: list[Path]) -> LoggedRun:
     """A measurement (and the trajectory it ran, if given: a stale pair is named, then their match
@@ -28,18 +29,18 @@ def read_run(config_path: Path, config: IdentifyConfig, preset: MachinePreset, b
     Fourier route of a fitted run without an excitation, or with its window outside the
     measurement, is a located config error."""
     meas_path = input_path(config_path, None, item.measurement, f"{key}.measurement")
-    meas = read_measurement(meas_path, preset)
+    meas = read_measurement(meas_path, machine)
     require_samples(str(meas_path), len(meas.time), basis)
     paths = [meas_path]
     if item.trajectory is not None:
         traj_path = input_path(config_path, None, item.trajectory, f"{key}.trajectory")
-        traj = read_trajectory(traj_path, preset)
+        traj = read_trajectory(traj_path, machine)
         paths.append(traj_path)
     check_inputs(paths, strict, warn)
     inputs += paths
     excitation = None
     if item.trajectory is not None:
-        match = align(meas.time, meas.lengths, traj.time, traj.lengths, float(preset.controller.sample_time))
+        match = align(meas.time, meas.lengths, traj.time, traj.lengths, float(machine.controller.sample_time))
         if match.problem:
             raise PkmUserError(f"{meas_path} does not match the trajectory {traj_path} it is said to have run: "
                                f"{match.problem}")

@@ -21,10 +21,10 @@ def run(config_path: Path, output: Path | None, csv_path_option: Path | None, co
         warn: Callable[[str], None] | None = None) -> Path:
     """Import the CSV the config names (or `csv_path_option`) and write the measurement artefact;
     `warn` receives what the data did that the machine's limits do not allow (it happened)."""
-    config, preset, machine_path = load_stage(config_path, ImportMeasurementsConfig)
+    config, machine, machine_path = load_stage(config_path, ImportMeasurementsConfig)
     target = output_path(config_path, output, config.output)
     csv_path = input_path(config_path, csv_path_option, config.csv, "csv")
-    data = read_measurement_csv(csv_path, preset, time_tolerance=config.time_tolerance,
+    data = read_measurement_csv(csv_path, machine, time_tolerance=config.time_tolerance,
                                 max_gap_samples=config.max_gap_samples)
     if warn is not None:
         for message in data.warnings:
@@ -32,7 +32,7 @@ def run(config_path: Path, output: Path | None, csv_path_option: Path | None, co
     provenance = Provenance.from_config(config, inputs=[machine_path, csv_path])
     with atomic_h5(target, "measurement", command_line, provenance) as out:
         write_measured(out, data.record)
-        out.attrs("/", sample_time=float(preset.controller.sample_time), source="csv",
+        out.attrs("/", sample_time=float(machine.controller.sample_time), source="csv",
                   missing_samples=int(data.missing_samples))
-        write_machine_identity(out, preset)
+        write_machine_identity(out, machine)
     return target

@@ -27,13 +27,13 @@ PDF_METADATA = {"CreationDate": None}
 
 def run(config_path: Path, output: Path | None, command_line: list[str], *, strict: bool = False,
         warn: Callable[[str], None] | None = None) -> tuple[Path, list[ReportFigure], list[Table]]:
-    config, preset, machine_path = load_stage(config_path, ReportConfig)
+    config, machine, machine_path = load_stage(config_path, ReportConfig)
     folder = output_path(config_path, output, config.output)
     if folder.exists() and not folder.is_dir():
         raise PkmUserError(f"cannot write the report into {folder}: it is a file, not a folder")
     if not folder.parent.is_dir():
         raise PkmUserError(f"cannot write the report into {folder}: folder {folder.parent} does not exist")
-    campaign = load_campaign(config_path, config, preset)
+    campaign = load_campaign(config_path, config, machine)
     check_inputs([s.path for s in campaign.sources], strict, warn)
     with matplotlib.style.context("default"):  # a user's matplotlibrc does not change the report
         figures = all_figures(campaign)
@@ -51,7 +51,7 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
             for t in tables:
                 atomic_write_csv(folder / "tables" / f"{t.name}.csv", pd.DataFrame(t.rows, columns=t.columns, dtype=object))
             with atomic_h5(folder / "figure_data.h5", "report", command_line, provenance) as out:
-                write_figure_data(out, figures, preset)
+                write_figure_data(out, figures, machine)
             page = html.render(campaign, [(f, png) for f, png, _ in rendered], tables)
             atomic_write_bytes(folder / "report.html", page.encode("utf-8"))
     except BaseException:

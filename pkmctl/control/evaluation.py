@@ -8,12 +8,12 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from pkmctl.config import EvaluateFeedforwardConfig, MachinePreset
+from pkmctl.config import EvaluateFeedforwardConfig
 from pkmctl.control.feedforward import IdentifiedModel, feedforward, feedforward_forces, mean_leg_base_parameters
 from pkmctl.control.tracking import motion_phases, path_error, tracking_row
-from pkmctl.machine.model import nominal_model, truth_model
-from pkmctl.plant.simulate import RunSettings, effective_preset, simulate
+from pkmctl.plant.simulate import RunSettings, effective_machine, simulate
 from pkmctl.layouts.trajectory import TrajectoryRecord
+from pkmctl.machine.machine import Machine
 
 VARIANTS = tuple(EvaluateFeedforwardConfig.model_fields["variants"].default)
 
@@ -43,11 +43,11 @@ class FeedforwardEvaluation:
     table: pd.DataFrame
 
 
-def evaluate_feedforward(preset: MachinePreset, trajectory: TrajectoryRecord, identified: IdentifiedModel, *,
+def evaluate_feedforward(machine: Machine, trajectory: TrajectoryRecord, identified: IdentifiedModel, *,
                          variants: Sequence[str] = VARIANTS, seed: int = 0, sign_smoothing: float = 0.0,
                          effects: dict[str, bool] | None = None, noise_level: float | None = None,
                          progress: Callable[[str, int], None] | None = None) -> FeedforwardEvaluation:
-    """Track `trajectory` on the truth plant of `preset` (effects and noise level as given) with
+    """Track `trajectory` on the truth plant of `machine` (effects and noise level as given) with
     each of `variants`: `pd` (no feedforward), the identified model's `rigid_body`,
     `rigid_body_friction` or `nominal` forces (`pkmctl.feedforward`), or `exact` (the base
     parameters of the plant's mean leg, which only a simulation knows). Every run has the same
@@ -55,20 +55,20 @@ def evaluate_feedforward(preset: MachinePreset, trajectory: TrajectoryRecord, id
     unknown = sorted(set(variants) - set(VARIANTS))
     if unknown or not variants:
         raise ValueError(f"variants: {unknown or 'none given'}; allowed: {', '.join(VARIANTS)}")
-    model = nominal_model(preset)
+    model = machine.model
     moving, constant = motion_phases(trajectory.twist, trajectory.length_rates)
     runs, rows = {}, []
     for variant in variants:
         if variant == "pd":
             forces = np.zeros_like(trajectory.lengths)
         elif variant == "exact":
-            plant = effective_preset(preset, effects, noise_level)
-            forces = feedforward_forces(model, identified, mean_leg_base_parameters(truth_model(plant), identified, plant),
+            plant = effective_machine(machine, effects, noise_level)
+            forces = feedforward_forces(model, identified, mean_leg_base_parameters(plant.truth_model, identified, plant),
                                         trajectory.pose, trajectory.twist, trajectory.twist_dot, sign_smoothing)
         else:
-            forces = feedforward(preset, trajectory, identified, variant, sign_smoothing)
+            forces = feedforward(machine, trajectory, identified, variant, sign_smoothing)
         show = None if progress is None else (lambda done, v=variant: progress(v, done))
-        result = simulate(preset, trajectory, RunSettings(seed=seed), feedforward=forces, effects=effects,
+        result = simulate(machine, trajectory, RunSettings(seed=seed), feedforward=forces, effects=effects,
                           noise_level=noise_level, progress=show)
         run = VariantTracking(trajectory.lengths - result.true_lengths, trajectory.lengths - result.measured_lengths,
                               path_error(model, result.measured_lengths, trajectory.pose), forces)

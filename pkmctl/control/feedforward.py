@@ -11,11 +11,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from pkmctl.config import MachinePreset
 from pkmctl.errors import PkmUserError
 from pkmctl.identification.regressor import ModelStructure, regressor, standard_parameters
-from pkmctl.machine.model import MachineModel, nominal_model
+from pkmctl.machine.model import MachineModel
 from pkmctl.layouts.trajectory import TrajectoryRecord
+from pkmctl.machine.machine import Machine
 
 VARIANTS = ("rigid_body", "rigid_body_friction", "nominal")
 FRICTION_PREFIXES = ("fv_", "fc_", "k_")  # friction and strut stiffness
@@ -58,30 +58,30 @@ def feedforward_forces(model: MachineModel, identified: IdentifiedModel, params:
     return a_std[..., identified.base_columns] @ params
 
 
-def mean_leg_base_parameters(truth: MachineModel, identified: IdentifiedModel, preset) -> np.ndarray:
+def mean_leg_base_parameters(truth: MachineModel, identified: IdentifiedModel, machine: Machine) -> np.ndarray:
     """Base parameters of the identification model that fits a truth plant best by construction:
     its legs replaced by their mean (masses, COM offsets, inertias) and the nominal friction. Only
     a simulation knows these; they measure how close identified parameters come."""
     legs = {name: np.repeat(getattr(truth, name).mean(axis=0, keepdims=True), 6, axis=0)
             for name in ("stator_mass", "stator_com", "stator_inertia", "slider_mass", "slider_com", "slider_inertia")}
-    mean = replace(nominal_model(preset), **legs)
-    cardan = preset.truth.cardan_friction.viscous if identified.structure.cardan_friction else 0.0
+    mean = replace(machine.model, **legs)
+    cardan = machine.truth.cardan_viscous if identified.structure.cardan_friction else 0.0
     return identified.from_standard(standard_parameters(mean, identified.structure, cardan))
 
 
-def feedforward(preset: MachinePreset, trajectory: TrajectoryRecord, identified: IdentifiedModel,
+def feedforward(machine: Machine, trajectory: TrajectoryRecord, identified: IdentifiedModel,
                 variant: str = "rigid_body_friction", sign_smoothing: float = 0.0) -> np.ndarray:
     """The feedforward stage: strut forces (N, 6) N of the identified model (`variant`: which
     parameters and terms, as `IdentifiedModel.values`) along a trajectory record (pose, twist,
     twist_dot (N, 6) at its times), the Coulomb sign smoothed over `sign_smoothing` m/s (0: sharp).
-    Forces beyond the preset's actuator limit are refused (PkmUserError), naming where.
+    Forces beyond the machine's actuator limit are refused (PkmUserError), naming where.
 
-    Example: ``forces = pkmctl.feedforward(preset, pkmctl.read_trajectory(path, preset),
-    pkmctl.read_identified(parameters_path, preset))``, or with the `.model` of an
+    Example: ``forces = pkmctl.feedforward(machine, pkmctl.read_trajectory(path, machine),
+    pkmctl.read_identified(parameters_path, machine))``, or with the `.model` of an
     `Identification` (docs/library.md)."""
-    forces = feedforward_forces(nominal_model(preset), identified, identified.values(variant), trajectory.pose,
+    forces = feedforward_forces(machine.model, identified, identified.values(variant), trajectory.pose,
                                 trajectory.twist, trajectory.twist_dot, sign_smoothing)
-    limit = preset.limits.force_max
+    limit = machine.limits.force_max
     excess = np.abs(forces) > limit
     if excess.any():
         n, strut = np.argwhere(excess)[0]

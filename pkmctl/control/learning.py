@@ -12,6 +12,7 @@ import numpy as np
 from pkmctl.config import FeedbackConfig
 from pkmctl.control import ilc
 from pkmctl.control.laws.base import LawDesign
+from pkmctl.machine.machine import Machine
 from pkmctl.plant.simulate import Reference, RunSettings, simulate_closed_loop
 
 #: The trial index of the noise-floor run: a run without learning whose noise differs from trial 0's.
@@ -40,10 +41,10 @@ class Plant(Protocol):
 
 @dataclass(frozen=True)
 class SimulatedPlant:
-    """The simulated hexapod as a plant: the truth plant of `preset` tracking `ref` under `feedback`,
+    """The simulated hexapod as a plant: the truth plant of `machine` tracking `ref` under `feedback`,
     trial j with noise seed `seed + j`; corrected references kept `stroke_margin` m inside the stroke."""
 
-    preset: object
+    machine: Machine
     ref: Reference
     feedback: FeedbackConfig
     seed: int
@@ -54,12 +55,12 @@ class SimulatedPlant:
         return self.ref.lengths
 
     def run(self, correction: np.ndarray, trial: int) -> TrialOutput:
-        result = simulate_closed_loop(self.preset, replace(self.ref, lengths=self.ref.lengths + correction),
+        result = simulate_closed_loop(self.machine, replace(self.ref, lengths=self.ref.lengths + correction),
                                       RunSettings(self.feedback, seed=self.seed + trial))
         return TrialOutput(result.measured_lengths, result.true_lengths)
 
     def limit(self, correction: np.ndarray) -> np.ndarray:
-        lo, hi = self.preset.limits.stroke
+        lo, hi = self.machine.limits.stroke
         corrected = np.clip(self.ref.lengths + correction, lo + self.stroke_margin, hi - self.stroke_margin)
         return corrected - self.ref.lengths
 

@@ -7,13 +7,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pkmctl.config import LearningConfig, MachinePreset
+from pkmctl.config import LearningConfig
 from pkmctl.control.laws import design_law
 from pkmctl.control.laws.base import GatedDesign, coupled_factors, gate
 from pkmctl.control.learning import Schedule, SimulatedPlant, TrialRecord, run_trials
 from pkmctl.control.plant_measurement import FrequencyResponse, measure_response
 from pkmctl.errors import PkmUserError
-from pkmctl.plant.simulate import RunSettings, effective_preset, trajectory_reference
+from pkmctl.machine.machine import Machine
+from pkmctl.plant.simulate import RunSettings, effective_machine, trajectory_reference
 from pkmctl.layouts.trajectory import TrajectoryRecord
 
 #: The most trial-samples (trials x samples of the trajectory) one run keeps: each is stored for
@@ -63,10 +64,10 @@ def require_measurable(label: str, n_samples: int, config: LearningConfig, sampl
                            "shorten the period or use a longer trajectory (measurement.trajectory)")
 
 
-def learn(preset: MachinePreset, trajectory: TrajectoryRecord, config: LearningConfig = LearningConfig(), *,
+def learn(machine: Machine, trajectory: TrajectoryRecord, config: LearningConfig = LearningConfig(), *,
           feedforward: np.ndarray | None = None, around: TrajectoryRecord | None = None,
           progress: Callable[[str], None] | None = None) -> LearningRun:
-    """Learning control of the strut references of `trajectory` on the truth plant of `preset`
+    """Learning control of the strut references of `trajectory` on the truth plant of `machine`
     (`config.effects`, `config.noise_level`): the response measured around `trajectory` (or around
     `around`, a longer or steadier motion), the law of `config` tuned on it and gated (PkmUserError
     if the coupled factor reaches 1 in its band, unless `config.gate.force`), then `config.trials`
@@ -74,17 +75,17 @@ def learn(preset: MachinePreset, trajectory: TrajectoryRecord, config: LearningC
     `config.nominal_feedforward`, else none (computed force: the nominal rigid-body forces).
 
     >>> import pkmctl
-    >>> preset = pkmctl.load_preset("palida")
-    >>> circle = pkmctl.design_trajectory(preset, pkmctl.CircleSpec(
+    >>> machine = pkmctl.build_machine(pkmctl.load_preset("palida"))
+    >>> circle = pkmctl.design_trajectory(machine, pkmctl.CircleSpec(
     ...     centre=[0, 0, 0.65], radius=0.05, path_speed=0.1, ramp_time=0.2)).trajectory
-    >>> run = pkmctl.learn(preset, circle, pkmctl.LearningConfig(trials=3))
+    >>> run = pkmctl.learn(machine, circle, pkmctl.LearningConfig(trials=3))
     >>> bool(run.trials.e_rms_true[-1].max() < run.trials.e_rms_true[0].max())
     True
     """
     if feedforward is not None and (config.nominal_feedforward or around is not None):
         raise ValueError("give feedforward forces or nominal_feedforward, not both; a feedforward made for the "
                          "task cannot be used around another motion (`around`)")
-    h = float(preset.controller.sample_time)
+    h = float(machine.controller.sample_time)
     problems = config_problems(config, h, len(trajectory.time))
     if problems:
         raise ValueError("; ".join(f"{key}: {text}" for key, text in problems))
@@ -94,10 +95,10 @@ def learn(preset: MachinePreset, trajectory: TrajectoryRecord, config: LearningC
     def reference(record: TrajectoryRecord, forces: np.ndarray | None):
         if forces is None and config.nominal_feedforward:
             forces = record.nominal_forces
-        return trajectory_reference(preset, record, forces, feedback_law=config.feedback.law)
+        return trajectory_reference(machine, record, forces, feedback_law=config.feedback.law)
 
     ref = reference(trajectory, feedforward)
-    plant = effective_preset(preset, config.effects, config.noise_level)
+    plant = effective_machine(machine, config.effects, config.noise_level)
     response = measure_response(plant, ref if around is None else reference(around, None),
                                 RunSettings(config.feedback, seed=config.seed), config.measurement, progress)
     design = coupled_factors(response, design_law(config.law, response, len(trajectory.time)))

@@ -17,6 +17,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from pkmctl.config import PlantMeasurementConfig
+from pkmctl.machine.machine import Machine
 from pkmctl.plant.simulate import Reference, RunSettings, simulate_closed_loop
 
 
@@ -46,21 +47,21 @@ def multisine(n_period: int, sample_time: float, top_hz: float, rms: float, rng:
     return period * (rms / np.sqrt(np.mean(period**2))), bins
 
 
-def measure_response(preset, ref: Reference, settings: RunSettings,
+def measure_response(machine: Machine, ref: Reference, settings: RunSettings,
                      measurement: PlantMeasurementConfig = PlantMeasurementConfig(),
                      progress: Callable[[str], None] | None = None) -> FrequencyResponse:
     """Measure the 6 x 6 response around the motion of `ref` (see the module docstring) with the
     multisine of `measurement` (period s, top frequency Hz, rms m, seed); the reference must last at
     least two periods."""
     period_s, top_hz, rms = measurement.period_s, measurement.top_hz, measurement.rms
-    h = preset.controller.sample_time
+    h = machine.controller.sample_time
     n_period = int(round(period_s / h))
     n = len(ref.time)
     periods = n // n_period
     if periods < 2:
         raise ValueError(f"the task lasts {n * h:.2f} s: at least two periods of {period_s} s are needed")
     rng = np.random.default_rng(np.random.SeedSequence(measurement.seed))
-    base = simulate_closed_loop(preset, ref, settings).measured_lengths
+    base = simulate_closed_loop(machine, ref, settings).measured_lengths
     used = slice(n_period, periods * n_period)  # whole periods after the first (transient)
     inputs, outputs = [], []
     spectra_u, spectra_y = [], []
@@ -70,7 +71,7 @@ def measure_response(preset, ref: Reference, settings: RunSettings,
         wave, bins = multisine(n_period, h, top_hz, rms, rng)
         excitation = np.zeros((n, 6))
         excitation[: periods * n_period, strut] = np.tile(wave, periods)
-        run = simulate_closed_loop(preset, replace(ref, lengths=ref.lengths + excitation), settings)
+        run = simulate_closed_loop(machine, replace(ref, lengths=ref.lengths + excitation), settings)
         response = run.measured_lengths - base
         u = excitation[used, strut]
         y = response[used]

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import minimize
 
-from pkmctl.config import ExcitationSpec, MachinePreset
+from pkmctl.config import ExcitationSpec
 from pkmctl.errors import PkmUserError
 from pkmctl.identification.base import BaseParameters
 from pkmctl.identification.regressor import regressor
@@ -30,13 +30,14 @@ from pkmctl.machine.dynamics import inverse_dynamics
 from pkmctl.machine.kinematics import inverse_kinematics, pose_rates_to_twist, rotation_matrix, strut_accelerations
 from pkmctl.machine.model import MachineModel
 from pkmctl.trajectory import FourierSpec, fourier_basis
+from pkmctl.machine.machine import Machine
 
 
 @dataclass
 class DesignProblem:
     """The optimisation problem of one excitation design (see the module docstring)."""
 
-    preset: MachinePreset
+    machine: Machine
     model: MachineModel
     base: BaseParameters
     spec: ExcitationSpec
@@ -69,7 +70,7 @@ class DesignProblem:
         if key not in self._cache:
             pose, pose_dot, pose_ddot = self.series(theta)
             self._cache = {key: (self._criterion(pose, pose_dot, pose_ddot),
-                                 motion_margins(self.preset, self.model, self.spec, pose, pose_dot, pose_ddot))}
+                                 motion_margins(self.machine, self.model, self.spec, pose, pose_dot, pose_ddot))}
         return self._cache[key]
 
     def _criterion(self, pose, pose_dot, pose_ddot) -> float:
@@ -92,10 +93,10 @@ MARGIN_NAMES = ("stroke_min", "stroke_max", "cardan", "ball_joint", "jacobian_co
                 "strut_acceleration", "force", "tilt", "box_x", "box_y", "box_z")
 
 
-def motion_margins(preset: MachinePreset, model: MachineModel, spec: ExcitationSpec, pose: np.ndarray,
+def motion_margins(machine: Machine, model: MachineModel, spec: ExcitationSpec, pose: np.ndarray,
                    pose_dot: np.ndarray, pose_ddot: np.ndarray) -> np.ndarray:
     """Worst normalised margin of each limit (MARGIN_NAMES) over the samples; >= 0 is feasible."""
-    lim = preset.limits
+    lim = machine.limits
     twist, twist_dot = pose_rates_to_twist(pose, pose_dot, pose_ddot)
     kin = inverse_kinematics(pose, model)
     rates = kin.rates(twist)

@@ -194,7 +194,7 @@ def _lu_solve_columns(lu, piv, b):
 @nb.njit(**_JIT)
 def _regressor_kernel(params, pose, twist, twist_dot, per_leg, cardan, out):
     """out (N, 6, P): strut forces per unit standard parameter (see the module docstring)."""
-    base, plat_pts, x0s, grav = params[0], params[1], params[2], _vec(params[3])
+    base, plat_pts, x0s, grav = params.base_points, params.platform_points, params.cardan_axes, _vec(params.gravity)
     n_rigid = 130 if per_leg else 30
     n_q = n_rigid + (1 if cardan else 0)
     q_cols = np.zeros((6, n_q))

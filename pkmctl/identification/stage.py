@@ -5,8 +5,8 @@ Example (records from `pkmctl.read_measurement`, `pkmctl.MeasurementRecord.from_
 `MeasurementRecord`s of your own arrays; a whole example in docs/library.md)::
 
     import pkmctl
-    preset = pkmctl.load_preset("palida")
-    result = pkmctl.identify(preset, [pkmctl.LoggedRun("run 1", record)],
+    machine = pkmctl.build_machine(pkmctl.load_preset("palida"))
+    result = pkmctl.identify(machine, [pkmctl.LoggedRun("run 1", record)],
                              [pkmctl.LoggedRun("circle", other)],
                              derivatives=pkmctl.DerivativeConfig(route="zero_phase"))
     result.estimate.params, result.estimate.std, result.validation_table
@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pkmctl.config import (BaseParameterConfig, CoulombExclusionConfig, DerivativeConfig, EstimatorConfig,
-                           IdentifyConfig, MachinePreset, ModelConfig)
+                           IdentifyConfig, ModelConfig)
 from pkmctl.control.feedforward import IdentifiedModel
 from pkmctl.errors import PkmUserError
 from pkmctl.identification.base import BaseParameters, base_parameters
@@ -35,7 +35,8 @@ from pkmctl.identification.instruments import reference_instruments
 from pkmctl.identification.motion import MotionEstimate, estimate_motion, parallel_filter, score_block
 from pkmctl.identification.regressor import ModelStructure, regressor, standard_parameters
 from pkmctl.machine.kinematics import inverse_kinematics, workspace_violations
-from pkmctl.machine.model import MachineModel, nominal_model
+from pkmctl.machine.machine import Machine
+from pkmctl.machine.model import MachineModel
 from pkmctl.layouts.measurement import MeasurementRecord
 from pkmctl.layouts.trajectory import FourierExcitation
 
@@ -110,10 +111,10 @@ def structure_of(model: ModelConfig) -> ModelStructure:
                           strut_stiffness=model.strut_stiffness)
 
 
-def identification_basis(preset: MachinePreset, model: ModelConfig = ModelConfig(),
+def identification_basis(machine: Machine, model: ModelConfig = ModelConfig(),
                          base: BaseParameterConfig = BaseParameterConfig()) -> BaseParameters:
     """The base parameters (identifiable combinations) of the model structure on this machine."""
-    return base_parameters(nominal_model(preset), preset.limits, structure_of(model), seed=base.seed,
+    return base_parameters(machine.model, machine.limits, structure_of(model), seed=base.seed,
                            n_states=base.states, tol=base.tolerance)
 
 
@@ -124,7 +125,7 @@ def require_samples(label: str, samples: int, basis: BaseParameters) -> None:
                            f"base parameters (at least {2 * basis.count} needed)")
 
 
-def identify(preset: MachinePreset, runs: Sequence[LoggedRun], validation: Sequence[LoggedRun] = (), *,
+def identify(machine: Machine, runs: Sequence[LoggedRun], validation: Sequence[LoggedRun] = (), *,
              model: ModelConfig = ModelConfig(), derivatives: DerivativeConfig = DerivativeConfig(),
              estimator: EstimatorConfig = EstimatorConfig(),
              coulomb_exclusion: CoulombExclusionConfig = CoulombExclusionConfig(),
@@ -139,17 +140,17 @@ def identify(preset: MachinePreset, runs: Sequence[LoggedRun], validation: Seque
         raise ValueError("identify needs at least one run to fit")
     if not np.isfinite(moving_speed) or moving_speed <= 0:
         raise ValueError(f"moving_speed must be a positive speed in m/s, got {moving_speed!r}")
-    machine = nominal_model(preset)
-    basis = basis or identification_basis(preset, model, base)
+    bodies = machine.model
+    basis = basis or identification_basis(machine, model, base)
     warnings: list[str] = []
-    fitted = [_prepare(preset, machine, basis, run, derivatives, coulomb_exclusion, False, warnings) for run in runs]
+    fitted = [_prepare(machine, bodies, basis, run, derivatives, coulomb_exclusion, False, warnings) for run in runs]
     rows_x, rows_y, rows_q = [], [], []
     for item in fitted:
         inner = item.motion.interior
         keep = coulomb_exclusion_mask(item.motion.rates[inner], item.threshold, 1.0)
         rows_x.append(parallel_filter(item.regressor, item.motion)[inner][keep])
         rows_y.append(parallel_filter(item.motion.forces, item.motion)[inner][keep])
-        q = reference_instruments(machine, basis, item.motion, item.run.measurement.time,
+        q = reference_instruments(bodies, basis, item.motion, item.run.measurement.time,
                                   item.run.measurement.reference_lengths)
         rows_q.append(None if q is None else q[inner][keep])
     instruments = None if any(q is None for q in rows_q) else np.concatenate(rows_q)
@@ -157,10 +158,10 @@ def identify(preset: MachinePreset, runs: Sequence[LoggedRun], validation: Seque
                    hac_bandwidth=estimator.hac_bandwidth, names=basis.names,
                    rank_tol=1.0 / estimator.max_condition, score_block=score_block([f.motion for f in fitted]),
                    instruments=instruments)
-    nominal = basis.from_standard(standard_parameters(machine, basis.structure))
+    nominal = basis.from_standard(standard_parameters(bodies, basis.structure))
     signals = []
     for run in validation:
-        item = _prepare(preset, machine, basis, run, derivatives, coulomb_exclusion, True, warnings)
+        item = _prepare(machine, bodies, basis, run, derivatives, coulomb_exclusion, True, warnings)
         inner = item.motion.interior
         honest = parallel_filter(at_rest_unknown_sign(item.regressor, basis, item.motion.rates, item.threshold),
                                  item.motion)[inner]
@@ -172,7 +173,7 @@ def identify(preset: MachinePreset, runs: Sequence[LoggedRun], validation: Seque
     return Identification(basis, estimate, nominal, tuple(signals), table, tuple(warnings), float(moving_speed))
 
 
-def _prepare(preset: MachinePreset, machine: MachineModel, basis: BaseParameters, run: LoggedRun,
+def _prepare(machine: Machine, bodies: MachineModel, basis: BaseParameters, run: LoggedRun,
              derivatives: DerivativeConfig, exclusion: CoulombExclusionConfig, validation: bool,
              warnings: list[str]) -> _Prepared:
     """The motion estimate, base regressor and Coulomb sign threshold of one run; its warnings."""
@@ -183,23 +184,23 @@ def _prepare(preset: MachinePreset, machine: MachineModel, basis: BaseParameters
         if not validation:
             raise ValueError(f"{run.label}: the Fourier route needs the excitation the run followed")
         route = "zero_phase"
-    noise = length_noise(preset)
-    motion = estimate_motion(machine, meas.time, meas.lengths, meas.forces, route, excitation=run.excitation,
+    noise = length_noise(machine)
+    motion = estimate_motion(bodies, meas.time, meas.lengths, meas.forces, route, excitation=run.excitation,
                              harmonics=derivatives.harmonics, cutoff_hz=derivatives.cutoff_hz, length_noise=noise)
-    warnings += limit_warnings(run.label, preset, machine, motion)
+    warnings += limit_warnings(run.label, machine, bodies, motion)
     if motion.route == "zero_phase" and derivatives.cutoff_hz is None:
-        warnings += noise_warnings(run.label, preset, meas)
-    a_std = regressor(machine, basis.structure, motion.pose, motion.twist, motion.twist_dot)
+        warnings += noise_warnings(run.label, machine, meas)
+    a_std = regressor(bodies, basis.structure, motion.pose, motion.twist, motion.twist_dot)
     _, rates, _ = zero_phase_derivatives(meas.time, meas.lengths, None, noise_rms=noise)
     jitter = np.sqrt(np.mean((rates[motion.rows] - motion.rates) ** 2, axis=0))
     threshold = np.maximum(exclusion.min_speed, exclusion.factor * jitter)
     return _Prepared(run, motion, basis.base_regressor(a_std), threshold)
 
 
-def limit_warnings(label: str, preset: MachinePreset, machine: MachineModel, motion: MotionEstimate) -> list[str]:
+def limit_warnings(label: str, machine: Machine, bodies: MachineModel, motion: MotionEstimate) -> list[str]:
     """One line per limit that the measured motion crossed (first crossing per limit and strut)."""
-    found = workspace_violations(inverse_kinematics(motion.pose, machine), preset.limits)
-    lines = [f"{label}: the measured motion crosses a limit of machine {preset.name!r} at "
+    found = workspace_violations(inverse_kinematics(motion.pose, bodies), machine.limits)
+    lines = [f"{label}: the measured motion crosses a limit of machine {machine.name!r} at "
              f"{violation.describe(motion.time)}; the data are used as measured"
              for violation in found[:MAX_LIMIT_WARNINGS]]
     if len(found) > MAX_LIMIT_WARNINGS:
@@ -207,26 +208,26 @@ def limit_warnings(label: str, preset: MachinePreset, machine: MachineModel, mot
     return lines
 
 
-def noise_warnings(label: str, preset: MachinePreset, meas: MeasurementRecord) -> list[str]:
+def noise_warnings(label: str, machine: Machine, meas: MeasurementRecord) -> list[str]:
     """A line when the measured lengths' noise floor is not the one the preset states: the
     zero-phase cutoff is chosen for the stated noise (too high for noisier sensors: a fit off by
     tens of sigma)."""
     if len(meas.time) < 64:
         return []
     measured = float(np.median(noise_floor_rms(meas.time, meas.lengths)))
-    stated = length_noise(preset)
+    stated = length_noise(machine)
     if 1.0 / NOISE_RATIO_WARNED <= measured / stated <= NOISE_RATIO_WARNED:
         return []
     return [f"{label}: the measured strut lengths' noise floor is {measured:.3g} m RMS (white "
             f"equivalent, above half the Nyquist frequency), {measured / stated:.2g} times what machine "
-            f"{preset.name!r} states ({stated:.3g} m: sensors.length_noise_rms x noise_level, with the "
+            f"{machine.name!r} states ({stated:.3g} m: sensors.length_noise_rms x noise_level, with the "
             "quantisation); the zero-phase cutoff is chosen for the stated figure: correct the preset, or give "
             "derivatives.cutoff_hz"]
 
 
-def length_noise(preset: MachinePreset) -> float:
+def length_noise(machine: Machine) -> float:
     """RMS (m) of the strut-length noise the preset states, quantisation included."""
-    s = preset.sensors
+    s = machine.sensors
     return float(np.hypot(s.length_noise_rms * s.noise_level, s.length_quantisation / np.sqrt(12)))
 
 

@@ -9,9 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from pkmctl.artefacts import ArtefactWriter, read_attribute, read_dataset
-from pkmctl.config import MachinePreset
-from pkmctl.configio import config_to_canonical_yaml, sha256_text
 from pkmctl.errors import PkmUserError
+from pkmctl.machine.machine import Machine
 
 
 @dataclass(frozen=True)
@@ -81,19 +80,14 @@ def read_texts(f, path: Path, name: str, count: int | None = None) -> list[str]:
     return [v.decode() if isinstance(v, bytes) else str(v) for v in value]
 
 
-def machine_sha256(preset: MachinePreset) -> str:
-    """Identity of a machine preset: sha256 of its canonical content (not of the file's bytes)."""
-    return sha256_text(config_to_canonical_yaml(preset))
+def write_machine_identity(out: ArtefactWriter, machine: Machine) -> None:
+    out.attrs("/", machine_name=machine.name, machine_sha256=machine.identity)
 
 
-def write_machine_identity(out: ArtefactWriter, preset: MachinePreset) -> None:
-    out.attrs("/", machine_name=preset.name, machine_sha256=machine_sha256(preset))
-
-
-def check_machine(path: Path, file, preset: MachinePreset, what: str) -> None:
-    """Refuse an artefact (open as `file`) made for another machine preset than `preset`."""
+def check_machine(path: Path, file, machine: Machine, what: str) -> None:
+    """Refuse an artefact (open as `file`) made for another machine (preset) than `machine`."""
     name, sha = (read_attribute(file, key, str, default="") for key in ("machine_name", "machine_sha256"))
-    if sha != machine_sha256(preset):
+    if sha != machine.identity:
         raise PkmUserError(
             f"{path}: this {what} was made for machine {name!r} (preset sha256 {sha[:12]}), but the config "
-            f"names machine {preset.name!r} (sha256 {machine_sha256(preset)[:12]}); remake it with this machine")
+            f"names machine {machine.name!r} (sha256 {machine.identity[:12]}); remake it with this machine")

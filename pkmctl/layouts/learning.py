@@ -19,10 +19,11 @@ import numpy as np
 import pandas as pd
 
 from pkmctl.artefacts import ArtefactWriter, open_artefact, read_attribute, read_recorded_config
-from pkmctl.config import IlcConfig, MachinePreset
+from pkmctl.config import IlcConfig
 from pkmctl.control.laws import law_modules
 from pkmctl.errors import PkmUserError
 from pkmctl.layouts.fields import Field, check_machine, read_fields, write_fields, write_machine_identity
+from pkmctl.machine.machine import Machine
 
 if TYPE_CHECKING:
     from pkmctl.control.learning import TrialRecord
@@ -64,7 +65,7 @@ PHASE_LEAD_FIGURE = {  # what the report's Nyquist figure reads, where a law sto
 }
 
 
-def write_learning(out: ArtefactWriter, run: "LearningRun", preset: MachinePreset) -> None:
+def write_learning(out: ArtefactWriter, run: "LearningRun", machine: Machine) -> None:
     """The learning-run artefact (kind "ilc"): every trial's correction and errors, e_RMS per trial,
     the noise floor, the measured response, the design and its gate."""
     fr, design, trials = run.response, run.design, run.trials
@@ -79,7 +80,7 @@ def write_learning(out: ArtefactWriter, run: "LearningRun", preset: MachinePrese
     out.attrs("/", law=design.kind, coupled_factor=design.factor, coupled_factor_freq_hz=design.factor_freq_hz,
               per_strut_factor=design.per_channel_factor, band_hz=design.law.band_hz, diverged=trials.diverged,
               freeze_after=trials.freeze_after)
-    write_machine_identity(out, preset)
+    write_machine_identity(out, machine)
 
 
 @dataclass(frozen=True, eq=False)
@@ -107,11 +108,11 @@ class LearningSummary:
     diverged: bool
 
 
-def read_learning_summary(path: Path, preset: MachinePreset, with_signals: bool) -> LearningSummary:
-    """The summary of a learning-run artefact made for `preset` (the trial signals only with
+def read_learning_summary(path: Path, machine: Machine, with_signals: bool) -> LearningSummary:
+    """The summary of a learning-run artefact made for `machine` (the trial signals only with
     `with_signals`: the first and the last trial, read alone)."""
     with open_artefact(path, "ilc") as f:
-        check_machine(path, f, preset, "learning run")
+        check_machine(path, f, machine, "learning run")
         law = read_attribute(f, "law", str, default="")
         if law not in law_modules():
             raise PkmUserError(f"{path}: attribute 'law' is {law!r}; expected one of {', '.join(law_modules())}")

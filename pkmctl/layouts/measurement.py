@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from pkmctl.artefacts import ArtefactWriter, open_artefact
-from pkmctl.config import MachinePreset
 from pkmctl.layouts.fields import Field, check_machine, read_field, read_fields, write_fields, write_machine_identity
+from pkmctl.machine.machine import Machine
 
 TIME = Field("time", "s", "sample times", ("N",))
 MEASURED = {
@@ -71,20 +71,20 @@ def write_measured(out: ArtefactWriter, record: MeasurementRecord) -> None:
     write_fields(out, MEASURED, {key: getattr(record, key) for key in MEASURED if getattr(record, key) is not None})
 
 
-def write_measurement(out: ArtefactWriter, result, preset: MachinePreset) -> None:
+def write_measurement(out: ArtefactWriter, result, machine: Machine) -> None:
     """Write a `SimulationResult` as a measurement artefact, truth and diagnostics included."""
     record = MeasurementRecord.from_simulation(result)
     write_measured(out, record)
     write_fields(out, TRUTH, record.truth)
     write_fields(out, DIAGNOSTICS, {"substeps": result.substeps, "saturated": result.saturated.astype(np.uint8)})
-    out.attrs("/", sample_time=float(preset.controller.sample_time))
-    write_machine_identity(out, preset)
+    out.attrs("/", sample_time=float(machine.controller.sample_time))
+    write_machine_identity(out, machine)
 
 
-def read_measurement(path: Path, preset: MachinePreset, with_truth: bool = False) -> MeasurementRecord:
-    """Read and check a measurement artefact made for `preset`; the truth group only on request."""
+def read_measurement(path: Path, machine: Machine, with_truth: bool = False) -> MeasurementRecord:
+    """Read and check a measurement artefact made for `machine`; the truth group only on request."""
     with open_artefact(path, "measurement") as f:
-        check_machine(path, f, preset, "measurement")
+        check_machine(path, f, machine, "measurement")
         dims: dict[str, int] = {}
         time = read_field(f, path, TIME, dims)
         measured = read_fields(f, path, MEASURED, dims, keys=[key for key, field in MEASURED.items()

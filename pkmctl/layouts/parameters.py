@@ -18,12 +18,12 @@ import numpy as np
 import pandas as pd
 
 from pkmctl.artefacts import Provenance, atomic_h5, open_artefact, read_attribute
-from pkmctl.config import MachinePreset
 from pkmctl.control.feedforward import IdentifiedModel
 from pkmctl.errors import PkmUserError
 from pkmctl.identification.regressor import ModelStructure
 from pkmctl.identification.stage import Identification
 from pkmctl.layouts.fields import Field, check_machine, read_fields, read_texts, write_fields, write_machine_identity
+from pkmctl.machine.machine import Machine
 
 OWN_UNITS = "per parameter (see units)"
 TEXTS = {
@@ -55,7 +55,7 @@ VALIDATION = {
 }
 
 
-def write_parameter_artefact(target: Path, command_line: list[str], provenance: Provenance, preset: MachinePreset,
+def write_parameter_artefact(target: Path, command_line: list[str], provenance: Provenance, machine: Machine,
                              result: Identification) -> None:
     """The parameter artefact of an identification (atomically)."""
     base, estimate = result.base, result.estimate
@@ -82,7 +82,7 @@ def write_parameter_artefact(target: Path, command_line: list[str], provenance: 
             write_fields(out, VALIDATION, {"time": item.time, "measured": item.measured, "identified": item.identified,
                                            "nominal": item.nominal, "moving": item.moving.astype(np.uint8)}, k=str(k))
             out.attrs(f"validation/{k}", measurement=item.label, moving_speed=result.moving_speed)
-        write_machine_identity(out, preset)
+        write_machine_identity(out, machine)
 
 
 def parameter_table(result: Identification) -> pd.DataFrame:
@@ -94,10 +94,10 @@ def parameter_table(result: Identification) -> pd.DataFrame:
         "unit": base.units, "nominal_value": result.nominal, "definition": base.definitions()})
 
 
-def read_identified(path: Path, preset: MachinePreset) -> IdentifiedModel:
-    """The model of a parameter artefact made for `preset`, its structure checked for consistency."""
+def read_identified(path: Path, machine: Machine) -> IdentifiedModel:
+    """The model of a parameter artefact made for `machine`, its structure checked for consistency."""
     with open_artefact(path, "parameters") as f:
-        check_machine(path, f, preset, "parameter artefact")
+        check_machine(path, f, machine, "parameter artefact")
         structure = ModelStructure(**{key: read_attribute(f, key, bool)
                                       for key in ("per_leg", "cardan_friction", "strut_stiffness")})
         names = read_texts(f, path, TEXTS["names"].path)
@@ -148,10 +148,10 @@ class ParameterTable:
     validation: ValidationRun | None
 
 
-def read_parameter_table(path: Path, preset: MachinePreset) -> ParameterTable:
-    """What the report shows of a parameter artefact made for `preset`."""
+def read_parameter_table(path: Path, machine: Machine) -> ParameterTable:
+    """What the report shows of a parameter artefact made for `machine`."""
     with open_artefact(path, "parameters") as f:
-        check_machine(path, f, preset, "parameter artefact")
+        check_machine(path, f, machine, "parameter artefact")
         texts = {key: read_texts(f, path, TEXTS[key].path) for key in ("names", "units", "definitions")}
         b = len(texts["names"])
         for key in ("units", "definitions"):

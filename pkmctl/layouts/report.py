@@ -6,13 +6,13 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from pkmctl.artefacts import ArtefactWriter
-from pkmctl.config import MachinePreset
 from pkmctl.layouts.fields import write_machine_identity
+from pkmctl.machine.machine import Machine
 
 
-def write_figure_data(out: ArtefactWriter, figures: Sequence, preset: MachinePreset) -> None:
+def write_figure_data(out: ArtefactWriter, figures: Sequence, machine: Machine) -> None:
     """The series of every `ReportFigure` (its `data`: name -> series with values, units, source)."""
     for figure in figures:
         for name, series in figure.data.items():
             out.dataset(f"{figure.name}/{name}", series.values, series.units, series.source)
-    write_machine_identity(out, preset)
+    write_machine_identity(out, machine)

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 
 from pkmctl.artefacts import ArtefactWriter, open_artefact
-from pkmctl.config import MachinePreset
 from pkmctl.errors import PkmUserError
 from pkmctl.layouts.fields import Field, check_machine, read_field, write_fields, write_machine_identity
+from pkmctl.machine.machine import Machine
 
 TIME = Field("time", "s", "sample times of the trajectory", ("N",))
 SIGNALS = {
@@ -20,7 +20,7 @@ SIGNALS = {
 }
 
 
-def write_strut_signal(out: ArtefactWriter, kind: str, time: np.ndarray, signal: np.ndarray, preset: MachinePreset,
+def write_strut_signal(out: ArtefactWriter, kind: str, time: np.ndarray, signal: np.ndarray, machine: Machine,
                        **attrs) -> None:
     """A strut signal (N, 6) of `kind` ("feedforward" or "correction") at times (N,) s; `attrs` on the
     root (a feedforward's `variant` and `model_structure`)."""
@@ -30,15 +30,15 @@ def write_strut_signal(out: ArtefactWriter, kind: str, time: np.ndarray, signal:
                  {"time": time, "signal": signal})
     if attrs:
         out.attrs("/", **attrs)
-    write_machine_identity(out, preset)
+    write_machine_identity(out, machine)
 
 
-def read_strut_signal(path: Path, kind: str, preset: MachinePreset, n_samples: int) -> np.ndarray:
+def read_strut_signal(path: Path, kind: str, machine: Machine, n_samples: int) -> np.ndarray:
     """The (N, 6) strut signal of an artefact of `kind`, checked against the machine and against the
     trajectory's `n_samples`."""
     field = SIGNALS[kind]
     with open_artefact(path, kind) as f:
-        check_machine(path, f, preset, f"{kind} artefact")
+        check_machine(path, f, machine, f"{kind} artefact")
         array = read_field(f, path, field, {})
     if array.shape != (n_samples, 6):
         raise PkmUserError(f"{path}: dataset {field.path!r} has shape {array.shape}, but the trajectory has "

@@ -13,9 +13,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pkmctl.artefacts import ArtefactWriter, open_artefact
-from pkmctl.config import MachinePreset
 from pkmctl.errors import PkmUserError
 from pkmctl.layouts.fields import Field, check_machine, read_fields, write_fields, write_machine_identity
+from pkmctl.machine.machine import Machine
 
 if TYPE_CHECKING:
     from pkmctl.control.evaluation import FeedforwardEvaluation
@@ -46,18 +46,18 @@ class Tracking:
     path_error: dict[str, np.ndarray]
 
 
-def write_tracking(out: ArtefactWriter, evaluation: "FeedforwardEvaluation", preset: MachinePreset) -> None:
+def write_tracking(out: ArtefactWriter, evaluation: "FeedforwardEvaluation", machine: Machine) -> None:
     write_fields(out, COMMON, {"time": evaluation.time, "moving": evaluation.moving.astype(np.uint8),
                                "constant_velocity": evaluation.constant_velocity.astype(np.uint8)})
     for variant, run in evaluation.runs.items():
         write_fields(out, PER_VARIANT, {key: getattr(run, key) for key in PER_VARIANT}, variant=variant)
-    write_machine_identity(out, preset)
+    write_machine_identity(out, machine)
 
 
-def read_tracking(path: Path, preset: MachinePreset) -> Tracking:
-    """The errors of every variant in a tracking artefact made for `preset`; it must hold the PD-only run."""
+def read_tracking(path: Path, machine: Machine) -> Tracking:
+    """The errors of every variant in a tracking artefact made for `machine`; it must hold the PD-only run."""
     with open_artefact(path, "tracking") as f:
-        check_machine(path, f, preset, "tracking artefact")
+        check_machine(path, f, machine, "tracking artefact")
         dims: dict[str, int] = {}
         common = read_fields(f, path, COMMON, dims)
         variants = [v for v in VARIANTS if v in f]

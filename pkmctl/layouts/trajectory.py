@@ -18,10 +18,10 @@ import numpy as np
 import pandas as pd
 
 from pkmctl.artefacts import ArtefactWriter, open_artefact, read_attribute
-from pkmctl.config import MachinePreset
 from pkmctl.errors import PkmUserError
 from pkmctl.identification.excitation import MARGIN_NAMES
 from pkmctl.layouts.fields import Field, check_machine, read_fields, write_fields, write_machine_identity
+from pkmctl.machine.machine import Machine
 
 if TYPE_CHECKING:
     from pkmctl.trajectory.design import TrajectoryDesign
@@ -75,20 +75,20 @@ class FourierExcitation:
     window: tuple[float, float]
 
 
-def write_trajectory(out: ArtefactWriter, record: TrajectoryRecord, preset: MachinePreset) -> None:
+def write_trajectory(out: ArtefactWriter, record: TrajectoryRecord, machine: Machine) -> None:
     write_fields(out, TRAJECTORY, {key: getattr(record, key) for key in TRAJECTORY})
-    out.attrs("/", description=record.description, sample_time=float(preset.controller.sample_time))
+    out.attrs("/", description=record.description, sample_time=float(machine.controller.sample_time))
     if record.excitation is not None:
         ex = record.excitation
         out.attrs("/excitation", fundamental_hz=ex.fundamental_hz, harmonics=ex.harmonics,
                   window_start=ex.window[0], window_end=ex.window[1])
-    write_machine_identity(out, preset)
+    write_machine_identity(out, machine)
 
 
-def read_trajectory(path: Path, preset: MachinePreset) -> TrajectoryRecord:
-    """Read and check a trajectory artefact made for `preset`."""
+def read_trajectory(path: Path, machine: Machine) -> TrajectoryRecord:
+    """Read and check a trajectory artefact made for `machine`."""
     with open_artefact(path, "trajectory") as f:
-        check_machine(path, f, preset, "trajectory")
+        check_machine(path, f, machine, "trajectory")
         data = read_fields(f, path, TRAJECTORY)
         description = read_attribute(f, "description", str, default="")
         excitation = _read_excitation(f, path, data["time"]) if "excitation" in f else None

@@ -21,6 +21,8 @@ Cardan friction).
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numba as nb
 import numpy as np
 
@@ -29,15 +31,32 @@ from pkmctl.machine.model import MachineModel
 _JIT = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
 
 
-def pack(model: MachineModel) -> tuple:
-    """The model's arrays as a tuple for the compiled kernels (all float64, C-contiguous)."""
+class BodyParams(NamedTuple):
+    """The model's arrays for the compiled kernels (float64, C-contiguous), read by name:
+    joint points (6, 3) m, first-hinge axes (6, 3), gravity (3,) m/s^2, and per body its mass kg,
+    COM (platform (3,) m in its frame; stator and slider (6,) m along the strut) and inertia
+    kg m^2 about the COM ((3, 3); legs (6, 3, 3))."""
+
+    base_points: np.ndarray
+    platform_points: np.ndarray
+    cardan_axes: np.ndarray
+    gravity: np.ndarray
+    platform_mass: float
+    platform_com: np.ndarray
+    platform_inertia: np.ndarray
+    stator_mass: np.ndarray
+    stator_com: np.ndarray
+    stator_inertia: np.ndarray
+    slider_mass: np.ndarray
+    slider_com: np.ndarray
+    slider_inertia: np.ndarray
+
+
+def pack(model: MachineModel) -> BodyParams:
+    """The model as `BodyParams`."""
     f = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
-    return (
-        f(model.base_points), f(model.platform_points), f(model.cardan_axes), f(model.gravity),
-        float(model.platform_mass), f(model.platform_com), f(model.platform_inertia),
-        f(model.stator_mass), f(model.stator_com), f(model.stator_inertia),
-        f(model.slider_mass), f(model.slider_com), f(model.slider_inertia),
-    )
+    return BodyParams(*(float(model.platform_mass) if n == "platform_mass" else f(getattr(model, n))
+                        for n in BodyParams._fields))
 
 
 @nb.njit(**_JIT)
@@ -152,11 +171,11 @@ def leg_tip_force(params, i, p, pdot, pddot, cardan_viscous, want_mass, mass3, b
     is q . pdot. If want_mass, mass3 (3, 3) receives the leg's mass matrix with respect to pddot.
     blk (2, 3, 3): scratch. Returns (q, strut length m). See docs/machine-model.md, Legs and Cardan
     friction."""
-    grav = _vec(params[3])
-    m_s, e_s, inr_s = params[7][i], params[8][i], params[9]
-    m_l, e_l, inr_l = params[10][i], params[11][i], params[12]
+    grav = _vec(params.gravity)
+    m_s, e_s, inr_s = params.stator_mass[i], params.stator_com[i], params.stator_inertia
+    m_l, e_l, inr_l = params.slider_mass[i], params.slider_com[i], params.slider_inertia
     (length, inv_l, u, ldot, udot, lddot, uddot, c, den, kk, omega, alpha, x1, y1,
-     x0u) = leg_kinematics(_row(params[0], i), _row(params[2], i), p, pdot, pddot)
+     x0u) = leg_kinematics(_row(params.base_points, i), _row(params.cardan_axes, i), p, pdot, pddot)
     # Body frame [x1 y1 u] and world inertia of stator + slider (they share omega and alpha).
     frame, inertia_w = blk[0], blk[1]
     for k in range(3):
@@ -215,15 +234,15 @@ def generalised_force(params, pose, twist, twist_dot, cardan_viscous, want_mass,
     """Q = M twist_dot + h (6,) in twist coordinates into bias; jac (6, 6) receives J and lengths (6,)
     the strut lengths. If want_mass, mass (6, 6) receives M (then pass twist_dot = 0 to get h alone).
     blk (5, 3, 3): scratch (see `scratch`)."""
-    m_p, grav = params[4], _vec(params[3])
+    m_p, grav = params.platform_mass, _vec(params.gravity)
     rot, inertia_w, mass3 = blk[2], blk[3], blk[4]
     rotation(pose[3], pose[4], pose[5], rot)
     pos = (pose[0], pose[1], pose[2])
     v, omega = (twist[0], twist[1], twist[2]), (twist[3], twist[4], twist[5])
     vdot, alpha = (twist_dot[0], twist_dot[1], twist_dot[2]), (twist_dot[3], twist_dot[4], twist_dot[5])
     # Platform: Newton-Euler about its COM, moved to the origin.
-    c_p = _matvec(rot, _vec(params[5]))
-    ip = params[6]
+    c_p = _matvec(rot, _vec(params.platform_com))
+    ip = params.platform_inertia
     _world_inertia_sym(rot, (ip[0, 0], ip[0, 1], ip[0, 2], ip[1, 1], ip[1, 2], ip[2, 2]), inertia_w)
     acc_c = _add(_add(vdot, _cross(alpha, c_p)), _cross(omega, _cross(omega, c_p)))
     f = _scale(m_p, _axpy(acc_c, -1.0, grav))
@@ -244,7 +263,7 @@ def generalised_force(params, pose, twist, twist_dot, cardan_viscous, want_mass,
                 mass[r, 3 + col] = -m_p * sk[r][col]
                 mass[3 + r, col] = m_p * sk[r][col]
     for i in range(6):
-        r_vec = _matvec(rot, _row(params[1], i))
+        r_vec = _matvec(rot, _row(params.platform_points, i))
         w_r = _cross(omega, r_vec)
         p = _add(pos, r_vec)
         pdot = _add(v, w_r)
@@ -256,7 +275,8 @@ def generalised_force(params, pose, twist, twist_dot, cardan_viscous, want_mass,
             bias[k] += q[k]
             bias[3 + k] += t[k]
         # Jacobian row: (u, r x u); u = (p - a) / l.
-        u = _scale(1.0 / length, (p[0] - params[0][i, 0], p[1] - params[0][i, 1], p[2] - params[0][i, 2]))
+        a = params.base_points
+        u = _scale(1.0 / length, (p[0] - a[i, 0], p[1] - a[i, 1], p[2] - a[i, 2]))
         ru = _cross(r_vec, u)
         for k in range(3):
             jac[i, k] = u[k]

@@ -18,7 +18,7 @@ import numpy as np
 from pkmctl.errors import PkmUserError
 
 if TYPE_CHECKING:
-    from pkmctl.config import LimitsConfig
+    from pkmctl.machine.machine import Limits
     from pkmctl.machine.model import MachineModel
 
 
@@ -186,7 +186,7 @@ class Violation:
         return f"{when}, {where}: {self.limit}: {self.value:.6g} {self.unit} (limit {self.bound:.6g} {self.unit})"
 
 
-def workspace_violations(kin: StrutKinematics, limits: "LimitsConfig", lengths_dot: np.ndarray | None = None,
+def workspace_violations(kin: StrutKinematics, limits: "Limits", lengths_dot: np.ndarray | None = None,
                          lengths_ddot: np.ndarray | None = None, margin: float = 0.0) -> list[Violation]:
     """Every limit crossed: stroke, cardan hinges, ball joint, Jacobian conditioning, strut speed and
     acceleration. Returns the first crossing per (limit, strut), in sample order.

@@ -1,4 +1,4 @@
-"""Numerical description of a hexapod built from a `MachinePreset`.
+"""Numerical description of a hexapod: geometry and rigid bodies as arrays (no config models).
 
 Conventions (docs/conventions.md): world frame z up, base joints in z = 0. Leg i is U-P-S:
 cardan centre a_i on the base, ball joint centre b_i on the platform (platform frame). The stator
@@ -13,27 +13,28 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from pkmctl.config import GeometryConfig, MachinePreset
 
 
-def joint_points(geometry: GeometryConfig) -> tuple[np.ndarray, np.ndarray]:
-    """Base points a (6, 3) in the world and platform points b (6, 3) in the platform frame, m.
+def joint_points(base_radius: float, base_pair_centres_deg: list[float], base_pair_spread_deg: float,
+                 platform_radius: float, platform_pair_centres_deg: list[float],
+                 platform_pair_spread_deg: float) -> tuple[np.ndarray, np.ndarray]:
+    """Base points a (6, 3) in the world and platform points b (6, 3) in the platform frame, m,
+    from the radii (m) and the pair centres and spreads (deg) of the two joint circles.
 
     Leg 2k joins base point (centre k + spread/2) to platform point (platform centre k - spread/2);
     leg 2k+1 joins base point (centre k+1 - spread/2) to platform point (platform centre k + spread/2).
     See docs/machine-model.md, Geometry.
     """
-    half_b = 0.5 * geometry.base_pair_spread_deg
-    half_p = 0.5 * geometry.platform_pair_spread_deg
-    cb = geometry.base_pair_centres_deg
-    cp = geometry.platform_pair_centres_deg
+    half_b = 0.5 * base_pair_spread_deg
+    half_p = 0.5 * platform_pair_spread_deg
+    cb, cp = base_pair_centres_deg, platform_pair_centres_deg
     base_deg, plat_deg = [], []
     for k in range(3):
         base_deg += [cb[k] + half_b, cb[(k + 1) % 3] - half_b]
         plat_deg += [cp[k] - half_p, cp[k] + half_p]
     base_rad, plat_rad = np.radians(base_deg), np.radians(plat_deg)
-    base = geometry.base_radius * np.stack([np.cos(base_rad), np.sin(base_rad), np.zeros(6)], axis=1)
-    plat = geometry.platform_radius * np.stack([np.cos(plat_rad), np.sin(plat_rad), np.zeros(6)], axis=1)
+    base = base_radius * np.stack([np.cos(base_rad), np.sin(base_rad), np.zeros(6)], axis=1)
+    plat = platform_radius * np.stack([np.cos(plat_rad), np.sin(plat_rad), np.zeros(6)], axis=1)
     return base, plat
 
 
@@ -93,43 +94,3 @@ def cardan_axes(base_points: np.ndarray, platform_points: np.ndarray,
     u_home /= np.linalg.norm(u_home, axis=1, keepdims=True)
     axes = np.cross(np.array([0.0, 0.0, 1.0]), u_home)
     return axes / np.linalg.norm(axes, axis=1, keepdims=True), u_home
-
-
-def nominal_model(preset: MachinePreset) -> MachineModel:
-    """The preset's nominal (CAD) machine: identical legs, no spread."""
-    base, plat = joint_points(preset.geometry)
-    home = np.asarray(preset.geometry.home_pose, dtype=float)
-    ones = np.ones(6)
-    axes, u_home = cardan_axes(base, plat, home)
-    return MachineModel(
-        base_points=base,
-        platform_points=plat,
-        cardan_axes=axes,
-        home_directions=u_home,
-        home_pose=home,
-        gravity=np.array([0.0, 0.0, -preset.gravity]),
-        platform_mass=float(preset.platform.mass),
-        platform_com=np.asarray(preset.platform.com, dtype=float),
-        platform_inertia=np.asarray(preset.platform.inertia, dtype=float),
-        stator_mass=preset.stator.mass * ones,
-        stator_com=preset.stator.com_distance * ones,
-        stator_inertia=np.repeat(np.asarray(preset.stator.inertia, dtype=float)[None], 6, axis=0),
-        slider_mass=preset.slider.mass * ones,
-        slider_com=preset.slider.com_from_tip * ones,
-        slider_inertia=np.repeat(np.asarray(preset.slider.inertia, dtype=float)[None], 6, axis=0),
-        viscous=preset.friction.viscous * ones,
-        coulomb=preset.friction.coulomb * ones,
-    )
-
-
-def truth_model(preset: MachinePreset) -> MachineModel:
-    """The truth plant's bodies: the nominal machine with the per-leg spread when enabled.
-
-    The spread is drawn from the truth seed (stream 0 of its SeedSequence), so it is fixed per preset.
-    """
-    model = nominal_model(preset)
-    spread = preset.truth.leg_spread
-    if not spread.enabled or spread.fraction == 0:
-        return model
-    rng = np.random.default_rng(np.random.SeedSequence(preset.truth.seed).spawn(1)[0])
-    return model.with_leg_spread(spread.fraction, rng)

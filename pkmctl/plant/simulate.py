@@ -12,19 +12,20 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy import signal
 
-from pkmctl.config import FeedbackConfig, IntegratorConfig, MachinePreset
+from pkmctl.config import FeedbackConfig, IntegratorConfig, truth_effect_names
 from pkmctl.errors import PkmUserError
 from pkmctl.machine.dynamics import inverse_dynamics, mass_matrix_and_bias, pack
 from pkmctl.machine.kinematics import inverse_kinematics, workspace_violations
-from pkmctl.machine.model import MachineModel, nominal_model, truth_model
+from pkmctl.machine.machine import Machine
+from pkmctl.machine.model import MachineModel
 from pkmctl.plant import kernel
+from pkmctl.plant.control_laws import ComputedForce, DecentralisedPD
 from pkmctl.signals import raise_if_interrupted
 
 if TYPE_CHECKING:
     from pkmctl.layouts.trajectory import TrajectoryRecord
 
-EFFECTS = ("coulomb", "leg_spread", "stribeck", "force_ripple", "current_loop", "cardan_friction",
-           "cable_drag", "random_force")
+EFFECTS = truth_effect_names()
 
 
 @dataclass(frozen=True)
@@ -69,37 +70,9 @@ class SimulationResult:
         return self.saturated.sum(axis=0)
 
 
-def effective_preset(preset: MachinePreset, effects: dict[str, bool] | None,
-                     noise_level: float | None) -> MachinePreset:
-    """The preset with truth effects switched and the sensor noise level scaled as a run asks."""
-    truth = preset.truth
-    for name, enabled in (effects or {}).items():
-        truth = truth.model_copy(update={name: getattr(truth, name).model_copy(update={"enabled": enabled})})
-    sensors = preset.sensors if noise_level is None else preset.sensors.model_copy(update={"noise_level": noise_level})
-    return preset.model_copy(update={"truth": truth, "sensors": sensors})
-
-
-def plant_tuple(preset: MachinePreset, model: MachineModel) -> tuple:
-    """The truth effects as the kernel's plant tuple (see kernel._derivative)."""
-    t = preset.truth
-    ones = np.ones(6)
-    static = (t.stribeck.static if t.stribeck.enabled else preset.friction.coulomb) * ones
-    ripple = t.force_ripple.components if t.force_ripple.enabled else []
-    amp = np.array([c.amplitude for c in ripple], dtype=float)
-    period = np.array([c.period for c in ripple], dtype=float)
-    rng = np.random.default_rng(np.random.SeedSequence(t.seed).spawn(2)[1])
-    phase = rng.uniform(0.0, 2.0 * np.pi, size=(6, len(ripple)))
-    home_lengths = inverse_kinematics(model.home_pose[None], model).lengths[0]
-    return (
-        np.ascontiguousarray(model.viscous), np.ascontiguousarray(model.coulomb), static,
-        float(t.stribeck.stribeck_velocity), float(t.coulomb.sign_smoothing_velocity),
-        bool(t.coulomb.enabled), bool(t.stribeck.enabled),
-        float(t.current_loop.time_constant) if t.current_loop.enabled else 0.0,
-        amp, period, np.ascontiguousarray(phase),
-        float(t.cable_drag.stiffness) if t.cable_drag.enabled else 0.0,
-        home_lengths,
-        float(t.cardan_friction.viscous) if t.cardan_friction.enabled else 0.0,
-    )
+def effective_machine(machine: Machine, effects: dict[str, bool] | None, noise_level: float | None) -> Machine:
+    """The machine with truth effects switched and the sensor noise level scaled as a run asks."""
+    return machine.with_effects(effects).with_noise_level(noise_level)
 
 
 def band_limited_force(rng: np.random.Generator, n: int, sample_time: float, rms: float,
@@ -141,19 +114,18 @@ class RunSettings:
     seed: int = 0
 
 
-def simulate_closed_loop(preset: MachinePreset, ref: Reference, settings: RunSettings,
+def simulate_closed_loop(machine: Machine, ref: Reference, settings: RunSettings,
                          progress: Callable[[int], None] | None = None, chunk: int = 2000) -> SimulationResult:
-    """Run the closed loop on the truth plant of `preset` (effects and noise as it says).
+    """Run the closed loop on the truth plant of `machine` (effects and noise as it says).
 
     The kernel runs `chunk` samples at a time, calling `progress(samples_done)` after each, so that
     a progress bar moves and signals are handled between chunks."""
-    model = truth_model(preset)
-    ctrl_cfg = preset.controller
-    h = ctrl_cfg.sample_time
+    model = machine.truth_model
+    h = machine.controller.sample_time
     n = len(ref.time)
     if n < 2 or not np.allclose(np.diff(ref.time), h, rtol=1e-9, atol=1e-12):
         raise PkmUserError(f"the reference must be sampled at the controller's sample time {h} s")
-    lo, hi = preset.limits.stroke
+    lo, hi = machine.limits.stroke
     outside = (ref.lengths < lo) | (ref.lengths > hi)
     if outside.any():
         n_bad, strut = np.argwhere(outside)[0]
@@ -161,39 +133,31 @@ def simulate_closed_loop(preset: MachinePreset, ref: Reference, settings: RunSet
             f"the strut reference leaves the stroke [{lo}, {hi}] m at sample {n_bad} (t = {ref.time[n_bad]:.4f} s), "
             f"strut {strut + 1}: {ref.lengths[n_bad, strut]:.6g} m")
     seeds = np.random.SeedSequence(settings.seed).spawn(3)
-    sens = preset.sensors
+    sens = machine.sensors
     len_noise = np.random.default_rng(seeds[0]).standard_normal((n, 6)) * sens.length_noise_rms * sens.noise_level
     force_noise = np.random.default_rng(seeds[1]).standard_normal((n, 6)) * sens.force_noise_rms * sens.noise_level
-    rf = preset.truth.random_force
-    disturbance = (band_limited_force(np.random.default_rng(seeds[2]), n, h, rf.rms, rf.bandwidth)
-                   if rf.enabled else np.zeros((n, 6)))
-    feedforward = ref.feedforward
-    if settings.feedback.law == "computed_force":
-        nominal = nominal_model(preset)
-        gain = strut_space_gain(nominal, ref)
-        omega = 2 * np.pi * settings.feedback.bandwidth_hz
-        kp, kd = omega**2, 2 * settings.feedback.damping * omega
-        use_gain = True
-    else:
-        gain = np.zeros((1, 6, 6))
-        kp, kd = ctrl_cfg.pd.kp, ctrl_cfg.pd.kd
-        use_gain = False
-    quant = sens.length_quantisation if sens.noise_level > 0 else 0.0
-    filt_a = float(np.exp(-2 * np.pi * ctrl_cfg.pd.derivative_cutoff_hz * h))
-    ctrl = (float(h), int(settings.integrator.substeps), bool(settings.integrator.adaptive), float(kp), float(kd),
-            filt_a, float(quant), float(preset.limits.force_max), float(lo), float(hi), use_gain)
-    out = {k: np.empty((n, 6)) for k in ("pose", "twist", "len", "ldot", "fcmd", "fmean", "meas", "acc")}
-    substeps = np.empty(n, dtype=np.int64)
-    saturated = np.empty((n, 6), dtype=np.bool_)
-    carry = np.zeros(30)
-    carry[:6] = ref.pose[0]
-    args = (pack(model), plant_tuple(preset, model), ctrl, _c(ref.lengths), _c(ref.rates), _c(feedforward),
-            _c(gain), len_noise, force_noise, _c(disturbance), carry)
-    outs = (out["pose"], out["twist"], out["len"], out["ldot"], out["fcmd"], out["fmean"], out["meas"],
-            out["acc"], substeps, saturated)
+    truth = machine.truth
+    disturbance = (band_limited_force(np.random.default_rng(seeds[2]), n, h, truth.random_force_rms,
+                                      truth.random_force_bandwidth_hz)
+                   if truth.random_force else np.zeros((n, 6)))
+    law = control_law(machine, ref, settings.feedback)
+    loop = kernel.LoopParams(
+        sample_time=float(h), min_substeps=int(settings.integrator.substeps), adaptive=bool(settings.integrator.adaptive),
+        rate_filter=float(np.exp(-2 * np.pi * machine.controller.derivative_cutoff_hz * h)),
+        quantisation=float(sens.length_quantisation if sens.noise_level > 0 else 0.0),
+        force_max=float(machine.limits.force_max), stroke_min=float(lo), stroke_max=float(hi),
+        cardan_viscous=float(truth.cardan_viscous) if truth.cardan_friction else 0.0)
+    actuator = machine.actuator
+    out = kernel.LoopSignals(*(np.empty((n, 6)) for _ in range(8)), substeps=np.empty(n, dtype=np.int64),
+                             saturated=np.empty((n, 6), dtype=np.bool_))
+    carry = kernel.LoopCarry(state=np.zeros(12 + actuator.state_size), hold=np.zeros(actuator.hold_size),
+                             rate_filter=np.zeros(6), last_reading=np.zeros(6))
+    carry.state[:6] = ref.pose[0]
+    args = (pack(model), actuator.kernel_params(machine.home_lengths), law, loop, _c(ref.lengths), _c(ref.rates),
+            _c(ref.feedforward), len_noise, force_noise, _c(disturbance), carry)
     status, sample = kernel.STATUS_OK, 0
     for start in range(0, n, chunk):
-        status, sample = kernel.closed_loop(*args, start, min(start + chunk, n), *outs)
+        status, sample = kernel.closed_loop(*args, start, min(start + chunk, n), out)
         if status != kernel.STATUS_OK:
             break
         raise_if_interrupted()
@@ -204,17 +168,27 @@ def simulate_closed_loop(preset: MachinePreset, ref: Reference, settings: RunSet
         raise PkmUserError(f"the simulation diverged (non-finite state) at sample {sample} (t = {t_fail:.4f} s)")
     if status == kernel.STATUS_STROKE:
         raise PkmUserError(
-            f"the simulated machine left the stroke {list(preset.limits.stroke)} m at sample {sample} "
+            f"the simulated machine left the stroke {list(machine.limits.stroke)} m at sample {sample} "
             f"(t = {t_fail:.4f} s): the state diverged or the reference is infeasible")
-    kin = inverse_kinematics(out["pose"], model)
-    violations = [v for v in workspace_violations(kin, preset.limits) if "condition" not in v.limit]
+    kin = inverse_kinematics(out.pose, model)
+    violations = [v for v in workspace_violations(kin, machine.limits) if "condition" not in v.limit]
     if violations:
         raise PkmUserError("the simulated machine left its workspace: " + violations[0].describe(ref.time))
     return SimulationResult(
-        time=ref.time, reference_lengths=ref.lengths, measured_lengths=out["meas"],
-        measured_forces=out["fmean"], commanded_forces=out["fcmd"], feedforward=feedforward,
-        true_pose=out["pose"], true_twist=out["twist"], true_twist_dot=out["acc"], true_lengths=out["len"], true_rates=out["ldot"],
-        disturbance=disturbance, substeps=substeps, saturated=saturated)
+        time=ref.time, reference_lengths=ref.lengths, measured_lengths=out.measured_lengths,
+        measured_forces=out.sensed_force, commanded_forces=out.command, feedforward=ref.feedforward,
+        true_pose=out.pose, true_twist=out.twist, true_twist_dot=out.twist_dot, true_lengths=out.lengths,
+        true_rates=out.rates, disturbance=disturbance, substeps=out.substeps, saturated=out.saturated)
+
+
+def control_law(machine: Machine, ref: Reference, feedback: FeedbackConfig) -> DecentralisedPD | ComputedForce:
+    """The kernel's control law: the machine's decentralised PD, or computed-force feedback along
+    the reference (natural frequency and damping of `feedback`, the nominal strut-space mass)."""
+    if feedback.law == "computed_force":
+        omega = 2 * np.pi * feedback.bandwidth_hz
+        return ComputedForce(kp=float(omega**2), kd=float(2 * feedback.damping * omega),
+                             strut_mass=_c(strut_space_gain(machine.model, ref)))
+    return DecentralisedPD(kp=float(machine.controller.kp), kd=float(machine.controller.kd))
 
 
 def reference_from_motion(model: MachineModel, time: np.ndarray, pose: np.ndarray, twist: np.ndarray,
@@ -225,7 +199,7 @@ def reference_from_motion(model: MachineModel, time: np.ndarray, pose: np.ndarra
     return Reference(time, pose, twist, twist_dot, kin.lengths, kin.rates(twist), ff)
 
 
-def trajectory_reference(preset: MachinePreset, trajectory: "TrajectoryRecord", feedforward: np.ndarray | None = None,
+def trajectory_reference(machine: Machine, trajectory: "TrajectoryRecord", feedforward: np.ndarray | None = None,
                          *, feedback_law: str = "pd", length_correction: np.ndarray | None = None) -> Reference:
     """The reference of a trajectory record: its strut lengths (plus `length_correction` (N, 6) m)
     and rates, and `feedforward` (N, 6) N. Computed-force feedback without a feedforward gets the
@@ -234,29 +208,29 @@ def trajectory_reference(preset: MachinePreset, trajectory: "TrajectoryRecord", 
     ref = Reference(trajectory.time, trajectory.pose, trajectory.twist, trajectory.twist_dot, lengths,
                     trajectory.length_rates, np.zeros_like(lengths) if feedforward is None else feedforward)
     if feedforward is None and feedback_law == "computed_force":
-        ref = replace(ref, feedforward=rigid_body_feedforward(nominal_model(preset), ref))
+        ref = replace(ref, feedforward=rigid_body_feedforward(machine.model, ref))
     return ref
 
 
-def simulate(preset: MachinePreset, trajectory: "TrajectoryRecord", settings: RunSettings = RunSettings(), *,
+def simulate(machine: Machine, trajectory: "TrajectoryRecord", settings: RunSettings = RunSettings(), *,
              feedforward: np.ndarray | None = None, length_correction: np.ndarray | None = None,
              effects: dict[str, bool] | None = None, noise_level: float | None = None,
              progress: Callable[[int], None] | None = None) -> SimulationResult:
-    """The closed loop of the truth plant of `preset` (truth effects switched by `effects`, sensor
+    """The closed loop of the truth plant of `machine` (truth effects switched by `effects`, sensor
     noise scaled to `noise_level` when given) tracking `trajectory`, with `feedforward` (N, 6) N
     and a strut reference correction (N, 6) m.
 
     >>> import pkmctl
-    >>> preset = pkmctl.load_preset("palida")
-    >>> circle = pkmctl.design_trajectory(preset, pkmctl.CircleSpec(
+    >>> machine = pkmctl.build_machine(pkmctl.load_preset("palida"))
+    >>> circle = pkmctl.design_trajectory(machine, pkmctl.CircleSpec(
     ...     centre=[0, 0, 0.65], radius=0.05, path_speed=0.1, ramp_time=0.2)).trajectory
-    >>> run = pkmctl.simulate(preset, circle, pkmctl.RunSettings(seed=1))
+    >>> run = pkmctl.simulate(machine, circle, pkmctl.RunSettings(seed=1))
     >>> run.measured_lengths.shape == circle.lengths.shape
     True
     """
-    ref = trajectory_reference(preset, trajectory, feedforward, feedback_law=settings.feedback.law,
+    ref = trajectory_reference(machine, trajectory, feedforward, feedback_law=settings.feedback.law,
                                length_correction=length_correction)
-    return simulate_closed_loop(effective_preset(preset, effects, noise_level), ref, settings, progress)
+    return simulate_closed_loop(effective_machine(machine, effects, noise_level), ref, settings, progress)
 
 
 def _c(a: np.ndarray) -> np.ndarray:

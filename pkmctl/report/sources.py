@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from pkmctl.artefacts import article, open_artefact, read_header, read_provenance, sha256_file
-from pkmctl.config import LearningRunRef, MachinePreset, ReportConfig
+from pkmctl.config import LearningRunRef, ReportConfig
 from pkmctl.configio import locate, resolve_path
 from pkmctl.control.laws import label as law_label
 from pkmctl.errors import PkmUserError
@@ -19,6 +19,7 @@ from pkmctl.layouts.learning import LearningSummary, read_learning_summary
 from pkmctl.layouts.parameters import ParameterTable, read_parameter_table
 from pkmctl.layouts.tracking import Tracking, read_tracking
 from pkmctl.layouts.trajectory import TrajectoryRecord, read_design_figures, read_trajectory
+from pkmctl.machine.machine import Machine
 
 # the stage that makes each kind of artefact, for the message about a missing one
 MADE_BY = {"trajectory": "design-trajectory", "measurement": "simulate", "parameters": "identify",
@@ -72,7 +73,7 @@ class Campaign:
     sources: list[Source]
 
 
-def load_campaign(config_path: Path, config: ReportConfig, preset: MachinePreset) -> Campaign:
+def load_campaign(config_path: Path, config: ReportConfig, machine: Machine) -> Campaign:
     """Read every artefact the report config names; the first missing or unfit one is an error."""
     sources: list[Source] = []
 
@@ -90,7 +91,7 @@ def load_campaign(config_path: Path, config: ReportConfig, preset: MachinePreset
 
     def learning_run(key: str, ref: LearningRunRef, with_signals: bool, level: float | None = None) -> LearningRun:
         path = take(f"{key}.artefact", ref.artefact, "ilc")
-        run = _read_learning(path, ref, preset, with_signals)
+        run = _read_learning(path, ref, machine, with_signals)
         if ref.loop is not None and ref.loop != run.loop:
             raise PkmUserError(f"{locate(config_path, key + '.loop')}: {key}.loop: {ref.loop}, but {run.path} ran "
                                f"the {run.loop} loop ({LOOPS[run.loop]})")
@@ -100,13 +101,13 @@ def load_campaign(config_path: Path, config: ReportConfig, preset: MachinePreset
         return run
 
     excitation_path = take("excitation.trajectory", config.excitation.trajectory, "trajectory")
-    excitation = read_trajectory(excitation_path, preset)
+    excitation = read_trajectory(excitation_path, machine)
     attrs = read_design_figures(excitation_path)
     measurement_path = take("excitation.measurement", config.excitation.measurement, "measurement")
     with open_artefact(measurement_path, "measurement") as f:
-        check_machine(measurement_path, f, preset, "measurement")
-    parameters = read_parameter_table(take("parameters", config.parameters, "parameters"), preset)
-    tracking = read_tracking(take("tracking", config.tracking, "tracking"), preset)
+        check_machine(measurement_path, f, machine, "measurement")
+    parameters = read_parameter_table(take("parameters", config.parameters, "parameters"), machine)
+    tracking = read_tracking(take("tracking", config.tracking, "tracking"), machine)
     learning = [learning_run(f"learning[{k}]", ref, True) for k, ref in enumerate(config.learning)]
     noise = [(run.level, learning_run(f"noise_study[{k}]", LearningRunRef(artefact=run.artefact, task="noise study"),
                                       False, run.level)) for k, run in enumerate(config.noise_study)]
@@ -122,16 +123,16 @@ def _source(path: Path, kind: str) -> Source:
     return Source(path, kind, sha256_file(path), header.command_line, provenance.config_yaml)
 
 
-def _run_settings(config, preset: MachinePreset) -> tuple[str, float]:
+def _run_settings(config, machine: Machine) -> tuple[str, float]:
     """The loop and the sensor-noise level of an ilc-run, from the config it recorded."""
     feedforward = config.nominal_feedforward or config.feedforward is not None
     law = config.feedback.law
     loop = "centralised" if law == "computed_force" else "decentralised_ff" if feedforward else "decentralised"
-    return loop, float(preset.sensors.noise_level if config.noise_level is None else config.noise_level)
+    return loop, float(machine.sensors.noise_level if config.noise_level is None else config.noise_level)
 
 
-def _read_learning(path: Path, ref: LearningRunRef, preset: MachinePreset, with_signals: bool) -> LearningRun:
+def _read_learning(path: Path, ref: LearningRunRef, machine: Machine, with_signals: bool) -> LearningRun:
     """The run at `path`, its loop and noise level from the config it recorded."""
-    summary = read_learning_summary(path, preset, with_signals)
-    loop, level = _run_settings(summary.config, preset)
+    summary = read_learning_summary(path, machine, with_signals)
+    loop, level = _run_settings(summary.config, machine)
     return LearningRun(Path(ref.artefact), ref.task, loop, level, summary)

@@ -1,0 +1,41 @@
+"""Seams of the compiled plant: generic functions the kernel calls, implemented per kind.
+
+A seam function is a plain Python function whose body is never run (its signature and docstring
+are the contract). A kind (an actuator, a control law) is a `typing.NamedTuple` class of parameters
+(numba reads its fields by name) and one plain Python function per seam function. `register` makes numba choose the
+kind's implementations wherever the kernel calls a seam function with parameters of that class, at
+compile time, so the loop stays one compiled call with no dispatch at run time, and the compiled
+kernel is cached per kind (numba keys the cache on the parameter type).
+
+A kind defined outside pkmctl (in a test, in a user's package) registers the same way; nothing in
+pkmctl is edited.
+"""
+from __future__ import annotations
+
+import inspect
+from collections.abc import Callable
+
+from numba import types
+from numba.extending import overload
+
+_JIT_OPTIONS = {"cache": True, "nogil": True, "error_model": "numpy"}
+
+
+def register(params_class: type, implementations: object, seam_functions: tuple[Callable, ...]) -> None:
+    """Make `implementations.<name>` the implementation of each of `seam_functions` for parameters of
+    `params_class` (a NamedTuple class, the first argument of every seam function)."""
+    missing = [f.__name__ for f in seam_functions if not callable(getattr(implementations, f.__name__, None))]
+    if missing:
+        raise TypeError(f"{params_class.__name__}: no implementation of {missing}")
+    for function in seam_functions:
+        _overload(function, params_class, getattr(implementations, function.__name__))
+
+
+def _overload(function: Callable, params_class: type, implementation: Callable) -> None:
+    def select(params, *args):
+        if isinstance(params, (types.NamedTuple, types.NamedUniTuple)) and params.instance_class is params_class:
+            return implementation
+        return None
+
+    select.__signature__ = inspect.signature(implementation)  # numba checks it against the implementation's
+    overload(function, jit_options=_JIT_OPTIONS)(select)
