@@ -14,9 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
+from dataclasses import replace
+
 from pkmctl.config import IntegratorConfig, MachinePreset
 from pkmctl.configio import load_config
-from pkmctl.plant.simulate import RunSettings, effective_preset, simulate_closed_loop
+from pkmctl.machine.machine import Machine
+from pkmctl.plant.simulate import RunSettings, effective_machine, simulate_closed_loop
+from pkmctl.presets import build_machine
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_simulate import circle_reference  # noqa: E402
@@ -25,15 +29,15 @@ ROOT = Path(__file__).resolve().parents[1]
 SMOOTH = {"coulomb": False, "stribeck": False}
 
 
-def smooth_preset(preset: MachinePreset) -> MachinePreset:
-    switched = effective_preset(preset, SMOOTH, None)
-    return switched.model_copy(update={"sensors": switched.sensors.model_copy(update={"length_quantisation": 0.0})})
+def smooth_machine(machine: Machine) -> Machine:
+    switched = effective_machine(machine, SMOOTH, None)
+    return replace(switched, sensors=replace(switched.sensors, length_quantisation=0.0))
 
 
-def step_halving(preset: MachinePreset, seconds: float, substeps: list[int]) -> list[tuple[int, float, float]]:
+def step_halving(machine: Machine, seconds: float, substeps: list[int]) -> list[tuple[int, float, float]]:
     """Rows (substeps, largest length change against twice the substeps, observed order)."""
-    ref = circle_reference(preset, seconds)
-    lengths = [simulate_closed_loop(preset, ref, RunSettings(integrator=IntegratorConfig(substeps=s, adaptive=False), seed=3)).true_lengths
+    ref = circle_reference(machine, seconds)
+    lengths = [simulate_closed_loop(machine, ref, RunSettings(integrator=IntegratorConfig(substeps=s, adaptive=False), seed=3)).true_lengths
                for s in substeps]
     changes = [float(np.abs(a - b).max()) for a, b in zip(lengths, lengths[1:])]
     orders = [float(np.log2(a / b)) for a, b in zip(changes, changes[1:])] + [float("nan")]
@@ -41,9 +45,9 @@ def step_halving(preset: MachinePreset, seconds: float, substeps: list[int]) -> 
 
 
 def main() -> None:
-    preset = smooth_preset(load_config(ROOT / "configs/machines/palida.yaml", MachinePreset))
+    machine = smooth_machine(build_machine(load_config(ROOT / "configs/machines/palida.yaml", MachinePreset)))
     print("substeps  step (ms)  max |l(h) - l(h/2)| (m)  observed order")
-    for substeps, change, order in step_halving(preset, 10.0, [1, 2, 4, 8, 16, 32, 64]):
+    for substeps, change, order in step_halving(machine, 10.0, [1, 2, 4, 8, 16, 32, 64]):
         print(f"{substeps:8d}  {1.0 / substeps:9.4f}  {change:23.3e}  {order:14.2f}")
 
 

@@ -40,13 +40,13 @@ def task_condition(problem, spec) -> tuple[float, int, float]:
     return (float("inf") if unexcited else float(s[0] / s[-1])), unexcited, float(s[0] / s[-1])
 
 
-def identified_std(preset, spec: FourierSpec) -> tuple[float, float]:
+def identified_std(machine, spec: FourierSpec) -> tuple[float, float]:
     """Median and largest relative std of the base parameters identified (the identify defaults:
     Fourier route) from one run on `spec` with the nominal feedforward, seed 1."""
-    record = pkmctl.design_trajectory(preset, spec).trajectory
-    result = pkmctl.simulate(preset, record, pkmctl.RunSettings(seed=1), feedforward=record.nominal_forces)
+    record = pkmctl.design_trajectory(machine, spec).trajectory
+    result = pkmctl.simulate(machine, record, pkmctl.RunSettings(seed=1), feedforward=record.nominal_forces)
     run = pkmctl.LoggedRun(spec.kind, pkmctl.MeasurementRecord.from_simulation(result), record.excitation)
-    estimate = pkmctl.identify(preset, [run]).estimate
+    estimate = pkmctl.identify(machine, [run]).estimate
     rel = estimate.relative_std[np.isfinite(estimate.relative_std)]
     return float(np.median(rel)), float(rel.max())
 
@@ -54,14 +54,14 @@ def identified_std(preset, spec: FourierSpec) -> tuple[float, float]:
 def main() -> None:
     path = ROOT / "configs/campaign/excitation_optimal.yaml"
     config = load_config(path, DesignTrajectoryConfig)
-    preset = pkmctl.load_preset("palida")
+    machine = pkmctl.build_machine(pkmctl.load_preset("palida"))
     spec = config.trajectory
     t0 = time.perf_counter()
-    problem = excitation_problem(preset, spec)
+    problem = excitation_problem(machine, spec)
     t1 = time.perf_counter()
     result = ex.optimise(problem)
     t2 = time.perf_counter()
-    final, _ = feasible_at_sample_rate(preset, spec, result.spec, config.force_margin)
+    final, _ = feasible_at_sample_rate(machine, spec, result.spec, config.force_margin)
     t3 = time.perf_counter()
     evaluations = spec.starts * 31
     print(f"design n = {spec.harmonics}: {t3 - t0:.1f} s in all (base parameters {t1 - t0:.1f} s, starts and "
@@ -80,12 +80,12 @@ def main() -> None:
     print()
     print(f"binding constraint: {ex.MARGIN_NAMES[int(np.argmin(result.margins))]}")
     rng = np.random.default_rng(np.random.SeedSequence(spec.seed))
-    med, top = identified_std(preset, final)
+    med, top = identified_std(machine, final)
     print(f"identified relative std, optimised design: median {med:.3f}, largest {top:.2f}")
     for k in range(3):
         theta, _ = ex.scale_to_feasible(problem, ex.random_design(problem, rng))
-        candidate, _ = feasible_at_sample_rate(preset, spec, ex.fourier_spec(problem, theta), config.force_margin)
-        med, top = identified_std(preset, candidate)
+        candidate, _ = feasible_at_sample_rate(machine, spec, ex.fourier_spec(problem, theta), config.force_margin)
+        med, top = identified_std(machine, candidate)
         print(f"identified relative std, random design {k}: median {med:.3f}, largest {top:.2f} "
               f"(condition number {ex.condition_number(problem, candidate):.1f})")
 

@@ -15,24 +15,25 @@ import pandas as pd
 
 from pkmctl.control.feedforward import feedforward
 from pkmctl.layouts.parameters import read_identified
-from pkmctl.config import MachinePreset
 from pkmctl.configio import load_config
-from pkmctl.machine.motion import strut_motion
+from pkmctl.trajectory.motion import strut_motion
 from pkmctl.trajectory import CircleSpec, generate
+from pkmctl.config import MachinePreset
+from pkmctl.presets import build_machine
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def main() -> None:
-    preset = load_config(ROOT / "configs/machines/palida.yaml", MachinePreset)
-    identified = read_identified(ROOT / "campaign/parameters.h5", preset)
+    machine = build_machine(load_config(ROOT / "configs/machines/palida.yaml", MachinePreset))
+    identified = read_identified(ROOT / "campaign/parameters.h5", machine)
     spec = CircleSpec(kind="circle", centre=(0.0, 0.0, 0.65), radius=0.2, path_speed=0.5, laps=24, ramp_time=0.5)
-    record = strut_motion(preset, generate(spec))
-    feedforward(preset, record, identified, "rigid_body_friction", 0.0)
+    record = strut_motion(machine, generate(spec))
+    feedforward(machine, record, identified, "rigid_body_friction", 0.0)
     times = []
     for _ in range(5):
         t0 = time.perf_counter()
-        feedforward(preset, record, identified, "rigid_body_friction", 0.0)
+        feedforward(machine, record, identified, "rigid_body_friction", 0.0)
         times.append(time.perf_counter() - t0)
     print(f"feedforward for {record.time[-1]:.1f} s at 1 kHz: median {statistics.median(times) * 1e3:.0f} ms "
           f"of {[round(t * 1e3) for t in times]}")

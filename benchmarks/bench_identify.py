@@ -22,7 +22,6 @@ from pkmctl.artefacts import Provenance, atomic_h5
 from pkmctl.config import DesignTrajectoryConfig, IdentifyConfig
 from pkmctl.configio import load_config
 from pkmctl.identification.regressor import ModelStructure, regressor
-from pkmctl.machine.model import nominal_model
 from pkmctl.layouts.parameters import write_parameter_artefact
 from pkmctl.layouts.measurement import write_measurement
 from pkmctl.layouts.trajectory import write_trajectory
@@ -40,8 +39,8 @@ def median_time(func, runs: int = 5) -> tuple[float, list[float]]:
 
 
 def main() -> None:
-    preset = pkmctl.load_preset("palida")
-    model = nominal_model(preset)
+    machine = pkmctl.build_machine(pkmctl.load_preset("palida"))
+    model = machine.model
     rng = np.random.default_rng(0)
     n = 100_000
     pose = model.home_pose + rng.uniform(-1, 1, (n, 6)) * [0.05, 0.05, 0.05, 0.1, 0.1, 0.1]
@@ -52,25 +51,25 @@ def main() -> None:
 
     spec = load_config(ROOT / "configs/campaign/excitation.yaml", DesignTrajectoryConfig,
                        overrides={"machine": "x", "trajectory.periods": 24}).trajectory  # 60 s at 0.4 Hz
-    record = pkmctl.design_trajectory(preset, spec).trajectory
-    result = pkmctl.simulate(preset, record, pkmctl.RunSettings(seed=1), feedforward=record.nominal_forces)
+    record = pkmctl.design_trajectory(machine, spec).trajectory
+    result = pkmctl.simulate(machine, record, pkmctl.RunSettings(seed=1), feedforward=record.nominal_forces)
     config = load_config(ROOT / "configs/campaign/identify.yaml", IdentifyConfig)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         provenance = Provenance.from_config(config)
         with atomic_h5(folder / "traj.h5", "trajectory", ["bench"], provenance) as out:
-            write_trajectory(out, record, preset)
+            write_trajectory(out, record, machine)
         with atomic_h5(folder / "meas.h5", "measurement", ["bench"], provenance) as out:
-            write_measurement(out, result, preset)
+            write_measurement(out, result, machine)
 
         def identify_from_files(route: str) -> None:
-            trajectory = pkmctl.read_trajectory(folder / "traj.h5", preset)
-            run = pkmctl.LoggedRun("excitation", pkmctl.read_measurement(folder / "meas.h5", preset),
+            trajectory = pkmctl.read_trajectory(folder / "traj.h5", machine)
+            run = pkmctl.LoggedRun("excitation", pkmctl.read_measurement(folder / "meas.h5", machine),
                                    trajectory.excitation)
-            identified = pkmctl.identify(preset, [run], model=config.model,
+            identified = pkmctl.identify(machine, [run], model=config.model,
                                          derivatives=config.derivatives.model_copy(update={"route": route}),
                                          estimator=config.estimator, coulomb_exclusion=config.coulomb_exclusion)
-            write_parameter_artefact(folder / "params.h5", ["bench"], provenance, preset, identified)
+            write_parameter_artefact(folder / "params.h5", ["bench"], provenance, machine, identified)
 
         for route in ("zero_phase", "fourier"):
             identify_from_files(route)  # compile and warm up

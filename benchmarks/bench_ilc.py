@@ -34,9 +34,9 @@ def timed_run(path: Path) -> tuple[float, float]:
     marks: list[tuple[float, str]] = []
     t0 = time.perf_counter()
     config = load_config(path, IlcConfig)
-    preset = pkmctl.load_preset(resolve_path(path, config.machine))
-    trajectory = pkmctl.read_trajectory(resolve_path(path, config.trajectory), preset)
-    pkmctl.learn(preset, trajectory, config, progress=lambda text: marks.append((time.perf_counter(), text)))
+    machine = pkmctl.build_machine(pkmctl.load_preset(resolve_path(path, config.machine)))
+    trajectory = pkmctl.read_trajectory(resolve_path(path, config.trajectory), machine)
+    pkmctl.learn(machine, trajectory, config, progress=lambda text: marks.append((time.perf_counter(), text)))
     end = time.perf_counter()
     trial_marks = [t for t, text in marks if text.startswith("trial ")]
     first_trial = trial_marks[0] - (trial_marks[1] - trial_marks[0])  # the end of trial 1 minus one trial

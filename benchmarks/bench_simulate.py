@@ -21,14 +21,15 @@ from pkmctl.config import MachinePreset  # noqa: E402
 from pkmctl.configio import load_config  # noqa: E402
 from pkmctl.machine.dynamics import inverse_dynamics  # noqa: E402
 from pkmctl.machine.kinematics import pose_rates_to_twist  # noqa: E402
-from pkmctl.machine.model import truth_model  # noqa: E402
+from pkmctl.machine.machine import Machine  # noqa: E402
 from pkmctl.plant.simulate import RunSettings, reference_from_motion, simulate_closed_loop  # noqa: E402
+from pkmctl.presets import build_machine  # noqa: E402
 from pkmctl.trajectory import CircleSpec, generate  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def circle_reference(preset: MachinePreset, seconds: float):
+def circle_reference(machine: Machine, seconds: float):
     """The first `seconds` of the learning circle (r 0.2 m at z 0.65 m, 0.5 m/s, smooth ramps),
     with as many laps as it takes to last that long."""
     lap = 2 * np.pi * 0.2 / 0.5
@@ -37,22 +38,22 @@ def circle_reference(preset: MachinePreset, seconds: float):
     samples = generate(spec)
     keep = samples.time <= seconds + 1e-9
     twist, twist_dot = pose_rates_to_twist(samples.pose[keep], samples.pose_dot[keep], samples.pose_ddot[keep])
-    return reference_from_motion(truth_model(preset), samples.time[keep], samples.pose[keep], twist, twist_dot)
+    return reference_from_motion(machine.truth_model, samples.time[keep], samples.pose[keep], twist, twist_dot)
 
 
 def main() -> None:
-    preset = load_config(ROOT / "configs/machines/palida.yaml", MachinePreset)
-    ref = circle_reference(preset, 10.0)
+    machine = build_machine(load_config(ROOT / "configs/machines/palida.yaml", MachinePreset))
+    ref = circle_reference(machine, 10.0)
     t0 = time.perf_counter()
-    simulate_closed_loop(preset, ref, RunSettings(seed=0))
-    inverse_dynamics(truth_model(preset), ref.pose[:10], ref.twist[:10], ref.twist_dot[:10])
+    simulate_closed_loop(machine, ref, RunSettings(seed=0))
+    inverse_dynamics(machine.truth_model, ref.pose[:10], ref.twist[:10], ref.twist_dot[:10])
     first = time.perf_counter() - t0
     print(f"imports {t0 - T_IMPORT:.2f} s; first run incl. compile or cache load {first:.2f} s "
           f"(delete pkmctl/**/__pycache__ for a cold compile)")
     times, result = [], None
     for seed in range(5):
         t0 = time.perf_counter()
-        result = simulate_closed_loop(preset, ref, RunSettings(seed=seed))
+        result = simulate_closed_loop(machine, ref, RunSettings(seed=seed))
         times.append(time.perf_counter() - t0)
     duration = ref.time[-1] - ref.time[0]
     median = statistics.median(times)
@@ -61,12 +62,12 @@ def main() -> None:
           f"mean {result.substeps.mean():.2f}, max {result.substeps.max()}")
     n = 100_000
     rng = np.random.default_rng(0)
-    pose = truth_model(preset).home_pose + rng.uniform(-1, 1, (n, 6)) * [0.05, 0.05, 0.05, 0.1, 0.1, 0.1]
+    pose = machine.truth_model.home_pose + rng.uniform(-1, 1, (n, 6)) * [0.05, 0.05, 0.05, 0.1, 0.1, 0.1]
     twist, twist_dot = rng.normal(size=(n, 6)), rng.normal(size=(n, 6)) * 10
     id_times = []
     for _ in range(5):
         t0 = time.perf_counter()
-        inverse_dynamics(truth_model(preset), pose, twist, twist_dot, 0.05)
+        inverse_dynamics(machine.truth_model, pose, twist, twist_dot, 0.05)
         id_times.append(time.perf_counter() - t0)
     print(f"inverse dynamics of {n} samples: median {statistics.median(id_times) * 1e3:.1f} ms")
     memory = subprocess.run([sys.executable, __file__, "--memory"], capture_output=True, text=True, check=True)
@@ -75,10 +76,10 @@ def main() -> None:
 
 def peak_memory() -> None:
     """In a fresh process: peak resident memory of one 60 s simulation (imports and compile included)."""
-    preset = load_config(ROOT / "configs/machines/palida.yaml", MachinePreset)
-    ref = circle_reference(preset, 60.0)
+    machine = build_machine(load_config(ROOT / "configs/machines/palida.yaml", MachinePreset))
+    ref = circle_reference(machine, 60.0)
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    simulate_closed_loop(preset, ref, RunSettings(seed=0))
+    simulate_closed_loop(machine, ref, RunSettings(seed=0))
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"peak resident memory of a {ref.time[-1]:.0f} s simulation: {peak:.0f} MB "
           f"({before:.0f} MB before it: interpreter, numpy, numba, the 60 s reference)")

@@ -21,19 +21,19 @@ import numpy as np
 import pkmctl
 from pkmctl.control.feedforward import feedforward
 from pkmctl.layouts.parameters import read_identified
-from pkmctl.config import MachinePreset
 from pkmctl.configio import load_config
 from pkmctl.control.feedforward import feedforward_forces, mean_leg_base_parameters
 from pkmctl.control.tracking import motion_phases
-from pkmctl.machine.model import nominal_model, truth_model
 from pkmctl.layouts.trajectory import read_trajectory
+from pkmctl.config import MachinePreset
+from pkmctl.presets import build_machine
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def rms_errors(preset, record, forces: np.ndarray, seed: int, moving: np.ndarray) -> np.ndarray:
+def rms_errors(machine, record, forces: np.ndarray, seed: int, moving: np.ndarray) -> np.ndarray:
     """RMS true strut tracking error (6,) m while the desired motion moves."""
-    result = pkmctl.simulate(preset, record, pkmctl.RunSettings(seed=seed), feedforward=forces)
+    result = pkmctl.simulate(machine, record, pkmctl.RunSettings(seed=seed), feedforward=forces)
     err = (record.lengths - result.true_lengths)[moving]
     return np.sqrt(np.mean(err**2, axis=0))
 
@@ -46,14 +46,14 @@ def main() -> None:
     parser.add_argument("--trajectory", type=Path, default=ROOT / "campaign/validation_circle.h5")
     args = parser.parse_args()
     seeds = [int(s) for s in args.seeds.split(",")]
-    preset = load_config(args.machine, MachinePreset)
-    record = read_trajectory(args.trajectory, preset)
-    plant = preset  # every truth effect as the preset says
-    model = nominal_model(preset)
+    machine = build_machine(load_config(args.machine, MachinePreset))
+    record = read_trajectory(args.trajectory, machine)
+    plant = machine  # every truth effect as the preset says
+    model = machine.model
     moving, _ = motion_phases(record.twist, record.length_rates)
     fmt = lambda a, scale=1e6, d=1: " ".join(f"{v:7.{d}f}" for v in np.asarray(a) * scale)  # noqa: E731
-    reference = read_identified(args.parameters[0], preset)
-    exact = feedforward_forces(model, reference, mean_leg_base_parameters(truth_model(plant), reference, plant),
+    reference = read_identified(args.parameters[0], machine)
+    exact = feedforward_forces(model, reference, mean_leg_base_parameters(plant.truth_model, reference, plant),
                                record.pose, record.twist, record.twist_dot)
     pd_rms = np.array([rms_errors(plant, record, np.zeros_like(exact), s, moving) for s in seeds])
     exact_rms = np.array([rms_errors(plant, record, exact, s, moving) for s in seeds])
@@ -61,8 +61,8 @@ def main() -> None:
     print(f"  pd     {fmt(np.median(pd_rms, 0))}")
     print(f"  exact  {fmt(np.median(exact_rms, 0), d=2)}")
     for path in args.parameters:
-        identified = read_identified(path, preset)
-        forces = feedforward(preset, record, identified, "rigid_body_friction", 0.0)
+        identified = read_identified(path, machine)
+        forces = feedforward(machine, record, identified, "rigid_body_friction", 0.0)
         diff = (forces - exact)[moving]
         ident_rms = np.array([rms_errors(plant, record, forces, s, moving) for s in seeds])
         ratio = ident_rms / exact_rms

@@ -21,33 +21,32 @@ from pkmctl.config import DesignTrajectoryConfig
 from pkmctl.configio import load_config
 from pkmctl.identification.regressor import standard_parameters
 from pkmctl.identification.stage import identification_basis
-from pkmctl.machine.model import nominal_model
 from pkmctl.plant.simulate import EFFECTS
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL_ONLY = {name: name == "coulomb" for name in EFFECTS}
 
 
-def one_seed(preset, record, basis, seed: int, hac_bandwidth=None):
+def one_seed(machine, record, basis, seed: int, hac_bandwidth=None):
     """The estimate of one run of the plant reduced to the model, nominal noise, noise seed `seed`."""
-    result = pkmctl.simulate(preset, record, pkmctl.RunSettings(seed=seed), feedforward=record.nominal_forces,
+    result = pkmctl.simulate(machine, record, pkmctl.RunSettings(seed=seed), feedforward=record.nominal_forces,
                              effects=MODEL_ONLY, noise_level=1.0)
     run = pkmctl.LoggedRun(f"seed {seed}", pkmctl.MeasurementRecord.from_simulation(result), record.excitation)
-    return pkmctl.identify(preset, [run], estimator=pkmctl.EstimatorConfig(hac_bandwidth=hac_bandwidth),
+    return pkmctl.identify(machine, [run], estimator=pkmctl.EstimatorConfig(hac_bandwidth=hac_bandwidth),
                            basis=basis).estimate
 
 
 def main() -> None:
     seeds = int(sys.argv[1]) if len(sys.argv) > 1 else 20
-    preset = pkmctl.load_preset("palida")
-    basis = identification_basis(preset)
-    truth = basis.from_standard(standard_parameters(nominal_model(preset), basis.structure))
+    machine = pkmctl.build_machine(pkmctl.load_preset("palida"))
+    basis = identification_basis(machine)
+    truth = basis.from_standard(standard_parameters(machine.model, basis.structure))
     spec = load_config(ROOT / "configs/campaign/excitation.yaml", DesignTrajectoryConfig, overrides={"machine": "x"})
-    record = pkmctl.design_trajectory(preset, spec.trajectory).trajectory
+    record = pkmctl.design_trajectory(machine, spec.trajectory).trajectory
     z_hac, z_iid, rel_std = [], [], []
     for seed in range(seeds):
-        est = one_seed(preset, record, basis, seed)
-        iid = one_seed(preset, record, basis, seed, hac_bandwidth=0)
+        est = one_seed(machine, record, basis, seed)
+        iid = one_seed(machine, record, basis, seed, hac_bandwidth=0)
         z_hac.append((est.params - truth) / est.std)
         z_iid.append((iid.params - truth) / iid.std)
         rel_std.append(np.median(est.relative_std[np.isfinite(est.relative_std)]))

@@ -23,12 +23,13 @@ import numpy as np
 from ruamel.yaml import YAML
 
 import pkmctl.identification.stage as stage
-from pkmctl.config import DerivativeConfig, MachinePreset
+from pkmctl.config import DerivativeConfig
 from pkmctl.configio import load_config
 from pkmctl.identification.regressor import ModelStructure, standard_parameters
-from pkmctl.machine.model import nominal_model
 from pkmctl.plant.simulate import EFFECTS
 from pkmctl.layouts.measurement import read_measurement
+from pkmctl.config import MachinePreset
+from pkmctl.presets import build_machine
 
 ROOT = Path(__file__).resolve().parents[1]
 PKMCTL = Path(sys.executable).with_name("pkmctl")
@@ -54,11 +55,11 @@ def one_seed(folder: Path, seed: int, noise_level: float = 1.0) -> tuple[np.ndar
                                            "nominal_feedforward": True, "effects": MODEL_ONLY,
                                            "noise_level": noise_level})
         pkmctl(folder, "simulate", f"sim_{name}.yaml", "-o", f"{name}_run.h5")
-    preset = load_config(folder / "palida.yaml", MachinePreset)
-    fitted, circle = (stage.LoggedRun(name, read_measurement(folder / f"{name}_run.h5", preset)) for name in MOTIONS)
-    result = stage.identify(preset, [fitted], [circle], derivatives=DerivativeConfig(route="zero_phase"))
+    machine = build_machine(load_config(folder / "palida.yaml", MachinePreset))
+    fitted, circle = (stage.LoggedRun(name, read_measurement(folder / f"{name}_run.h5", machine)) for name in MOTIONS)
+    result = stage.identify(machine, [fitted], [circle], derivatives=DerivativeConfig(route="zero_phase"))
     estimate, base = result.estimate, result.base
-    truth = base.from_standard(standard_parameters(nominal_model(preset), ModelStructure()))
+    truth = base.from_standard(standard_parameters(machine.model, ModelStructure()))
     residual = max(row["rms_residual_moving_N"] for row in result.validation_table)
     return (estimate.params - truth) / estimate.std, float(residual), base.names
 

@@ -16,7 +16,9 @@ import pytest  # noqa: E402
 
 import pkmctl.config  # noqa: E402
 import pkmctl.configio  # noqa: E402
+import pkmctl.machine.machine  # noqa: E402
 import pkmctl.machine.model  # noqa: E402
+import pkmctl.presets  # noqa: E402
 
 PRESET_PATH = Path(__file__).resolve().parents[1] / "configs" / "machines" / "palida.yaml"
 
@@ -28,15 +30,21 @@ def preset() -> pkmctl.config.MachinePreset:
 
 
 @pytest.fixture(scope="session")
-def nominal(preset) -> pkmctl.machine.model.MachineModel:
-    """The preset's nominal (CAD) model: identical legs."""
-    return pkmctl.machine.model.nominal_model(preset)
+def machine(preset) -> pkmctl.machine.machine.Machine:
+    """The default machine as the library takes it (`build_machine`)."""
+    return pkmctl.presets.build_machine(preset)
 
 
 @pytest.fixture(scope="session")
-def truth(preset) -> pkmctl.machine.model.MachineModel:
+def nominal(machine) -> pkmctl.machine.model.MachineModel:
+    """The preset's nominal (CAD) model: identical legs."""
+    return machine.model
+
+
+@pytest.fixture(scope="session")
+def truth(machine) -> pkmctl.machine.model.MachineModel:
     """The truth plant's bodies (per-leg spread drawn from the preset's truth seed)."""
-    return pkmctl.machine.model.truth_model(preset)
+    return machine.truth_model
 
 
 class SineMotion:

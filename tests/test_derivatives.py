@@ -24,9 +24,8 @@ from pkmctl.errors import PkmUserError
 from pkmctl.identification.derivatives import (choose_cutoff, common_cutoff, fit_residual_rms, fourier_derivatives, fourier_fit,
                                                white_noise_density, zero_phase_derivatives)
 from pkmctl.machine.kinematics import forward_kinematics, inverse_kinematics, pose_rates_to_twist
-from pkmctl.machine.model import nominal_model
-from pkmctl.machine.motion import strut_motion
-from pkmctl.plant.simulate import (EFFECTS, RunSettings, effective_preset, reference_from_motion,
+from pkmctl.trajectory.motion import strut_motion
+from pkmctl.plant.simulate import (EFFECTS, RunSettings, effective_machine, reference_from_motion,
                                    rigid_body_feedforward, simulate_closed_loop)
 from pkmctl.trajectory import FourierSpec, fourier_motion, generate, periodic_window
 
@@ -225,13 +224,13 @@ def report(label: str, errors: dict) -> None:
 
 
 @pytest.fixture(scope="module")
-def excitation(preset):
+def excitation(machine):
     spec = example_spec(periods=2)
-    record = strut_motion(preset, generate(spec))
-    return spec, record, nominal_model(preset)
+    record = strut_motion(machine, generate(spec))
+    return spec, record, machine.model
 
 
-def test_closed_loop_machine_following_the_series(preset, excitation):
+def test_closed_loop_machine_following_the_series(machine, excitation):
     """Where the machine follows the designed series (the truth's effects off, so the nominal
     rigid-body feedforward is exact, and the sensor noise outside the loop: the Hall readings are
     the true lengths plus 10 um white noise quantised to 1 um), the Fourier route from the
@@ -242,7 +241,7 @@ def test_closed_loop_machine_following_the_series(preset, excitation):
     ref = reference_from_motion(model, record.time, record.pose, record.twist, record.twist_dot)
     ref = reference_from_motion(model, record.time, record.pose, record.twist, record.twist_dot,
                                 rigid_body_feedforward(model, ref))
-    plant = effective_preset(preset, {name: False for name in EFFECTS}, 0.0)
+    plant = effective_machine(machine, {name: False for name in EFFECTS}, 0.0)
     result = simulate_closed_loop(plant, ref, RunSettings(seed=0))
     lengths = hall(result.true_lengths, np.random.default_rng(4))
     errors = routes(spec, model, record.time, lengths, record.pose, result)
@@ -252,7 +251,7 @@ def test_closed_loop_machine_following_the_series(preset, excitation):
     assert fa < za
 
 
-def test_closed_loop_default_machine(preset, excitation):
+def test_closed_loop_default_machine(machine, excitation):
     """The default machine (every truth effect, the sensor noise inside the PD loop, the nominal
     feedforward of rigid bodies and friction): the true motion departs from the series by a
     broadband, non-periodic motion (mostly the sensor noise fed back through the PD gains, about
@@ -264,7 +263,7 @@ def test_closed_loop_default_machine(preset, excitation):
     spec, record, model = excitation
     ref = reference_from_motion(model, record.time, record.pose, record.twist, record.twist_dot,
                                 record.nominal_forces)
-    result = simulate_closed_loop(preset, ref, RunSettings(seed=0))
+    result = simulate_closed_loop(machine, ref, RunSettings(seed=0))
     errors = routes(spec, model, record.time, result.measured_lengths, record.pose, result)
     report("closed loop, default machine", errors)
     (fv, fa), (sv, sa) = errors["fourier"], errors["departure"]

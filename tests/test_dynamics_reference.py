@@ -13,7 +13,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from pkmctl.config import MachinePreset
-from pkmctl.machine.model import nominal_model
+from pkmctl.presets import nominal_model
 from tests.reference import rigid_body as rb
 
 PRESET_PATH = Path(__file__).resolve().parents[1] / "configs" / "machines" / "palida.yaml"

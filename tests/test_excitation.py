@@ -12,7 +12,7 @@ from ruamel.yaml import YAML
 
 from pkmctl.commands import design_trajectory
 from pkmctl.errors import PkmUserError
-from pkmctl.machine.motion import check_motion
+from pkmctl.trajectory.motion import check_motion
 from pkmctl.layouts.trajectory import read_trajectory
 
 ROOT = Path(__file__).resolve().parents[1]

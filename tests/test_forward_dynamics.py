@@ -12,6 +12,7 @@ energies by complex step, virtual work) and against the inverse dynamics:
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -24,12 +25,11 @@ from pkmctl.machine.kinematics import (
     pose_rates_to_twist,
     strut_lengths,
 )
-from pkmctl.machine.model import truth_model
 from pkmctl.plant import kernel
+from pkmctl.plant.actuators.direct_drive import lag_stage_values
 from pkmctl.plant.simulate import (
     RunSettings,
-    effective_preset,
-    plant_tuple,
+    effective_machine,
     reference_from_motion,
     simulate_closed_loop,
 )
@@ -151,13 +151,13 @@ def test_cardan_friction_in_bias_dissipates_its_power(model_states):
 
 # ----------------------------------------------------------------------------- (c) open loop
 @pytest.fixture(scope="module")
-def model_plant(preset):
-    """The preset reduced to the modelled effects (rigid bodies with leg spread, viscous strut and
-    cardan friction), its truth model and plant tuple."""
-    eff = effective_preset(preset, {"coulomb": False, "stribeck": False, "force_ripple": False,
-                                    "cable_drag": False}, None)
-    model = truth_model(eff)
-    return eff, model, plant_tuple(eff, model)
+def model_plant(machine):
+    """The machine reduced to the modelled effects (rigid bodies with leg spread, viscous strut and
+    cardan friction), its truth model and the drives' kernel parameters."""
+    eff = effective_machine(machine, {"coulomb": False, "stribeck": False, "force_ripple": False,
+                                      "cable_drag": False}, None)
+    model = eff.truth_model
+    return eff, model, eff.actuator.kernel_params(eff.home_lengths)
 
 
 def _stage_forces(model, motion, n_steps: int, dt: float, cardan: float) -> np.ndarray:
@@ -170,11 +170,11 @@ def _stage_forces(model, motion, n_steps: int, dt: float, cardan: float) -> np.n
     return np.ascontiguousarray(forces.reshape(n_steps, 4, 6))
 
 
-def _run_open_loop(model, plant, motion, forces, dt):
+def _run_open_loop(model, plant, cardan, motion, forces, dt):
     pose0 = motion(0.0)
     twist0 = pose_rates_to_twist(pose0[None], motion.dot(0.0)[None], motion.ddot(0.0)[None])[0][0]
     out = np.empty((forces.shape[0] + 1, 12))
-    kernel.open_loop(pack(model), plant, forces, np.r_[pose0, twist0], dt, out)
+    kernel.open_loop(pack(model), plant, np.zeros(6), cardan, forces, np.r_[pose0, twist0], dt, out)
     return out
 
 
@@ -183,32 +183,33 @@ def test_open_loop_round_trip(model_plant, sine_motion):
     6-DOF motion, reproduce its strut lengths: RK4's global error is O(dt^4), about 5e-12 m at
     dt = 1 ms here. Without the cardan friction in the forces the motion drifts by millimetres."""
     eff, model, plant = model_plant
-    assert plant[5] is False and plant[11] == 0.0 and plant[8].size == 0  # no dry friction, cable, ripple
-    assert plant[13] == CARDAN_VISCOUS
+    assert not plant.dry_friction and plant.cable_stiffness == 0.0 and plant.ripple_amplitude.size == 0
+    cardan = eff.truth.cardan_viscous
+    assert eff.truth.cardan_friction and cardan == CARDAN_VISCOUS
     motion = sine_motion(model.home_pose, 5, amp_m=0.03, amp_rad=0.08, f_hz=(0.5, 2.0))
     dt, n = 1e-3, 1000
-    out = _run_open_loop(model, plant, motion, _stage_forces(model, motion, n, dt, plant[13]), dt)
+    out = _run_open_loop(model, plant, cardan, motion, _stage_forces(model, motion, n, dt, cardan), dt)
     expected = strut_lengths(motion(np.arange(n + 1) * dt), model.base_points, model.platform_points)
     got = strut_lengths(out[:, :6], model.base_points, model.platform_points)
     err = np.abs(got - expected).max()
     assert err <= 1e-9, f"open-loop strut length error {err:.2e} m"
     assert np.ptp(expected) > 0.02  # the motion is not trivial
     # 4th order: doubling the step multiplies the error by about 16
-    out2 = _run_open_loop(model, plant, motion, _stage_forces(model, motion, n // 2, 2 * dt, plant[13]), 2 * dt)
+    out2 = _run_open_loop(model, plant, cardan, motion, _stage_forces(model, motion, n // 2, 2 * dt, cardan), 2 * dt)
     err2 = np.abs(strut_lengths(out2[:, :6], model.base_points, model.platform_points) - expected[::2]).max()
     assert 8 < err2 / err < 32, (err, err2)
     # the test sees the cardan friction
-    out0 = _run_open_loop(model, plant, motion, _stage_forces(model, motion, n, dt, 0.0), dt)
+    out0 = _run_open_loop(model, plant, cardan, motion, _stage_forces(model, motion, n, dt, 0.0), dt)
     assert np.abs(strut_lengths(out0[:, :6], model.base_points, model.platform_points) - expected).max() > 1e-4
 
 
 # ----------------------------------------------------------------------------- (d) power balance
-def _power_balance(preset, sample_time: float):
+def _power_balance(machine, sample_time: float):
     """Run the closed loop on a small circle with the plant reduced to the model, and return
     (residual of the energy balance per interval (N-1,), |work| per interval, cardan dissipation)."""
-    eff = effective_preset(preset, {name: False for name in MODEL_EFFECTS_OFF}, 0.0)
-    eff = eff.model_copy(update={"controller": eff.controller.model_copy(update={"sample_time": sample_time})})
-    model = truth_model(eff)
+    eff = effective_machine(machine, {name: False for name in MODEL_EFFECTS_OFF}, 0.0)
+    eff = replace(eff, controller=replace(eff.controller, sample_time=sample_time))
+    model = eff.truth_model
     spec = CircleSpec(centre=(0.0, 0.0, 0.65), radius=0.02, path_speed=0.1, laps=1, ramp_time=0.2,
                       rest_before=0.02, rest_after=0.02, sample_time=sample_time)
     traj = generate(spec)
@@ -230,7 +231,7 @@ def _power_balance(preset, sample_time: float):
     # The command is held over each interval (no current-loop lag): its work is F_k . (l_k+1 - l_k)
     # exactly. Dissipation by the trapezoid rule on the sample grid.
     work = np.sum(res.commanded_forces[:-1] * np.diff(lengths, axis=0), axis=1)
-    cardan_c = eff.truth.cardan_friction.viscous
+    cardan_c = eff.truth.cardan_viscous
     cardan_power = cardan_c * np.sum(hinge_rates**2, axis=(1, 2))
     power = np.sum(model.viscous * rates**2, axis=1) + cardan_power
     dissipated = 0.5 * (power[:-1] + power[1:]) * sample_time
@@ -238,7 +239,7 @@ def _power_balance(preset, sample_time: float):
     return residual, np.abs(work), float(np.sum(0.5 * (cardan_power[:-1] + cardan_power[1:])) * sample_time)
 
 
-def test_power_balance_along_closed_loop(preset):
+def test_power_balance_along_closed_loop(machine):
     """T + V changes by the work of the commanded strut forces minus the viscous strut and cardan
     dissipation. The only approximation is the trapezoid rule for the dissipation on the 1 ms grid
     (the state between samples is not recorded), whose error is O(T^2): measured 5e-6 of the total
@@ -246,18 +247,18 @@ def test_power_balance_along_closed_loop(preset):
     does not change with the number of sub-steps). Tolerance 1e-4 of the work: 20x the quadrature
     error, 400x below the cardan dissipation (about 4 % of the work), so a missing or misplaced
     friction term, a wrong inertia or a wrong force mapping fails."""
-    residual, work, cardan = _power_balance(preset, 1e-3)
+    residual, work, cardan = _power_balance(machine, 1e-3)
     scale = work.sum()
     assert abs(residual.sum()) <= 1e-4 * scale, residual.sum() / scale
     assert np.abs(np.cumsum(residual)).max() <= 1e-4 * scale
     assert cardan > 100 * 1e-4 * scale  # the cardan term is large enough to be seen
-    residual_half, work_half, _ = _power_balance(preset, 5e-4)
+    residual_half, work_half, _ = _power_balance(machine, 5e-4)
     ratio = (residual.sum() / scale) / (residual_half.sum() / work_half.sum())
     assert 3.0 < ratio < 5.0, f"residual does not scale as the quadrature error O(T^2): ratio {ratio:.2f}"
 
 
 # ----------------------------------------------------------------------------- (e) current-loop lag
-# kernel.lag_stage_values (since dd07d47): e1 = e(t0), e2 = e3, and the RK4 quadratures of a double
+# lag_stage_values of the direct drive (since dd07d47): e1 = e(t0), e2 = e3, and the RK4 quadratures of a double
 # integrator, dt (e1 + 2 e2 + 2 e3 + e4) / 6 and dt^2 (e1 + e2 + e3) / 6, equal the exact impulse
 # and first moment of the transient; node values for polynomials of degree <= 2.
 LAG_TAU = 3e-4  # s, the preset's current-loop time constant
@@ -279,7 +280,7 @@ def test_lag_stage_values_for_slow_lag_are_node_values(dt_over_tau, t0_over_dt):
     cubic term, O((dt / tau)^3)); as tau -> infinity they tend to exp(-t0 / tau) (1, 1, 1, 1)."""
     dt = 2.5e-4
     tau, t0 = dt / dt_over_tau, t0_over_dt * dt
-    values = np.array(kernel.lag_stage_values(t0, dt, tau))
+    values = np.array(lag_stage_values(t0, dt, tau))
     nodes = np.exp(-(t0 + np.array([0.0, 0.5, 0.5, 1.0]) * dt) / tau)
     np.testing.assert_allclose(values, nodes, rtol=0, atol=1e-9)
     assert np.abs(values - nodes).max() <= 0.02 * dt_over_tau**3 + 1e-13  # cubic term (z^3 / 60) + rounding
@@ -287,7 +288,7 @@ def test_lag_stage_values_for_slow_lag_are_node_values(dt_over_tau, t0_over_dt):
 
 
 def test_lag_stage_values_without_lag():
-    assert kernel.lag_stage_values(0.0, 1e-3, 0.0) == (0.0, 0.0, 0.0, 0.0)
+    assert lag_stage_values(0.0, 1e-3, 0.0) == (0.0, 0.0, 0.0, 0.0)
 
 
 @pytest.mark.parametrize("t0_over_dt", [0.0, 0.25, 2.0])
@@ -295,7 +296,7 @@ def test_lag_stage_values_impulse_and_first_moment(t0_over_dt):
     """For dt / tau = 3.3: e1 is the transient at t0, e2 = e3, and the RK4 weights reproduce its
     impulse m0 and first moment m1 (quadrature to 1e-13)."""
     t0 = t0_over_dt * LAG_DT
-    e1, e2, e3, e4 = kernel.lag_stage_values(t0, LAG_DT, LAG_TAU)
+    e1, e2, e3, e4 = lag_stage_values(t0, LAG_DT, LAG_TAU)
     assert e1 == pytest.approx(math.exp(-t0 / LAG_TAU), rel=1e-15)
     assert e2 == e3
     m0, m1 = _moment(0, t0, LAG_DT, LAG_TAU), _moment(1, t0, LAG_DT, LAG_TAU)
@@ -322,7 +323,7 @@ def _lag_step_errors(a: float, t0: float) -> tuple[float, float]:
     x0 = 0.3 * dt
     exact = (math.exp(-a * dt) * x0
              + math.exp(-t0 / tau) * (math.exp(-dt / tau) - math.exp(-a * dt)) / (a - 1.0 / tau))
-    stage = _rk4_step(a, x0, dt, kernel.lag_stage_values(t0, dt, tau))
+    stage = _rk4_step(a, x0, dt, lag_stage_values(t0, dt, tau))
     nodes = _rk4_step(a, x0, dt, [math.exp(-(t0 + c * dt) / tau) for c in (0.0, 0.5, 0.5, 1.0)])
     return abs(stage - exact) / abs(exact), abs(nodes - exact) / abs(exact)
 
@@ -351,7 +352,7 @@ def test_rk4_with_lag_stage_values_on_double_integrator():
     position changes (the property the stage values are built for)."""
     dt, tau = LAG_DT, LAG_TAU
     for t0 in (0.0, 0.5 * dt, 3 * dt):
-        g = kernel.lag_stage_values(t0, dt, tau)
+        g = lag_stage_values(t0, dt, tau)
         x, v = 0.01, -0.2
         k = []
         for i, c in enumerate((0.0, 0.5, 0.5, 1.0)):  # state (x, v), stage derivative (v + ..., g_i)

@@ -15,7 +15,7 @@ from pkmctl.config import MachinePreset
 from pkmctl.identification.base import base_parameters
 from pkmctl.identification.estimation import fit
 from pkmctl.identification.regressor import ModelStructure, regressor, standard_parameters
-from pkmctl.machine.model import nominal_model
+from pkmctl.presets import nominal_model
 from pkmctl.plant.simulate import EFFECTS
 
 from tests.helpers import dump_yaml as write_yaml

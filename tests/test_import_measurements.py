@@ -21,7 +21,6 @@ import pytest
 
 from pkmctl.errors import PkmUserError
 from pkmctl.machine.kinematics import pose_rates_to_twist
-from pkmctl.machine.model import nominal_model
 from pkmctl.measurement_csv import column_letter, read_measurement_csv
 from pkmctl.plant.simulate import RunSettings, reference_from_motion, simulate_closed_loop
 from pkmctl.layouts.measurement import MEASURED, read_measurement
@@ -43,7 +42,7 @@ def header(groups=tuple(GROUPS)) -> list[str]:
 
 
 @pytest.fixture(scope="module")
-def measured(preset) -> dict[str, np.ndarray]:
+def measured(machine) -> dict[str, np.ndarray]:
     """time and the five measured signals of 1.2 s of a small circle, closed loop, every effect on."""
     spec = CircleSpec(kind="circle", centre=(0.0, 0.0, 0.65), radius=0.02, path_speed=0.1, laps=1,
                       ramp_time=0.2, rest_before=0.1, rest_after=0.0)
@@ -51,8 +50,8 @@ def measured(preset) -> dict[str, np.ndarray]:
     keep = samples.time <= 1.2 + 1e-9
     pose, pose_dot, pose_ddot = samples.pose[keep], samples.pose_dot[keep], samples.pose_ddot[keep]
     twist, twist_dot = pose_rates_to_twist(pose, pose_dot, pose_ddot)
-    ref = reference_from_motion(nominal_model(preset), samples.time[keep], pose, twist, twist_dot)
-    result = simulate_closed_loop(preset, ref, RunSettings(seed=3))
+    ref = reference_from_motion(machine.model, samples.time[keep], pose, twist, twist_dot)
+    result = simulate_closed_loop(machine, ref, RunSettings(seed=3))
     return {"time": result.time, "lengths": result.measured_lengths, "forces": result.measured_forces,
             "commanded_forces": result.commanded_forces, "reference_lengths": result.reference_lengths,
             "feedforward": result.feedforward + 1.0}  # not all zero, so that columns cannot be confused
@@ -88,13 +87,13 @@ def test_column_letters():
         ["A", "B", "M", "Z", "AA", "AB", "AZ", "BA", "ZZ", "AAA"]
 
 
-def test_good_csv_with_every_column(tmp_path, measured, preset):
+def test_good_csv_with_every_column(tmp_path, measured, preset, machine):
     folder = folder_with_preset(tmp_path)
     write_csv(folder / "run.csv", header(), table(measured))
     (folder / "import.yaml").write_text(config_text(), encoding="utf-8")
     done = pkmctl(folder, "import-measurements", "import.yaml", "-o", "run.h5")
     assert done.returncode == 0, done.stderr
-    record = read_measurement(folder / "run.h5", preset)
+    record = read_measurement(folder / "run.h5", machine)
     np.testing.assert_array_equal(record.time, measured["time"])
     for name in MEASURED:
         np.testing.assert_array_equal(getattr(record, name), measured[name], err_msg=name)
@@ -109,14 +108,14 @@ def test_good_csv_with_every_column(tmp_path, measured, preset):
         assert sorted(inputs[k].attrs["path"] for k in inputs) == ["machines/palida.yaml", "run.csv"]
 
 
-def test_library_reader_recovers_the_columns(tmp_path, measured, preset, capsys):
+def test_library_reader_recovers_the_columns(tmp_path, measured, machine, capsys):
     """The reader returns the CSV's columns as a MeasurementRecord, the gaps and the warnings as
     data, and prints nothing."""
     rows = table(measured)
     rows[90][4] = "1.2"  # strut 4 outside the stroke at sample 90
     del rows[50]
     write_csv(tmp_path / "run.csv", header(), rows)
-    data = read_measurement_csv(tmp_path / "run.csv", preset, max_gap_samples=1)
+    data = read_measurement_csv(tmp_path / "run.csv", machine, max_gap_samples=1)
     keep = np.arange(len(measured["time"])) != 50
     np.testing.assert_array_equal(data.record.time, measured["time"][keep])
     lengths = measured["lengths"][keep].copy()
@@ -130,23 +129,23 @@ def test_library_reader_recovers_the_columns(tmp_path, measured, preset, capsys)
                                        "outside the stroke [0.5, 1] m")
     assert capsys.readouterr() == ("", "")
     write_csv(tmp_path / "short.csv", header(("length", "force")), table(measured, ("length", "force"))[:3])
-    record = read_measurement_csv(tmp_path / "short.csv", preset).record
+    record = read_measurement_csv(tmp_path / "short.csv", machine).record
     assert record.lengths.shape == (3, 6) and record.commanded_forces is None and record.feedforward is None
 
 
-def test_library_reader_locates_errors(tmp_path, measured, preset):
+def test_library_reader_locates_errors(tmp_path, measured, machine):
     """A bad cell is a PkmUserError naming the file, row and column; a bad option a ValueError."""
     names, rows = header(("length", "force")), table(measured, ("length", "force"))[:20]
     rows[7][9] = '"1,5e-3"'  # a decimal comma, quoted: one cell
     write_csv(tmp_path / "run.csv", names, rows)
     with pytest.raises(PkmUserError) as raised:
-        read_measurement_csv(tmp_path / "run.csv", preset)
+        read_measurement_csv(tmp_path / "run.csv", machine)
     assert str(raised.value) == (f"{tmp_path / 'run.csv'}: row {FIRST_DATA_ROW + 7}, column J (force_3_N): '1,5e-3' is not a "
                                  "number (write numbers with a decimal point, e.g. 0.6512 or -1.5e-3)")
     with pytest.raises(ValueError, match="time_tolerance"):
-        read_measurement_csv(tmp_path / "run.csv", preset, time_tolerance=0.0)
+        read_measurement_csv(tmp_path / "run.csv", machine, time_tolerance=0.0)
     with pytest.raises(ValueError, match="max_gap_samples"):
-        read_measurement_csv(tmp_path / "run.csv", preset, max_gap_samples=-1)
+        read_measurement_csv(tmp_path / "run.csv", machine, max_gap_samples=-1)
 
 
 def test_good_csv_required_columns_only_any_order_option_csv(tmp_path, measured, preset):

@@ -30,7 +30,7 @@ from pkmctl.identification.alignment import align
 from pkmctl.identification.base import base_parameters
 from pkmctl.identification.regressor import ModelStructure, standard_parameters
 from pkmctl.machine.kinematics import inverse_kinematics
-from pkmctl.machine.model import nominal_model
+from pkmctl.presets import nominal_model
 from pkmctl.plant.simulate import EFFECTS
 
 from helpers import ENV, PKMCTL, dump_yaml, pkmctl

@@ -13,15 +13,14 @@ from scipy import signal
 from pkmctl.errors import PkmUserError
 from pkmctl.machine.dynamics import inverse_dynamics
 from pkmctl.machine.kinematics import inverse_kinematics, pose_rates_to_twist
-from pkmctl.machine.model import nominal_model, truth_model
-from pkmctl.plant import kernel
+from pkmctl.plant.actuators.direct_drive import strut_friction
+from pkmctl.presets import build_machine
 from pkmctl.plant.simulate import (
     EFFECTS,
     RunSettings,
     SimulationResult,
     band_limited_force,
-    effective_preset,
-    plant_tuple,
+    effective_machine,
     reference_from_motion,
     simulate_closed_loop,
 )
@@ -69,8 +68,8 @@ def friction(preset):
 
 
 def _f(v, p, dry=True, stribeck=True):
-    return kernel.strut_friction(float(v), p["viscous"], p["coulomb"], p["static"], p["v_stribeck"],
-                                 p["v_sign"], dry, stribeck)
+    return strut_friction(float(v), p["viscous"], p["coulomb"], p["static"], p["v_stribeck"],
+                          p["v_sign"], dry, stribeck)
 
 
 VELOCITIES = np.r_[0.0, np.geomspace(1e-6, 2.0, 60)]  # m/s
@@ -186,70 +185,77 @@ def test_truth_model_spread_within_fraction(nominal, truth, preset):
     assert truth.platform_mass == nominal.platform_mass
 
 
-def test_truth_model_reproducible_from_seed(preset, truth):
-    again = truth_model(preset)
+def test_truth_model_reproducible_from_seed(preset, machine, truth):
+    again = build_machine(preset).truth_model
     for field in dataclasses.fields(truth):
         assert np.array_equal(getattr(again, field.name), getattr(truth, field.name)), field.name
     other_seed = preset.model_copy(update={"truth": preset.truth.model_copy(update={"seed": preset.truth.seed + 1})})
-    other = truth_model(other_seed)
+    other = build_machine(other_seed).truth_model
     assert not np.allclose(other.stator_mass, truth.stator_mass)
-    off = effective_preset(preset, {"leg_spread": False}, None)
-    assert np.array_equal(truth_model(off).stator_mass, nominal_model(preset).stator_mass)
+    off = machine.with_effects({"leg_spread": False})
+    assert np.array_equal(off.truth_model.stator_mass, machine.model.stator_mass)
     wide = preset.model_copy(update={"truth": preset.truth.model_copy(
         update={"leg_spread": preset.truth.leg_spread.model_copy(update={"fraction": 0.2})})})
-    f = truth_model(wide).slider_mass / nominal_model(preset).slider_mass
+    f = build_machine(wide).truth_model.slider_mass / machine.model.slider_mass
     assert np.all(np.abs(f - 1) <= 0.2) and np.abs(f - 1).max() > 0.03
 
 
 # ----------------------------------------------------------------------------- effect switches
-def _differences(a: dict, b: dict, path: str = "") -> list[str]:
-    out = []
-    for key in sorted(set(a) | set(b)):
-        va, vb = a.get(key), b.get(key)
-        if isinstance(va, dict) and isinstance(vb, dict):
-            out += _differences(va, vb, f"{path}{key}.")
-        elif va != vb:
-            out.append(f"{path}{key}")
-    return out
+def test_the_machine_switches_every_effect_of_the_config(machine):
+    """One registry: the effects a config may name are those the machine (mechanism + its actuator
+    kind) switches."""
+    assert sorted(machine.effects) == sorted(EFFECTS)
+
+
+def _switched(machine) -> dict[str, bool]:
+    """Which effects are on, read from the kernel's parameters and the machine's truth."""
+    p = machine.actuator.kernel_params(machine.home_lengths)
+    t = machine.truth
+    return {"coulomb": p.dry_friction, "stribeck": p.stribeck, "force_ripple": p.ripple_amplitude.size > 0,
+            "current_loop": p.lag_time_constant > 0, "cable_drag": p.cable_stiffness > 0,
+            "leg_spread": t.leg_spread, "cardan_friction": t.cardan_friction, "random_force": t.random_force}
 
 
 @pytest.mark.parametrize("name", EFFECTS)
-def test_effective_preset_switches_exactly_the_named_effect(preset, name):
-    before = preset.model_dump()
-    assert getattr(preset.truth, name).enabled
-    eff = effective_preset(preset, {name: False}, None)
-    assert _differences(before, eff.model_dump()) == [f"truth.{name}.enabled"]
-    assert preset.model_dump() == before  # the input is untouched
-    back = effective_preset(eff, {name: True}, None)
-    assert back.model_dump() == before
+def test_with_effects_switches_exactly_the_named_effect(machine, name):
+    before = _switched(machine)
+    assert all(before.values())  # the preset has every effect on
+    off = machine.with_effects({name: False})
+    assert {k for k, v in _switched(off).items() if v != before[k]} == {name}
+    assert _switched(machine) == before  # the input is untouched
+    assert _switched(off.with_effects({name: True})) == before
 
 
-def test_effective_preset_several_effects_and_noise(preset):
-    eff = effective_preset(preset, {"stribeck": False, "cable_drag": False, "coulomb": True}, 0.25)
-    assert sorted(_differences(preset.model_dump(), eff.model_dump())) == [
-        "sensors.noise_level", "truth.cable_drag.enabled", "truth.stribeck.enabled"]
-    assert eff.sensors.noise_level == 0.25
-    assert effective_preset(preset, None, None).model_dump() == preset.model_dump()
+def test_several_effects_and_noise(machine):
+    eff = effective_machine(machine, {"stribeck": False, "cable_drag": False, "coulomb": True}, 0.25)
+    assert sorted(k for k, v in _switched(eff).items() if not v) == ["cable_drag", "stribeck"]
+    assert eff.sensors.noise_level == 0.25 and machine.sensors.noise_level == 1.0
+    assert effective_machine(machine, None, None) == machine
+    with pytest.raises(ValueError, match="unknown truth effect"):
+        machine.with_effects({"stribek": False})
 
 
-def test_plant_tuple_follows_the_switches(preset, truth):
-    full = plant_tuple(preset, truth)
-    assert full[5] and full[6] and full[7] == 3e-4 and full[8].size == 2 and full[11] == 30.0 and full[13] == 0.05
-    np.testing.assert_allclose(full[12], inverse_kinematics(truth.home_pose[None], truth).lengths[0], rtol=0, atol=0)
-    off = effective_preset(preset, {name: False for name in EFFECTS}, None)
-    bare = plant_tuple(off, truth_model(off))
-    assert not bare[5] and not bare[6]
-    assert bare[7] == 0.0 and bare[8].size == 0 and bare[11] == 0.0 and bare[13] == 0.0
-    assert np.array_equal(bare[2], bare[1])  # no Stribeck: the static level is the Coulomb level
-    assert np.array_equal(full[10], plant_tuple(preset, truth)[10])  # ripple phases from the truth seed
+def test_kernel_params_follow_the_switches(machine, truth):
+    full = machine.actuator.kernel_params(machine.home_lengths)
+    assert full.lag_time_constant == 3e-4 and full.ripple_amplitude.size == 2 and full.cable_stiffness == 30.0
+    assert machine.truth.cardan_viscous == 0.05
+    np.testing.assert_allclose(full.home_lengths, inverse_kinematics(truth.home_pose[None], truth).lengths[0],
+                               rtol=0, atol=0)
+    off = machine.with_effects({name: False for name in EFFECTS})
+    bare = off.actuator.kernel_params(off.home_lengths)
+    assert not bare.dry_friction and not bare.stribeck
+    assert bare.lag_time_constant == 0.0 and bare.ripple_amplitude.size == 0 and bare.cable_stiffness == 0.0
+    assert np.array_equal(bare.static, bare.coulomb)  # no Stribeck: the static level is the Coulomb level
+    again = machine.actuator.kernel_params(machine.home_lengths)
+    assert np.array_equal(full.ripple_phase, again.ripple_phase)  # ripple phases from the truth seed
 
 
 # ----------------------------------------------------------------------------- seeded runs
 @pytest.fixture(scope="module")
-def seeded_runs(preset, nominal):
+def seeded_runs(machine, nominal):
     """Three runs of the full truth plant at nominal noise holding home for 0.3 s: seeds 7, 7, 8."""
     ref = _hold(nominal, nominal.home_pose, 0.3)
-    return [simulate_closed_loop(preset, ref, RunSettings(seed=s)) for s in (7, 7, 8)]
+    return [simulate_closed_loop(machine, ref, RunSettings(seed=s)) for s in (7, 7, 8)]
 
 
 def test_same_seed_same_run(seeded_runs):
@@ -276,11 +282,11 @@ def test_other_seed_other_noise(seeded_runs, preset):
 
 
 # ----------------------------------------------------------------------------- stroke
-def test_reference_starting_outside_the_stroke_raises(preset, nominal):
+def test_reference_starting_outside_the_stroke_raises(machine, nominal):
     pose = nominal.home_pose.copy()
     pose[2] = 1.3
     with pytest.raises(PkmUserError, match=r"stroke \[0\.5, 1\.0\] m at sample 0"):
-        simulate_closed_loop(preset, _hold(nominal, pose, 0.1), RunSettings())
+        simulate_closed_loop(machine, _hold(nominal, pose, 0.1), RunSettings())
 
 
 @pytest.mark.parametrize("beyond", [0.01, 0.3])
@@ -291,7 +297,7 @@ def test_reference_leaving_the_stroke_raises(preset, nominal, beyond):
     ref = _vertical_move(nominal, z_end)
     assert ref.lengths.max() == pytest.approx(preset.limits.stroke[1] + beyond, abs=1e-9)
     with pytest.raises(PkmUserError, match="stroke"):
-        simulate_closed_loop(effective_preset(preset, None, 0.0), ref, RunSettings())
+        simulate_closed_loop(effective_machine(build_machine(preset), None, 0.0), ref, RunSettings())
 
 
 def test_reference_slightly_outside_the_stroke_raises(preset, nominal):
@@ -299,18 +305,18 @@ def test_reference_slightly_outside_the_stroke_raises(preset, nominal):
     ref = _vertical_move(nominal, z_end)
     assert ref.lengths.max() > preset.limits.stroke[1]
     with pytest.raises(PkmUserError, match="stroke"):
-        simulate_closed_loop(effective_preset(preset, None, 0.0), ref, RunSettings())
+        simulate_closed_loop(effective_machine(build_machine(preset), None, 0.0), ref, RunSettings())
 
 
 # ----------------------------------------------------------------------------- PD static error
 def test_pd_static_error_is_gravity_load_over_kp(preset, nominal):
     """All truth effects off, noise 0, PD holding home: the struts settle short of the reference by
     F_static / kp, F_static the strut forces that hold the machine at rest (inverse dynamics)."""
-    eff = effective_preset(preset, {name: False for name in EFFECTS}, 0.0)
+    eff = effective_machine(build_machine(preset), {name: False for name in EFFECTS}, 0.0)
     ref = _hold(nominal, nominal.home_pose, 1.0)
     res = simulate_closed_loop(eff, ref, RunSettings())
     static = inverse_dynamics(nominal, nominal.home_pose[None], np.zeros((1, 6)), np.zeros((1, 6)))[0]
-    kp = eff.controller.pd.kp
+    kp = eff.controller.kp
     assert np.all(static > 10.0)  # a real load on every strut
     error = ref.lengths[-1] - res.true_lengths[-1]
     np.testing.assert_allclose(error, static / kp, rtol=0.02)

@@ -10,6 +10,9 @@ Integrator.
 """
 from __future__ import annotations
 
+import functools
+import types
+from types import SimpleNamespace
 from typing import NamedTuple
 
 import numba as nb
@@ -317,3 +320,28 @@ def open_loop(body, actuator, hold, cardan_viscous, stage_forces, state0, dt, ou
             state[j] += dt / 6.0 * (k[0][j] + 2.0 * k[1][j] + 2.0 * k[2][j] + k[3][j])
         out_states[n + 1] = state
     return out_states
+
+
+_KIND_GENERIC = ("_derivative", "_stiffness_substeps", "closed_loop", "open_loop")  # take a kind's parameters
+
+
+@functools.cache
+def _uncached() -> SimpleNamespace:
+    """The kind-generic kernels again, compiled without numba's disk cache. Numba's cache index of a
+    function records the argument types of every version it compiled, by the module of their class:
+    a kind defined where another process cannot import it (a script, a test file) would make every
+    later load of that index fail. pkmctl's own kinds use the cached kernels."""
+    namespace = dict(globals())
+    for name in _KIND_GENERIC:
+        source = globals()[name].py_func
+        namespace[name] = nb.njit(nogil=True, error_model="numpy")(
+            types.FunctionType(source.__code__, namespace, name, source.__defaults__))
+    return SimpleNamespace(closed_loop=namespace["closed_loop"], open_loop=namespace["open_loop"])
+
+
+def kernels_for(*params: tuple) -> SimpleNamespace:
+    """`closed_loop` and `open_loop` for these kind parameters (an actuator's, a control law's): the
+    disk-cached ones when every kind is pkmctl's own, else ones compiled in this process."""
+    if all(type(p).__module__.startswith("pkmctl.") for p in params):
+        return SimpleNamespace(closed_loop=closed_loop, open_loop=open_loop)
+    return _uncached()

@@ -4,8 +4,9 @@ A seam function is a plain Python function whose body is never run (its signatur
 are the contract). A kind (an actuator, a control law) is a `typing.NamedTuple` class of parameters
 (numba reads its fields by name) and one plain Python function per seam function. `register` makes numba choose the
 kind's implementations wherever the kernel calls a seam function with parameters of that class, at
-compile time, so the loop stays one compiled call with no dispatch at run time, and the compiled
-kernel is cached per kind (numba keys the cache on the parameter type).
+compile time, so the loop stays one compiled call with no dispatch at run time. pkmctl's own kinds
+are compiled once into numba's disk cache (keyed on the parameter type); kinds defined elsewhere are
+compiled in each process (`pkmctl.plant.kernel.kernels_for` says why).
 
 A kind defined outside pkmctl (in a test, in a user's package) registers the same way; nothing in
 pkmctl is edited.
@@ -18,7 +19,6 @@ from collections.abc import Callable
 from numba import types
 from numba.extending import overload
 
-_JIT_OPTIONS = {"cache": True, "nogil": True, "error_model": "numpy"}
 
 
 def register(params_class: type, implementations: object, seam_functions: tuple[Callable, ...]) -> None:
@@ -38,4 +38,5 @@ def _overload(function: Callable, params_class: type, implementation: Callable) 
         return None
 
     select.__signature__ = inspect.signature(implementation)  # numba checks it against the implementation's
-    overload(function, jit_options=_JIT_OPTIONS)(select)
+    own = params_class.__module__.startswith("pkmctl.")  # cached on disk: see kernel.kernels_for
+    overload(function, jit_options={"cache": own, "nogil": True, "error_model": "numpy"})(select)

@@ -153,11 +153,13 @@ def simulate_closed_loop(machine: Machine, ref: Reference, settings: RunSettings
     carry = kernel.LoopCarry(state=np.zeros(12 + actuator.state_size), hold=np.zeros(actuator.hold_size),
                              rate_filter=np.zeros(6), last_reading=np.zeros(6))
     carry.state[:6] = ref.pose[0]
-    args = (pack(model), actuator.kernel_params(machine.home_lengths), law, loop, _c(ref.lengths), _c(ref.rates),
-            _c(ref.feedforward), len_noise, force_noise, _c(disturbance), carry)
+    actuator_params = actuator.kernel_params(machine.home_lengths)
+    closed_loop = kernel.kernels_for(actuator_params, law).closed_loop
+    args = (pack(model), actuator_params, law, loop, _c(ref.lengths), _c(ref.rates), _c(ref.feedforward), len_noise,
+            force_noise, _c(disturbance), carry)
     status, sample = kernel.STATUS_OK, 0
     for start in range(0, n, chunk):
-        status, sample = kernel.closed_loop(*args, start, min(start + chunk, n), out)
+        status, sample = closed_loop(*args, start, min(start + chunk, n), out)
         if status != kernel.STATUS_OK:
             break
         raise_if_interrupted()

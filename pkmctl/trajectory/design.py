@@ -14,7 +14,7 @@ from pkmctl.identification.base import base_parameters
 from pkmctl.identification.excitation import (MARGIN_NAMES, DesignProblem, DesignResult, condition_number,
                                                motion_margins, optimise)
 from pkmctl.identification.regressor import ModelStructure
-from pkmctl.machine.motion import check_motion, strut_motion
+from pkmctl.trajectory.motion import check_motion, strut_motion
 from pkmctl.layouts.trajectory import FourierExcitation, TrajectoryRecord
 from pkmctl.trajectory.fourier import periodic_window
 from pkmctl.trajectory.spec import FourierSpec, TrajectorySpec

@@ -237,7 +237,7 @@ def describe(spec: AnySpec) -> str:
 def generate(spec: AnySpec) -> TrajectorySamples:
     """Sample ``spec`` at ``sample_time`` from 0 to the end inclusive (see :func:`sample_times`).
     Numbers that overflow (a radius or a duration of 1e-320) give NaN or Inf samples, without a
-    warning: `pkmctl.machine.motion.check_motion` refuses them, naming the first."""
+    warning: `pkmctl.trajectory.motion.check_motion` refuses them, naming the first."""
     time = sample_times(spec)
     with np.errstate(all="ignore"):
         pose, pose_dot, pose_ddot = evaluate(spec, time)
