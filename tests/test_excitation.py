@@ -32,9 +32,9 @@ def designed(tmp_path_factory):
     return design(tmp_path_factory.mktemp("excitation"))
 
 
-def test_design_is_feasible_at_the_sample_rate_and_beats_random_designs(designed, preset):
-    record = read_trajectory(designed, preset)
-    check_motion(preset, record, 0.9)  # raises if any limit is crossed on the 1 kHz samples
+def test_design_is_feasible_at_the_sample_rate_and_beats_random_designs(designed, machine):
+    record = read_trajectory(designed, machine)
+    check_motion(machine, record, 0.9)  # raises if any limit is crossed on the 1 kHz samples
     assert record.excitation is not None and record.excitation.harmonics == 2
     summary = pd.read_csv(designed.with_name("exc_design_summary.csv")).set_index("quantity")["value"]
     margins = summary[[q for q in summary.index if q.startswith("margin_")]]
@@ -44,9 +44,9 @@ def test_design_is_feasible_at_the_sample_rate_and_beats_random_designs(designed
     assert len(history) >= 1 and np.isfinite(history["condition_number"]).all()
 
 
-def test_design_is_reproducible(designed, tmp_path, preset):
-    again = read_trajectory(design(tmp_path), preset)
-    np.testing.assert_array_equal(read_trajectory(designed, preset).pose, again.pose)
+def test_design_is_reproducible(designed, tmp_path, machine):
+    again = read_trajectory(design(tmp_path), machine)
+    np.testing.assert_array_equal(read_trajectory(designed, machine).pose, again.pose)
 
 
 @pytest.mark.parametrize(("changes", "named"), [

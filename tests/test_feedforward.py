@@ -1,6 +1,8 @@
 """Feedforward from a parameter artefact: it helps tracking, and bad inputs are refused."""
 from __future__ import annotations
 
+from dataclasses import replace
+
 import shutil
 from pathlib import Path
 
@@ -118,12 +120,12 @@ def test_the_library_stage_predicts_the_nominal_forces_of_the_trajectory(chain):
     from pkmctl.configio import load_config
     from pkmctl.layouts.trajectory import read_trajectory
 
-    preset = load_config(chain / "palida.yaml", MachinePreset)
-    record = read_trajectory(chain / "circle.h5", preset)
-    identified = pkmctl.read_identified(chain / "params.h5", preset)
-    forces = pkmctl.feedforward(preset, record, identified, "nominal")
+    machine = pkmctl.build_machine(load_config(chain / "palida.yaml", MachinePreset))
+    record = read_trajectory(chain / "circle.h5", machine)
+    identified = pkmctl.read_identified(chain / "params.h5", machine)
+    forces = pkmctl.feedforward(machine, record, identified, "nominal")
     scale = np.abs(record.nominal_forces).max()
     assert np.abs(forces - record.nominal_forces).max() <= 1e-6 * scale
-    lowered = preset.model_copy(update={"limits": preset.limits.model_copy(update={"force_max": 0.5 * scale})})
+    lowered = replace(machine, limits=replace(machine.limits, force_max=0.5 * scale))
     with pytest.raises(PkmUserError, match="beyond the .* N force limit"):
         pkmctl.feedforward(lowered, record, identified, "nominal")

@@ -263,7 +263,9 @@ def _machine(draw, value: dict) -> dict:
     """The home pose above the base, the stroke around its strut lengths, com_from_tip inside it."""
     geometry = value["geometry"]
     geometry["home_pose"][2] = abs(geometry["home_pose"][2]) + 0.1
-    base, plat = joint_points(GeometryConfig(**geometry))
+    g = GeometryConfig(**geometry)
+    base, plat = joint_points(g.base_radius, g.base_pair_centres_deg, g.base_pair_spread_deg, g.platform_radius,
+                              g.platform_pair_centres_deg, g.platform_pair_spread_deg)
     lengths = strut_lengths(np.asarray(geometry["home_pose"], dtype=float)[None, :], base, plat)[0]
     low = float(lengths.min()) * draw(st.floats(0.5, 0.99))
     high = float(lengths.max()) * draw(st.floats(1.01, 2.0))

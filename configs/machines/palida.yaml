@@ -35,6 +35,8 @@ limits:
 friction:                          # the identification model's friction (eq. 2)
   viscous: 20.0                    # N s/m per strut
   coulomb: 8.0                     # N per strut
+actuator:                          # the actuator kind (docs/actuators.md): linear direct drives, their
+  kind: direct_drive               # friction above, their effects (coulomb ... cable_drag) under truth
 truth:                             # effects of the truth plant beyond the model
   seed: 20090401
   coulomb: {enabled: true, sign_smoothing_velocity: 0.0005}   # m/s, sign(v) ~ tanh(v / this)
