@@ -13,9 +13,9 @@ _OPEN: list[bool] = [False]  # a progress line is on stderr without its newline 
 
 
 def _show(text: str, final: bool) -> None:
+    _OPEN[0] = not final  # first: a signal during the write must still find the line open
     sys.stderr.write(f"\r\033[K{text}" + ("\n" if final else ""))
     sys.stderr.flush()
-    _OPEN[0] = not final
 
 
 def end_line() -> None:

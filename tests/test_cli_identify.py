@@ -376,11 +376,11 @@ def test_trajectory_given_as_measurement(ran):
 def test_measurement_of_another_machine(ran):
     from pkmctl.config import MachinePreset
     from pkmctl.configio import load_config
-    from pkmctl.layouts.fields import machine_sha256
+    from pkmctl.presets import build_machine
 
     folder, result = ran["other_machine"]
-    made = machine_sha256(load_config(folder / "machines" / "heavier.yaml", MachinePreset))[:12]
-    named = machine_sha256(load_config(PRESET, MachinePreset))[:12]
+    made = build_machine(load_config(folder / "machines" / "heavier.yaml", MachinePreset)).identity[:12]
+    named = build_machine(load_config(PRESET, MachinePreset)).identity[:12]
     (err,) = assert_fails_cleanly(result, 1, folder, "heavy_pd.h5", "this measurement was made for machine 'palida'",
                                   f"sha256 {made}", "names machine 'palida'", f"sha256 {named}", "remake it")
     assert err.startswith("pkmctl: error: heavy_pd.h5: "), err

@@ -313,19 +313,19 @@ def test_the_library_identifies_the_same_runs_as_the_command_and_prints_nothing(
     from pkmctl.config import DerivativeConfig
     from pkmctl.layouts.measurement import read_measurement
 
-    preset = load_config(example / "palida.yaml", MachinePreset)
-    runs = [pkmctl.LoggedRun(name, read_measurement(example / f"{name}.h5", preset))
+    machine = pkmctl.build_machine(load_config(example / "palida.yaml", MachinePreset))
+    runs = [pkmctl.LoggedRun(name, read_measurement(example / f"{name}.h5", machine))
             for name in ("excitation_log", "circle_log")]
-    result = pkmctl.identify(preset, runs[:1], runs[1:], derivatives=DerivativeConfig(route="zero_phase"))
+    result = pkmctl.identify(machine, runs[:1], runs[1:], derivatives=DerivativeConfig(route="zero_phase"))
     assert isinstance(result, pkmctl.Identification) and result.estimate.instrumental
     with h5py.File(example / "parameters.h5") as f:
         np.testing.assert_allclose(result.estimate.params, f["estimate"][()], rtol=1e-12, atol=0)
         np.testing.assert_allclose(result.estimate.std, f["std"][()], rtol=1e-12, atol=0)
-    truth = result.base.from_standard(standard_parameters(nominal_model(preset), ModelStructure()))
+    truth = result.base.from_standard(standard_parameters(machine.model, ModelStructure()))
     z = (result.estimate.params - truth) / result.estimate.std
     assert np.mean(np.abs(z) <= 3) >= 0.95 and np.abs(z).max() <= 4
     assert [row["actuator"] for row in result.validation_table] == [1, 2, 3, 4, 5, 6]
     assert all(row["rms_residual_moving_N"] <= 1.0 for row in result.validation_table)
     assert capsys.readouterr() == ("", "")
     with pytest.raises(ValueError, match="excitation_log: the Fourier route needs the excitation"):
-        pkmctl.identify(preset, runs[:1])
+        pkmctl.identify(machine, runs[:1])
