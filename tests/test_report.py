@@ -81,6 +81,14 @@ def made(tmp_path_factory):
     return folder, page, parser
 
 
+def with_std(text: str) -> tuple[float, float, float]:
+    """'x ± s' or '(x ± s)eN' as (x, s, the place of the last digit shown)."""
+    match = re.fullmatch(r"\(?(-?\d+(?:\.(\d+))?) ± (\d+(?:\.\d+)?)\)?(?:e(-?\d+))?", text)
+    assert match, text
+    scale = 10.0 ** int(match[4] or 0)
+    return float(match[1]) * scale, float(match[3]) * scale, 10.0 ** -len(match[2] or "") * scale
+
+
 def column(table: list[list[str]], name: str) -> np.ndarray:
     return np.array([float(row[table[0].index(name)]) for row in table[1:]])
 
@@ -101,8 +109,11 @@ def test_table_numbers_equal_the_artefacts(made):
     t = parser.tables
     with h5py.File(GOLDEN / "parameters.h5") as f:
         assert [row[0] for row in t["parameters"][1:]] == [n.decode() for n in f["names"][()]]
-        np.testing.assert_allclose(column(t["parameters"], "estimate"), f["estimate"][()], **SHOWN)
-        np.testing.assert_allclose(column(t["parameters"], "standard deviation"), f["std"][()], **SHOWN)
+        shown = [with_std(row[2]) for row in t["parameters"][1:]]
+        for (value, std, place), estimate, sd in zip(shown, f["estimate"][()], f["std"][()]):
+            # the std to two significant digits, the estimate to the same decimal place
+            assert abs(std - sd) <= 0.5 * place * (1 + 1e-9) and 10 * place <= std < 100 * place + place / 2
+            assert abs(value - estimate) <= 0.5 * place * (1 + 1e-9)
         measured, identified = f["validation/0/measured_forces"][()], f["validation/0/identified_forces"][()]
         np.testing.assert_allclose(column(t["validation"], "RMS residual, identified [N]"),
                                    np.sqrt(np.mean((measured - identified) ** 2, axis=0)), **SHOWN)

@@ -88,7 +88,8 @@ class LearningSummary:
     (J, 6) m per trial on the true lengths, the noise floor (6,) m, the true errors (N, 6) m of the
     first and last trial (or None), the gate (factor, its frequency Hz, the per-strut factor, the
     band Hz), gains (6,), and where the law stores them (phase lead), its cutoffs (6,) Hz and
-    Nyquist data (6, Q), else None; diverged."""
+    Nyquist data (6, Q), else None; diverged; with the signals also the non-repeating error
+    (N, 6) m of the noise floor (`floor_error`, else None)."""
 
     law: str
     config: IlcConfig
@@ -105,6 +106,7 @@ class LearningSummary:
     cutoffs: np.ndarray | None
     nyquist: np.ndarray | None
     diverged: bool
+    floor_error: np.ndarray | None = None
 
 
 def read_learning_summary(path: Path, preset: MachinePreset, with_signals: bool) -> LearningSummary:
@@ -116,7 +118,8 @@ def read_learning_summary(path: Path, preset: MachinePreset, with_signals: bool)
         if law not in law_modules():
             raise PkmUserError(f"{path}: attribute 'law' is {law!r}; expected one of {', '.join(law_modules())}")
         dims: dict[str, int] = {}
-        values = read_fields(f, path, FIELDS, dims, keys=("time", "e_rms_true", "noise_floor", "gains"))
+        values = read_fields(f, path, FIELDS, dims, keys=("time", "e_rms_true", "noise_floor", "gains")
+                             + (("floor_error",) if with_signals else ()))
         if dims["J"] == 0:
             raise PkmUserError(f"{path}: the run holds no trial")
         errors = f.get(FIELDS["errors_true"].path)
@@ -134,4 +137,5 @@ def read_learning_summary(path: Path, preset: MachinePreset, with_signals: bool)
         return LearningSummary(law, read_recorded_config(f, IlcConfig), values["time"], values["e_rms_true"],
                                values["noise_floor"], first, last, attrs["coupled_factor"],
                                attrs["coupled_factor_freq_hz"], attrs["per_strut_factor"], attrs["band_hz"],
-                               values["gains"], cutoffs, nyquist, read_attribute(f, "diverged", bool, default=False))
+                               values["gains"], cutoffs, nyquist, read_attribute(f, "diverged", bool, default=False),
+                               values.get("floor_error"))

@@ -13,9 +13,12 @@ import numpy as np
 # matplotlib's one-time font-cache notice is not the user's business (one line per message on stderr)
 logging.getLogger("matplotlib").setLevel(logging.ERROR)
 from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.patches import Circle  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
+from pkmctl.control.frequency import zero_phase_lowpass
 from pkmctl.control.spectrum import periodogram
+from pkmctl.report.criteria import floor_psd
 from pkmctl.control.laws import label as law_label
 from pkmctl.report.sources import LOOPS, Campaign, LearningRun
 
@@ -90,29 +93,80 @@ def excitation(c: Campaign) -> ReportFigure:
         "lengths": Series(lengths, "m", f"{path}:lengths")})
 
 
+WINDOW_S = 0.5       # the raw forces are shown over this window [s], short enough to see the model follow
+LOWPASS_HZ = 10.0    # the low-passed comparison: zero-phase Butterworth at this cutoff [Hz]
+MODELS = (("measured", "measured", dict(lw=0.6, color="0.5")), ("identified", "identified model", dict(lw=1.0)),
+          ("nominal", "nominal (CAD) model", dict(lw=0.8, ls="--")))
+
+
+def _window(time: np.ndarray) -> np.ndarray:
+    """The samples (N,) bool of a WINDOW_S window centred on the middle of `time` (N,) s."""
+    middle = 0.5 * (time[0] + time[-1])
+    return np.abs(time - middle) <= 0.5 * WINDOW_S
+
+
 def validation_forces(c: Campaign) -> ReportFigure | None:
-    """Measured against modelled strut forces on the validation motion, per actuator."""
+    """Measured against modelled strut forces on the validation motion: raw over a short window, and
+    low-passed over the whole motion (the window shaded), per actuator."""
     p = c.parameters
     if p.validation is None:
         return None
-    fig, axes = _figure(3, 2, height=2.2)
-    for i, ax in zip(STRUTS, axes):
-        ax.plot(p.validation.time, p.validation.measured[:, i], lw=0.6, color="0.6", label="measured")
-        ax.plot(p.validation.time, p.validation.identified[:, i], lw=1.0, label="identified model")
-        ax.plot(p.validation.time, p.validation.nominal[:, i], lw=0.8, ls="--", label="nominal (CAD) model")
-        ax.set_title(f"actuator {i + 1}", fontsize=9)
-        ax.set_ylabel("force [N]")
+    v = p.validation
+    dt = float(v.time[1] - v.time[0])
+    raw = {key: getattr(v, key) for key, _, _ in MODELS}
+    low = {key: zero_phase_lowpass(x, LOWPASS_HZ, dt) for key, x in raw.items()}
+    window = _window(v.time)
+    fig, axes = _figure(6, 2, height=1.9)
+    for i in STRUTS:
+        a_raw, a_low = axes[2 * i], axes[2 * i + 1]
+        for key, label, style in MODELS:
+            a_raw.plot(v.time[window], raw[key][window, i], label=label, **style)
+            a_low.plot(v.time, low[key][:, i], label=label, **style)
+        a_low.axvspan(v.time[window][0], v.time[window][-1], color="0.9", zorder=0)
+        a_raw.set_title(f"actuator {i + 1}, raw, {WINDOW_S:g} s", fontsize=9)
+        a_low.set_title(f"actuator {i + 1}, low-passed at {LOWPASS_HZ:g} Hz, whole motion", fontsize=9)
+        a_raw.set_ylabel("force [N]")
     for ax in axes[-2:]:
         ax.set_xlabel("time [s]")
     axes[0].legend(fontsize=7)
     src = c.config.parameters
+    data = {"time": Series(v.time, "s", f"{src}:validation/0/time")}
+    data.update({key: Series(raw[key], "N", f"{src}:validation/0/{key}_forces") for key, _, _ in MODELS})
+    data.update({f"{key}_lowpassed": Series(low[key], "N", f"{src}:validation/0/{key}_forces, zero-phase "
+                                            f"Butterworth {LOWPASS_HZ:g} Hz") for key, _, _ in MODELS})
     return ReportFigure("validation_forces", "Validation: measured and modelled forces",
-                        f"Strut forces on the validation motion ({p.validation.label}): measured, and predicted by "
-                        "the identified and by the nominal model.", fig, {
-                            "time": Series(p.validation.time, "s", f"{src}:validation/0/time"),
-                            "measured": Series(p.validation.measured, "N", f"{src}:validation/0/measured_forces"),
-                            "identified": Series(p.validation.identified, "N", f"{src}:validation/0/identified_forces"),
-                            "nominal": Series(p.validation.nominal, "N", f"{src}:validation/0/nominal_forces")})
+                        f"Strut forces on the validation motion ({v.label}), measured and predicted by the identified "
+                        f"and by the nominal model. Left: raw, over {WINDOW_S:g} s in the middle of the motion; right: "
+                        f"all three low-passed (zero-phase, {LOWPASS_HZ:g} Hz) over the whole motion, the window "
+                        "shaded.", fig, data)
+
+
+def validation_residuals(c: Campaign) -> ReportFigure | None:
+    """The distribution of the force residual (measured - model) while moving, per actuator."""
+    v = c.parameters.validation
+    if v is None:
+        return None
+    fig, axes = _figure(3, 2, height=2.2)
+    data: dict[str, Series] = {}
+    for i, ax in zip(STRUTS, axes):
+        moving = v.moving[:, i]
+        residuals = {key: (v.measured - getattr(v, key))[moving, i] for key in ("identified", "nominal")}
+        edges = np.histogram_bin_edges(np.concatenate(list(residuals.values())), bins=40)
+        for key, r in residuals.items():
+            ax.hist(r, bins=edges, histtype="step", density=True, label=f"{key} model")
+        ax.set_title(f"actuator {i + 1}", fontsize=9)
+        ax.set_ylabel("density [1/N]")
+    for ax in axes[-2:]:
+        ax.set_xlabel("measured - model force while moving [N]")
+    axes[0].legend(fontsize=7)
+    src = c.config.parameters
+    data["identified_residual"] = Series(v.measured - v.identified, "N", f"{src}:validation/0/measured_forces - "
+                                         "identified_forces (histogram over the moving samples)")
+    data["nominal_residual"] = Series(v.measured - v.nominal, "N", f"{src}:validation/0/measured_forces - "
+                                      "nominal_forces (histogram over the moving samples)")
+    return ReportFigure("validation_residuals", "Validation: distribution of the force residual",
+                        f"Histogram (density) of measured minus modelled strut force over the samples where the strut "
+                        f"moves faster than {v.moving_speed:g} m/s, identified and nominal model.", fig, data)
 
 
 def tracking_struts(c: Campaign) -> ReportFigure:
@@ -166,12 +220,12 @@ def nyquist(c: Campaign) -> ReportFigure | None:
     if not runs:
         return None
     fig, axes = _grid(len(runs), height=4.6)
-    circle = np.exp(1j * np.linspace(0, 2 * np.pi, 361))
     data = {}
     for k, (run, ax) in enumerate(zip(runs, axes)):
         for i in STRUTS:
             ax.plot(run.nyquist[i].real, run.nyquist[i].imag, lw=0.8, label=f"strut {i + 1}")
-        ax.plot(1 + circle.real, circle.imag, "k--", lw=0.8, label="unit circle at +1")
+        ax.add_patch(Circle((1.0, 0.0), 1.0, fill=False, ls="--", lw=0.8, color="k", label="unit circle at +1"))
+        ax.autoscale_view()
         ax.set_aspect("equal")
         ax.set_title(f"{run.task}, {LOOPS[run.loop]}", fontsize=9)
         ax.set_xlabel("real part [1]")
@@ -185,48 +239,69 @@ def nyquist(c: Campaign) -> ReportFigure | None:
                         "unit circle centred at +1.", fig, data)
 
 
-def _erms_axes(ax, runs: list[tuple[str, LearningRun]], data: dict, prefix: str) -> None:
+MAX_LINES = 6  # no axes draws more lines than this
+
+
+def _chunks(items: list, size: int) -> list[list]:
+    """`items` in consecutive groups of at most `size` (one panel each, so no axes gets crowded)."""
+    return [items[k:k + size] for k in range(0, len(items), size)]
+
+
+def _erms_axes(ax, runs: list[tuple[str, LearningRun]], data: dict, prefix: str, *, floors: bool = True,
+               per_floor: bool = False) -> None:
+    """e_RMS (eq. 29) over the trials of each run [um]; with `floors`, each run's noise floor dotted in
+    its colour; with `per_floor`, e_RMS divided by the run's floor and the floor as one line at 1."""
     for label, run in runs:
-        total = run.e_rms_true.sum(axis=1)
+        total, floor = run.e_rms_true.sum(axis=1), float(run.noise_floor.sum())
         trials = np.arange(len(total))
-        line, = ax.semilogy(trials, UM * total, marker=".", label=label)
-        ax.axhline(UM * run.noise_floor.sum(), color=line.get_color(), ls=":", lw=0.8)
+        line, = ax.semilogy(trials, total / floor if per_floor else UM * total, marker=".", label=label)
+        if floors and not per_floor:
+            ax.axhline(UM * floor, color=line.get_color(), ls=":", lw=0.8)
         key = f"{prefix}{len(data) // 2}"
         data[f"{key}_e_rms"] = Series(total, "m", f"{run.path}:e_rms_true summed over struts")
         data[f"{key}_floor"] = Series(run.noise_floor, "m", f"{run.path}:noise_floor")
+    if per_floor:
+        ax.axhline(1.0, color="k", ls=":", lw=0.8, label="noise floor")
     ax.set_xlabel("trial")
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-    ax.set_ylabel("e_RMS (eq. 29) [um]")
+    ax.set_ylabel("e_RMS / noise floor [1]" if per_floor else "e_RMS (eq. 29) [um]")
     ax.legend(fontsize=7)
 
 
 def learning_curves(c: Campaign) -> ReportFigure:
-    """Figures 9 and 13: e_RMS over the trials for both laws on each task (decentralised runs first)."""
-    tasks = list(dict.fromkeys(r.task for r in c.learning))
-    fig, axes = _figure(1, len(tasks), width=5.0 * len(tasks), height=3.6)
+    """Figures 9 and 13: e_RMS over the trials of both laws, one panel per task and loop."""
+    groups: dict[tuple[str, str], list[LearningRun]] = {}
+    for run in c.learning:
+        groups.setdefault((run.task, run.loop), []).append(run)
+    panels = [(key, chunk) for key, runs in groups.items() for chunk in _chunks(runs, MAX_LINES // 2)]
+    fig, axes = _grid(len(panels), height=3.4)
     data: dict[str, Series] = {}
-    for task, ax in zip(tasks, axes):
-        runs = [r for r in c.learning if r.task == task]
-        _erms_axes(ax, [(f"{law_label(r.law)}, {LOOPS[r.loop]}", r) for r in runs], data, f"{task}_")
-        ax.set_title(task, fontsize=10)
+    for ((task, loop), runs), ax in zip(panels, axes):
+        _erms_axes(ax, [(law_label(r.law), r) for r in runs], data, f"{task}_{loop}_")
+        ax.set_title(f"{task}, {LOOPS[loop]}", fontsize=9)
     return ReportFigure("learning_curves", "Learning: e_RMS over the trials",
-                        "Sum over the struts of the RMS error on the true lengths per trial (eq. 29); dotted: the "
-                        "noise floor of the same loop.", fig, data)
+                        "Sum over the struts of the RMS error on the true lengths per trial (eq. 29), one panel per "
+                        "task and loop; dotted: the noise floor of each run, in its colour.", fig, data)
 
 
 def noise_study(c: Campaign) -> ReportFigure | None:
-    """Figure 10: e_RMS over the trials for sensor-noise levels (1 = nominal)."""
+    """Figure 10: e_RMS over the trials for sensor-noise levels (1 = nominal), in um and over each
+    run's noise floor."""
     if not c.noise_study:
         return None
     laws = list(dict.fromkeys(run.law for _, run in c.noise_study))
-    fig, axes = _figure(1, len(laws), width=5.0 * len(laws), height=3.6)
+    panels = [(law, chunk) for law in laws for chunk in
+              _chunks([(f"noise x {level:g}", run) for level, run in c.noise_study if run.law == law], MAX_LINES - 1)]
+    fig, axes = _figure(len(panels), 2, height=3.4)
     data: dict[str, Series] = {}
-    for law, ax in zip(laws, axes):
-        runs = [(f"noise x {level:g}", run) for level, run in c.noise_study if run.law == law]
-        _erms_axes(ax, runs, data, f"{law}_")
-        ax.set_title(law_label(law), fontsize=10)
+    for k, (law, runs) in enumerate(panels):
+        _erms_axes(axes[2 * k], runs, data, f"{law}_", floors=False)
+        _erms_axes(axes[2 * k + 1], runs, {}, f"{law}_", per_floor=True)
+        axes[2 * k].set_title(f"{law_label(law)}: e_RMS", fontsize=10)
+        axes[2 * k + 1].set_title(f"{law_label(law)}: e_RMS over each run's noise floor", fontsize=10)
     return ReportFigure("noise_study", "Noise study", "e_RMS over the trials for sensor-noise levels relative to "
-                        "the machine's nominal noise; dotted: each run's noise floor.", fig, data)
+                        "the machine's nominal noise (left), and the same divided by each run's noise floor, the "
+                        "floor dotted at 1 (right).", fig, data)
 
 
 def loops(c: Campaign) -> ReportFigure | None:
@@ -256,8 +331,10 @@ def periodograms(c: Campaign) -> ReportFigure:
         dt = float(run.time[1] - run.time[0])
         f, before = periodogram(run.first_error, dt)
         _, after = periodogram(run.last_error, dt)
+        _, floor = floor_psd(run.floor_error, dt)
         ax.semilogy(f[1:], before[1:].sum(axis=1), lw=0.7, label="trial 0")
         ax.semilogy(f[1:], after[1:].sum(axis=1), lw=0.7, label=f"trial {len(run.e_rms_true) - 1}")
+        ax.semilogy(f[1:], floor[1:].sum(axis=1), "k:", lw=0.9, label="noise floor (smoothed)")
         ax.set_xscale("log")
         ax.set_title(run.label, fontsize=9)
         ax.set_ylabel("PSD [m^2/Hz]")
@@ -267,10 +344,13 @@ def periodograms(c: Campaign) -> ReportFigure:
         data[f"run{k}_last_error"] = Series(run.last_error, "m", f"{run.path}:trials/error_true[-1]")
         data[f"run{k}_before"] = Series(before.sum(axis=1), "m^2/Hz", "periodogram of first_error, summed over struts")
         data[f"run{k}_after"] = Series(after.sum(axis=1), "m^2/Hz", "periodogram of last_error, summed over struts")
+        data[f"run{k}_floor"] = Series(floor.sum(axis=1), "m^2/Hz", f"{run.path}:noise_floor_error, periodogram "
+                                       "smoothed over 21 bins, summed over struts")
     axes[-1].set_xlabel("frequency [Hz]")
     return ReportFigure("periodograms", "Error periodograms before and after learning",
                         "One-sided periodogram of the true strut errors over a whole trial (pkmctl.control.spectrum), "
-                        "summed over the struts.", fig, data)
+                        "summed over the struts; dotted: the noise floor, the periodogram of the run's non-repeating "
+                        "error (noise_floor_error) averaged over 21 bins.", fig, data)
 
 
 def actuator_history(c: Campaign) -> ReportFigure:
@@ -297,14 +377,16 @@ def long_runs(c: Campaign) -> ReportFigure | None:
     """The long-term study: e_RMS over many trials."""
     if not c.long_runs:
         return None
-    fig, axes = _figure(1, 1, height=3.6)
+    panels = _chunks(c.long_runs, MAX_LINES // 2)
+    fig, axes = _figure(len(panels), 1, height=3.6)
     data: dict[str, Series] = {}
-    _erms_axes(axes[0], [(r.label, r) for r in c.long_runs], data, "run")
+    for runs, ax in zip(panels, axes):
+        _erms_axes(ax, [(r.label, r) for r in runs], data, "run")
     return ReportFigure("long_runs", "Long-term learning", "e_RMS over the trials of the long runs; dotted: the noise "
                         "floor.", fig, data)
 
 
-BUILDERS = (excitation, validation_forces, tracking_struts, tracking_path, nyquist, learning_curves, noise_study,
+BUILDERS = (excitation, validation_forces, validation_residuals, tracking_struts, tracking_path, nyquist, learning_curves, noise_study,
             loops, periodograms, actuator_history, long_runs)
 
 

@@ -10,9 +10,10 @@ from pkmctl.report.sources import Campaign
 from pkmctl.report.tables import Table
 
 SECTIONS = (
+    ("claims", "The paper's claims and this campaign", [], ["claims", "beyond"]),
     ("summary", "Summary", [], ["summary"]),
     ("excitation", "Excitation", ["excitation"], ["conditioning"]),
-    ("identification", "Identification", ["validation_forces"], ["parameters", "validation"]),
+    ("identification", "Identification", ["validation_forces", "validation_residuals"], ["parameters", "validation"]),
     ("feedforward", "Model-based feedforward", ["tracking_struts", "tracking_path"], ["tracking"]),
     ("learning", "Iterative learning control", ["nyquist", "learning_curves", "loops", "noise_study", "periodograms",
                                                 "actuator_history", "long_runs"],

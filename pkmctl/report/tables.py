@@ -7,8 +7,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from pkmctl.control.tracking import tracking_row
+from pkmctl.report import claims as paper_claims
 from pkmctl.report.figures import VARIANTS
 from pkmctl.control.laws import label as law_label
+from pkmctl.report.numbers import clean, with_std
 from pkmctl.report.sources import Campaign, LearningRun
 
 UM = 1e6
@@ -39,6 +41,36 @@ def _ratio(a: float, b: float) -> float | str:
     return a / b if b > 0 else ""
 
 
+CLAIM_COLUMNS = ["claim", "the paper says", "tested by (figure; datasets)", "measure", "measured", "criterion",
+                 "verdict"]
+
+
+def _claim_rows(c: Campaign, declared: tuple) -> list[list[str]]:
+    rows = []
+    for result in paper_claims.judge_all(c, declared):
+        claim, v = result.claim, result.verdict
+        verdict = f"{v.verdict}: {v.why}" + (" (a measure is near its criterion)" if v.near else "")
+        rows.append([claim.key, claim.paper, f"{claim.figure}; {claim.sources}", claim.measure, v.measured or "-",
+                     claim.criterion, verdict])
+    return rows
+
+
+def claims(c: Campaign) -> Table:
+    """The paper's claims, each judged on the campaign's artefacts (pkmctl.report.claims)."""
+    return Table("claims", "The paper's claims", CLAIM_COLUMNS, _claim_rows(c, paper_claims.CLAIMS),
+                 "Generated from the artefacts: each claim is declared once (pkmctl/report/claims.py) with the "
+                 "datasets it reads, its measure and its criterion. e_RMS: eq. 29 on the true lengths summed over the "
+                 "struts; final level: the mean of the last 5 trials; lengths in um, attenuation in dB. 'Near its "
+                 f"criterion': within {100 * paper_claims.NEAR:g} % of the threshold, so a small change of the data "
+                 "could flip the verdict.")
+
+
+def beyond(c: Campaign) -> Table:
+    """Findings of the campaign beyond the paper, stated the same way."""
+    return Table("beyond", "Findings beyond the paper", CLAIM_COLUMNS, _claim_rows(c, paper_claims.BEYOND),
+                 "The same form: declared once, judged on the artefacts.")
+
+
 def summary(c: Campaign) -> Table:
     """The headline figures of the campaign, each from the artefact that holds it."""
     rows = []
@@ -59,16 +91,22 @@ def summary(c: Campaign) -> Table:
     for run in c.learning:
         rows.append([f"learning, {run.label}: e_RMS after {len(run.e_rms_true) - 1} trials / noise floor",
                      float(run.e_rms_true[-1].sum() / run.noise_floor.sum()), "1"])
-    return Table("summary", "Summary", ["quantity", "value", "unit"], rows)
+    return Table("summary", "Summary", ["quantity", "value [unit]", "unit"], rows)
 
 
 def parameters(c: Campaign) -> Table:
+    """Estimates with their standard deviations at matching digits; a nominal that is round-off of
+    CAD terms cancelling (below 1e-12 x the largest nominal of the same unit) prints 0."""
     p = c.parameters
-    rows = [[name, unit, float(v), float(s), _ratio(float(s), abs(float(v))), float(n), d]
+    scale = {u: max(abs(float(n)) for n, w in zip(p.nominal, p.units) if w == u) for u in set(p.units)}
+    rows = [[name, unit, with_std(float(v), float(s)), float(f"{float(s) / abs(float(v)):.2g}") if v != 0 else "",
+             clean(float(n), scale[unit]), d]
             for name, unit, v, s, n, d in zip(p.names, p.units, p.estimate, p.std, p.nominal, p.definitions)]
     return Table("parameters", "Identified base parameters",
-                 ["name", "unit", "estimate", "standard deviation", "relative std [1]", "nominal (CAD)", "definition"],
-                 rows, f"Model structure: {p.model_structure}.")
+                 ["name", "unit", "estimate ± standard deviation [unit]", "relative std [1]", "nominal (CAD) [unit]",
+                  "definition"], rows,
+                 f"Model structure: {p.model_structure}. The standard deviation is rounded to two significant digits "
+                 "and the estimate to the same decimal place.")
 
 
 def conditioning(c: Campaign) -> Table:
@@ -170,7 +208,7 @@ def provenance(c: Campaign) -> Table:
                  "Every input artefact of this report; the configs that made them follow.")
 
 
-BUILDERS = (summary, parameters, conditioning, validation, tracking, designs, learning_results, per_trial, provenance)
+BUILDERS = (claims, beyond, summary, parameters, conditioning, validation, tracking, designs, learning_results, per_trial, provenance)
 
 
 def all_tables(c: Campaign) -> list[Table]:
