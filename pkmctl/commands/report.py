@@ -1,5 +1,6 @@
 """`pkmctl report`: read a campaign's artefacts and write, into one folder and all together or not
-at all, `report.html` (self-contained), `figures/<name>.png` and `.pdf`, `tables/<name>.csv`, and
+at all, `report.html` (self-contained), `report.pdf` (the same content as one document),
+`figures/<name>.png` and `.pdf`, `tables/<name>.csv`, and
 `figure_data.h5` (kind "report": every series each figure plots, with units and source)."""
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from pkmctl.commands.common import check_inputs, load_stage, output_path
 from pkmctl.config import ReportConfig
 from pkmctl.errors import PkmUserError
 from pkmctl.report import html
+from pkmctl.report import pdf as document_pdf
 from pkmctl.report.figures import ReportFigure, all_figures
 from pkmctl.report.sources import load_campaign
 from pkmctl.report.tables import Table, all_tables
@@ -35,10 +37,12 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
         raise PkmUserError(f"cannot write the report into {folder}: folder {folder.parent} does not exist")
     campaign = load_campaign(config_path, config, preset)
     check_inputs([s.path for s in campaign.sources], strict, warn)
+    tables = all_tables(campaign)
     with matplotlib.style.context("default"):  # a user's matplotlibrc does not change the report
         figures = all_figures(campaign)
         rendered = [(f, _render(f, "png"), _render(f, "pdf")) for f in figures]
-    tables = all_tables(campaign)
+        document = document_pdf.render(config.title, html.SECTIONS, figures, tables,
+                              [f"{s.path}\n{s.config_yaml}" for s in campaign.sources])
     provenance = Provenance.from_config(config, inputs=[machine_path] + [s.path for s in campaign.sources])
     created = [d for d in (folder, folder / "figures", folder / "tables") if not d.exists()]
     for d in created:
@@ -53,6 +57,7 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
             with atomic_h5(folder / "figure_data.h5", "report", command_line, provenance) as out:
                 write_figure_data(out, figures, preset)
             page = html.render(campaign, [(f, png) for f, png, _ in rendered], tables)
+            atomic_write_bytes(folder / "report.pdf", document)
             atomic_write_bytes(folder / "report.html", page.encode("utf-8"))
     except BaseException:
         for d in reversed(created):

@@ -89,7 +89,8 @@ class LearningSummary:
     first and last trial (or None), the gate (factor, its frequency Hz, the per-strut factor, the
     band Hz), gains (6,), and where the law stores them (phase lead), its cutoffs (6,) Hz and
     Nyquist data (6, Q), else None; diverged; with the signals also the non-repeating error
-    (N, 6) m of the noise floor (`floor_error`, else None)."""
+    (N, 6) m of the noise floor (`floor_error`, else None); the measured closed-loop response
+    (F, 6, 6) 1 (output, input) at `freqs` (F,) Hz."""
 
     law: str
     config: IlcConfig
@@ -107,6 +108,8 @@ class LearningSummary:
     nyquist: np.ndarray | None
     diverged: bool
     floor_error: np.ndarray | None = None
+    freqs: np.ndarray | None = None
+    response: np.ndarray | None = None
 
 
 def read_learning_summary(path: Path, preset: MachinePreset, with_signals: bool) -> LearningSummary:
@@ -118,7 +121,8 @@ def read_learning_summary(path: Path, preset: MachinePreset, with_signals: bool)
         if law not in law_modules():
             raise PkmUserError(f"{path}: attribute 'law' is {law!r}; expected one of {', '.join(law_modules())}")
         dims: dict[str, int] = {}
-        values = read_fields(f, path, FIELDS, dims, keys=("time", "e_rms_true", "noise_floor", "gains")
+        values = read_fields(f, path, FIELDS, dims, keys=("time", "e_rms_true", "noise_floor", "gains", "freqs",
+                                                          "response_real", "response_imag")
                              + (("floor_error",) if with_signals else ()))
         if dims["J"] == 0:
             raise PkmUserError(f"{path}: the run holds no trial")
@@ -138,4 +142,5 @@ def read_learning_summary(path: Path, preset: MachinePreset, with_signals: bool)
                                values["noise_floor"], first, last, attrs["coupled_factor"],
                                attrs["coupled_factor_freq_hz"], attrs["per_strut_factor"], attrs["band_hz"],
                                values["gains"], cutoffs, nyquist, read_attribute(f, "diverged", bool, default=False),
-                               values.get("floor_error"))
+                               values.get("floor_error"), values["freqs"],
+                               values["response_real"] + 1j * values["response_imag"])

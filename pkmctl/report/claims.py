@@ -31,7 +31,7 @@ RATE_SPREAD = 1                            # noise: half-lives within one trial 
 ABOVE_FLOOR = 1.25                         # phase lead, noise 0: not at the floor = > 1.25 x floor
 ATTENUATION_DB, BELOW_HZ, START_DB = 30.0, 50.0, 36.0  # Fig. 12 (docs/ilc-studies.md, section 3)
 AT_FLOOR = 1.5                             # the learning studies' end criterion: <= 1.5 x noise floor
-COUPLING = 0.05                            # coupled and per-strut factors differing by more: coupled
+COUPLING_HZ = 50.0                         # the coupling of the measured response up to this frequency
 
 
 @dataclass(frozen=True)
@@ -308,7 +308,8 @@ def attenuation(c: Campaign) -> Verdict:
 
 
 def _coupling(runs: list[LearningRun]) -> float:
-    return max(abs(r.factor - r.per_strut_factor) for r in runs)
+    """The largest off-diagonal / diagonal row ratio of the runs' measured responses up to COUPLING_HZ."""
+    return max(criteria.coupling_ratio(r.freqs, r.response, COUPLING_HZ) for r in runs)
 
 
 def siso(c: Campaign) -> Verdict:
@@ -321,11 +322,11 @@ def siso(c: Campaign) -> Verdict:
     pd = [r for r in c.learning if r.loop != "centralised"]
     if not ok:
         return Verdict(FAILS, text, f"a per-strut design fails the coupled gate or ends above {AT_FLOOR:g} x the floor")
-    if pd and _coupling(pd) > COUPLING:
-        return Verdict(DIFFERS, text + f"; under PD the coupled and per-strut factors differ by up to "
-                       f"{sig(_coupling(pd), 2)}", "admissible under computed force (passes the gate, ends at the "
-                       "floor); under PD the coupling is not negligible and the campaign's PD designs are coupled",
-                       _near(_coupling(pd), COUPLING))
+    if pd and _coupling(pd) > 1:
+        return Verdict(DIFFERS, text + f"; under PD the other struts' response reaches {sig(_coupling(pd), 2)} x a "
+                       f"strut's own below {COUPLING_HZ:g} Hz", "admissible under computed force (the per-strut "
+                       "designs pass the coupled gate and end at the floor); under PD the struts are not diagonally "
+                       "dominant, and the campaign's PD designs are coupled ones", _near(_coupling(pd), 1.0))
     return Verdict(HOLDS, text, f"the per-strut designs pass the coupled gate and end within {AT_FLOOR:g} x the floor")
 
 
@@ -350,10 +351,11 @@ def coupling_under_pd(c: Campaign) -> Verdict:
     if not pd or not cf:
         return _missing("learning design in both a PD and the computed-force loop")
     a, b = _coupling(pd), _coupling(cf)
-    ok = a > COUPLING >= b
-    return Verdict(HOLDS if ok else FAILS, f"largest |coupled - per-strut factor|: PD loops {sig(a, 2)}, computed force "
-                   f"{sig(b, 2)}", f"{'PD couples the struts, computed force decouples them' if ok else 'not so'} "
-                   f"(threshold {COUPLING:g})", _near(a, COUPLING) or _near(b, COUPLING))
+    ok = a > 1 >= b
+    return Verdict(HOLDS if ok else FAILS, f"largest off-diagonal row sum / diagonal of the measured response below "
+                   f"{COUPLING_HZ:g} Hz: PD loops {sig(a, 2)}, computed force {sig(b, 2)}",
+                   f"{'PD couples the struts beyond their own response, computed force keeps each strut dominant' if ok else 'not so'}",
+                   _near(a, 1.0) or _near(b, 1.0))
 
 
 def at_floor(c: Campaign) -> Verdict:
@@ -421,20 +423,21 @@ CLAIMS = (
           f"(0, {BELOW_HZ:g}] Hz that start >= {START_DB:g} dB above the smoothed floor periodogram",
           f">= {ATTENUATION_DB:g} dB at every such bin", attenuation),
     Claim("siso", "The SISO assumption is admissible", "section 'Design of ILC'; table designs",
-          "ilc: attrs coupled_factor, per_strut_factor; e_rms_true, noise_floor",
+          "ilc: attrs coupled_factor; e_rms_true, noise_floor; plant/response_*",
           "the paper's per-strut designs under computed force: coupled gate and final level / floor; the coupling "
-          "of the PD designs", f"gate factor < 1 and final <= {AT_FLOOR:g} x floor (a difference: PD coupling > "
-          f"{COUPLING:g})", siso),
+          "of the measured response under PD", f"gate factor < 1 and final <= {AT_FLOOR:g} x floor (a difference: "
+          "under PD the off-diagonal response exceeds the diagonal)", siso),
     Claim("real_machine", "On the real machine contraction mapping did better, especially below 10 Hz and above "
           "50 Hz", "Fig. 13, 14; figures learning_curves, periodograms", "ilc: e_rms_true, trials/error_true",
           "final-level ratio of the laws; attenuation below 10 Hz and above 50 Hz (PD loop)",
           "none: the real machine is not part of the campaign", real_machine),
 )
 BEYOND = (
-    Claim("coupling_under_pd", "Under PD the struts are coupled: a per-strut analysis misjudges convergence, computed "
-          "force removes the coupling", "table designs", "ilc: attrs coupled_factor, per_strut_factor",
-          "|coupled - per-strut convergence factor| per loop", f"PD > {COUPLING:g} >= computed force",
-          coupling_under_pd),
+    Claim("coupling_under_pd", "Under PD the struts are coupled more than each strut's own response (the per-strut "
+          "view does not hold there); computed force keeps each strut dominant", "table designs",
+          "ilc: plant/freqs, plant/response_real, plant/response_imag",
+          f"max over f <= {COUPLING_HZ:g} Hz and struts of sum_(j != i) |G_ij| / |G_ii|",
+          "PD > 1 >= computed force (Gershgorin: below 1 each strut's own response dominates)", coupling_under_pd),
     Claim("at_floor", "Every 20-trial learning run ends at the noise floor", "table learning_results",
           LEARNING, "final level / noise floor", f"<= {AT_FLOOR:g} for every run", at_floor),
     Claim("identified_beats_nominal", "The identified model predicts the forces better than the CAD parameters",

@@ -309,12 +309,13 @@ def loops(c: Campaign) -> ReportFigure | None:
     groups = {}
     for run in c.learning:
         groups.setdefault((run.task, run.law), []).append(run)
-    groups = {k: v for k, v in groups.items() if len({r.loop for r in v}) > 1}
-    if not groups:
+    panels = [(key, chunk) for key, runs in groups.items() if len({r.loop for r in runs}) > 1
+              for chunk in _chunks(runs, MAX_LINES // 2)]
+    if not panels:
         return None
-    fig, axes = _grid(len(groups), height=3.6)
+    fig, axes = _grid(len(panels), height=3.6)
     data: dict[str, Series] = {}
-    for ((task, law), runs), ax in zip(groups.items(), axes):
+    for ((task, law), runs), ax in zip(panels, axes):
         _erms_axes(ax, [(LOOPS[r.loop], r) for r in runs], data, f"{task}_{law}_")
         ax.set_title(f"{task}, {law_label(law)}", fontsize=10)
     return ReportFigure("loops", "Centralised against decentralised control",

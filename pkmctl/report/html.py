@@ -6,6 +6,7 @@ import base64
 import html
 
 from pkmctl.report.figures import ReportFigure
+from pkmctl.report.numbers import cell_text
 from pkmctl.report.sources import Campaign
 from pkmctl.report.tables import Table
 
@@ -34,10 +35,10 @@ nav a { margin-right: 1em; } pre { background: #f6f6f9; padding: 0.5em; overflow
 
 
 def cell(value) -> str:
-    """A table cell: numbers to 6 significant digits, text escaped."""
+    """A table cell: numbers to 6 significant digits (numbers.cell_text), text escaped."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return f'<td class="text">{html.escape(str(value))}</td>'
-    return f"<td>{value:d}</td>" if isinstance(value, int) else f"<td>{value:.6g}</td>"
+    return f"<td>{cell_text(value)}</td>"
 
 
 def _table(t: Table) -> str:

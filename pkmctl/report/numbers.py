@@ -6,7 +6,9 @@ no floating-point round-off shown as a value.
 - `clean(v, scale)`: 0 when |v| is below `ROUNDOFF` x `scale` (`scale` the magnitude of the
   quantities v was computed from, e.g. the largest nominal parameter of the same unit): the sum
   of CAD terms that cancel leaves 1e-17, not a value.
-- `sig(v)`: a plain number to 4 significant digits (what the claims table and PDF print)."""
+- `sig(v)`: a plain number to 4 significant digits (what the claims table prints).
+- `cell_text(v)`: a table cell as the HTML page and the PDF print it (floats to 6 significant
+  digits, integers whole, text as it is)."""
 from __future__ import annotations
 
 import math
@@ -56,3 +58,10 @@ def sig(value: float, digits: int = 4) -> str:
     if value == 0:
         return "0"
     return f"{value:.{digits}g}"
+
+
+def cell_text(value) -> str:
+    """A table cell's text: floats to 6 significant digits, integers whole, anything else as str."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return str(value)
+    return f"{value:d}" if isinstance(value, int) else f"{value:.6g}"
