@@ -3,8 +3,13 @@ in the tables and the data behind the figures equal to the artefacts' values, th
 giving the same files, and clear refusals of a missing or foreign artefact."""
 from __future__ import annotations
 
+import base64
 import hashlib
+import io
+import json
 import re
+import shutil
+import subprocess
 from html.parser import HTMLParser
 from pathlib import Path
 
@@ -16,9 +21,9 @@ from helpers import check_clean_failure, dump_yaml, pkmctl
 
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = ROOT / "data/golden/campaign"
-FIGURES = ["excitation", "validation_forces", "tracking_struts", "tracking_path", "nyquist", "learning_curves",
+FIGURES = ["excitation", "validation_forces", "validation_residuals", "tracking_struts", "tracking_path", "nyquist", "learning_curves",
            "periodograms", "actuator_history"]
-TABLES = ["summary", "parameters", "conditioning", "validation", "tracking", "designs", "learning_results", "per_trial",
+TABLES = ["claims", "beyond", "summary", "parameters", "conditioning", "validation", "tracking", "designs", "learning_results", "per_trial",
           "provenance"]
 SHOWN = dict(rtol=5e-6, atol=0)  # tables show 6 significant digits
 
@@ -288,3 +293,54 @@ def test_a_learning_run_whose_recorded_config_does_not_parse_is_one_clear_messag
     result = pkmctl(tmp_path, "report", str(config), "-o", str(tmp_path / "out"))
     check_clean_failure(result, 1, ("recorded.h5", "recorded config"))
     assert not (tmp_path / "out").exists()
+
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+PDFTOPPM = shutil.which("pdftoppm")
+
+
+def page_requests(net_log: Path) -> list[str]:
+    """The URLs a page asked Chromium's network stack for (the browser's own requests, initiator
+    'not an origin', left out)."""
+    log = json.loads(net_log.read_text())
+    start = log["constants"]["logEventTypes"]["URL_REQUEST_START_JOB"]
+    urls = {e["source"]["id"]: e["params"]["url"] for e in log["events"] if "url" in e.get("params", {})}
+    return [urls.get(e["source"]["id"], "?") for e in log["events"] if e["type"] == start
+            and e.get("params", {}).get("initiator", "not an origin") != "not an origin"]
+
+
+def test_the_page_renders_whole_in_chromium_with_no_external_request(made, tmp_path):
+    if CHROMIUM is None:
+        pytest.skip("chromium is not installed (.ci/run installs Debian's package): the page is not rendered here")
+    folder, page, _ = made
+    net_log = tmp_path / "net.json"
+    result = subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", f"--user-data-dir={tmp_path / 'profile'}",
+                             "--host-resolver-rules=MAP * ~NOTFOUND", f"--log-net-log={net_log}",
+                             "--virtual-time-budget=5000", "--dump-dom", (folder / "out/report.html").as_uri()],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr[-2000:]
+    dom = result.stdout
+    assert dom.count("<img ") == page.count("<img ") >= len(FIGURES) and dom.rstrip().endswith("</html>")
+    assert 'id="claims"' in dom and 'data-table="provenance"' in dom
+    assert page_requests(net_log) == []
+    from matplotlib.image import imread  # every embedded image decodes as the PNG it claims to be
+    for data in re.findall(r'src="data:image/png;base64,([^"]+)"', page):
+        assert imread(io.BytesIO(base64.b64decode(data)), format="png").shape[0] > 100
+
+
+def test_the_pdf_renders_every_page(made, tmp_path):
+    if PDFTOPPM is None:
+        pytest.skip("poppler-utils (pdftoppm) is not installed (.ci/run installs Debian's package): the PDF is not "
+                    "rendered here")
+    folder, _, _ = made
+    document = (folder / "out/report.pdf").read_bytes()
+    assert b"CreationDate" not in document
+    pages = int(re.findall(rb"/Type /Pages[^>]*/Count (\d+)", document)[0])
+    result = subprocess.run([PDFTOPPM, "-r", "20", "-png", str(folder / "out/report.pdf"), str(tmp_path / "page")],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0 and result.stderr == "", result.stderr
+    from matplotlib.image import imread
+    rendered = sorted(tmp_path.glob("page-*.png"))
+    assert len(rendered) == pages >= len(FIGURES) + len(TABLES)
+    for png in rendered:
+        assert (imread(png)[..., :3] < 0.9).any(), png.name  # something is drawn on every page
