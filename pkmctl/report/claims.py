@@ -264,13 +264,13 @@ def compensation_level(c: Campaign) -> Verdict:
         return Verdict(HOLDS, "final level: " + text, f"within {100 * SIMILAR:g} % of each other", _near(worst, SIMILAR))
     runs = [r for pair in pairs for r in pair]
     ratios = [criteria.final_level(_e(r)) / _floor(r) for r in runs]
-    floors = "; ".join(f"{pd.task}, {law_label(pd.law)}: floors {sig(UM * _floor(pd), 3)} and {sig(UM * _floor(cf), 3)} um"
-                       for pd, cf in pairs)
+    floors = "; ".join(dict.fromkeys(f"{pd.task}: PD {sig(UM * _floor(pd), 3)}, computed force "
+                                     f"{sig(UM * _floor(cf), 3)} um" for pd, cf in pairs))
     if max(ratios) <= AT_FLOOR:
-        return Verdict(DIFFERS, f"final level: {text}; {floors}", f"the levels differ by more than {100 * SIMILAR:g} %, "
+        return Verdict(DIFFERS, f"final level: {text}; noise floors: {floors}", f"the levels differ by more than {100 * SIMILAR:g} %, "
                        f"but each loop ends within {AT_FLOOR:g} x its own noise floor (at most {sig(max(ratios), 3)} x): "
                        "the same level relative to what learning cannot remove", _near(max(ratios), AT_FLOOR))
-    return Verdict(FAILS, f"final level: {text}; {floors}", f"the levels differ by more than {100 * SIMILAR:g} % and a "
+    return Verdict(FAILS, f"final level: {text}; noise floors: {floors}", f"the levels differ by more than {100 * SIMILAR:g} % and a "
                    f"run ends above {AT_FLOOR:g} x its floor", _near(worst, SIMILAR))
 
 

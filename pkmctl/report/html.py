@@ -5,6 +5,7 @@ from __future__ import annotations
 import base64
 import html
 
+from pkmctl.report import claims
 from pkmctl.report.figures import ReportFigure
 from pkmctl.report.numbers import cell_text
 from pkmctl.report.sources import Campaign
@@ -27,7 +28,9 @@ body { font-family: sans-serif; max-width: 1100px; margin: 2em auto; color: #222
 h1 { border-bottom: 2px solid #446; } h2 { border-bottom: 1px solid #aab; margin-top: 2em; }
 table { border-collapse: collapse; margin: 1em 0; font-size: 0.85em; }
 th, td { border: 1px solid #ccd; padding: 2px 6px; text-align: right; }
-th { background: #eef; } td.text { text-align: left; }
+th { background: #eef; vertical-align: bottom; } td.text { text-align: left; } td { vertical-align: top; }
+td.verdict { font-weight: bold; } td.v-holds { background: #e6f4e6; } td.v-fails { background: #fbe3e3; }
+td.v-differs { background: #fdf3d8; } td.v-untestable { background: #eeeeee; }
 figure { margin: 1.5em 0; } figure img { max-width: 100%; } figcaption { font-size: 0.9em; color: #444; }
 nav a { margin-right: 1em; } pre { background: #f6f6f9; padding: 0.5em; overflow-x: auto; font-size: 0.8em; }
 .caption { font-size: 0.9em; color: #444; }
@@ -41,9 +44,21 @@ def cell(value) -> str:
     return f"<td>{cell_text(value)}</td>"
 
 
+VERDICT_CLASSES = ((claims.DIFFERS, "differs"), (claims.FAILS, "fails"), (claims.UNTESTABLE, "untestable"),
+                   (claims.HOLDS, "holds"))
+
+
+def _verdict_cell(value: str) -> str:
+    """A verdict cell, coloured by its verdict (the text starts with it)."""
+    kind = next(k for v, k in VERDICT_CLASSES if value.startswith(v))
+    return f'<td class="text verdict v-{kind}">{html.escape(value)}</td>'
+
+
 def _table(t: Table) -> str:
     head = "".join(f"<th>{html.escape(c)}</th>" for c in t.columns)
-    body = "\n".join("<tr>" + "".join(cell(v) for v in row) + "</tr>" for row in t.rows)
+    verdict = t.columns.index("verdict") if "verdict" in t.columns else -1
+    body = "\n".join("<tr>" + "".join(_verdict_cell(v) if k == verdict else cell(v) for k, v in enumerate(row))
+                     + "</tr>" for row in t.rows)
     caption = f'<p class="caption">{html.escape(t.caption)}</p>' if t.caption else ""
     return (f'<h3 id="table-{t.name}">{html.escape(t.title)}</h3>{caption}\n'
             f'<table data-table="{t.name}"><thead><tr>{head}</tr></thead>\n<tbody>\n{body}\n</tbody></table>')

@@ -55,9 +55,12 @@ def sig(value: float, digits: int = 4) -> str:
         return str(value)
     if isinstance(value, int):
         return str(value)
-    if value == 0:
-        return "0"
-    return f"{value:.{digits}g}"
+    if value == 0 or not math.isfinite(value):
+        return f"{value:g}"
+    rounded = float(f"{value:.{digits}g}")
+    if 1e-4 <= abs(rounded) < 1e6:  # plain decimals: 1020, not 1.02e+03
+        return f"{rounded:.10f}".rstrip("0").rstrip(".")
+    return f"{rounded:.{digits}g}"
 
 
 def cell_text(value) -> str:

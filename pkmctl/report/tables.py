@@ -41,8 +41,7 @@ def _ratio(a: float, b: float) -> float | str:
     return a / b if b > 0 else ""
 
 
-CLAIM_COLUMNS = ["claim", "the paper says", "tested by (figure; datasets)", "measure", "measured", "criterion",
-                 "verdict"]
+CLAIM_COLUMNS = ["claim", "the paper says", "verdict", "measured", "criterion", "measure", "tested by (figure; datasets)"]
 
 
 def _claim_rows(c: Campaign, declared: tuple) -> list[list[str]]:
@@ -50,8 +49,8 @@ def _claim_rows(c: Campaign, declared: tuple) -> list[list[str]]:
     for result in paper_claims.judge_all(c, declared):
         claim, v = result.claim, result.verdict
         verdict = f"{v.verdict}: {v.why}" + (" (a measure is near its criterion)" if v.near else "")
-        rows.append([claim.key, claim.paper, f"{claim.figure}; {claim.sources}", claim.measure, v.measured or "-",
-                     claim.criterion, verdict])
+        rows.append([claim.key, claim.paper, verdict, v.measured or "-", claim.criterion, claim.measure,
+                     f"{claim.figure}; {claim.sources}"])
     return rows
 
 
