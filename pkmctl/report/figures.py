@@ -14,7 +14,7 @@ import numpy as np
 logging.getLogger("matplotlib").setLevel(logging.ERROR)
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
-from matplotlib.ticker import MaxNLocator  # noqa: E402
+from matplotlib.ticker import FuncFormatter, MaxNLocator  # noqa: E402
 
 from pkmctl.control.frequency import zero_phase_lowpass
 from pkmctl.control.spectrum import periodogram
@@ -256,7 +256,7 @@ def _erms_axes(ax, runs: list[tuple[str, LearningRun]], data: dict, prefix: str,
         trials = np.arange(len(total))
         line, = ax.semilogy(trials, total / floor if per_floor else UM * total, marker=".", label=label)
         if floors and not per_floor:
-            ax.axhline(UM * floor, color=line.get_color(), ls=":", lw=0.8)
+            ax.axhline(UM * floor, color=line.get_color(), ls=":", lw=0.8, label=f"{label}: noise floor")
         key = f"{prefix}{len(data) // 2}"
         data[f"{key}_e_rms"] = Series(total, "m", f"{run.path}:e_rms_true summed over struts")
         data[f"{key}_floor"] = Series(run.noise_floor, "m", f"{run.path}:noise_floor")
@@ -264,6 +264,8 @@ def _erms_axes(ax, runs: list[tuple[str, LearningRun]], data: dict, prefix: str,
         ax.axhline(1.0, color="k", ls=":", lw=0.8, label="noise floor")
     ax.set_xlabel("trial")
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    for axis in (ax.yaxis.set_major_formatter, ax.yaxis.set_minor_formatter):  # 60, not 6 x 10^1
+        axis(FuncFormatter(lambda v, _: f"{v:g}"))
     ax.set_ylabel("e_RMS / noise floor [1]" if per_floor else "e_RMS (eq. 29) [um]")
     ax.legend(fontsize=7)
 
@@ -336,6 +338,7 @@ def periodograms(c: Campaign) -> ReportFigure:
         ax.semilogy(f[1:], before[1:].sum(axis=1), lw=0.7, label="trial 0")
         ax.semilogy(f[1:], after[1:].sum(axis=1), lw=0.7, label=f"trial {len(run.e_rms_true) - 1}")
         ax.semilogy(f[1:], floor[1:].sum(axis=1), "k:", lw=0.9, label="noise floor (smoothed)")
+        ax.axvline(50.0, color="0.4", ls="--", lw=0.7, label="50 Hz (the paper's Fig. 12 band)")
         ax.set_xscale("log")
         ax.set_title(run.label, fontsize=9)
         ax.set_ylabel("PSD [m^2/Hz]")
