@@ -37,7 +37,7 @@ REPORT := $(OUT)/report/report.html
 campaign: $(REPORT)
 	@echo "campaign artefacts in $(OUT)/ (inspect any with: pkmctl inspect FILE)"
 	@echo "identified parameters: $(OUT)/parameters.csv; tracking: $(OUT)/tracking.csv"
-	@echo "report: $(REPORT) (figures as PNG and PDF in $(OUT)/report/figures/)"
+	@echo "report: $(REPORT) and $(OUT)/report/report.pdf (figures as PNG and PDF in $(OUT)/report/figures/)"
 
 $(OUT)/.exists:
 	mkdir -p $(OUT) && touch $@

@@ -128,7 +128,7 @@ def test_table_numbers_equal_the_artefacts(made):
         expected = [np.sqrt(np.mean(residual[moving[:, i], i] ** 2)) for i in range(6)]
         np.testing.assert_allclose(column(t["validation"], "RMS residual while moving, identified [N]"), expected,
                                    **SHOWN)
-        assert column(t["validation"], "moving samples").tolist() == moving.sum(axis=0).tolist()
+        assert column(t["validation"], "moving samples [1]").tolist() == moving.sum(axis=0).tolist()
         headline = f"validation: RMS residual of the identified model while moving (> {speed:g} m/s), mean over actuators"
         assert float(next(row[1] for row in t["summary"][1:] if row[0] == headline)) == pytest.approx(
             np.mean(expected), rel=5e-6)
@@ -225,8 +225,7 @@ def test_foreign_artefact_is_refused(tmp_path):
 
 def test_existing_report_is_left_whole_when_a_new_one_fails(made, tmp_path):
     folder, _, _ = made
-    target = tmp_path / "out"
-    assert pkmctl(folder, "report", str(folder / "report.yaml"), "-o", str(target)).returncode == 0
+    target = shutil.copytree(folder / "out", tmp_path / "out")  # the report the fixture wrote
     before = {p: p.read_bytes() for p in target.rglob("*") if p.is_file()}
     bad = report_config(tmp_path, learning=[{"artefact": str(GOLDEN / "tracking.h5"), "task": "circle"}])
     result = pkmctl(tmp_path, "report", str(bad), "-o", str(target))
@@ -262,8 +261,7 @@ def test_malformed_learning_run_is_one_clear_message(tmp_path):
 
 def test_a_report_folder_reused_keeps_no_stale_figures(made, tmp_path):
     folder, _, _ = made
-    target = tmp_path / "out"
-    assert pkmctl(folder, "report", str(folder / "report.yaml"), "-o", str(target)).returncode == 0
+    target = shutil.copytree(folder / "out", tmp_path / "out")  # the report the fixture wrote
     assert (target / "figures/noise_study.png").is_file()
     smaller = report_config(tmp_path, noise_study=[], long_runs=[])
     assert pkmctl(tmp_path, "report", str(smaller), "-o", str(target)).returncode == 0

@@ -76,6 +76,16 @@ def _floor(run: LearningRun) -> float:
     return float(run.noise_floor.sum())
 
 
+def _over_floor(run: LearningRun) -> float:
+    """The run's final level over its noise floor [1] (inf for a zero floor)."""
+    floor = _floor(run)
+    return criteria.final_level(_e(run)) / floor if floor > 0 else float("inf")
+
+
+def _ratio(a: float, b: float) -> float:
+    return a / b if b > 0 else float("inf")
+
+
 def _runs(c: Campaign, loop: str, per_strut: bool = False) -> list[LearningRun]:
     return [r for r in c.learning if r.loop == loop and (r.config.law.design == "per_strut") == per_strut]
 
@@ -89,7 +99,7 @@ def excitation(c: Campaign) -> Verdict:
         "random_median_condition_number", -1.0)
     if optimised is None or median is None or median <= 0:
         return _missing("optimised excitation design with random feasible designs beside it")
-    ratio = median / optimised
+    ratio = _ratio(median, optimised)
     return Verdict(HOLDS if ratio >= FAR_BETTER else FAILS,
                    f"cond: optimised {sig(optimised)}, median of random feasible designs {sig(median)}; "
                    f"ratio {sig(ratio, 3)}", f"{'at least' if ratio >= FAR_BETTER else 'less than'} {FAR_BETTER:g} x "
@@ -101,10 +111,12 @@ def _residual_ratios(c: Campaign) -> tuple[float, float] | None:
     if v is None:
         return None
     moving = v.moving
+    if not moving.any():
+        return None
     force = np.sqrt(np.sum(np.where(moving, v.measured ** 2, 0.0)) / moving.sum())
-    ratios = [np.sqrt(np.sum(np.where(moving, (v.measured - m) ** 2, 0.0)) / moving.sum()) / force
+    ratios = [_ratio(float(np.sqrt(np.sum(np.where(moving, (v.measured - m) ** 2, 0.0)) / moving.sum())), float(force))
               for m in (v.identified, v.nominal)]
-    return float(ratios[0]), float(ratios[1])
+    return ratios[0], ratios[1]
 
 
 def validation(c: Campaign) -> Verdict:
@@ -125,7 +137,7 @@ def feedforward(c: Campaign) -> Verdict:
         return _missing("feedforward run with the identified rigid-body and friction model")
     rms = {v: float(np.sqrt(np.mean(tr.path_error[v][tr.moving] ** 2))) for v in ("pd", "rigid_body_friction")}
     struts = {v: float(np.sqrt(np.mean(tr.error_true[v][tr.moving] ** 2))) for v in ("pd", "rigid_body_friction")}
-    path, strut = rms["rigid_body_friction"] / rms["pd"], struts["rigid_body_friction"] / struts["pd"]
+    path, strut = _ratio(rms["rigid_body_friction"], rms["pd"]), _ratio(struts["rigid_body_friction"], struts["pd"])
     worst = max(path, strut)
     return Verdict(HOLDS if worst <= REDUCES else FAILS,
                    f"RMS while moving, PD -> PD + identified feedforward: path {sig(UM * rms['pd'], 3)} -> "
@@ -159,7 +171,7 @@ def _pairs(runs: list[LearningRun]) -> list[tuple[LearningRun, LearningRun]]:
 
 
 def _spread(a: float, b: float) -> float:
-    return max(a, b) / min(a, b) - 1
+    return _ratio(max(a, b), min(a, b)) - 1
 
 
 def similar(c: Campaign) -> Verdict:
@@ -179,6 +191,10 @@ def similar(c: Campaign) -> Verdict:
 def long_term(c: Campaign) -> Verdict:
     if not c.long_runs:
         return _missing("long run")
+    short = [r for r in c.long_runs if len(_e(r)) < 4 * criteria.BLOCK]
+    if short:
+        return Verdict(UNTESTABLE, f"{short[0].label}: {len(_e(short[0]))} trials", f"the block criterion needs at "
+                       f"least {4 * criteria.BLOCK} trials per long run")
     drifts = [criteria.drift_after_convergence(_e(r)) for r in c.long_runs]
     ok = all(d.holds for d in drifts)
     text = "; ".join(f"{r.label}, {len(_e(r))} trials: " + ("not converged" if d.converged_block is None else
@@ -221,7 +237,7 @@ def noise_final(c: Campaign) -> Verdict:
     for law, runs in by_law.items():
         finals = np.array([criteria.final_level(_e(r)) for _, r in runs])
         ok &= bool(np.all(np.diff(finals) > 0))
-        closest = min(closest, float(np.min(finals[1:] / finals[:-1]) - 1))
+        closest = min(closest, min(_ratio(b, a) for a, b in zip(finals[:-1], finals[1:])) - 1)
         parts.append(f"{law_label(law)}: " + ", ".join(f"x {level:g}: {sig(UM * f, 3)}" for (level, _), f in
                                                         zip(runs, finals)))
     return Verdict(HOLDS if ok else FAILS, "final level [um]: " + "; ".join(parts),
@@ -232,8 +248,8 @@ def phase_lead_floor(c: Campaign) -> Verdict:
     runs = [r for level, r in c.noise_study if level == 0 and r.law == "phase_lead"]
     if not runs:
         return _missing("noise-free phase-lead run")
-    ratio = max(criteria.final_level(_e(r)) / _floor(r) for r in runs)
-    others = [criteria.final_level(_e(r)) / _floor(r) for level, r in c.noise_study
+    ratio = max(_over_floor(r) for r in runs)
+    others = [_over_floor(r) for level, r in c.noise_study
               if level == 0 and r.law == "contraction_mapping"]
     text = f"noise 0, final level / noise floor: phase lead {sig(ratio, 3)}"
     text += f", contraction mapping {sig(max(others), 3)}" if others else ""
@@ -263,7 +279,7 @@ def compensation_level(c: Campaign) -> Verdict:
     if worst <= SIMILAR:
         return Verdict(HOLDS, "final level: " + text, f"within {100 * SIMILAR:g} % of each other", _near(worst, SIMILAR))
     runs = [r for pair in pairs for r in pair]
-    ratios = [criteria.final_level(_e(r)) / _floor(r) for r in runs]
+    ratios = [_over_floor(r) for r in runs]
     floors = "; ".join(dict.fromkeys(f"{pd.task}: PD {sig(UM * _floor(pd), 3)}, computed force "
                                      f"{sig(UM * _floor(cf), 3)} um" for pd, cf in pairs))
     if max(ratios) <= AT_FLOOR:
@@ -316,9 +332,9 @@ def siso(c: Campaign) -> Verdict:
     per_strut = _runs(c, "centralised", per_strut=True)
     if not per_strut:
         return _missing("run of the paper's per-strut design under computed force")
-    ok = all(r.factor < 1 and criteria.final_level(_e(r)) <= AT_FLOOR * _floor(r) for r in per_strut)
+    ok = all(r.factor < 1 and _over_floor(r) <= AT_FLOOR for r in per_strut)
     text = "; ".join(f"{r.task}, {law_label(r.law)}: coupled factor {sig(r.factor, 3)}, final "
-                     f"{sig(criteria.final_level(_e(r)) / _floor(r), 3)} x floor" for r in per_strut)
+                     f"{sig(_over_floor(r), 3)} x floor" for r in per_strut)
     pd = [r for r in c.learning if r.loop != "centralised"]
     if not ok:
         return Verdict(FAILS, text, f"a per-strut design fails the coupled gate or ends above {AT_FLOOR:g} x the floor")
@@ -333,7 +349,7 @@ def siso(c: Campaign) -> Verdict:
 def real_machine(c: Campaign) -> Verdict:
     pairs = _pairs(_runs(c, "decentralised_ff")) or _pairs(_runs(c, "decentralised"))
     parts = [f"{pl.task}: contraction mapping / phase lead final level "
-             f"{sig(criteria.final_level(_e(cm)) / criteria.final_level(_e(pl)), 3)}" for pl, cm in pairs]
+             f"{sig(_ratio(criteria.final_level(_e(cm)), criteria.final_level(_e(pl))), 3)}" for pl, cm in pairs]
     signals = _pairs([r for r in _runs(c, "decentralised") if r.first_error is not None])
     for pl, cm in signals:
         dt = float(pl.time[1] - pl.time[0])
@@ -360,7 +376,7 @@ def coupling_under_pd(c: Campaign) -> Verdict:
 
 def at_floor(c: Campaign) -> Verdict:
     runs = c.learning
-    ratios = [criteria.final_level(_e(r)) / _floor(r) for r in runs]
+    ratios = [_over_floor(r) for r in runs]
     worst = int(np.argmax(ratios))
     above = sum(x > AT_FLOOR for x in ratios)
     return Verdict(HOLDS if above == 0 else FAILS, f"final level / noise floor: {sig(min(ratios), 3)} to "

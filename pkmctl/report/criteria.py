@@ -123,7 +123,7 @@ def learnable_attenuation(first: np.ndarray, last: np.ndarray, floor_error: np.n
     start = 10 * np.log10(np.maximum(before[band], tiny) / np.maximum(floor[band], tiny))
     attenuation = 10 * np.log10(np.maximum(before[band], tiny) / np.maximum(after[band], tiny))
     chosen = start >= start_db
-    band_db = float(10 * np.log10(before[band].sum() / max(after[band].sum(), tiny)))
+    band_db = float(10 * np.log10(max(before[band].sum(), tiny) / max(after[band].sum(), tiny)))
     return Attenuation(int(chosen.sum()), int(chosen.size), float(attenuation[chosen].min()) if chosen.any()
                        else float("nan"), band_db)
 
@@ -134,7 +134,8 @@ def band_attenuation_db(first: np.ndarray, last: np.ndarray, sample_time: float,
     freqs, before = periodogram(first, sample_time)
     _, after = periodogram(last, sample_time)
     band = (freqs > low_hz) & (freqs <= high_hz)
-    return float(10 * np.log10(before[band].sum() / after[band].sum()))
+    tiny = np.finfo(float).tiny
+    return float(10 * np.log10(max(before[band].sum(), tiny) / max(after[band].sum(), tiny)))
 
 
 def coupling_ratio(freqs: np.ndarray, response: np.ndarray, below_hz: float) -> float:
@@ -142,5 +143,7 @@ def coupling_ratio(freqs: np.ndarray, response: np.ndarray, below_hz: float) -> 
     response (F, 6, 6) 1 (output, input) at `freqs` (F,) Hz."""
     inside = (freqs > 0) & (freqs <= below_hz)
     g = np.abs(response[inside])
-    diagonal = np.einsum("fii->fi", g)
+    if g.size == 0:
+        return float("nan")
+    diagonal = np.maximum(np.einsum("fii->fi", g), np.finfo(float).tiny)
     return float(((g.sum(axis=2) - diagonal) / diagonal).max())

@@ -6,14 +6,18 @@ Tables are set in a monospaced font on A4 landscape pages: a table whose cells a
 out in columns (numbers as on the page, font shrunk to fit, columns split over several pages
 when it would fall below `MIN_FONT_PT`); a table with long texts (claims, provenance) is laid out
 as one block per row, "column: value", wrapped to the page width. Each figure is a page of its
-own size, its title and caption set above it."""
+own size holding the figure as the HTML page shows it (its PNG, pixel for pixel: re-drawing every
+figure as vectors would double the report's time; the vector drawing of each figure is
+`figures/<name>.pdf`), its title and caption above it."""
 from __future__ import annotations
 
 import io
 import textwrap
 
+from matplotlib import rc_context
 from matplotlib.backends.backend_pdf import PdfPages
 from matplotlib.figure import Figure
+from matplotlib.image import imread
 
 from pkmctl.report.figures import ReportFigure
 from pkmctl.report.numbers import cell_text
@@ -22,11 +26,14 @@ from pkmctl.report.tables import Table
 PAGE_IN = (11.69, 8.27)       # A4 landscape [in]
 MARGIN_IN = 0.5
 MAX_FONT_PT, MIN_FONT_PT = 8.0, 4.5
-CHAR_WIDTH = 0.6              # DejaVu Sans Mono advance per point of font size
+CHAR_WIDTH = 0.6              # Courier's advance per point of font size
 LINE_HEIGHT = 1.3             # line pitch per point of font size
 WRAP_CELL = 28                # a table cell is wrapped at this many characters
 LONG_TEXT = 100               # a table with a longer cell is laid out as blocks
 METADATA = {"CreationDate": None, "Creator": "pkmctl report"}
+# the text pages in the PDF's own fonts (Courier, Helvetica): nothing to embed, and ten times faster
+# than laying out every glyph of an embedded font
+CORE_FONTS = {"pdf.use14corefonts": True}
 
 
 def _usable_pt() -> tuple[float, float]:
@@ -42,10 +49,12 @@ def _text_pages(pdf: PdfPages, heading: str, lines: list[str], font_pt: float) -
         top = 1 - MARGIN_IN / PAGE_IN[1]
         left = MARGIN_IN / PAGE_IN[0]
         title = heading if start == 0 else f"{heading} (continued)"
-        fig.text(left, top, title, fontsize=MAX_FONT_PT + 3, fontweight="bold", va="top", family="DejaVu Sans")
-        fig.text(left, top - 2.6 * MAX_FONT_PT / 72 / PAGE_IN[1], "\n".join(lines[start:start + per_page]),
-                 fontsize=font_pt, va="top", family="DejaVu Sans Mono", linespacing=LINE_HEIGHT)
-        pdf.savefig(fig)
+        fig.text(left, top, title, fontsize=MAX_FONT_PT + 3, fontweight="bold", va="top", family="Helvetica")
+        first, pitch = top - 2.6 * MAX_FONT_PT / 72 / PAGE_IN[1], LINE_HEIGHT * font_pt / 72 / PAGE_IN[1]
+        for k, line in enumerate(lines[start:start + per_page]):  # one text per line: an even pitch
+            fig.text(left, first - (k + 1) * pitch, line, fontsize=font_pt, va="baseline", family="Courier")
+        with rc_context(CORE_FONTS):
+            pdf.savefig(fig)
 
 
 def _wrap(text: str, width: int) -> list[str]:
@@ -108,20 +117,30 @@ def _table_page(pdf: PdfPages, section: str, t: Table) -> None:
     _text_pages(pdf, f"{section}: {t.title}", lines, font)
 
 
-def _figure_page(pdf: PdfPages, section: str, f: ReportFigure) -> None:
-    chars = int(72 * f.figure.get_figwidth() / (CHAR_WIDTH * MAX_FONT_PT)) - 4
+def _figure_page(pdf: PdfPages, section: str, f: ReportFigure, png: bytes, dpi: float) -> None:
+    """The figure as the page shows it (its PNG at `dpi`, pixel for pixel), its caption above."""
+    image = imread(io.BytesIO(png), format="png")[..., :3]  # opaque: no alpha channel to embed
+    height_px, width_px = image.shape[:2]
+    chars = int(width_px / dpi * 72 / (CHAR_WIDTH * MAX_FONT_PT)) - 4
     caption = _wrap(f"{section}. {f.title}. {f.caption}", chars)
-    f.figure.suptitle("\n".join(caption), fontsize=MAX_FONT_PT, ha="left", x=0.01)
-    try:
-        pdf.savefig(f.figure)
-    finally:
-        f.figure.suptitle("")
+    caption_in = (len(caption) + 1.5) * LINE_HEIGHT * MAX_FONT_PT / 72
+    fig = Figure(figsize=(width_px / dpi, height_px / dpi + caption_in), dpi=dpi)
+    for k, line in enumerate(caption):
+        fig.text(0.01, 1 - (0.5 + LINE_HEIGHT * (k + 1)) * MAX_FONT_PT / 72 / fig.get_figheight(), line,
+                 fontsize=MAX_FONT_PT, va="baseline", family="Helvetica")
+    ax = fig.add_axes((0.0, 0.0, 1.0, height_px / dpi / fig.get_figheight()))
+    ax.imshow(image, interpolation="none", aspect="auto")  # "none": embedded as it is, not resampled
+    ax.set_axis_off()
+    with rc_context(CORE_FONTS):
+        pdf.savefig(fig, dpi=dpi)
 
 
-def render(title: str, sections, figures: list[ReportFigure], tables: list[Table], provenance: list[str]) -> bytes:
-    """The report PDF: `sections` as html.SECTIONS (key, title, figure names, table names), then the
-    configs of the inputs (`provenance`: one text per source)."""
-    by_figure = {f.name: f for f in figures}
+def render(title: str, sections, figures: list[tuple[ReportFigure, bytes]], tables: list[Table],
+           provenance: list[str], dpi: float) -> bytes:
+    """The report PDF: `sections` as html.SECTIONS (key, title, figure names, table names), each
+    figure with its PNG rendered at `dpi`, then the configs of the inputs (`provenance`: one text
+    per source)."""
+    by_figure = {f.name: (f, png) for f, png in figures}
     by_table = {t.name: t for t in tables}
     buffer = io.BytesIO()
     with PdfPages(buffer, metadata=METADATA) as pdf:
@@ -134,7 +153,7 @@ def render(title: str, sections, figures: list[ReportFigure], tables: list[Table
                     _table_page(pdf, heading, by_table[n])
             for n in figure_names:
                 if n in by_figure:
-                    _figure_page(pdf, heading, by_figure[n])
+                    _figure_page(pdf, heading, *by_figure[n], dpi)
         width_pt, _ = _usable_pt()
         chars = int(width_pt / (CHAR_WIDTH * MIN_FONT_PT))
         lines = [w for text in provenance for line in text.splitlines() for w in _wrap(line, chars)]

@@ -132,7 +132,7 @@ def validation(c: Campaign) -> Table | None:
     return Table("validation", "Validation residuals",
                  ["actuator", "RMS force [N]", "RMS residual while moving, identified [N]",
                   "RMS residual, identified [N]", "RMS residual while moving, nominal [N]", "RMS residual, nominal [N]",
-                  "moving samples"], rows,
+                  "moving samples [1]"], rows,
                  f"Measured minus modelled strut force on {p.validation.label}; 'while moving': the samples where "
                  f"the strut moves faster than {p.validation.moving_speed:g} m/s (at rest the Coulomb force is "
                  "anywhere within +-fc, and the model predicts the middle of that range there).")
@@ -187,7 +187,7 @@ def learning_results(c: Campaign) -> Table:
         rows.append([_run_label(c, run), len(run.e_rms_true), first, last, floor, _ratio(last, floor),
                      _ratio(last, first), "yes" if run.diverged else "no"])
     return Table("learning_results", "Learning results",
-                 ["run", "trials", "e_RMS trial 0 [um]", "e_RMS last trial [um]", "noise floor [um]",
+                 ["run", "trials [1]", "e_RMS trial 0 [um]", "e_RMS last trial [um]", "noise floor [um]",
                   "last / floor [1]", "last / trial 0 [1]", "diverged"], rows,
                  "e_RMS of eq. 29 (RMS error on the true lengths summed over the struts) and the noise floor of "
                  "the same loop (the non-repeating part of two runs without learning).")
@@ -198,7 +198,7 @@ def per_trial(c: Campaign) -> Table:
     trials = max(len(r.e_rms_true) for r in runs)
     rows = [[j] + [UM * float(r.e_rms_true[j].sum()) if j < len(r.e_rms_true) else "" for r in runs]
             for j in range(trials)]
-    return Table("per_trial", "e_RMS per trial", ["trial"] + [f"{_run_label(c, r)} [um]" for r in runs], rows)
+    return Table("per_trial", "e_RMS per trial", ["trial [1]"] + [f"{_run_label(c, r)} [um]" for r in runs], rows)
 
 
 def provenance(c: Campaign) -> Table:
