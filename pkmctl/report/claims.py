@@ -324,7 +324,7 @@ def attenuation(c: Campaign) -> Verdict:
 
 
 def _coupling(runs: list[LearningRun]) -> float:
-    """The largest off-diagonal / diagonal row ratio of the runs' measured responses up to COUPLING_HZ."""
+    """The largest, over the runs, of criteria.coupling_ratio of the measured responses up to COUPLING_HZ."""
     return max(criteria.coupling_ratio(r.freqs, r.response, COUPLING_HZ) for r in runs)
 
 
@@ -339,8 +339,8 @@ def siso(c: Campaign) -> Verdict:
     if not ok:
         return Verdict(FAILS, text, f"a per-strut design fails the coupled gate or ends above {AT_FLOOR:g} x the floor")
     if pd and _coupling(pd) > 1:
-        return Verdict(DIFFERS, text + f"; under PD the other struts' response reaches {sig(_coupling(pd), 2)} x a "
-                       f"strut's own below {COUPLING_HZ:g} Hz", "admissible under computed force (the per-strut "
+        return Verdict(DIFFERS, text + f"; under PD the other struts feed {sig(_coupling(pd), 2)} x a strut's own "
+                       f"response into it (median over f <= {COUPLING_HZ:g} Hz)", "admissible under computed force (the per-strut "
                        "designs pass the coupled gate and end at the floor); under PD the struts are not diagonally "
                        "dominant, and the campaign's PD designs are coupled ones", _near(_coupling(pd), 1.0))
     return Verdict(HOLDS, text, f"the per-strut designs pass the coupled gate and end within {AT_FLOOR:g} x the floor")
@@ -368,8 +368,8 @@ def coupling_under_pd(c: Campaign) -> Verdict:
         return _missing("learning design in both a PD and the computed-force loop")
     a, b = _coupling(pd), _coupling(cf)
     ok = a > 1 >= b
-    return Verdict(HOLDS if ok else FAILS, f"largest off-diagonal row sum / diagonal of the measured response below "
-                   f"{COUPLING_HZ:g} Hz: PD loops {sig(a, 2)}, computed force {sig(b, 2)}",
+    return Verdict(HOLDS if ok else FAILS, f"off-diagonal row sum / diagonal of the measured response, worst strut, median "
+                   f"over f <= {COUPLING_HZ:g} Hz, largest over the runs: PD loops {sig(a, 2)}, computed force {sig(b, 2)}",
                    f"{'PD couples the struts beyond their own response, computed force keeps each strut dominant' if ok else 'not so'}",
                    _near(a, 1.0) or _near(b, 1.0))
 
@@ -452,7 +452,7 @@ BEYOND = (
     Claim("coupling_under_pd", "Under PD the struts are coupled more than each strut's own response (the per-strut "
           "view does not hold there); computed force keeps each strut dominant", "table designs",
           "ilc: plant/freqs, plant/response_real, plant/response_imag",
-          f"max over f <= {COUPLING_HZ:g} Hz and struts of sum_(j != i) |G_ij| / |G_ii|",
+          f"median over f <= {COUPLING_HZ:g} Hz of max over struts i of sum_(j != i) |G_ij| / |G_ii|",
           "PD > 1 >= computed force (Gershgorin: below 1 each strut's own response dominates)", coupling_under_pd),
     Claim("at_floor", "Every 20-trial learning run ends at the noise floor", "table learning_results",
           LEARNING, "final level / noise floor", f"<= {AT_FLOOR:g} for every run", at_floor),

@@ -9,9 +9,10 @@ one value per trial, eq. 29 summed over the six struts).
 - `drift_after_convergence`: the 200-trial block criterion of the learning studies (blocks of 5
   trials; converged at the first block whose successor improves on it by 5 % or less; the largest
   later block over that one).
-- `coupling_ratio`: the largest ratio, over the frequencies up to a limit and the struts, of the
-  off-diagonal row sum of the measured 6 x 6 response to its diagonal entry (Gershgorin: below 1
-  every strut's own response dominates what the others feed into it).
+- `coupling_ratio`: the off-diagonal row sum of the measured 6 x 6 response over its diagonal
+  entry, worst strut per frequency, median over the frequencies up to a limit (Gershgorin: below 1
+  every strut's own response dominates what the others feed into it; the median, because a single
+  frequency bin near a notch of a diagonal entry would decide a maximum).
 - `learnable_attenuation`: periodogram bins below a frequency that start `start_db` above the
   smoothed floor periodogram, and their attenuation from trial 0 to the last trial [dB]."""
 from __future__ import annotations
@@ -139,11 +140,11 @@ def band_attenuation_db(first: np.ndarray, last: np.ndarray, sample_time: float,
 
 
 def coupling_ratio(freqs: np.ndarray, response: np.ndarray, below_hz: float) -> float:
-    """max over f in (0, below_hz] and strut i of sum_{j != i} |G_ij(f)| / |G_ii(f)|, from the
-    response (F, 6, 6) 1 (output, input) at `freqs` (F,) Hz."""
+    """median over f in (0, below_hz] of max over strut i of sum_{j != i} |G_ij(f)| / |G_ii(f)|, from
+    the response (F, 6, 6) 1 (output, input) at `freqs` (F,) Hz (NaN without such a frequency)."""
     inside = (freqs > 0) & (freqs <= below_hz)
     g = np.abs(response[inside])
     if g.size == 0:
         return float("nan")
     diagonal = np.maximum(np.einsum("fii->fi", g), np.finfo(float).tiny)
-    return float(((g.sum(axis=2) - diagonal) / diagonal).max())
+    return float(np.median(((g.sum(axis=2) - diagonal) / diagonal).max(axis=1)))
