@@ -107,6 +107,9 @@ def test_every_figure_and_table_is_there_and_self_contained(made):
             assert data.startswith(b"\x89PNG" if suffix == "png" else b"%PDF"), name
     assert set(TABLES) <= set(parser.tables)
     assert parser.external == []
+    assert page.index('<h2 id="claims">The paper\'s claims and this campaign</h2>') < page.index('<h2 id="summary">')
+    verdicts = [row[t[0].index("verdict")] for name in ("claims", "beyond") for t in [parser.tables[name]] for row in t[1:]]
+    assert len(verdicts) >= 10 and all(v.startswith(("holds", "does not hold", "not testable here")) for v in verdicts)
 
 
 def test_table_numbers_equal_the_artefacts(made):
@@ -119,6 +122,13 @@ def test_table_numbers_equal_the_artefacts(made):
             # the std to two significant digits, the estimate to the same decimal place
             assert abs(std - sd) <= 0.5 * place * (1 + 1e-9) and 10 * place <= std < 100 * place + place / 2
             assert abs(value - estimate) <= 0.5 * place * (1 + 1e-9)
+        nominal, units = f["nominal"][()], [u.decode() for u in f["units"][()]]
+        shown_nominal = [row[t["parameters"][0].index("nominal (CAD) [unit]")] for row in t["parameters"][1:]]
+        scale = {u: max(abs(n) for n, w in zip(nominal, units) if w == u) for u in units}
+        roundoff = [abs(n) < 1e-12 * scale[u] for n, u in zip(nominal, units)]
+        assert any(roundoff) and all(shown == "0" for shown, r in zip(shown_nominal, roundoff) if r)
+        assert all(float(shown) == pytest.approx(n, rel=5e-6) for shown, n, r in zip(shown_nominal, nominal, roundoff)
+                   if not r)
         measured, identified = f["validation/0/measured_forces"][()], f["validation/0/identified_forces"][()]
         np.testing.assert_allclose(column(t["validation"], "RMS residual, identified [N]"),
                                    np.sqrt(np.mean((measured - identified) ** 2, axis=0)), **SHOWN)
