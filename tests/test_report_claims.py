@@ -191,6 +191,28 @@ def test_siso_and_coupling_follow_the_gate_and_the_response(golden):
     assert verdict(planted(0.5), "coupling_under_pd").verdict == C.FAILS
 
 
+def _decoupled_plant(b: LearningRun) -> np.ndarray:
+    """A response (F, 6, 6) of six equal first-order struts (20 Hz), no coupling: the per-strut
+    phase-lead design passes the coupled gate on it (factor 0.96)."""
+    g = np.zeros((len(b.freqs), 6, 6), dtype=complex)
+    g[:, range(6), range(6)] = (1 / (1 + 1j * b.freqs / 20.0))[:, None]
+    return g
+
+
+def test_the_gate_finding_follows_the_measured_responses(golden):
+    b = golden.learning[0]  # its response, measured under PD: the per-strut design's coupled factor is about 2
+    coherence = np.ones_like(b.coherence)
+
+    def planted(pd_response: np.ndarray, cf_response: np.ndarray) -> C.Verdict:
+        pd = run(b, loop="decentralised", response=pd_response, coherence=coherence)
+        cf = run(b, loop="centralised", response=cf_response, coherence=coherence)
+        return verdict(with_learning(golden, pd, cf), "gate_refuses_per_strut")
+
+    assert planted(b.response, _decoupled_plant(b)).verdict == C.HOLDS
+    assert planted(_decoupled_plant(b), _decoupled_plant(b)).verdict == C.FAILS  # PD no longer refused
+    assert planted(b.response, b.response).verdict == C.FAILS  # computed force no longer passes
+
+
 def test_real_machine_is_never_judged_but_shows_the_simulation(golden):
     b = golden.learning[0]
     one = with_learning(golden, run(b, "phase_lead"), run(b, "contraction_mapping", e=curve(1e-3, 40e-6, 0.3)))

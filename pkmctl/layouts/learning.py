@@ -90,7 +90,7 @@ class LearningSummary:
     band Hz), gains (6,), and where the law stores them (phase lead), its cutoffs (6,) Hz and
     Nyquist data (6, Q), else None; diverged; with the signals also the non-repeating error
     (N, 6) m of the noise floor (`floor_error`, else None); the measured closed-loop response
-    (F, 6, 6) 1 (output, input) at `freqs` (F,) Hz."""
+    (F, 6, 6) 1 (output, input) at `freqs` (F,) Hz and its coherence (F, 6, 6) 1."""
 
     law: str
     config: IlcConfig
@@ -110,6 +110,7 @@ class LearningSummary:
     floor_error: np.ndarray | None = None
     freqs: np.ndarray | None = None
     response: np.ndarray | None = None
+    coherence: np.ndarray | None = None
 
 
 def read_learning_summary(path: Path, preset: MachinePreset, with_signals: bool) -> LearningSummary:
@@ -122,7 +123,7 @@ def read_learning_summary(path: Path, preset: MachinePreset, with_signals: bool)
             raise PkmUserError(f"{path}: attribute 'law' is {law!r}; expected one of {', '.join(law_modules())}")
         dims: dict[str, int] = {}
         values = read_fields(f, path, FIELDS, dims, keys=("time", "e_rms_true", "noise_floor", "gains", "freqs",
-                                                          "response_real", "response_imag")
+                                                          "response_real", "response_imag", "coherence")
                              + (("floor_error",) if with_signals else ()))
         if dims["J"] == 0:
             raise PkmUserError(f"{path}: the run holds no trial")
@@ -143,4 +144,4 @@ def read_learning_summary(path: Path, preset: MachinePreset, with_signals: bool)
                                attrs["coupled_factor_freq_hz"], attrs["per_strut_factor"], attrs["band_hz"],
                                values["gains"], cutoffs, nyquist, read_attribute(f, "diverged", bool, default=False),
                                values.get("floor_error"), values["freqs"],
-                               values["response_real"] + 1j * values["response_imag"])
+                               values["response_real"] + 1j * values["response_imag"], values["coherence"])

@@ -16,7 +16,7 @@ import numpy as np
 from pkmctl.control.laws import label as law_label
 from pkmctl.report import criteria
 from pkmctl.report.numbers import sig
-from pkmctl.report.sources import Campaign, LearningRun
+from pkmctl.report.sources import LOOPS, Campaign, LearningRun
 
 HOLDS, FAILS, DIFFERS, UNTESTABLE = "holds", "does not hold", "holds with a difference", "not testable here"
 NEAR = 0.05  # a measure within 5 % of its threshold is reported as near the criterion
@@ -31,6 +31,7 @@ RATE_SPREAD = 1                            # noise: half-lives within one trial 
 ABOVE_FLOOR = 1.25                         # phase lead, noise 0: not at the floor = > 1.25 x floor
 ATTENUATION_DB, BELOW_HZ, START_DB = 30.0, 50.0, 36.0  # Fig. 12 (docs/ilc-studies.md, section 3)
 AT_FLOOR = 1.5                             # the learning studies' end criterion: <= 1.5 x noise floor
+GATE_MARGIN = 0.05                         # the coupling raises the gate factor by more than this
 COUPLING_HZ = 50.0                         # the coupling of the measured response up to this frequency
 
 
@@ -374,6 +375,39 @@ def coupling_under_pd(c: Campaign) -> Verdict:
                    _near(a, 1.0) or _near(b, 1.0))
 
 
+def _paper_gate(run: LearningRun):
+    return criteria.per_strut_phase_lead_gate(run.freqs, run.response, run.coherence, float(run.time[1] - run.time[0]),
+                                              len(run.time))
+
+
+def _distinct_responses(runs: list[LearningRun]) -> list[LearningRun]:
+    """One run per measured response (runs that share a response measurement share its design)."""
+    seen: dict[bytes, LearningRun] = {}
+    for r in runs:
+        seen.setdefault(r.response.tobytes(), r)
+    return list(seen.values())
+
+
+def gate_refuses_per_strut(c: Campaign) -> Verdict:
+    pd = _distinct_responses([r for r in c.learning if r.loop != "centralised"])
+    cf = _distinct_responses([r for r in c.learning if r.loop == "centralised"])
+    if not pd or not cf:
+        return _missing("measured response in both a PD and the computed-force loop")
+    gates = {id(r): _paper_gate(r) for r in pd + cf}
+    refused = all(gates[id(r)].factor >= 1 and gates[id(r)].factor > gates[id(r)].per_channel_factor + GATE_MARGIN
+                  for r in pd)
+    passes = all(gates[id(r)].factor < 1 for r in cf)
+    text = "; ".join(f"{LOOPS[r.loop]} ({r.task}): coupled {sig(gates[id(r)].factor, 3)} at "
+                     f"{sig(gates[id(r)].factor_freq_hz, 3)} Hz, per strut {sig(gates[id(r)].per_channel_factor, 3)}"
+                     for r in pd + cf)
+    worst = [gates[id(r)].factor for r in pd + cf]
+    outcome = ("refused under PD, where a per-strut check sees no more than about 1, passed under computed force"
+               if refused and passes else "not so in every loop")
+    return Verdict(HOLDS if refused and passes else FAILS, "paper's per-strut phase-lead design tuned on each measured "
+                   "response: " + text, f"{outcome} (the per-strut contraction mapping needs ARMAX fits of time data "
+                   "the artefacts do not keep: not re-tuned here)", any(_near(w, 1.0) for w in worst))
+
+
 def at_floor(c: Campaign) -> Verdict:
     runs = c.learning
     ratios = [_over_floor(r) for r in runs]
@@ -454,6 +488,14 @@ BEYOND = (
           "ilc: plant/freqs, plant/response_real, plant/response_imag",
           f"median over f <= {COUPLING_HZ:g} Hz of max over struts i of sum_(j != i) |G_ij| / |G_ii|",
           "PD > 1 >= computed force (Gershgorin: below 1 each strut's own response dominates)", coupling_under_pd),
+    Claim("gate_refuses_per_strut", "The coupled gate refuses the paper's per-strut phase-lead design under PD, "
+          "which a per-strut check would pass; under computed force it passes", "table designs",
+          "ilc: time, plant/freqs, plant/response_*, plant/coherence",
+          "coupled convergence factor (largest spectral radius of I - G L over the band) of the per-strut "
+          "phase-lead design re-tuned on each loop's measured response, and the same on the diagonal alone",
+          f"under PD: coupled >= 1 and more than {GATE_MARGIN:g} above the per-strut factor (which is about 1: "
+          "above its cutoff the filtered law leaves the error as it is); under computed force: coupled < 1",
+          gate_refuses_per_strut),
     Claim("at_floor", "Every 20-trial learning run ends at the noise floor", "table learning_results",
           LEARNING, "final level / noise floor", f"<= {AT_FLOOR:g} for every run", at_floor),
     Claim("identified_beats_nominal", "The identified model predicts the forces better than the CAD parameters",

@@ -13,6 +13,9 @@ one value per trial, eq. 29 summed over the six struts).
   entry, worst strut per frequency, median over the frequencies up to a limit (Gershgorin: below 1
   every strut's own response dominates what the others feed into it; the median, because a single
   frequency bin near a notch of a diagonal entry would decide a maximum).
+- `per_strut_phase_lead_gate`: the paper's per-strut phase-lead design (lead and cutoff per strut
+  from its own response G_ii) tuned on a measured response, and its coupled convergence factor
+  on the whole 6 x 6 response beside the factor a per-strut check sees.
 - `learnable_attenuation`: periodogram bins below a frequency that start `start_db` above the
   smoothed floor periodogram, and their attenuation from trial 0 to the last trial [dB]."""
 from __future__ import annotations
@@ -21,6 +24,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pkmctl.config import PhaseLeadLaw
+from pkmctl.control.laws import design_law
+from pkmctl.control.laws.base import GatedDesign, coupled_factors
+from pkmctl.control.plant_measurement import FrequencyResponse
 from pkmctl.control.spectrum import periodogram
 
 BLOCK = 5
@@ -148,3 +155,13 @@ def coupling_ratio(freqs: np.ndarray, response: np.ndarray, below_hz: float) -> 
         return float("nan")
     diagonal = np.maximum(np.einsum("fii->fi", g), np.finfo(float).tiny)
     return float(np.median(((g.sum(axis=2) - diagonal) / diagonal).max(axis=1)))
+
+
+def per_strut_phase_lead_gate(freqs: np.ndarray, response: np.ndarray, coherence: np.ndarray, sample_time: float,
+                              n_samples: int) -> GatedDesign:
+    """The paper's per-strut phase-lead design (`design: per_strut`, default tuning) on the measured
+    response (F, 6, 6) 1 with its coherence (F, 6, 6) at `freqs` (F,) Hz, for trials of `n_samples`
+    samples of `sample_time` s, and its coupled factors (`factor`: whole response, `per_channel_factor`:
+    the diagonal alone)."""
+    measured = FrequencyResponse(freqs, response, coherence, np.zeros((6, 0)), np.zeros((6, 0, 6)), sample_time)
+    return coupled_factors(measured, design_law(PhaseLeadLaw(design="per_strut"), measured, n_samples))
