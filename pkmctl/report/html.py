@@ -29,7 +29,7 @@ h1 { border-bottom: 2px solid #446; } h2 { border-bottom: 1px solid #aab; margin
 table { border-collapse: collapse; margin: 1em 0; font-size: 0.85em; }
 th, td { border: 1px solid #ccd; padding: 2px 6px; text-align: right; }
 th { background: #eef; vertical-align: bottom; } td.text { text-align: left; } td { vertical-align: top; }
-td.verdict { font-weight: bold; } td.v-holds { background: #e6f4e6; } td.v-fails { background: #fbe3e3; }
+td.v-holds { background: #e6f4e6; } td.v-fails { background: #fbe3e3; }
 td.v-differs { background: #fdf3d8; } td.v-untestable { background: #eeeeee; }
 figure { margin: 1.5em 0; } figure img { max-width: 100%; } figcaption { font-size: 0.9em; color: #444; }
 nav a { margin-right: 1em; } pre { background: #f6f6f9; padding: 0.5em; overflow-x: auto; font-size: 0.8em; }
@@ -50,8 +50,8 @@ VERDICT_CLASSES = ((claims.DIFFERS, "differs"), (claims.FAILS, "fails"), (claims
 
 def _verdict_cell(value: str) -> str:
     """A verdict cell, coloured by its verdict (the text starts with it)."""
-    kind = next(k for v, k in VERDICT_CLASSES if value.startswith(v))
-    return f'<td class="text verdict v-{kind}">{html.escape(value)}</td>'
+    verdict, kind = next((v, k) for v, k in VERDICT_CLASSES if value.startswith(v))
+    return f'<td class="text v-{kind}"><b>{html.escape(verdict)}</b>{html.escape(value[len(verdict):])}</td>'
 
 
 def _table(t: Table) -> str:
