@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import base64
 import hashlib
+import html
 import io
 import json
 import re
@@ -340,7 +341,7 @@ def test_the_pdf_renders_every_page(made, tmp_path):
     if PDFTOPPM is None:
         pytest.skip("poppler-utils (pdftoppm) is not installed (.ci/run installs Debian's package): the PDF is not "
                     "rendered here")
-    folder, _, _ = made
+    folder, page, _ = made
     document = (folder / "out/report.pdf").read_bytes()
     assert b"CreationDate" not in document
     pages = int(re.findall(rb"/Type /Pages[^>]*/Count (\d+)", document)[0])
@@ -352,3 +353,11 @@ def test_the_pdf_renders_every_page(made, tmp_path):
     assert len(rendered) == pages >= len(FIGURES) + len(TABLES)
     for png in rendered:
         assert (imread(png)[..., :3] < 0.9).any(), png.name  # something is drawn on every page
+    pdftotext = shutil.which("pdftotext")
+    if pdftotext:  # the same content as the page: every section, table and figure title
+        text = " ".join(subprocess.run([pdftotext, "-layout", str(folder / "out/report.pdf"), "-"], capture_output=True,
+                                       text=True, timeout=60, check=True).stdout.split())
+        titles = re.findall(r'<h[23] id="[^"]*">([^<]+)</h[23]>', page) + re.findall(r"<figcaption><b>([^<]+)\.</b>", page)
+        assert len(titles) >= len(FIGURES) + len(TABLES)
+        missing = [t for t in titles if " ".join(html.unescape(t).split()) not in text]
+        assert missing == [], missing
