@@ -317,8 +317,9 @@ def report_command(
     quiet: Quiet = False,
     strict: Strict = False,
 ) -> None:
-    """Write a campaign's report: report.html (self-contained), its figures as PNG and PDF, its
-    tables as CSV, and figure_data.h5 (the data behind every figure), all into one folder.
+    """Write a campaign's report: report.html (self-contained, opening with the paper's claims and
+    their verdicts on this campaign), report.pdf (the same as one document), its figures as PNG and
+    PDF, its tables as CSV, and figure_data.h5 (the data behind every figure), all into one folder.
 
     Example: pkmctl report configs/campaign/report.yaml -o campaign/report
     """
