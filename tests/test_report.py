@@ -3,8 +3,14 @@ in the tables and the data behind the figures equal to the artefacts' values, th
 giving the same files, and clear refusals of a missing or foreign artefact."""
 from __future__ import annotations
 
+import base64
 import hashlib
+import html
+import io
+import json
 import re
+import shutil
+import subprocess
 from html.parser import HTMLParser
 from pathlib import Path
 
@@ -16,9 +22,9 @@ from helpers import check_clean_failure, dump_yaml, pkmctl
 
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = ROOT / "data/golden/campaign"
-FIGURES = ["excitation", "validation_forces", "tracking_struts", "tracking_path", "nyquist", "learning_curves",
+FIGURES = ["excitation", "validation_forces", "validation_residuals", "tracking_struts", "tracking_path", "nyquist", "learning_curves",
            "periodograms", "actuator_history"]
-TABLES = ["summary", "parameters", "conditioning", "validation", "tracking", "designs", "learning_results", "per_trial",
+TABLES = ["claims", "beyond", "summary", "parameters", "conditioning", "validation", "tracking", "designs", "learning_results", "per_trial",
           "provenance"]
 SHOWN = dict(rtol=5e-6, atol=0)  # tables show 6 significant digits
 
@@ -81,6 +87,14 @@ def made(tmp_path_factory):
     return folder, page, parser
 
 
+def with_std(text: str) -> tuple[float, float, float]:
+    """'x ± s' or '(x ± s)eN' as (x, s, the place of the last digit shown)."""
+    match = re.fullmatch(r"\(?(-?\d+(?:\.(\d+))?) ± (\d+(?:\.\d+)?)\)?(?:e(-?\d+))?", text)
+    assert match, text
+    scale = 10.0 ** int(match[4] or 0)
+    return float(match[1]) * scale, float(match[3]) * scale, 10.0 ** -len(match[2] or "") * scale
+
+
 def column(table: list[list[str]], name: str) -> np.ndarray:
     return np.array([float(row[table[0].index(name)]) for row in table[1:]])
 
@@ -94,6 +108,9 @@ def test_every_figure_and_table_is_there_and_self_contained(made):
             assert data.startswith(b"\x89PNG" if suffix == "png" else b"%PDF"), name
     assert set(TABLES) <= set(parser.tables)
     assert parser.external == []
+    assert page.index('<h2 id="claims">The paper\'s claims and this campaign</h2>') < page.index('<h2 id="summary">')
+    verdicts = [row[t[0].index("verdict")] for name in ("claims", "beyond") for t in [parser.tables[name]] for row in t[1:]]
+    assert len(verdicts) >= 10 and all(v.startswith(("holds", "does not hold", "not testable here")) for v in verdicts)
 
 
 def test_table_numbers_equal_the_artefacts(made):
@@ -101,8 +118,18 @@ def test_table_numbers_equal_the_artefacts(made):
     t = parser.tables
     with h5py.File(GOLDEN / "parameters.h5") as f:
         assert [row[0] for row in t["parameters"][1:]] == [n.decode() for n in f["names"][()]]
-        np.testing.assert_allclose(column(t["parameters"], "estimate"), f["estimate"][()], **SHOWN)
-        np.testing.assert_allclose(column(t["parameters"], "standard deviation"), f["std"][()], **SHOWN)
+        shown = [with_std(row[2]) for row in t["parameters"][1:]]
+        for (value, std, place), estimate, sd in zip(shown, f["estimate"][()], f["std"][()]):
+            # the std to two significant digits, the estimate to the same decimal place
+            assert abs(std - sd) <= 0.5 * place * (1 + 1e-9) and 10 * place <= std < 100 * place + place / 2
+            assert abs(value - estimate) <= 0.5 * place * (1 + 1e-9)
+        nominal, units = f["nominal"][()], [u.decode() for u in f["units"][()]]
+        shown_nominal = [row[t["parameters"][0].index("nominal (CAD) [unit]")] for row in t["parameters"][1:]]
+        scale = {u: max(abs(n) for n, w in zip(nominal, units) if w == u) for u in units}
+        roundoff = [abs(n) < 1e-12 * scale[u] for n, u in zip(nominal, units)]
+        assert any(roundoff) and all(shown == "0" for shown, r in zip(shown_nominal, roundoff) if r)
+        assert all(float(shown) == pytest.approx(n, rel=5e-6) for shown, n, r in zip(shown_nominal, nominal, roundoff)
+                   if not r)
         measured, identified = f["validation/0/measured_forces"][()], f["validation/0/identified_forces"][()]
         np.testing.assert_allclose(column(t["validation"], "RMS residual, identified [N]"),
                                    np.sqrt(np.mean((measured - identified) ** 2, axis=0)), **SHOWN)
@@ -112,7 +139,7 @@ def test_table_numbers_equal_the_artefacts(made):
         expected = [np.sqrt(np.mean(residual[moving[:, i], i] ** 2)) for i in range(6)]
         np.testing.assert_allclose(column(t["validation"], "RMS residual while moving, identified [N]"), expected,
                                    **SHOWN)
-        assert column(t["validation"], "moving samples").tolist() == moving.sum(axis=0).tolist()
+        assert column(t["validation"], "moving samples [1]").tolist() == moving.sum(axis=0).tolist()
         headline = f"validation: RMS residual of the identified model while moving (> {speed:g} m/s), mean over actuators"
         assert float(next(row[1] for row in t["summary"][1:] if row[0] == headline)) == pytest.approx(
             np.mean(expected), rel=5e-6)
@@ -209,8 +236,7 @@ def test_foreign_artefact_is_refused(tmp_path):
 
 def test_existing_report_is_left_whole_when_a_new_one_fails(made, tmp_path):
     folder, _, _ = made
-    target = tmp_path / "out"
-    assert pkmctl(folder, "report", str(folder / "report.yaml"), "-o", str(target)).returncode == 0
+    target = shutil.copytree(folder / "out", tmp_path / "out")  # the report the fixture wrote
     before = {p: p.read_bytes() for p in target.rglob("*") if p.is_file()}
     bad = report_config(tmp_path, learning=[{"artefact": str(GOLDEN / "tracking.h5"), "task": "circle"}])
     result = pkmctl(tmp_path, "report", str(bad), "-o", str(target))
@@ -246,8 +272,7 @@ def test_malformed_learning_run_is_one_clear_message(tmp_path):
 
 def test_a_report_folder_reused_keeps_no_stale_figures(made, tmp_path):
     folder, _, _ = made
-    target = tmp_path / "out"
-    assert pkmctl(folder, "report", str(folder / "report.yaml"), "-o", str(target)).returncode == 0
+    target = shutil.copytree(folder / "out", tmp_path / "out")  # the report the fixture wrote
     assert (target / "figures/noise_study.png").is_file()
     smaller = report_config(tmp_path, noise_study=[], long_runs=[])
     assert pkmctl(tmp_path, "report", str(smaller), "-o", str(target)).returncode == 0
@@ -277,3 +302,62 @@ def test_a_learning_run_whose_recorded_config_does_not_parse_is_one_clear_messag
     result = pkmctl(tmp_path, "report", str(config), "-o", str(tmp_path / "out"))
     check_clean_failure(result, 1, ("recorded.h5", "recorded config"))
     assert not (tmp_path / "out").exists()
+
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+PDFTOPPM = shutil.which("pdftoppm")
+
+
+def page_requests(net_log: Path) -> list[str]:
+    """The URLs a page asked Chromium's network stack for (the browser's own requests, initiator
+    'not an origin', left out)."""
+    log = json.loads(net_log.read_text())
+    start = log["constants"]["logEventTypes"]["URL_REQUEST_START_JOB"]
+    urls = {e["source"]["id"]: e["params"]["url"] for e in log["events"] if "url" in e.get("params", {})}
+    return [urls.get(e["source"]["id"], "?") for e in log["events"] if e["type"] == start
+            and e.get("params", {}).get("initiator", "not an origin") != "not an origin"]
+
+
+def test_the_page_renders_whole_in_chromium_with_no_external_request(made, tmp_path):
+    if CHROMIUM is None:
+        pytest.skip("chromium is not installed (.ci/run installs Debian's package): the page is not rendered here")
+    folder, page, _ = made
+    net_log = tmp_path / "net.json"
+    result = subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", f"--user-data-dir={tmp_path / 'profile'}",
+                             "--host-resolver-rules=MAP * ~NOTFOUND", f"--log-net-log={net_log}",
+                             "--virtual-time-budget=5000", "--dump-dom", (folder / "out/report.html").as_uri()],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr[-2000:]
+    dom = result.stdout
+    assert dom.count("<img ") == page.count("<img ") >= len(FIGURES) and dom.rstrip().endswith("</html>")
+    assert 'id="claims"' in dom and 'data-table="provenance"' in dom
+    assert page_requests(net_log) == []
+    from matplotlib.image import imread  # every embedded image decodes as the PNG it claims to be
+    for data in re.findall(r'src="data:image/png;base64,([^"]+)"', page):
+        assert imread(io.BytesIO(base64.b64decode(data)), format="png").shape[0] > 100
+
+
+def test_the_pdf_renders_every_page(made, tmp_path):
+    if PDFTOPPM is None:
+        pytest.skip("poppler-utils (pdftoppm) is not installed (.ci/run installs Debian's package): the PDF is not "
+                    "rendered here")
+    folder, page, _ = made
+    document = (folder / "out/report.pdf").read_bytes()
+    assert b"CreationDate" not in document
+    pages = int(re.findall(rb"/Type /Pages[^>]*/Count (\d+)", document)[0])
+    result = subprocess.run([PDFTOPPM, "-r", "20", "-png", str(folder / "out/report.pdf"), str(tmp_path / "page")],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0 and result.stderr == "", result.stderr
+    from matplotlib.image import imread
+    rendered = sorted(tmp_path.glob("page-*.png"))
+    assert len(rendered) == pages >= len(FIGURES) + len(TABLES)
+    for png in rendered:
+        assert (imread(png)[..., :3] < 0.9).any(), png.name  # something is drawn on every page
+    pdftotext = shutil.which("pdftotext")
+    if pdftotext:  # the same content as the page: every section, table and figure title
+        text = " ".join(subprocess.run([pdftotext, "-layout", str(folder / "out/report.pdf"), "-"], capture_output=True,
+                                       text=True, timeout=60, check=True).stdout.split())
+        titles = re.findall(r'<h[23] id="[^"]*">([^<]+)</h[23]>', page) + re.findall(r"<figcaption><b>([^<]+)\.</b>", page)
+        assert len(titles) >= len(FIGURES) + len(TABLES)
+        missing = [t for t in titles if " ".join(html.unescape(t).split()) not in text]
+        assert missing == [], missing

@@ -5,14 +5,17 @@ from __future__ import annotations
 import base64
 import html
 
+from pkmctl.report import claims
 from pkmctl.report.figures import ReportFigure
+from pkmctl.report.numbers import cell_text
 from pkmctl.report.sources import Campaign
 from pkmctl.report.tables import Table
 
 SECTIONS = (
+    ("claims", "The paper's claims and this campaign", [], ["claims", "beyond"]),
     ("summary", "Summary", [], ["summary"]),
     ("excitation", "Excitation", ["excitation"], ["conditioning"]),
-    ("identification", "Identification", ["validation_forces"], ["parameters", "validation"]),
+    ("identification", "Identification", ["validation_forces", "validation_residuals"], ["parameters", "validation"]),
     ("feedforward", "Model-based feedforward", ["tracking_struts", "tracking_path"], ["tracking"]),
     ("learning", "Iterative learning control", ["nyquist", "learning_curves", "loops", "noise_study", "periodograms",
                                                 "actuator_history", "long_runs"],
@@ -25,7 +28,9 @@ body { font-family: sans-serif; max-width: 1100px; margin: 2em auto; color: #222
 h1 { border-bottom: 2px solid #446; } h2 { border-bottom: 1px solid #aab; margin-top: 2em; }
 table { border-collapse: collapse; margin: 1em 0; font-size: 0.85em; }
 th, td { border: 1px solid #ccd; padding: 2px 6px; text-align: right; }
-th { background: #eef; } td.text { text-align: left; }
+th { background: #eef; vertical-align: bottom; } td.text { text-align: left; } td { vertical-align: top; }
+td.v-holds { background: #e6f4e6; } td.v-fails { background: #fbe3e3; }
+td.v-differs { background: #fdf3d8; } td.v-untestable { background: #eeeeee; }
 figure { margin: 1.5em 0; } figure img { max-width: 100%; } figcaption { font-size: 0.9em; color: #444; }
 nav a { margin-right: 1em; } pre { background: #f6f6f9; padding: 0.5em; overflow-x: auto; font-size: 0.8em; }
 .caption { font-size: 0.9em; color: #444; }
@@ -33,15 +38,27 @@ nav a { margin-right: 1em; } pre { background: #f6f6f9; padding: 0.5em; overflow
 
 
 def cell(value) -> str:
-    """A table cell: numbers to 6 significant digits, text escaped."""
+    """A table cell: numbers to 6 significant digits (numbers.cell_text), text escaped."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return f'<td class="text">{html.escape(str(value))}</td>'
-    return f"<td>{value:d}</td>" if isinstance(value, int) else f"<td>{value:.6g}</td>"
+    return f"<td>{cell_text(value)}</td>"
+
+
+VERDICT_CLASSES = ((claims.DIFFERS, "differs"), (claims.FAILS, "fails"), (claims.UNTESTABLE, "untestable"),
+                   (claims.HOLDS, "holds"))
+
+
+def _verdict_cell(value: str) -> str:
+    """A verdict cell, coloured by its verdict (the text starts with it)."""
+    verdict, kind = next((v, k) for v, k in VERDICT_CLASSES if value.startswith(v))
+    return f'<td class="text v-{kind}"><b>{html.escape(verdict)}</b>{html.escape(value[len(verdict):])}</td>'
 
 
 def _table(t: Table) -> str:
     head = "".join(f"<th>{html.escape(c)}</th>" for c in t.columns)
-    body = "\n".join("<tr>" + "".join(cell(v) for v in row) + "</tr>" for row in t.rows)
+    verdict = t.columns.index("verdict") if "verdict" in t.columns else -1
+    body = "\n".join("<tr>" + "".join(_verdict_cell(v) if k == verdict else cell(v) for k, v in enumerate(row))
+                     + "</tr>" for row in t.rows)
     caption = f'<p class="caption">{html.escape(t.caption)}</p>' if t.caption else ""
     return (f'<h3 id="table-{t.name}">{html.escape(t.title)}</h3>{caption}\n'
             f'<table data-table="{t.name}"><thead><tr>{head}</tr></thead>\n<tbody>\n{body}\n</tbody></table>')

@@ -7,8 +7,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from pkmctl.control.tracking import tracking_row
+from pkmctl.report import claims as paper_claims
 from pkmctl.report.figures import VARIANTS
 from pkmctl.control.laws import label as law_label
+from pkmctl.report.numbers import clean, with_std
 from pkmctl.report.sources import Campaign, LearningRun
 
 UM = 1e6
@@ -39,6 +41,35 @@ def _ratio(a: float, b: float) -> float | str:
     return a / b if b > 0 else ""
 
 
+CLAIM_COLUMNS = ["claim", "the paper says", "verdict", "measured", "criterion", "measure", "tested by (figure; datasets)"]
+
+
+def _claim_rows(c: Campaign, declared: tuple) -> list[list[str]]:
+    rows = []
+    for result in paper_claims.judge_all(c, declared):
+        claim, v = result.claim, result.verdict
+        verdict = f"{v.verdict}: {v.why}" + (" (a measure is near its criterion)" if v.near else "")
+        rows.append([claim.key, claim.paper, verdict, v.measured or "-", claim.criterion, claim.measure,
+                     f"{claim.figure}; {claim.sources}"])
+    return rows
+
+
+def claims(c: Campaign) -> Table:
+    """The paper's claims, each judged on the campaign's artefacts (pkmctl.report.claims)."""
+    return Table("claims", "The paper's claims", CLAIM_COLUMNS, _claim_rows(c, paper_claims.CLAIMS),
+                 "Generated from the artefacts: each claim is declared once (pkmctl/report/claims.py) with the "
+                 "datasets it reads, its measure and its criterion. e_RMS: eq. 29 on the true lengths summed over the "
+                 "struts; final level: the mean of the last 5 trials; lengths in um, attenuation in dB. 'Near its "
+                 f"criterion': within {100 * paper_claims.NEAR:g} % of the threshold, so a small change of the data "
+                 "could flip the verdict.")
+
+
+def beyond(c: Campaign) -> Table:
+    """Findings of the campaign beyond the paper, stated the same way."""
+    return Table("beyond", "Findings beyond the paper", CLAIM_COLUMNS, _claim_rows(c, paper_claims.BEYOND),
+                 "The same form: declared once, judged on the artefacts.")
+
+
 def summary(c: Campaign) -> Table:
     """The headline figures of the campaign, each from the artefact that holds it."""
     rows = []
@@ -59,16 +90,22 @@ def summary(c: Campaign) -> Table:
     for run in c.learning:
         rows.append([f"learning, {run.label}: e_RMS after {len(run.e_rms_true) - 1} trials / noise floor",
                      float(run.e_rms_true[-1].sum() / run.noise_floor.sum()), "1"])
-    return Table("summary", "Summary", ["quantity", "value", "unit"], rows)
+    return Table("summary", "Summary", ["quantity", "value [unit]", "unit"], rows)
 
 
 def parameters(c: Campaign) -> Table:
+    """Estimates with their standard deviations at matching digits; a nominal that is round-off of
+    CAD terms cancelling (below 1e-12 x the largest nominal of the same unit) prints 0."""
     p = c.parameters
-    rows = [[name, unit, float(v), float(s), _ratio(float(s), abs(float(v))), float(n), d]
+    scale = {u: max(abs(float(n)) for n, w in zip(p.nominal, p.units) if w == u) for u in set(p.units)}
+    rows = [[name, unit, with_std(float(v), float(s)), float(f"{float(s) / abs(float(v)):.2g}") if v != 0 else "",
+             clean(float(n), scale[unit]), d]
             for name, unit, v, s, n, d in zip(p.names, p.units, p.estimate, p.std, p.nominal, p.definitions)]
     return Table("parameters", "Identified base parameters",
-                 ["name", "unit", "estimate", "standard deviation", "relative std [1]", "nominal (CAD)", "definition"],
-                 rows, f"Model structure: {p.model_structure}.")
+                 ["name", "unit", "estimate ± standard deviation [unit]", "relative std [1]", "nominal (CAD) [unit]",
+                  "definition"], rows,
+                 f"Model structure: {p.model_structure}. The standard deviation is rounded to two significant digits "
+                 "and the estimate to the same decimal place.")
 
 
 def conditioning(c: Campaign) -> Table:
@@ -95,7 +132,7 @@ def validation(c: Campaign) -> Table | None:
     return Table("validation", "Validation residuals",
                  ["actuator", "RMS force [N]", "RMS residual while moving, identified [N]",
                   "RMS residual, identified [N]", "RMS residual while moving, nominal [N]", "RMS residual, nominal [N]",
-                  "moving samples"], rows,
+                  "moving samples [1]"], rows,
                  f"Measured minus modelled strut force on {p.validation.label}; 'while moving': the samples where "
                  f"the strut moves faster than {p.validation.moving_speed:g} m/s (at rest the Coulomb force is "
                  "anywhere within +-fc, and the model predicts the middle of that range there).")
@@ -150,7 +187,7 @@ def learning_results(c: Campaign) -> Table:
         rows.append([_run_label(c, run), len(run.e_rms_true), first, last, floor, _ratio(last, floor),
                      _ratio(last, first), "yes" if run.diverged else "no"])
     return Table("learning_results", "Learning results",
-                 ["run", "trials", "e_RMS trial 0 [um]", "e_RMS last trial [um]", "noise floor [um]",
+                 ["run", "trials [1]", "e_RMS trial 0 [um]", "e_RMS last trial [um]", "noise floor [um]",
                   "last / floor [1]", "last / trial 0 [1]", "diverged"], rows,
                  "e_RMS of eq. 29 (RMS error on the true lengths summed over the struts) and the noise floor of "
                  "the same loop (the non-repeating part of two runs without learning).")
@@ -161,7 +198,7 @@ def per_trial(c: Campaign) -> Table:
     trials = max(len(r.e_rms_true) for r in runs)
     rows = [[j] + [UM * float(r.e_rms_true[j].sum()) if j < len(r.e_rms_true) else "" for r in runs]
             for j in range(trials)]
-    return Table("per_trial", "e_RMS per trial", ["trial"] + [f"{_run_label(c, r)} [um]" for r in runs], rows)
+    return Table("per_trial", "e_RMS per trial", ["trial [1]"] + [f"{_run_label(c, r)} [um]" for r in runs], rows)
 
 
 def provenance(c: Campaign) -> Table:
@@ -170,7 +207,7 @@ def provenance(c: Campaign) -> Table:
                  "Every input artefact of this report; the configs that made them follow.")
 
 
-BUILDERS = (summary, parameters, conditioning, validation, tracking, designs, learning_results, per_trial, provenance)
+BUILDERS = (claims, beyond, summary, parameters, conditioning, validation, tracking, designs, learning_results, per_trial, provenance)
 
 
 def all_tables(c: Campaign) -> list[Table]:
