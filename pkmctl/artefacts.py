@@ -39,7 +39,7 @@ from pkmctl.signals import raise_if_interrupted
 
 SCHEMA_VERSION = "1.0"
 KIND_VERSIONS = {kind: SCHEMA_VERSION for kind in ("trajectory", "measurement", "feedforward", "correction", "parameters",
-                                                          "tracking", "ilc", "report")}
+                                                          "tracking", "ilc", "report", "sweep")}
 ROOT_ATTRS = ("pkmctl_schema", "schema_version", "pkmctl_version", "command_line", "created_by")
 PACKAGES = ("numpy", "scipy", "numba", "h5py", "pydantic")
 _SHORT = 60

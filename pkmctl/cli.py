@@ -70,8 +70,8 @@ def report_error(error: PkmError, output: Path | None = None) -> None:
     if isinstance(error, PkmConfigError):
         lines = error.messages
     elif isinstance(error, PkmInterrupted):
-        lines = [f"pkmctl: interrupted by {error.signal_name}; " + (f"{output} was not written" if output
-                                                                        else "nothing was written")]
+        kept = error.kept or (f"{output} was not written" if output else "nothing was written")
+        lines = [f"pkmctl: interrupted by {error.signal_name}; {kept}"]
     else:
         lines = [f"pkmctl: error: {error}"]
     for line in lines:
@@ -308,6 +308,39 @@ def ilc_run_command(
          f"e_RMS {1e6 * trials.e_rms_true[0].max():.1f} -> {1e6 * trials.e_rms_true[-1].max():.1f} um "
          f"(noise floor {1e6 * trials.noise_floor.max():.1f} um); "
          f"wrote {target}", quiet)
+
+
+@command("sweep")
+def sweep_command(
+    config: ConfigArg,
+    output: Annotated[Path | None, typer.Option("--output", "-o", help="Folder of the sweep (instead of the config's output).")] = None,
+    scheduler: Annotated[str | None, typer.Option("--scheduler", help="Address of a running Dask scheduler "
+                                                  "(default: the config's, DASK_SCHEDULER_ADDRESS, else a local cluster).")] = None,
+    workers: Annotated[int | None, typer.Option("--workers", min=1, help="Workers of the local cluster (default: the config's, else one per core).")] = None,
+    quiet: Quiet = False,
+) -> None:
+    """Run a chain of stages for every point of a grid, zipped lists or seeds, on Dask; each point's
+    artefacts in <output>/points/ are named by the hash of their config and inputs (a rerun skips
+    the points done), failed points are recorded with their message, and <output>/table.csv and
+    table.h5 hold the figures the sweep names, point by point.
+
+    Example: pkmctl sweep configs/sweeps/learning_gain_noise.yaml
+    """
+    from pkmctl.commands import sweep
+
+    show = status_printer(quiet)
+    progress = None if show is None else (lambda p: show(_sweep_status(p)))
+    result = sweep.run(config, output, command_line(), scheduler=scheduler, workers=workers, progress=progress)
+    failed = result.failed
+    if failed:
+        note(f"{len(failed)} of {len(result.outcomes)} points failed (status and message in the table); "
+             f"first: point {failed[0].index}: {failed[0].message}", quiet)
+    note(f"{len(result.outcomes) - len(failed)} points done; wrote {result.plan.folder / 'table.csv'}", quiet)
+
+
+def _sweep_status(p) -> str:
+    left = "" if p.seconds_left is None else f", {p.seconds_left / 60:.1f} min left"
+    return f"sweep: {p.done}/{p.total} done, {p.running} running, {p.failed} failed{left}"
 
 
 @command("report")

@@ -5,7 +5,7 @@ file and their own settings. Every model forbids unknown keys, so a misspelled k
 """
 from __future__ import annotations
 
-from typing import Annotated, Literal, Union
+from typing import Annotated, Any, Literal, Union
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
@@ -685,6 +685,90 @@ class ReportConfig(Strict):
     actuator: Annotated[int, Field(ge=1, le=6, description="actuator of the time-history figure (the paper's 4)")] = 4
 
 
+SweepName = Annotated[str, Field(min_length=1, max_length=40, pattern=r"^[A-Za-z][A-Za-z0-9_]*$")]
+SweepCommand = Literal["design-trajectory", "simulate", "identify", "feedforward", "evaluate-feedforward", "ilc-run"]
+SweepValues = Annotated[list[Any], Field(min_length=1, max_length=100000)]
+
+
+class SweepStage(Strict):
+    """One stage of every point: `command` run on its base `config` (relative to the sweep config)
+    with the dotted keys of `set` replaced, and each key of `inputs` (`trajectory`,
+    `measurements[0].measurement`) given the artefact of the named earlier stage of the same point."""
+
+    name: SweepName
+    command: SweepCommand
+    config: ConfigPath
+    set: dict[str, Any] = Field(default_factory=dict, description="dotted key -> value, the same in every point")
+    inputs: dict[str, SweepName] = Field(default_factory=dict, description="dotted key -> earlier stage")
+
+
+class SeedPoints(Strict):
+    """`count` seeds `first`, `first` + 1, ... each set at every dotted key of `keys`."""
+
+    keys: Annotated[list[str], Field(min_length=1)]
+    count: Annotated[int, Field(ge=1, le=100000)]
+    first: Seed = 0
+
+
+class SweepPoints(Strict):
+    """The points: every combination of the `grid` lists (the last key varying fastest), times
+    the rows of the `zip` lists (all of one length), times the `seeds`; the keys are
+    `<stage>.<dotted key>` (`learn.law.gain_fraction`)."""
+
+    grid: dict[str, SweepValues] = Field(default_factory=dict)
+    zip: dict[str, SweepValues] = Field(default_factory=dict)
+    seeds: SeedPoints | None = None
+
+    @model_validator(mode="after")
+    def _some_points(self) -> "SweepPoints":
+        if not self.grid and not self.zip and self.seeds is None:
+            raise ValueError("give at least one of grid, zip, seeds")
+        if len({len(v) for v in self.zip.values()}) > 1:
+            raise ValueError("the zip lists must all have the same length, got "
+                             + ", ".join(f"{k}: {len(v)}" for k, v in self.zip.items()))
+        return self
+
+
+SweepQuantity = Literal["e_rms_first", "e_rms_last", "noise_floor", "e_rms_last_over_floor", "gate_factor",
+                        "estimate", "std", "normalised_error", "condition_number"]
+
+
+class SweepFigure(Strict):
+    """A column group of the sweep's table, read from the artefact of `stage` in each point:
+    ilc-run: `e_rms_first`, `e_rms_last` (m, the worst strut's e_RMS of the true lengths in the
+    first or last trial), `noise_floor` (m, the worst strut's), `e_rms_last_over_floor` (1, the
+    largest ratio over struts), `gate_factor` (1, the coupled convergence factor); identify:
+    `estimate`, `std` (one column per base parameter, in its unit), `normalised_error` (1,
+    (estimate - nominal) / std per base parameter), `condition_number` (1)."""
+
+    name: SweepName
+    stage: SweepName
+    quantity: SweepQuantity
+
+
+class SweepConfig(Strict):
+    """`pkmctl sweep`: a chain of stages run for every point on Dask, each point's artefacts named
+    by the hash of its config and inputs in `output`/points/, and the table of `figures`
+    (`output`/table.csv and table.h5) in point order."""
+
+    output: ConfigPath = Field(description="folder of the sweep's artefacts and table, relative to this config")
+    stages: Annotated[list[SweepStage], Field(min_length=1, max_length=20)]
+    points: SweepPoints
+    figures: list[SweepFigure] = Field(default_factory=list)
+    scheduler: Annotated[str, Field(min_length=1, max_length=500)] | None = Field(None, description=(
+        "address of a running Dask scheduler (tcp://host:8786); null: DASK_SCHEDULER_ADDRESS, else a local cluster"))
+    workers: Annotated[int, Field(ge=1, le=1024)] | None = Field(None, description=(
+        "workers of the local cluster (null: one per core)"))
+    retries: Annotated[int, Field(ge=0, le=10)] = Field(2, description="reruns of a point whose worker was lost")
+
+    @model_validator(mode="after")
+    def _stages_named_once(self) -> "SweepConfig":
+        names = [s.name for s in self.stages]
+        if len(set(names)) != len(names):
+            raise ValueError(f"stage names must differ, got {names}")
+        return self
+
+
 STAGE_CONFIGS: dict[str, type[BaseModel]] = {
     "machine": MachinePreset,
     "design-trajectory": DesignTrajectoryConfig,
@@ -695,4 +779,5 @@ STAGE_CONFIGS: dict[str, type[BaseModel]] = {
     "evaluate-feedforward": EvaluateFeedforwardConfig,
     "ilc-run": IlcConfig,
     "report": ReportConfig,
+    "sweep": SweepConfig,
 }

@@ -37,11 +37,13 @@ def load_config(
     model: type[M],
     section: str | None = None,
     overrides: dict[str, Any] | None = None,
+    origins: dict[str, str] | None = None,
 ) -> M:
     """Load the YAML file `path` (or its top-level `section`) and validate it as `model`.
 
-    `overrides` maps dotted keys relative to the validated mapping (`"input.trajectory"`) to values
-    that replace the file's (command-line options); their errors are located as `command line`.
+    `overrides` maps dotted keys relative to the validated mapping (`"input.trajectory"`,
+    `"measurements[0].measurement"`) to values that replace the file's, applied parents first;
+    their errors are located as `origins[key]` (a sweep's `FILE:LINE:COL`), else `command line`.
     Raises PkmConfigError with every problem found.
     """
     path = Path(path)
@@ -57,19 +59,27 @@ def load_config(
     if not isinstance(data, dict):
         line, col = _position(tree, prefix)
         raise PkmConfigError(f"{path}:{line}:{col}: {section}: must be a mapping of keys to values")
-    overridden = _apply_overrides(data, overrides or {})
+    overridden = _apply_overrides(data, overrides or {}, origins or {})
     try:
         return model.model_validate(data)
     except pydantic.ValidationError as err:
-        raise PkmConfigError(_located_errors(err, tree, prefix, str(path), overridden)) from None
+        raise PkmConfigError(_located_errors(err, tree, prefix, str(path), overridden, origins or {})) from None
+
+
+def dotted_loc(key: str) -> _Loc:
+    """`"measurements[0].trajectory"` -> `("measurements", 0, "trajectory")`."""
+    return tuple(int(part[1:-1]) if part.startswith("[") else part for part in re.findall(r"[^.\[\]]+|\[\d+\]", key))
 
 
 def locate(config_path: Path, key: str) -> str:
     """`FILE:LINE:COL` of the dotted `key` (`measurements[0].trajectory`) in a config that loaded
     before, for errors found after validation (a missing input, an input of the wrong form)."""
-    loc: list[str | int] = []
-    for part in re.findall(r"[^.\[\]]+|\[\d+\]", key):
-        loc.append(int(part[1:-1]) if part.startswith("[") else part)
+    return locate_loc(config_path, dotted_loc(key))
+
+
+def locate_loc(config_path: Path, loc: _Loc) -> str:
+    """`FILE:LINE:COL` of the key path `loc` (its parts as written: a sweep's key `learn.seed` is
+    one part) in a config that loaded before."""
     try:
         line, col = _position(_read_yaml(Path(config_path)), tuple(loc))
     except PkmConfigError:
@@ -198,23 +208,42 @@ def _is_utf8(text: str) -> bool:
     return True
 
 
-def _apply_overrides(data: dict, overrides: dict[str, Any]) -> list[_Loc]:
-    """Set each dotted key of `overrides` in `data` (creating mappings); return the keys as locs."""
+def _apply_overrides(data: dict, overrides: dict[str, Any], origins: dict[str, str]) -> list[tuple[_Loc, str]]:
+    """Set each dotted key of `overrides` in `data` (creating mappings; a `[n]` part indexes an
+    existing list), shorter keys first so that a whole section is set before keys inside it;
+    return (loc, dotted key) of each."""
     locs = []
-    for dotted, value in overrides.items():
-        *parents, last = dotted.split(".")
-        node = data
+    for dotted in sorted(overrides, key=lambda k: len(dotted_loc(k))):
+        where = origins.get(dotted, "command line")
+        *parents, last = dotted_loc(dotted)
+        node: Any = data
         for key in parents:
-            node = node.setdefault(key, {})
-            if not isinstance(node, dict):
-                raise PkmConfigError(f"command line: {dotted}: {key} is not a mapping in the config")
-        node[last] = value
-        locs.append(tuple(dotted.split(".")))
+            if isinstance(key, int):
+                if not isinstance(node, list) or not 0 <= key < len(node):
+                    raise PkmConfigError(f"{where}: {dotted}: [{key}] is not an item of a list in the config")
+                node = node[key]
+            else:
+                if not isinstance(node, dict):
+                    raise PkmConfigError(f"{where}: {dotted}: {key} is not a mapping in the config")
+                node = node.setdefault(key, {})
+        fits = isinstance(node, list) and 0 <= last < len(node) if isinstance(last, int) else isinstance(node, dict)
+        if not fits:
+            raise PkmConfigError(f"{where}: {dotted}: no such key or list item in the config")
+        node[last] = _copy(overrides[dotted])
+        locs.append((dotted_loc(dotted), dotted))
     return locs
 
 
+def _copy(value: Any) -> Any:
+    """A copy of a plain YAML value (mappings and lists copied), so overrides never share nodes."""
+    if isinstance(value, dict):
+        return {k: _copy(v) for k, v in value.items()}
+    return [_copy(v) for v in value] if isinstance(value, list) else value
+
+
 def _located_errors(
-    err: pydantic.ValidationError, tree: CommentedMap, prefix: _Loc, where: str, overridden: list[_Loc]
+    err: pydantic.ValidationError, tree: CommentedMap, prefix: _Loc, where: str,
+    overridden: list[tuple[_Loc, str]], origins: dict[str, str],
 ) -> list[str]:
     """One `FILE:LINE:COL: path: message (got VALUE)` line per pydantic error, sorted by position."""
     located = []
@@ -223,14 +252,30 @@ def _located_errors(
         message = _MESSAGES.get(error["type"], error["msg"].removeprefix("Value error, "))
         if error["type"] != "missing" and not isinstance(error["input"], dict):  # a mapping: too long to echo
             message += f" (got {_short(error['input'])})"
-        if any(loc[: len(o)] == o for o in overridden):
-            located.append(((0, 0), f"command line: {_labelled(loc, message)}"))
+        source = [(rest, dotted) for o, dotted in overridden if (rest := _inside(loc, o)) is not None]
+        if source:  # the longest override that holds the error's key
+            rest, dotted = min(source, key=lambda item: len(item[0]))
+            origin = origins.get(dotted, "command line")
+            located.append(((0, 0), f"{origin}: {_labelled((*dotted_loc(dotted), *rest), message)}"))
         else:
             full = (*prefix, *loc)
             position = _position(tree, full)
             located.append((position, f"{where}:{position[0]}:{position[1]}: "
                                       f"{_labelled(_written_loc(tree, full), message)}"))
     return [text for _, text in sorted(located, key=lambda item: item[0])]
+
+
+def _inside(loc: _Loc, key: _Loc) -> _Loc | None:
+    """The rest of the error location `loc` below the key `key`, or None if it is not below it;
+    pydantic's union tags (a text part of `loc` not in `key`) may come between key parts."""
+    i = 0
+    for part in key:
+        while i < len(loc) and loc[i] != part and isinstance(loc[i], str) and i > 0:
+            i += 1
+        if i >= len(loc) or loc[i] != part:
+            return None
+        i += 1
+    return loc[i:]
 
 
 def _position(tree: CommentedMap, loc: _Loc) -> tuple[int, int]:

@@ -26,7 +26,8 @@ class PkmConfigError(PkmError, ValueError):
 class PkmInterrupted(PkmError):
     """The command was stopped by SIGINT (exit 130) or SIGTERM (exit 143)."""
 
-    def __init__(self, signum: int):
+    def __init__(self, signum: int, kept: str = ""):
         self.signum = signum
         self.signal_name = signal.Signals(signum).name
+        self.kept = kept  # what the command kept and wrote before it stopped ("" if nothing)
         super().__init__(f"interrupted by {self.signal_name}")

@@ -22,6 +22,12 @@ def raise_if_interrupted() -> None:
         raise PkmInterrupted(_PENDING[0])
 
 
+def clear_interruption() -> None:
+    """Forget the signals received so far: for a command that has stopped on one and now writes
+    only what it kept (a sweep's finished points); later signals inside the block stay ignored."""
+    _PENDING.clear()
+
+
 @contextmanager
 def graceful_signals() -> Iterator[None]:
     """Raise `PkmInterrupted` on the first SIGTERM/SIGINT inside the block; restore old handlers after.

@@ -13,9 +13,11 @@ from pkmctl.errors import PkmConfigError, PkmUserError
 from pkmctl.run_files import note_output
 
 
-def load_stage(config_path: Path, model: type[BaseModel]) -> tuple[BaseModel, MachinePreset, Path]:
-    """The stage config, the machine preset it names, and the preset's path."""
-    config = load_config(config_path, model)
+def load_stage(config_path: Path, model: type[BaseModel],
+               overrides: dict | None = None) -> tuple[BaseModel, MachinePreset, Path]:
+    """The stage config (its dotted keys set from `overrides`, as a sweep's point does), the machine
+    preset it names, and the preset's path."""
+    config = load_config(config_path, model, overrides=overrides)
     machine_path = resolve_path(config_path, config.machine)
     if not machine_path.is_file():
         raise PkmConfigError(f"{locate(config_path, 'machine')}: machine: no such file {machine_path}")

@@ -19,8 +19,8 @@ from pkmctl.trajectory.design import design_trajectory
 
 
 def run(config_path: Path, output: Path | None, command_line: list[str],
-        progress: Callable[[str], None] | None = None) -> Path:
-    config, preset, machine_path = load_stage(config_path, DesignTrajectoryConfig)
+        progress: Callable[[str], None] | None = None, *, overrides: dict | None = None) -> Path:
+    config, preset, machine_path = load_stage(config_path, DesignTrajectoryConfig, overrides)
     target = output_path(config_path, output, config.output)
     if abs(config.trajectory.sample_time - preset.controller.sample_time) > 1e-12:
         raise PkmConfigError(

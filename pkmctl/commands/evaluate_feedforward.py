@@ -23,8 +23,8 @@ from pkmctl.layouts.tracking import write_tracking
 
 
 def run(config_path: Path, output: Path | None, command_line: list[str], quiet: bool, *, strict: bool = False,
-        warn: Callable[[str], None] | None = None) -> tuple[Path, pd.DataFrame]:
-    config, preset, machine_path = load_stage(config_path, EvaluateFeedforwardConfig)
+        warn: Callable[[str], None] | None = None, overrides: dict | None = None) -> tuple[Path, pd.DataFrame]:
+    config, preset, machine_path = load_stage(config_path, EvaluateFeedforwardConfig, overrides)
     target = output_path(config_path, output, config.output)
     (traj_path, params_path), record, identified = load_inputs(config_path, config, preset, strict, warn)
     printers = {v: progress_printer(len(record.time), f"evaluate {v}", quiet) for v in config.variants}

@@ -26,8 +26,8 @@ def load_inputs(config_path: Path, config, preset: MachinePreset, strict: bool,
 
 
 def run(config_path: Path, output: Path | None, command_line: list[str], *, strict: bool = False,
-        warn: Callable[[str], None] | None = None) -> Path:
-    config, preset, machine_path = load_stage(config_path, FeedforwardConfig)
+        warn: Callable[[str], None] | None = None, overrides: dict | None = None) -> Path:
+    config, preset, machine_path = load_stage(config_path, FeedforwardConfig, overrides)
     target = output_path(config_path, output, config.output)
     (traj_path, params_path), record, identified = load_inputs(config_path, config, preset, strict, warn)
     forces = feedforward(preset, record, identified, config.variant, config.sign_smoothing_velocity)

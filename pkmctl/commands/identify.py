@@ -20,10 +20,10 @@ from pkmctl.layouts.parameters import parameter_table, write_parameter_artefact
 
 
 def run(config_path: Path, output: Path | None, command_line: list[str], *, strict: bool = False,
-        warn: Callable[[str], None] | None = None) -> tuple[Path, Identification]:
+        warn: Callable[[str], None] | None = None, overrides: dict | None = None) -> tuple[Path, Identification]:
     """Read the config and its runs, identify (`pkmctl.identification.stage.identify`), write the
     parameter artefact and its tables."""
-    config, preset, machine_path = load_stage(config_path, IdentifyConfig)
+    config, preset, machine_path = load_stage(config_path, IdentifyConfig, overrides)
     target = output_path(config_path, output, config.output)
     basis = identification_basis(preset, config.model, config.base)
     inputs = [machine_path]

@@ -19,8 +19,9 @@ from pkmctl.layouts.trajectory import read_trajectory
 
 
 def run(config_path: Path, output: Path | None, command_line: list[str], *, strict: bool = False,
-        warn: Callable[[str], None] | None = None, progress: Callable[[str], None] | None = None) -> tuple[Path, LearningRun]:
-    config, preset, machine_path = load_stage(config_path, IlcConfig)
+        warn: Callable[[str], None] | None = None, progress: Callable[[str], None] | None = None,
+        overrides: dict | None = None) -> tuple[Path, LearningRun]:
+    config, preset, machine_path = load_stage(config_path, IlcConfig, overrides)
     h = float(preset.controller.sample_time)
     early = [(key, text) for key, text in config_problems(config, h, 0) if key != "trials"]
     if early:  # the config and the machine alone decide these, before any file is read

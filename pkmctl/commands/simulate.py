@@ -18,9 +18,9 @@ from pkmctl.layouts.trajectory import read_trajectory
 
 
 def run(config_path: Path, output: Path | None, trajectory: Path | None, command_line: list[str],
-        quiet: bool, *, strict: bool = False, warn: Callable[[str], None] | None = None) -> tuple[Path, np.ndarray]:
+        quiet: bool, *, strict: bool = False, warn: Callable[[str], None] | None = None, overrides: dict | None = None) -> tuple[Path, np.ndarray]:
     """Returns the artefact written and the saturation count per strut."""
-    config, preset, machine_path = load_stage(config_path, SimulateConfig)
+    config, preset, machine_path = load_stage(config_path, SimulateConfig, overrides)
     target = output_path(config_path, output, config.output)
     traj_path = input_path(config_path, trajectory, config.trajectory, "trajectory")
     record = read_trajectory(traj_path, preset)

@@ -1,0 +1,206 @@
+"""Run a sweep's points on Dask (`dask.distributed`): a local cluster of single-threaded worker
+processes by default, or an existing scheduler. A point whose artefacts exist whole and current is
+not run again; a point that fails is recorded with its message and the others go on; a lost
+worker's points are rerun elsewhere by the scheduler; SIGINT/SIGTERM (`PkmInterrupted`) stops the
+sweep with every finished point kept."""
+from __future__ import annotations
+
+import logging
+import os
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from distributed import Client, LocalCluster, get_worker, wait
+from distributed.diagnostics.plugin import WorkerPlugin
+
+from pkmctl.artefacts import check_inputs_current, open_artefact
+from pkmctl.errors import PkmError, PkmInterrupted, PkmUserError
+from pkmctl.sweep.plan import Point, StageRun, SweepPlan
+from pkmctl.sweep.stages import STAGES
+
+# BLAS, OpenMP and numba single-threaded in each worker: a worker is one point at a time on one core
+SINGLE_THREAD = {"OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
+POLL_S = 0.5  # how often the progress line is refreshed while no point finishes
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What became of one point: `status` "done", "failed" or "not run", the failure's message,
+    the address of the worker that ran it ("" if none did: resumed or not run)."""
+
+    index: int
+    status: str
+    message: str = ""
+    worker: str = ""
+
+
+@dataclass(frozen=True)
+class Progress:
+    """Points done (resumed ones included), running, failed, of `total`; seconds left (None: unknown)."""
+
+    done: int
+    running: int
+    failed: int
+    total: int
+    seconds_left: float | None
+
+
+def stage_done(run: StageRun) -> bool:
+    """True if the stage's artefact exists, opens as its kind, and its recorded inputs are unchanged."""
+    if not run.artefact.is_file():
+        return False
+    try:
+        with open_artefact(run.artefact, STAGES[run.command].kind) as artefact:
+            return not check_inputs_current(artefact)
+    except PkmUserError:
+        return False
+
+
+def point_done(point: Point) -> bool:
+    return all(stage_done(run) for run in point.stages)
+
+
+def run_point(point: Point, cwd: str) -> Outcome:
+    """Run the stages of `point` not yet done, in order (in a worker). Paths relative to the
+    client's folder `cwd` are taken from there if this process runs elsewhere."""
+    worker = _worker_address()
+    if os.getcwd() != cwd:
+        point = replace(point, stages=tuple(_anchored(run, Path(cwd)) for run in point.stages))
+    for run in point.stages:
+        if stage_done(run):
+            continue
+        line = ["pkmctl", run.command, str(run.config), "-o", str(run.artefact)]
+        try:
+            STAGES[run.command].run(run.config, run.artefact, line, run.overrides)
+        except PkmError as error:
+            return Outcome(point.index, "failed", f"stage {run.name}: {_one_line(str(error))}", worker)
+        except Exception as error:  # a bug in one point must not stop the others; its type is named
+            return Outcome(point.index, "failed", f"stage {run.name}: {type(error).__name__}: "
+                                                  f"{_one_line(str(error))}", worker)
+    return Outcome(point.index, "done", "", worker)
+
+
+def execute(plan: SweepPlan, client=None, *, scheduler: str | None = None, workers: int | None = None,
+            progress: Callable[[Progress], None] | None = None) -> tuple[list[Outcome], int | None]:
+    """Run the points of `plan` not done yet, on `client` (a `distributed.Client`), else on the
+    scheduler at `scheduler` (or the config's, or DASK_SCHEDULER_ADDRESS), else on a local cluster
+    of `workers` processes (or the config's, or one per core). Returns the outcome of every point
+    in point order, and the signal number if SIGINT/SIGTERM stopped the sweep (None otherwise)."""
+    outcomes = {p.index: Outcome(p.index, "done") for p in plan.points if point_done(p)}
+    todo = [p for p in plan.points if p.index not in outcomes]
+    interrupted = None
+    if todo:
+        (plan.folder / "points").mkdir(parents=True, exist_ok=True)
+        address = scheduler or plan.config.scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS") or None
+        with _client(client, address, workers or plan.config.workers) as dask:
+            interrupted = _run(dask, plan, todo, outcomes, progress)
+    ordered = [outcomes.get(p.index, Outcome(p.index, "not run")) for p in plan.points]
+    return ordered, interrupted
+
+
+def _run(client, plan: SweepPlan, todo: list[Point], outcomes: dict[int, Outcome],
+         progress: Callable[[Progress], None] | None) -> int | None:
+    """Submit `todo` and collect each outcome as it finishes; the signal number if interrupted."""
+    cwd = os.getcwd()
+    futures = {client.submit(run_point, p, cwd, key=f"pkmctl-point-{p.index}-{p.stages[-1].key[:16]}",
+                             pure=False, retries=plan.config.retries): p.index for p in todo}
+    pending, started, resumed = set(futures), time.monotonic(), len(outcomes)
+    try:
+        while pending:
+            try:
+                finished, pending = wait(pending, timeout=POLL_S, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                finished = set()
+            for future in sorted(finished, key=futures.get):
+                outcomes[futures[future]] = _outcome(future, futures[future])
+            if progress is not None:
+                progress(_progress(client, outcomes, len(plan.points), resumed, len(pending), started))
+    except (PkmInterrupted, KeyboardInterrupt) as stop:
+        client.cancel(list(pending))
+        return stop.signum if isinstance(stop, PkmInterrupted) else 2
+    return None
+
+
+def _outcome(future, index: int) -> Outcome:
+    """The outcome a finished future returned, or its error (a worker lost too often) as a failure."""
+    if future.status == "finished":
+        return future.result()
+    error = future.exception()
+    return Outcome(index, "failed", f"{type(error).__name__}: {_one_line(str(error))}")
+
+
+def _progress(client, outcomes: dict[int, Outcome], total: int, resumed: int, pending: int,
+              started: float) -> Progress:
+    failed = sum(o.status == "failed" for o in outcomes.values())
+    done = len(outcomes) - failed
+    ran = len(outcomes) - resumed
+    elapsed = time.monotonic() - started
+    left = elapsed / ran * pending if ran else None
+    running = min(pending, sum(len(keys) for keys in client.processing().values()))
+    return Progress(done, running, failed, total, left)
+
+
+@contextmanager
+def _client(client, address: str | None, workers: int | None) -> Iterator[object]:
+    """`client` as it is, or a client of the scheduler at `address`, or of a new local cluster."""
+    if client is not None:
+        client.register_plugin(WorkerSetup(), name="pkmctl-worker-setup")
+        yield client
+        return
+    if address is not None:
+        try:
+            dask = Client(address, timeout=30)
+        except (OSError, TimeoutError, ValueError) as error:
+            raise PkmUserError(f"cannot reach the Dask scheduler at {address}: {_one_line(str(error))}") from None
+        with dask:
+            dask.register_plugin(WorkerSetup(), name="pkmctl-worker-setup")
+            yield dask
+        return
+    count = workers or len(os.sched_getaffinity(0))
+    with LocalCluster(n_workers=count, threads_per_worker=1, processes=True, dashboard_address=None,
+                      env=SINGLE_THREAD, silence_logs=logging.CRITICAL) as cluster, Client(cluster) as dask:
+        dask.register_plugin(WorkerSetup(), name="pkmctl-worker-setup")
+        yield dask
+
+
+class WorkerSetup(WorkerPlugin):
+    """Once per worker: numba single-threaded and its machine code loaded (from the on-disk cache,
+    or compiled) by a short closed-loop run, so that no point pays for it."""
+
+    def setup(self, worker) -> None:
+        warm_up()
+
+
+def warm_up() -> None:
+    """Run the jitted closed-loop kernel on a 1 s circle of 5 mm radius of the embedded machine."""
+    import numba
+
+    import pkmctl
+
+    numba.set_num_threads(1)
+    preset = pkmctl.load_preset("palida")
+    small = pkmctl.design_trajectory(preset, pkmctl.CircleSpec(centre=[0, 0, 0.65], radius=0.005, path_speed=0.05,
+                                                               ramp_time=0.05)).trajectory
+    pkmctl.simulate(preset, small, pkmctl.RunSettings(seed=0))
+
+
+def _anchored(run: StageRun, cwd: Path) -> StageRun:
+    """`run` with its relative paths taken from `cwd`."""
+    def anchor(path: Path) -> Path:
+        return path if path.is_absolute() else cwd / path
+    return replace(run, config=anchor(run.config), artefact=anchor(run.artefact), machine=anchor(run.machine))
+
+
+def _worker_address() -> str:
+    try:
+        return get_worker().address
+    except ValueError:  # not inside a worker (a direct call)
+        return ""
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
+
