@@ -687,7 +687,7 @@ class ReportConfig(Strict):
 
 SweepName = Annotated[str, Field(min_length=1, max_length=40, pattern=r"^[A-Za-z][A-Za-z0-9_]*$")]
 SweepCommand = Literal["design-trajectory", "simulate", "identify", "feedforward", "evaluate-feedforward", "ilc-run"]
-SweepValues = Annotated[list[Any], Field(min_length=1, max_length=100000)]
+SweepValues = Annotated[list[Any], Field(min_length=1)]
 
 
 class SweepStage(Strict):
@@ -752,7 +752,7 @@ class SweepConfig(Strict):
     (`output`/table.csv and table.h5) in point order."""
 
     output: ConfigPath = Field(description="folder of the sweep's artefacts and table, relative to this config")
-    stages: Annotated[list[SweepStage], Field(min_length=1, max_length=20)]
+    stages: Annotated[list[SweepStage], Field(min_length=1)]
     points: SweepPoints
     figures: list[SweepFigure] = Field(default_factory=list)
     scheduler: Annotated[str, Field(min_length=1, max_length=500)] | None = Field(None, description=(

@@ -80,7 +80,10 @@ FUZZ = settings(derandomize=True, database=None, deadline=None, max_examples=60,
 
 
 def deref(node: dict, root: dict) -> tuple[dict, str | None]:
-    """`node` with its `$ref` followed (one level of $defs, as pydantic writes them) and the def name."""
+    """`node` with its `$ref` followed (one level of $defs, as pydantic writes them) and the def name;
+    `true` (any value) as the empty schema."""
+    if node is True:
+        return {}, None
     name = None
     while "$ref" in node:
         name = node["$ref"].rsplit("/", 1)[-1]
@@ -126,6 +129,9 @@ def string_strategy(node: dict) -> st.SearchStrategy:
 
 def from_schema(node: dict, root: dict, name: str | None = None) -> st.SearchStrategy:
     """Valid values of the schema `node` (within `root`'s $defs); `name` is the def it came from."""
+    if node is True or not node:  # any value (a sweep's point values): the plain YAML scalars
+        return st.one_of(st.booleans(), st.integers(-BIG_INT, BIG_INT), st.floats(-BIG, BIG, allow_subnormal=False),
+                         string_strategy({}))
     node, ref = deref(node, root)
     name = ref or name
     if "const" in node:
@@ -259,6 +265,23 @@ def _ilc(draw, value: dict) -> dict:
     return value
 
 
+def _sweep_points(draw, value: dict) -> dict:
+    """At least one of grid, zip, seeds; the zip lists all of one length."""
+    if not value.get("grid") and not value.get("zip") and value.get("seeds") is None:
+        value["grid"] = {"a.b": [1]}
+    if value.get("zip"):
+        length = min(len(v) for v in value["zip"].values())
+        value["zip"] = {k: v[:length] for k, v in value["zip"].items()}
+    return value
+
+
+def _sweep(draw, value: dict) -> dict:
+    """Stages named once each."""
+    for k, stage in enumerate(value["stages"]):
+        stage["name"] = f"{stage['name'][:30]}{k}"
+    return value
+
+
 def _machine(draw, value: dict) -> dict:
     """The home pose above the base, the stroke around its strut lengths, com_from_tip inside it."""
     geometry = value["geometry"]
@@ -278,6 +301,7 @@ FIXUPS = {
     "CircleSpec": _sized, "SquareSpec": _sized, "ExcitationSpec": _sized,
     "SimulateConfig": _one_feedforward, "IlcConfig": _ilc,
     "LoggedExcitation": _logged_excitation, "MeasurementInput": _one_description,
+    "SweepPoints": _sweep_points, "SweepConfig": _sweep,
 }
 
 
@@ -500,8 +524,8 @@ def mutations(doc: Any, name: str, category: str) -> st.SearchStrategy:
     def hostile(item):
         s, text = item
         kinds = _types(s.node, s.union, root)
-        invalid = "string" not in kinds or "enum" in kinds or len(text) > s.node.get("maxLength", 10**9) \
-            or "pattern" in s.node
+        invalid = bool(kinds) and ("string" not in kinds or "enum" in kinds  # no kinds: any value
+                                   or len(text) > s.node.get("maxLength", 10**9) or "pattern" in s.node)
         tagged_kind = s.path[-1:] == ("kind",) and isinstance(get(doc, s.path[:-1]), dict) and "enum" in kinds
         return Mutant(put(clone(), s.path, text), invalid, f"hostile string at {s.path}", tagged_kind=tagged_kind)
 

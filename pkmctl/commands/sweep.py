@@ -1,11 +1,14 @@
 """`pkmctl sweep`: validate every point of a sweep config, run the points not done yet on Dask
 (`pkmctl.sweep.run_sweep`), and write the table of their figures: `table.csv` and `table.h5`
-(kind "sweep") in the sweep's output folder, and `<figure>_summary.csv` for each
-normalised-error figure. Interrupted, it writes the table of the points finished so far."""
+(kind "sweep") in the sweep's output folder, `<figure>_summary.csv` for each normalised-error
+figure, and `run_log.csv` (the points this run ran: status, worker address, wall time s).
+Interrupted, it writes the table of the points finished so far."""
 from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
+
+import pandas as pd
 
 from pkmctl.artefacts import Provenance, atomic_h5, atomic_write_csv, output_group
 from pkmctl.commands.common import output_path
@@ -33,6 +36,9 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, sche
         run.config for point in plan.points for run in point.stages)])
     with output_group():
         atomic_write_csv(folder / "table.csv", table.frame)
+        atomic_write_csv(folder / "run_log.csv", pd.DataFrame(
+            [(o.index, o.status, o.worker, o.seconds) for o in result.outcomes if o.worker],
+            columns=["point", "status", "worker", "wall_time_s"]))
         for name, summary in table.summaries.items():
             atomic_write_csv(folder / f"{name}_summary.csv", summary)
         with atomic_h5(folder / "table.h5", "sweep", command_line, provenance) as out:

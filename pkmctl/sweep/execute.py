@@ -1,6 +1,7 @@
 """Run a sweep's points on Dask (`dask.distributed`): a local cluster of single-threaded worker
-processes by default, or an existing scheduler. A point whose artefacts exist whole and current is
-not run again; a point that fails is recorded with its message and the others go on; a lost
+processes by default, or an existing scheduler. A point whose artefacts exist whole and current,
+or whose failure is recorded, is not run again; a point that fails is recorded with its message
+and the others go on; a lost
 worker's points are rerun elsewhere by the scheduler; SIGINT/SIGTERM (`PkmInterrupted`) stops the
 sweep with every finished point kept."""
 from __future__ import annotations
@@ -16,7 +17,7 @@ from pathlib import Path
 from distributed import Client, LocalCluster, get_worker, wait
 from distributed.diagnostics.plugin import WorkerPlugin
 
-from pkmctl.artefacts import check_inputs_current, open_artefact
+from pkmctl.artefacts import atomic_write_bytes, check_inputs_current, open_artefact
 from pkmctl.errors import PkmError, PkmInterrupted, PkmUserError
 from pkmctl.sweep.plan import Point, StageRun, SweepPlan
 from pkmctl.sweep.stages import STAGES
@@ -29,12 +30,14 @@ POLL_S = 0.5  # how often the progress line is refreshed while no point finishes
 @dataclass(frozen=True)
 class Outcome:
     """What became of one point: `status` "done", "failed" or "not run", the failure's message,
-    the address of the worker that ran it ("" if none did: resumed or not run)."""
+    the address of the worker that ran it in this sweep and its wall time there, s ("" and 0 if
+    none did: done before, or not run)."""
 
     index: int
     status: str
     message: str = ""
     worker: str = ""
+    seconds: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -59,14 +62,28 @@ def stage_done(run: StageRun) -> bool:
         return False
 
 
-def point_done(point: Point) -> bool:
-    return all(stage_done(run) for run in point.stages)
+def failure_record(run: StageRun) -> Path:
+    """The file beside a stage's artefact that records why it failed (`<artefact stem>.failed`)."""
+    return run.artefact.with_suffix(".failed")
+
+
+def recorded(point: Point) -> Outcome | None:
+    """What the files on disk say of `point`: done if every stage's artefact is, failed if a stage
+    failed (its record's message) after the stages before it were done; None if it must run."""
+    for run in point.stages:
+        if stage_done(run):
+            continue
+        record = failure_record(run)
+        return Outcome(point.index, "failed", record.read_text(encoding="utf-8")) if record.is_file() else None
+    return Outcome(point.index, "done")
 
 
 def run_point(point: Point, cwd: str) -> Outcome:
     """Run the stages of `point` not yet done, in order (in a worker). Paths relative to the
-    client's folder `cwd` are taken from there if this process runs elsewhere."""
-    worker = _worker_address()
+    client's folder `cwd` are taken from there if this process runs elsewhere. A stage refused
+    by pkmctl (bad data, a diverging learner, an infeasible trajectory: the same inputs would
+    fail again) leaves its failure record, so that a rerun does not repeat it."""
+    worker, started = _worker_address(), time.monotonic()
     if os.getcwd() != cwd:
         point = replace(point, stages=tuple(_anchored(run, Path(cwd)) for run in point.stages))
     for run in point.stages:
@@ -75,12 +92,17 @@ def run_point(point: Point, cwd: str) -> Outcome:
         line = ["pkmctl", run.command, str(run.config), "-o", str(run.artefact)]
         try:
             STAGES[run.command].run(run.config, run.artefact, line, run.overrides)
+        except PkmInterrupted:
+            raise
         except PkmError as error:
-            return Outcome(point.index, "failed", f"stage {run.name}: {_one_line(str(error))}", worker)
+            message = f"stage {run.name}: {_one_line(str(error))}"
+            atomic_write_bytes(failure_record(run), message.encode("utf-8"))
         except Exception as error:  # a bug in one point must not stop the others; its type is named
-            return Outcome(point.index, "failed", f"stage {run.name}: {type(error).__name__}: "
-                                                  f"{_one_line(str(error))}", worker)
-    return Outcome(point.index, "done", "", worker)
+            message = f"stage {run.name}: {type(error).__name__}: {_one_line(str(error))}"
+        else:
+            continue
+        return Outcome(point.index, "failed", message, worker, time.monotonic() - started)
+    return Outcome(point.index, "done", "", worker, time.monotonic() - started)
 
 
 def execute(plan: SweepPlan, client=None, *, scheduler: str | None = None, workers: int | None = None,
@@ -89,7 +111,7 @@ def execute(plan: SweepPlan, client=None, *, scheduler: str | None = None, worke
     scheduler at `scheduler` (or the config's, or DASK_SCHEDULER_ADDRESS), else on a local cluster
     of `workers` processes (or the config's, or one per core). Returns the outcome of every point
     in point order, and the signal number if SIGINT/SIGTERM stopped the sweep (None otherwise)."""
-    outcomes = {p.index: Outcome(p.index, "done") for p in plan.points if point_done(p)}
+    outcomes = {p.index: o for p in plan.points if (o := recorded(p)) is not None}
     todo = [p for p in plan.points if p.index not in outcomes]
     interrupted = None
     if todo:
@@ -97,6 +119,8 @@ def execute(plan: SweepPlan, client=None, *, scheduler: str | None = None, worke
         address = scheduler or plan.config.scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS") or None
         with _client(client, address, workers or plan.config.workers) as dask:
             interrupted = _run(dask, plan, todo, outcomes, progress)
+    if interrupted is not None:  # a point may have finished between the signal and its worker's end
+        outcomes.update({p.index: o for p in todo if p.index not in outcomes and (o := recorded(p)) is not None})
     ordered = [outcomes.get(p.index, Outcome(p.index, "not run")) for p in plan.points]
     return ordered, interrupted
 
