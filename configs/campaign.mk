@@ -74,3 +74,26 @@ clean-campaign:
 	rm -rf $(OUT)
 
 .PHONY: campaign clean-campaign
+
+# --- sweeps (configs/sweeps/, `make sweeps`; not part of `make campaign`): many runs on Dask, a
+# local cluster on this machine's cores unless DASK_SCHEDULER_ADDRESS names a running scheduler
+# (docs/sweeps.md). An interrupted sweep keeps its finished points; `make sweeps` again resumes it.
+W := $(CONFIGS)/sweeps
+SWEEP_TABLES := $(OUT)/sweeps/identification_monte_carlo/table.csv $(OUT)/sweeps/learning_gain_noise/table.csv
+
+sweeps: $(SWEEP_TABLES)
+	@echo "sweep tables: $(SWEEP_TABLES)"
+
+$(OUT)/sweeps/.exists: | $(OUT)/.exists
+	mkdir -p $(OUT)/sweeps && touch $@
+
+$(OUT)/sweeps/identification_monte_carlo/table.csv: $(W)/identification_monte_carlo.yaml \
+		$(C)/simulate_excitation_optimal_pd.yaml $(C)/identify.yaml $(OUT)/excitation_optimal.h5 $(MACHINE) \
+		| $(SETUP) $(OUT)/sweeps/.exists
+	$(PKMCTL) sweep $< -o $(@D) --quiet
+
+$(OUT)/sweeps/learning_gain_noise/table.csv: $(W)/learning_gain_noise.yaml $(S)/noise_1_circle_pl.yaml \
+		$(OUT)/circle.h5 $(MACHINE) | $(SETUP) $(OUT)/sweeps/.exists
+	$(PKMCTL) sweep $< -o $(@D) --quiet
+
+.PHONY: sweeps

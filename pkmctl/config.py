@@ -759,7 +759,6 @@ class SweepConfig(Strict):
         "address of a running Dask scheduler (tcp://host:8786); null: DASK_SCHEDULER_ADDRESS, else a local cluster"))
     workers: Annotated[int, Field(ge=1, le=1024)] | None = Field(None, description=(
         "workers of the local cluster (null: one per core)"))
-    retries: Annotated[int, Field(ge=0, le=10)] = Field(2, description="reruns of a point whose worker was lost")
 
     @model_validator(mode="after")
     def _stages_named_once(self) -> "SweepConfig":

@@ -1,5 +1,5 @@
 """`pkmctl init DIR`: a new campaign folder with the default configs (machines/, campaign/,
-studies/, the JSON Schemas and the campaign's Make rules), a Makefile and a README; optionally
+studies/, sweeps/, the JSON Schemas and the campaign's Make rules), a Makefile and a README; optionally
 with the user's own machine preset in place of the default one. The folder appears whole or not
 at all."""
 from __future__ import annotations
@@ -17,7 +17,7 @@ from pkmctl.errors import PkmUserError
 from pkmctl.presets import defaults_folder
 
 DEFAULT_MACHINE = "palida.yaml"
-SUBFOLDERS = ("machines", "campaign", "studies", "schema")
+SUBFOLDERS = ("machines", "campaign", "studies", "sweeps", "schema")
 
 MAKEFILE = """\
 # A pkmctl campaign: `make campaign` runs the whole chain and ends with the report in
@@ -44,6 +44,8 @@ report to `campaign/report/report.html`. A changed config reruns only what depen
   the report; `configs/studies/`: the learning-control studies. A study added to
   `configs/campaign/report.yaml` must also be listed in CIRCLE_STUDIES or SQUARE_STUDIES (set them
   in the Makefile before the include, or edit `configs/campaign.mk`) so that Make builds it.
+- `configs/sweeps/`: studies of many runs (`make sweeps`, on Dask: a local cluster, or the
+  scheduler DASK_SCHEDULER_ADDRESS names); tables in `campaign/sweeps/<name>/table.csv`.
 - `configs/schema/`: JSON Schemas of every config, for editors.
 
 Every path in a config is relative to that config's file. `pkmctl inspect FILE` describes any

@@ -2,7 +2,7 @@
 processes by default, or an existing scheduler. A point whose artefacts exist whole and current,
 or whose failure is recorded, is not run again; a point that fails is recorded with its message
 and the others go on; a lost
-worker's points are rerun elsewhere by the scheduler; SIGINT/SIGTERM (`PkmInterrupted`) stops the
+worker's points are rerun elsewhere by the Dask scheduler; SIGINT/SIGTERM (`PkmInterrupted`) stops the
 sweep with every finished point kept."""
 from __future__ import annotations
 
@@ -130,7 +130,7 @@ def _run(client, plan: SweepPlan, todo: list[Point], outcomes: dict[int, Outcome
     """Submit `todo` and collect each outcome as it finishes; the signal number if interrupted."""
     cwd = os.getcwd()
     futures = {client.submit(run_point, p, cwd, key=f"pkmctl-point-{p.index}-{p.stages[-1].key[:16]}",
-                             pure=False, retries=plan.config.retries): p.index for p in todo}
+                             pure=False): p.index for p in todo}
     pending, started, resumed = set(futures), time.monotonic(), len(outcomes)
     try:
         while pending:
@@ -149,7 +149,8 @@ def _run(client, plan: SweepPlan, todo: list[Point], outcomes: dict[int, Outcome
 
 
 def _outcome(future, index: int) -> Outcome:
-    """The outcome a finished future returned, or its error (a worker lost too often) as a failure."""
+    """The outcome a finished future returned, or its error (`KilledWorker`: its workers were lost
+    more often than the scheduler allows) as a failure."""
     if future.status == "finished":
         return future.result()
     error = future.exception()
