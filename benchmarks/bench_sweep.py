@@ -11,6 +11,7 @@ the last sweep against the run of (a) with the same config.
 """
 from __future__ import annotations
 
+import os
 import shutil
 import statistics
 import subprocess
@@ -26,8 +27,8 @@ from pkmctl.sweep import plan_sweep, run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 POINTS = 20
-TASK = {"kind": "circle", "centre": [0.0, 0.0, 0.65], "radius": 0.05, "path_speed": 0.2, "ramp_time": 0.2}
-LEARN = {"machine": "palida.yaml", "trajectory": "task.h5", "seed": 0, "trials": 16, "law": {"kind": "phase_lead"},
+TASK = {"kind": "circle", "centre": [0.0, 0.0, 0.65], "radius": 0.1, "path_speed": 0.3, "ramp_time": 0.3}
+LEARN = {"machine": "palida.yaml", "trajectory": "task.h5", "seed": 0, "trials": 24, "law": {"kind": "contraction_mapping"},
          "feedback": {"law": "pd"}, "nominal_feedforward": True}
 
 
@@ -75,7 +76,8 @@ def main() -> None:
             parallel.append(time.perf_counter() - start)
             assert all(o.status == "done" for o in result.outcomes), result.failed
             print(f"repeat {k}: one after the other {serial[-1]:.1f} s, sweep on 2 workers {parallel[-1]:.1f} s, "
-                  f"speed-up {serial[-1] / parallel[-1]:.2f}", flush=True)
+                  f"speed-up {serial[-1] / parallel[-1]:.2f} (load average {os.getloadavg()[0]:.1f} on "
+                  f"{os.cpu_count()} cores: other processes share them)", flush=True)
         s, p = statistics.median(serial), statistics.median(parallel)
         print(f"median of {repeats}: one after the other {s:.1f} s, sweep {p:.1f} s, speed-up {s / p:.2f} "
               f"({POINTS} ilc-run points of {LEARN['trials']} trials)")

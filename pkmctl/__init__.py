@@ -32,6 +32,9 @@ _EXPORTS = {
     "FeedforwardEvaluation": "pkmctl.control.evaluation",
     "learn": "pkmctl.control.learning_run",
     "LearningRun": "pkmctl.control.learning_run",
+    # sweeps of many runs on Dask (docs/sweeps.md)
+    "run_sweep": "pkmctl.sweep",
+    "SweepResult": "pkmctl.sweep",
     # the options of the stages (the config sections, with their defaults and bounds)
     "FeedbackConfig": "pkmctl.config",
     "IntegratorConfig": "pkmctl.config",

@@ -12,16 +12,19 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 from distributed import Client, LocalCluster
 
 from helpers import ENV, PKMCTL, check_clean_failure, dump_yaml, pkmctl
+from pkmctl.artefacts import open_artefact, read_provenance, sha256_file
 from pkmctl.commands import design_trajectory, ilc_run
 from pkmctl.compare import diff_artefacts
 from pkmctl.errors import PkmConfigError
 from pkmctl.sweep import plan_sweep, run_sweep
-from pkmctl.sweep.execute import SINGLE_THREAD
+from pkmctl.sweep.execute import WORKER_ENV
+from pkmctl.sweep.figures import normalised_error_summary
 
 ROOT = Path(__file__).resolve().parents[1]
 TASK = {"kind": "circle", "centre": [0.0, 0.0, 0.65], "radius": 0.02, "path_speed": 0.1, "ramp_time": 0.1,
@@ -54,7 +57,7 @@ def folder(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def client():
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
-                      env=SINGLE_THREAD) as cluster, Client(cluster) as client:
+                      env=WORKER_ENV) as cluster, Client(cluster) as client:
         yield client
 
 
@@ -139,8 +142,11 @@ def test_a_bad_value_in_any_point_is_a_located_error_and_nothing_starts(folder):
 def test_a_sweep_runs_on_a_separate_scheduler_and_worker(folder, tmp_path):
     """`dask scheduler` and `dask worker` as processes of their own: the points run in that worker."""
     dump_yaml(folder / "design.yaml", {"machine": "palida.yaml", "trajectory": TASK})
+    dump_yaml(folder / "fly.yaml", {"machine": "palida.yaml", "trajectory": "task.h5", "seed": 1})
     sweep = dump_yaml(folder / "remote.yaml", {
-        "output": "remote", "stages": [{"name": "design", "command": "design-trajectory", "config": "design.yaml"}],
+        "output": "remote", "stages": [
+            {"name": "design", "command": "design-trajectory", "config": "design.yaml"},
+            {"name": "fly", "command": "simulate", "config": "fly.yaml", "inputs": {"trajectory": "design"}}],
         "points": {"zip": {"design.trajectory.radius": [0.01, 0.015]}}})
     dask = PKMCTL.parent / "dask"
     address_file = tmp_path / "scheduler.json"
@@ -163,6 +169,11 @@ def test_a_sweep_runs_on_a_separate_scheduler_and_worker(folder, tmp_path):
         assert log.worker.tolist() == [worker_address, worker_address]
         table = pd.read_csv(folder / "remote/table.csv")
         assert table.status.tolist() == ["done", "done"]
+        for point in plan_sweep(sweep).points:  # each simulation flew its own point's trajectory
+            design, fly = (run.artefact for run in point.stages)
+            with open_artefact(fly, "measurement") as artefact:
+                recorded = {Path(i.path).name: i.sha256 for i in read_provenance(artefact).inputs}
+            assert recorded[design.name] == sha256_file(design)
     finally:
         for process in (worker, scheduler):
             if process is not None:
@@ -189,3 +200,12 @@ def test_sigterm_keeps_the_finished_points_and_writes_their_table(folder):
     assert 1 <= len(done) < 6 and set(table.status) <= {"done", "not run"}
     assert done.e_last_m.notna().all()
     assert len(list(points.glob("learn-*.h5"))) == len(done)  # every artefact on disk is a finished point
+
+
+def test_normalised_error_summary_counts_coverage_and_rms():
+    z = np.array([[0.5, 4.0], [-1.0, -2.0], [2.0, 0.0], [-0.5, -3.5]])
+    a, b, overall = normalised_error_summary(z, ["a", "b"])
+    assert (a["parameter"], a["points"], a["within_3_sigma_fraction_1"]) == ("a", 4, 1.0)
+    assert a["normalised_error_rms_1"] == pytest.approx(np.sqrt(5.5 / 4))
+    assert b["within_3_sigma_fraction_1"] == 0.5 and b["normalised_error_rms_1"] == pytest.approx(np.sqrt(32.25 / 4))
+    assert (overall["parameter"], overall["points"], overall["within_3_sigma_fraction_1"]) == ("overall", 4, 0.75)

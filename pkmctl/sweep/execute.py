@@ -22,8 +22,11 @@ from pkmctl.errors import PkmError, PkmInterrupted, PkmUserError
 from pkmctl.sweep.plan import Point, StageRun, SweepPlan
 from pkmctl.sweep.stages import STAGES
 
-# BLAS, OpenMP and numba single-threaded in each worker: a worker is one point at a time on one core
-SINGLE_THREAD = {"OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
+# The local workers' environment: BLAS, OpenMP and numba single-threaded (a worker runs one point at
+# a time on one core), and no Dask sampling profiler (a thread walking every stack 100 times a
+# second, for a dashboard the local cluster does not start).
+WORKER_ENV = {"OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1",
+              "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False"}
 POLL_S = 0.5  # how often the progress line is refreshed while no point finishes
 
 
@@ -117,8 +120,11 @@ def execute(plan: SweepPlan, client=None, *, scheduler: str | None = None, worke
     if todo:
         (plan.folder / "points").mkdir(parents=True, exist_ok=True)
         address = scheduler or plan.config.scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS") or None
-        with _client(client, address, workers or plan.config.workers) as dask:
-            interrupted = _run(dask, plan, todo, outcomes, progress)
+        try:
+            with _client(client, address, workers or plan.config.workers) as dask:
+                interrupted = _run(dask, plan, todo, outcomes, progress)
+        except PkmInterrupted as stop:  # while the cluster started or stopped
+            interrupted = stop.signum
     if interrupted is not None:  # a point may have finished between the signal and its worker's end
         outcomes.update({p.index: o for p in todo if p.index not in outcomes and (o := recorded(p)) is not None})
     ordered = [outcomes.get(p.index, Outcome(p.index, "not run")) for p in plan.points]
@@ -186,14 +192,15 @@ def _client(client, address: str | None, workers: int | None) -> Iterator[object
         return
     count = workers or len(os.sched_getaffinity(0))
     with LocalCluster(n_workers=count, threads_per_worker=1, processes=True, dashboard_address=None,
-                      env=SINGLE_THREAD, silence_logs=logging.CRITICAL) as cluster, Client(cluster) as dask:
+                      env=WORKER_ENV, silence_logs=logging.CRITICAL) as cluster, Client(cluster) as dask:
         dask.register_plugin(WorkerSetup(), name="pkmctl-worker-setup")
         yield dask
 
 
 class WorkerSetup(WorkerPlugin):
-    """Once per worker: numba single-threaded and its machine code loaded (from the on-disk cache,
-    or compiled) by a short closed-loop run, so that no point pays for it."""
+    """Once per worker: the stage runners imported, numba single-threaded and its machine code
+    loaded (from the on-disk cache, or compiled) by a short closed-loop run, so that no point pays
+    for it."""
 
     def setup(self, worker) -> None:
         warm_up()
@@ -201,10 +208,14 @@ class WorkerSetup(WorkerPlugin):
 
 def warm_up() -> None:
     """Run the jitted closed-loop kernel on a 1 s circle of 5 mm radius of the embedded machine."""
+    import importlib
+
     import numba
 
     import pkmctl
 
+    for module in ("design_trajectory", "simulate", "identify", "feedforward", "evaluate_feedforward", "ilc_run"):
+        importlib.import_module(f"pkmctl.commands.{module}")
     numba.set_num_threads(1)
     preset = pkmctl.load_preset("palida")
     small = pkmctl.design_trajectory(preset, pkmctl.CircleSpec(centre=[0, 0, 0.65], radius=0.005, path_speed=0.05,
