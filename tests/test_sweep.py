@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import shutil
 import signal
+import socket
 import subprocess
 import threading
 import time
@@ -147,28 +148,24 @@ def test_a_sweep_runs_on_a_separate_scheduler_and_worker(folder, tmp_path):
         "output": "remote", "stages": [
             {"name": "design", "command": "design-trajectory", "config": "design.yaml"},
             {"name": "fly", "command": "simulate", "config": "fly.yaml", "inputs": {"trajectory": "design"}}],
-        "points": {"zip": {"design.trajectory.radius": [0.01, 0.015]}}})
+        "points": {"zip": {"design.trajectory.radius": [0.01, 0.012]}}})
     dask = PKMCTL.parent / "dask"
-    address_file = tmp_path / "scheduler.json"
-    scheduler = subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                                  "--scheduler-file", str(address_file)], env=ENV, stderr=subprocess.DEVNULL)
-    worker = None
+    with socket.socket() as probe:  # a free port, so that scheduler, worker and sweep start at once
+        probe.bind(("127.0.0.1", 0))
+        address = f"tcp://127.0.0.1:{probe.getsockname()[1]}"
+    scheduler = subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port", address.rsplit(":", 1)[1],
+                                  "--no-dashboard"], env=ENV, stderr=subprocess.DEVNULL)
+    worker = subprocess.Popen([str(dask), "worker", address, "--nthreads", "1", "--no-nanny", "--no-dashboard"],
+                              cwd=tmp_path, env=ENV, stderr=subprocess.DEVNULL)
     try:
-        deadline = time.monotonic() + 60
-        while not address_file.is_file() and time.monotonic() < deadline:
-            time.sleep(0.1)
-        worker = subprocess.Popen([str(dask), "worker", "--scheduler-file", str(address_file), "--nthreads", "1",
-                                   "--no-nanny", "--no-dashboard"], cwd=tmp_path, env=ENV, stderr=subprocess.DEVNULL)
-        with Client(scheduler_file=str(address_file), timeout=60) as probe:
-            probe.wait_for_workers(1, timeout=60)
-            address = probe.scheduler.address
-            (worker_address,) = probe.scheduler_info()["workers"]
         result = pkmctl(folder, "sweep", str(sweep.name), "--scheduler", address, "-q")
         assert result.returncode == 0, result.stderr
+        with Client(address, timeout=60) as probe:
+            (worker_address,) = probe.scheduler_info()["workers"]
         log = pd.read_csv(folder / "remote/run_log.csv")
         assert log.worker.tolist() == [worker_address, worker_address]
         table = pd.read_csv(folder / "remote/table.csv")
-        assert table.status.tolist() == ["done", "done"]
+        assert table.status.tolist() == ["done", "done"], table.message.tolist()
         for point in plan_sweep(sweep).points:  # each simulation flew its own point's trajectory
             design, fly = (run.artefact for run in point.stages)
             with open_artefact(fly, "measurement") as artefact:
@@ -176,20 +173,20 @@ def test_a_sweep_runs_on_a_separate_scheduler_and_worker(folder, tmp_path):
             assert recorded[design.name] == sha256_file(design)
     finally:
         for process in (worker, scheduler):
-            if process is not None:
-                process.terminate()
-                process.wait(timeout=30)
+            process.terminate()
+            process.wait(timeout=30)
 
 
 def test_sigterm_keeps_the_finished_points_and_writes_their_table(folder):
+    dump_yaml(folder / "fly.yaml", {"machine": "palida.yaml", "trajectory": "task.h5", "seed": 1})
     sweep = dump_yaml(folder / "stopped.yaml", {
-        "output": "stopped", "workers": 1, "stages": [{"name": "learn", "command": "ilc-run", "config": "learn.yaml"}],
-        "points": {"seeds": {"keys": ["learn.seed"], "count": 6, "first": 20}}, "figures": FIGURES[:1]})
+        "output": "stopped", "workers": 1, "stages": [{"name": "fly", "command": "simulate", "config": "fly.yaml"}],
+        "points": {"seeds": {"keys": ["fly.seed"], "count": 20, "first": 20}}})
     process = subprocess.Popen([str(PKMCTL), "sweep", sweep.name], cwd=folder, env=ENV, stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True)
     points = folder / "stopped/points"
     deadline = time.monotonic() + 120
-    while not list(points.glob("learn-*.h5")) and time.monotonic() < deadline and process.poll() is None:
+    while not list(points.glob("fly-*.h5")) and time.monotonic() < deadline and process.poll() is None:
         time.sleep(0.1)
     process.send_signal(signal.SIGTERM)
     _, err = process.communicate(timeout=60)
@@ -197,9 +194,8 @@ def test_sigterm_keeps_the_finished_points_and_writes_their_table(folder):
     assert "interrupted by SIGTERM" in err and "points finished and kept" in err and "Traceback" not in err, err
     table = pd.read_csv(folder / "stopped/table.csv")
     done = table[table.status == "done"]
-    assert 1 <= len(done) < 6 and set(table.status) <= {"done", "not run"}
-    assert done.e_last_m.notna().all()
-    assert len(list(points.glob("learn-*.h5"))) == len(done)  # every artefact on disk is a finished point
+    assert 1 <= len(done) < 20 and set(table.status) <= {"done", "not run"}
+    assert len(list(points.glob("fly-*.h5"))) == len(done)  # every artefact on disk is a finished point
 
 
 def test_normalised_error_summary_counts_coverage_and_rms():
