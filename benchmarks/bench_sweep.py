@@ -47,16 +47,16 @@ def scratch(folder: Path) -> Path:
 
 
 def one_after_the_other(sweep: Path, folder: Path) -> tuple[float, list[Path]]:
-    """Seconds for the POINTS runs of the ilc-run runner in this process, and their artefacts."""
+    """Wall and CPU seconds for the POINTS runs of the ilc-run runner in this process, and their artefacts."""
     plan = plan_sweep(sweep)
     folder.mkdir()
     outputs = []
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     for point in plan.points:
         run = point.stages[0]
         outputs.append(folder / run.artefact.name)
         ilc_run.run(run.config, outputs[-1], ["pkmctl", "ilc-run"], overrides=run.overrides)
-    return time.perf_counter() - start, outputs
+    return time.perf_counter() - start, time.process_time() - cpu, outputs
 
 
 def main() -> None:
@@ -68,16 +68,18 @@ def main() -> None:
         ilc_run.run(warm.config, base / "warm.h5", ["pkmctl", "ilc-run"], overrides=warm.overrides)
         serial, parallel = [], []
         for k in range(repeats):
-            seconds, alone = one_after_the_other(sweep, base / f"alone{k}")
+            seconds, cpu, alone = one_after_the_other(sweep, base / f"alone{k}")
             serial.append(seconds)
             shutil.rmtree(base / "sweep", ignore_errors=True)
             start = time.perf_counter()
             result = run_sweep(sweep)
             parallel.append(time.perf_counter() - start)
             assert all(o.status == "done" for o in result.outcomes), result.failed
-            print(f"repeat {k}: one after the other {serial[-1]:.1f} s, sweep on 2 workers {parallel[-1]:.1f} s, "
-                  f"speed-up {serial[-1] / parallel[-1]:.2f} (load average {os.getloadavg()[0]:.1f} on "
-                  f"{os.cpu_count()} cores: other processes share them)", flush=True)
+            worker_cpu = sum(o.cpu_seconds for o in result.outcomes)
+            print(f"repeat {k}: one after the other {serial[-1]:.1f} s (CPU {cpu:.1f} s), sweep on 2 workers "
+                  f"{parallel[-1]:.1f} s (CPU of the points in the workers {worker_cpu:.1f} s), speed-up "
+                  f"{serial[-1] / parallel[-1]:.2f}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores",
+                  flush=True)
         s, p = statistics.median(serial), statistics.median(parallel)
         print(f"median of {repeats}: one after the other {s:.1f} s, sweep {p:.1f} s, speed-up {s / p:.2f} "
               f"({POINTS} ilc-run points of {LEARN['trials']} trials)")

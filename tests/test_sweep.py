@@ -132,7 +132,14 @@ def test_a_bad_value_in_any_point_is_a_located_error_and_nothing_starts(folder):
         plan_sweep(sweep)
     assert raised.value.messages == [f"{sweep}:5:5: lern.seed: a sweep key is <stage>.<dotted key> with a stage "
                                      "of this sweep (learn)"]
-    (sweep.write_text(sweep.read_text().replace("lern.seed", "learn.seed")))
+    nyquist = dump_yaml(folder / "nyquist.yaml", {  # what ilc-run refuses before it reads a file
+        "output": "bad_out", "stages": [{"name": "learn", "command": "ilc-run", "config": "learn.yaml"}],
+        "points": {"grid": {"learn.law": [{"kind": "phase_lead"}, {"kind": "phase_lead", "cutoff_hz": 800.0}]}}})
+    with pytest.raises(PkmConfigError) as raised:
+        plan_sweep(nyquist)
+    assert raised.value.messages == [f"{nyquist}:4:5: point 1, stage learn: law.cutoff_hz: 800 Hz must be below the "
+                                     "Nyquist frequency 500 Hz of the machine's controller (sample time 0.001 s)"]
+    sweep.write_text(sweep.read_text().replace("lern.seed", "learn.seed"))
     result = pkmctl(folder, "sweep", "bad.yaml")
     lines, context = check_clean_failure(result, 2, ("bad.yaml:", "trails: unknown key",
                                                      "point 1, stage learn: law.gain_fraction"), lines=2)

@@ -1,7 +1,7 @@
 """`pkmctl sweep`: validate every point of a sweep config, run the points not done yet on Dask
 (`pkmctl.sweep.run_sweep`), and write the table of their figures: `table.csv` and `table.h5`
 (kind "sweep") in the sweep's output folder, `<figure>_summary.csv` for each normalised-error
-figure, and `run_log.csv` (the points this run ran: status, worker address, wall time s).
+figure, and `run_log.csv` (the points this run ran: status, worker address, wall and CPU time s).
 Interrupted, it writes the table of the points finished so far."""
 from __future__ import annotations
 
@@ -37,8 +37,8 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, sche
     with output_group():
         atomic_write_csv(folder / "table.csv", table.frame)
         atomic_write_csv(folder / "run_log.csv", pd.DataFrame(
-            [(o.index, o.status, o.worker, o.seconds) for o in result.outcomes if o.worker],
-            columns=["point", "status", "worker", "wall_time_s"]))
+            [(o.index, o.status, o.worker, o.seconds, o.cpu_seconds) for o in result.outcomes if o.worker],
+            columns=["point", "status", "worker", "wall_time_s", "cpu_time_s"]))
         for name, summary in table.summaries.items():
             atomic_write_csv(folder / f"{name}_summary.csv", summary)
         with atomic_h5(folder / "table.h5", "sweep", command_line, provenance) as out:

@@ -33,14 +33,16 @@ POLL_S = 0.5  # how often the progress line is refreshed while no point finishes
 @dataclass(frozen=True)
 class Outcome:
     """What became of one point: `status` "done", "failed" or "not run", the failure's message,
-    the address of the worker that ran it in this sweep and its wall time there, s ("" and 0 if
-    none did: done before, or not run)."""
+    the address of the worker that ran it in this sweep, its wall time and the worker process's
+    CPU time over it, s ("" and 0 if none did: done before, or not run). CPU time well below the
+    wall time means the worker waited for a core (other processes on the machine)."""
 
     index: int
     status: str
     message: str = ""
     worker: str = ""
     seconds: float = 0.0
+    cpu_seconds: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -86,7 +88,7 @@ def run_point(point: Point, cwd: str) -> Outcome:
     client's folder `cwd` are taken from there if this process runs elsewhere. A stage refused
     by pkmctl (bad data, a diverging learner, an infeasible trajectory: the same inputs would
     fail again) leaves its failure record, so that a rerun does not repeat it."""
-    worker, started = _worker_address(), time.monotonic()
+    worker, started, cpu = _worker_address(), time.monotonic(), time.process_time()
     if os.getcwd() != cwd:
         point = replace(point, stages=tuple(_anchored(run, Path(cwd)) for run in point.stages))
     for run in point.stages:
@@ -104,8 +106,8 @@ def run_point(point: Point, cwd: str) -> Outcome:
             message = f"stage {run.name}: {type(error).__name__}: {_one_line(str(error))}"
         else:
             continue
-        return Outcome(point.index, "failed", message, worker, time.monotonic() - started)
-    return Outcome(point.index, "done", "", worker, time.monotonic() - started)
+        return Outcome(point.index, "failed", message, worker, time.monotonic() - started, time.process_time() - cpu)
+    return Outcome(point.index, "done", "", worker, time.monotonic() - started, time.process_time() - cpu)
 
 
 def execute(plan: SweepPlan, client=None, *, scheduler: str | None = None, workers: int | None = None,

@@ -17,7 +17,7 @@ from typing import Any
 import pkmctl
 from pkmctl.artefacts import sha256_file
 from pkmctl.config import MachinePreset, SweepConfig
-from pkmctl.configio import config_to_canonical_yaml, load_config, locate_loc, resolve_path, sha256_text
+from pkmctl.configio import config_to_canonical_yaml, load_config, locate, locate_loc, resolve_path, sha256_text
 from pkmctl.errors import PkmConfigError
 from pkmctl.sweep.stages import STAGES
 
@@ -102,6 +102,8 @@ def plan_sweep(path: Path, output: Path | None = None) -> SweepPlan:
                     machines[machine] = load_config(machine, MachinePreset)
                 except PkmConfigError as error:
                     problems.extend(error.messages)
+            if machine in machines:
+                problems.extend(_checked(STAGES[stage.command].check(model, machines[machine]), base, where))
             key = _stage_key(stage.command, model, base, hashes)
             artefact = folder / "points" / f"{stage.name}-{key[:KEY_CHARS]}.h5"
             for dotted, source in stage.inputs.items():
@@ -114,6 +116,17 @@ def plan_sweep(path: Path, output: Path | None = None) -> SweepPlan:
         more = [f"... and {len(unique) - MAX_LISTED} more problems"] if len(unique) > MAX_LISTED else []
         raise PkmConfigError(unique[:MAX_LISTED] + more)
     return SweepPlan(config, path, folder, keys, tuple(points), machines)
+
+
+def _checked(found: list[tuple[str, str]], base: Path, where: dict[str, str]) -> list[str]:
+    """The command's own checks as located lines: at the sweep key that set the value, else in
+    the base config."""
+    lines = []
+    for key, text in found:
+        setting = [dotted for dotted in where if key == dotted or key.startswith(dotted + ".")]
+        origin = where[max(setting, key=len)] if setting else locate(base, key)
+        lines.append(f"{origin}: {key}: {text}")
+    return lines
 
 
 def _structure_problems(path: Path, config: SweepConfig) -> list[str]:
