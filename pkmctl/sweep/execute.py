@@ -193,8 +193,11 @@ def _client(client, address: str | None, workers: int | None) -> Iterator[object
             yield dask
         return
     count = workers or len(os.sched_getaffinity(0))
+    # no dashboard; the scheduler's own HTTP routes (health, metrics) on a free port of this host only,
+    # not on Dask's default 8787, which another cluster may hold (Dask then warns on stderr)
     with LocalCluster(n_workers=count, threads_per_worker=1, processes=True, dashboard_address=None,
-                      env=WORKER_ENV, silence_logs=logging.CRITICAL) as cluster, Client(cluster) as dask:
+                      scheduler_kwargs={"dashboard_address": "127.0.0.1:0"}, env=WORKER_ENV,
+                      silence_logs=logging.CRITICAL) as cluster, Client(cluster) as dask:
         dask.register_plugin(WorkerSetup(), name="pkmctl-worker-setup")
         yield dask
 
