@@ -58,7 +58,8 @@ def folder(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def client():
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
-                      env=WORKER_ENV) as cluster, Client(cluster) as client:
+                      scheduler_kwargs={"dashboard_address": "127.0.0.1:0"}, env=WORKER_ENV) as cluster, \
+            Client(cluster) as client:
         yield client
 
 
@@ -166,7 +167,7 @@ def test_a_sweep_runs_on_a_separate_scheduler_and_worker(folder, tmp_path):
                               cwd=tmp_path, env=ENV, stderr=subprocess.DEVNULL)
     try:
         result = pkmctl(folder, "sweep", str(sweep.name), "--scheduler", address, "-q")
-        assert result.returncode == 0, result.stderr
+        assert result.returncode == 0 and result.stderr == "", result.stderr  # quiet: not a word
         with Client(address, timeout=60) as probe:
             (worker_address,) = probe.scheduler_info()["workers"]
         log = pd.read_csv(folder / "remote/run_log.csv")
@@ -198,9 +199,11 @@ def test_sigterm_keeps_the_finished_points_and_writes_their_table(folder):
     process.send_signal(signal.SIGTERM)
     _, err = process.communicate(timeout=60)
     assert process.returncode == 143, err
-    assert "interrupted by SIGTERM" in err and "points finished and kept" in err and "Traceback" not in err, err
     table = pd.read_csv(folder / "stopped/table.csv")
     done = table[table.status == "done"]
+    assert [line for line in err.splitlines() if line.strip()] == [  # one line, no word from Dask
+        f"pkmctl: interrupted by SIGTERM; {len(done)} of 20 points finished and kept; wrote stopped/table.csv "
+        "for them"], err
     assert 1 <= len(done) < 20 and set(table.status) <= {"done", "not run"}
     assert len(list(points.glob("fly-*.h5"))) == len(done)  # every artefact on disk is a finished point
 
