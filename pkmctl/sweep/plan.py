@@ -16,7 +16,7 @@ from typing import Any
 
 import pkmctl
 from pkmctl.artefacts import sha256_file
-from pkmctl.config import MachinePreset, SweepConfig
+from pkmctl.config import MachinePreset, SweepConfig, SweepStage
 from pkmctl.configio import config_to_canonical_yaml, load_config, locate, locate_loc, resolve_path, sha256_text
 from pkmctl.errors import PkmConfigError
 from pkmctl.sweep.stages import STAGES
@@ -78,15 +78,9 @@ def plan_sweep(path: Path, output: Path | None = None) -> SweepPlan:
     problems, points, machines = [], [], {}
     for index, values in enumerate(rows):
         stages = []
-        for number, stage in enumerate(config.stages):
+        for stage in config.stages:
             base = resolve_path(path, stage.config)
-            overrides = {key: value for key, value in stage.set.items()}
-            where = {key: f"{origins[('set', stage.name, key)]}: stage {stage.name}" for key in stage.set}
-            for key, value in values.items():
-                name, dotted = key.split(".", 1)
-                if name == stage.name:
-                    overrides[dotted] = value
-                    where[dotted] = f"{origins[('point', key)]}: point {index}, stage {stage.name}"
+            overrides, where = _stage_overrides(stage, values, index, origins)
             upstream = {s.name: s for s in stages}
             placeholders = {key: f"@{upstream[source].key}" for key, source in stage.inputs.items()}
             try:
@@ -116,6 +110,20 @@ def plan_sweep(path: Path, output: Path | None = None) -> SweepPlan:
         more = [f"... and {len(unique) - MAX_LISTED} more problems"] if len(unique) > MAX_LISTED else []
         raise PkmConfigError(unique[:MAX_LISTED] + more)
     return SweepPlan(config, path, folder, keys, tuple(points), machines)
+
+
+def _stage_overrides(stage: SweepStage, values: dict[str, Any], index: int,
+                     origins: dict[tuple, str]) -> tuple[dict[str, Any], dict[str, str]]:
+    """The dotted keys point `index` sets in the config of `stage` (its `set`, then the point's
+    values), and where each was written (`FILE:LINE:COL: point K, stage S`)."""
+    overrides = dict(stage.set)
+    where = {key: f"{origins[('set', stage.name, key)]}: stage {stage.name}" for key in stage.set}
+    for key, value in values.items():
+        name, dotted = key.split(".", 1)
+        if name == stage.name:
+            overrides[dotted] = value
+            where[dotted] = f"{origins[('point', key)]}: point {index}, stage {stage.name}"
+    return overrides, where
 
 
 def _checked(found: list[tuple[str, str]], base: Path, where: dict[str, str]) -> list[str]:
