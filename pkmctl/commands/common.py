@@ -15,9 +15,11 @@ from pkmctl.machine.machine import Machine
 from pkmctl.presets import build_machine
 
 
-def load_stage(config_path: Path, model: type[BaseModel]) -> tuple[BaseModel, Machine, Path]:
-    """The stage config, the machine of the preset it names (`build_machine`), and the preset's path."""
-    config = load_config(config_path, model)
+def load_stage(config_path: Path, model: type[BaseModel],
+               overrides: dict | None = None) -> tuple[BaseModel, Machine, Path]:
+    """The stage config (its dotted keys set from `overrides`, as a sweep's point does), the machine
+    of the preset it names (`build_machine`), and the preset's path."""
+    config = load_config(config_path, model, overrides=overrides)
     machine_path = resolve_path(config_path, config.machine)
     if not machine_path.is_file():
         raise PkmConfigError(f"{locate(config_path, 'machine')}: machine: no such file {machine_path}")

@@ -27,8 +27,8 @@ def load_inputs(config_path: Path, config, machine: Machine, strict: bool,
 
 
 def run(config_path: Path, output: Path | None, command_line: list[str], *, strict: bool = False,
-        warn: Callable[[str], None] | None = None) -> Path:
-    config, machine, machine_path = load_stage(config_path, FeedforwardConfig)
+        warn: Callable[[str], None] | None = None, overrides: dict | None = None) -> Path:
+    config, machine, machine_path = load_stage(config_path, FeedforwardConfig, overrides)
     target = output_path(config_path, output, config.output)
     (traj_path, params_path), record, identified = load_inputs(config_path, config, machine, strict, warn)
     forces = feedforward(machine, record, identified, config.variant, config.sign_smoothing_velocity)
