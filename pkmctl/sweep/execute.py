@@ -9,6 +9,7 @@ from __future__ import annotations
 import logging
 import os
 import time
+import uuid
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
@@ -137,8 +138,12 @@ def _run(client, plan: SweepPlan, todo: list[Point], outcomes: dict[int, Outcome
          progress: Callable[[Progress], None] | None) -> int | None:
     """Submit `todo` and collect each outcome as it finishes; the signal number if interrupted."""
     cwd = os.getcwd()
-    futures = {client.submit(run_point, p, cwd, key=f"pkmctl-point-{p.index}-{p.stages[-1].key[:16]}",
-                             pure=False): p.index for p in todo}
+    # A key of its own per submission: a scheduler that still holds a finished task of the same key
+    # (the same point of an earlier run, or of a sweep in another folder) would hand back that
+    # task's result instead of running the point again.
+    token = uuid.uuid4().hex[:12]
+    futures = {client.submit(run_point, p, cwd, key=f"pkmctl-point-{p.index}-{token}", pure=False): p.index
+               for p in todo}
     pending, started, resumed = set(futures), time.monotonic(), len(outcomes)
     try:
         while pending:
