@@ -109,9 +109,3 @@ def nominal_model(preset: MachinePreset) -> MachineModel:
         viscous=preset.friction.viscous * ones,
         coulomb=preset.friction.coulomb * ones,
     )
-
-
-def truth_model(preset: MachinePreset) -> MachineModel:
-    """The truth plant's bodies: the nominal machine with the per-leg spread when enabled (drawn
-    from the truth seed, stream 0 of its SeedSequence, so fixed per preset)."""
-    return build_machine(preset).truth_model
