@@ -15,6 +15,7 @@ from pkmctl.machine.kinematics import (
     forward_kinematics,
     inverse_kinematics,
     jacobian_dot,
+    joint_limit_violations,
     pose_rates_to_twist,
     rotation_matrix,
     strut_accelerations,
@@ -324,6 +325,29 @@ def test_workspace_violations_speed_and_acceleration(nominal, preset):
     found = workspace_violations(kin, preset.limits, rates, acc)
     assert [(v.sample, v.strut, v.limit) for v in found] == [(0, 1, "strut acceleration"), (1, 5, "strut speed")]
     assert found[1].value == 2.5 and found[1].bound == preset.limits.velocity_max
+
+
+@pytest.mark.parametrize("cardan_deg, ball_deg", [(45.0, 40.0), (12.0, 15.0), (25.0, 8.0)])
+def test_joint_limit_scan_finds_what_the_angles_find(nominal, truth, preset, cardan_deg, ball_deg):
+    """The compiled scan (sines and cosines against the limits) reports the same first crossings,
+    values and bounds as workspace_violations on the computed angles, along random walks that cross
+    the hinge and ball limits at random samples, for both models and for tighter limits."""
+    limits = preset.limits.model_copy(update=dict(cardan_max_deg=cardan_deg, ball_max_deg=ball_deg))
+    joint_names = ("cardan angle (first hinge)", "cardan angle (second hinge)", "ball-joint angle")
+    rng = np.random.default_rng(int(cardan_deg * 10 + ball_deg))
+    checked = 0
+    for model in (nominal, truth):
+        for _ in range(4):
+            steps = rng.normal(size=(400, 6)) * [0.004, 0.004, 0.003, 0.01, 0.01, 0.012]
+            pose = model.home_pose + np.cumsum(steps, axis=0)
+            expected = [v for v in workspace_violations(inverse_kinematics(pose, model), limits, conditioning=False)
+                        if v.limit in joint_names]
+            found = joint_limit_violations(pose, model, limits)
+            assert [(v.sample, v.strut, v.limit) for v in found] == [(v.sample, v.strut, v.limit) for v in expected]
+            for a, b in zip(found, expected):
+                assert a.value == pytest.approx(b.value, rel=1e-12) and a.bound == b.bound
+            checked += len(found)
+    assert checked > 10  # the walks do cross limits
 
 
 # ----------------------------------------------------------------------------- symmetry

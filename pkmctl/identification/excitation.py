@@ -16,6 +16,7 @@ feasible result with the best criterion wins.
 """
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -42,7 +43,7 @@ class DesignProblem:
     base: BaseParameters
     spec: ExcitationSpec
     grid: np.ndarray = field(init=False)  # (G,) s, one period
-    _cache: dict = field(default_factory=dict, init=False, repr=False)
+    _cache: OrderedDict = field(default_factory=OrderedDict, init=False, repr=False)
 
     def __post_init__(self) -> None:
         period = 1.0 / self.spec.fundamental_hz
@@ -65,12 +66,18 @@ class DesignProblem:
         return tuple(basis @ coeff for basis in self.basis)
 
     def evaluate(self, theta: np.ndarray) -> tuple[float, np.ndarray]:
-        """(criterion, margins) of a design; margins >= 0 where every limit holds."""
+        """(criterion, margins) of a design; margins >= 0 where every limit holds. The last
+        2 size + 2 designs are kept: SLSQP differences the objective and then the constraints at the
+        same points, and each design is evaluated once."""
         key = theta.tobytes()
-        if key not in self._cache:
+        if key in self._cache:
+            self._cache.move_to_end(key)
+        else:
             pose, pose_dot, pose_ddot = self.series(theta)
-            self._cache = {key: (self._criterion(pose, pose_dot, pose_ddot),
-                                 motion_margins(self.machine, self.model, self.spec, pose, pose_dot, pose_ddot))}
+            self._cache[key] = (self._criterion(pose, pose_dot, pose_ddot),
+                                motion_margins(self.machine, self.model, self.spec, pose, pose_dot, pose_ddot))
+            if len(self._cache) > 2 * self.size + 2:
+                self._cache.popitem(last=False)
         return self._cache[key]
 
     def _criterion(self, pose, pose_dot, pose_ddot) -> float:
@@ -80,12 +87,25 @@ class DesignProblem:
         scale = np.sqrt(np.mean(stacked**2, axis=0))
         if not np.all(scale > 0):
             return 1e12
-        singular = np.linalg.svd(stacked / scale, compute_uv=False)
+        singular = singular_values(stacked / scale)
         if singular[-1] <= 0:
             return 1e12
         if self.spec.criterion == "condition":
             return float(np.log(singular[0] / singular[-1]))
         return float(-np.sum(np.log(singular / singular[0])))
+
+
+GRAM_CONDITION_MAX = 1e6  # above it the Gram matrix's eigenvalues lose too many digits: SVD instead
+
+
+def singular_values(a: np.ndarray) -> np.ndarray:
+    """Singular values of a tall a (M, P), largest first: the square roots of the eigenvalues of
+    a^T a (P x P, a fraction of an SVD's cost for M >> P), relative error about eps cond^2; by
+    SVD where the condition number exceeds GRAM_CONDITION_MAX."""
+    eig = np.linalg.eigvalsh(a.T @ a)[::-1]
+    if eig[-1] > 0 and eig[0] <= GRAM_CONDITION_MAX**2 * eig[-1]:
+        return np.sqrt(eig)
+    return np.linalg.svd(a, compute_uv=False)
 
 
 SAFETY_MARGIN = 0.01  # normalised margin the optimiser keeps, for the denser check of the final trajectory

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
+from pkmctl.machine.small_linalg import lu_factor, lu_solve_columns
 from pkmctl.machine.dynamics import _axpy, _cross, _dot, _matvec, _row, _scale, _vec, leg_kinematics, pack, rotation
 from pkmctl.machine.kinematics import inverse_kinematics
 from pkmctl.machine.model import MachineModel
@@ -153,45 +154,6 @@ def _to_body(frame, v):
 
 
 @nb.njit(**_JIT)
-def _lu_factor(a, piv):
-    """In-place LU with partial pivoting of a (6, 6); piv (6,) int."""
-    for k in range(6):
-        p = k
-        for i in range(k + 1, 6):
-            if abs(a[i, k]) > abs(a[p, k]):
-                p = i
-        piv[k] = p
-        if p != k:
-            for j in range(6):
-                a[k, j], a[p, j] = a[p, j], a[k, j]
-        for i in range(k + 1, 6):
-            a[i, k] /= a[k, k]
-            for j in range(k + 1, 6):
-                a[i, j] -= a[i, k] * a[k, j]
-
-
-@nb.njit(**_JIT)
-def _lu_solve_columns(lu, piv, b):
-    """Solve in place for every column of b (6, P)."""
-    for k in range(6):
-        p = piv[k]
-        if p != k:
-            for c in range(b.shape[1]):
-                b[k, c], b[p, c] = b[p, c], b[k, c]
-    for c in range(b.shape[1]):
-        for i in range(6):
-            s = b[i, c]
-            for k in range(i):
-                s -= lu[i, k] * b[k, c]
-            b[i, c] = s
-        for i in range(5, -1, -1):
-            s = b[i, c]
-            for k in range(i + 1, 6):
-                s -= lu[i, k] * b[k, c]
-            b[i, c] = s / lu[i, i]
-
-
-@nb.njit(**_JIT)
 def _regressor_kernel(params, pose, twist, twist_dot, per_leg, cardan, out):
     """out (N, 6, P): strut forces per unit standard parameter (see the module docstring)."""
     base, plat_pts, x0s, grav = params.base_points, params.platform_points, params.cardan_axes, _vec(params.gravity)
@@ -260,8 +222,8 @@ def _regressor_kernel(params, pose, twist, twist_dot, per_leg, cardan, out):
             ru = _cross(r_vec, u)
             for j in range(3):
                 jac_t[3 + j, i] = ru[j]
-        _lu_factor(jac_t, piv)
-        _lu_solve_columns(jac_t, piv, q_cols)
+        lu_factor(jac_t, piv)
+        lu_solve_columns(jac_t, piv, q_cols)
         for r in range(6):
             for c in range(out.shape[2]):
                 out[s, r, c] = 0.0

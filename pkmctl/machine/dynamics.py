@@ -27,6 +27,7 @@ import numba as nb
 import numpy as np
 
 from pkmctl.machine.model import MachineModel
+from pkmctl.machine.small_linalg import lu_factor, lu_solve_columns
 
 _JIT = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
 
@@ -306,12 +307,20 @@ def _add_projected(m3, r, mass):
 def _inverse_dynamics_kernel(params, pose, twist, twist_dot, cardan_viscous, forces):
     blk = scratch()
     q = np.empty(6)
-    jac = np.empty((6, 6))
-    dummy = np.empty((6, 6))
+    jac, jac_t, dummy = np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 6))
     lengths = np.empty(6)
+    piv = np.empty(6, dtype=np.int64)
+    column = np.empty((6, 1))
     for n in range(pose.shape[0]):
         generalised_force(params, pose[n], twist[n], twist_dot[n], cardan_viscous, False, dummy, q, jac, lengths, blk)
-        forces[n] = np.linalg.solve(jac.T.copy(), q)
+        for i in range(6):
+            column[i, 0] = q[i]
+            for k in range(6):
+                jac_t[i, k] = jac[k, i]
+        lu_factor(jac_t, piv)
+        lu_solve_columns(jac_t, piv, column)
+        for i in range(6):
+            forces[n, i] = column[i, 0]
 
 
 @nb.njit(**_JIT)

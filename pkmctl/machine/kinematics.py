@@ -1,4 +1,5 @@
-"""Hexapod kinematics, vectorised over samples (numpy).
+"""Hexapod kinematics, vectorised over samples (numpy; the per-sample inverse kinematics and
+condition numbers compiled with numba).
 
 Pose x = (x, y, z, roll, pitch, yaw) in m and rad, R = Rz(yaw) Ry(pitch) Rx(roll); the platform
 origin is the centre of its joint circle. Twist = (v, omega) of the platform origin in the world
@@ -13,9 +14,12 @@ from dataclasses import dataclass
 
 from typing import TYPE_CHECKING
 
+import numba as nb
 import numpy as np
 
 from pkmctl.errors import PkmUserError
+
+_JIT = dict(cache=True, nogil=True, error_model="numpy")
 
 if TYPE_CHECKING:
     from pkmctl.machine.machine import Limits
@@ -104,27 +108,82 @@ class StrutKinematics:
 
 def inverse_kinematics(pose: np.ndarray, model: "MachineModel") -> StrutKinematics:
     """Strut lengths, directions, Jacobian, cardan and ball-joint angles for poses (N, 6)."""
-    tips, offsets = platform_joints(pose, model.platform_points)
-    d = tips - model.base_points[None]
-    lengths = np.linalg.norm(d, axis=2)
-    units = d / lengths[..., None]
-    jacobian = np.concatenate([units, np.cross(offsets, units)], axis=2)
-    # u in the home stator frame (x0, y0 = u_home x x0, u_home) is (sin b, -sin a cos b, cos a cos b).
-    x0, z0 = model.cardan_axes, model.home_directions
-    y0 = np.cross(z0, x0)
-    ux = np.einsum("nkj,kj->nk", units, x0)
-    uy = np.einsum("nkj,kj->nk", units, y0)
-    uz = np.einsum("nkj,kj->nk", units, z0)
-    beta = np.arcsin(np.clip(ux, -1.0, 1.0))
-    alpha = np.arctan2(-uy, uz)
-    normal = rotation_matrix(pose[:, 3:])[:, :, 2]
-    ball = np.arccos(np.clip(np.einsum("nkj,nj->nk", units, normal), -1.0, 1.0))
-    return StrutKinematics(lengths, units, offsets, jacobian, np.stack([alpha, beta], axis=2), ball)
+    pose = np.ascontiguousarray(pose, dtype=np.float64)
+    n = pose.shape[0]
+    x0 = np.ascontiguousarray(model.cardan_axes, dtype=np.float64)
+    z0 = np.ascontiguousarray(model.home_directions, dtype=np.float64)
+    kin = StrutKinematics(lengths=np.empty((n, 6)), units=np.empty((n, 6, 3)), offsets=np.empty((n, 6, 3)),
+                          jacobian=np.empty((n, 6, 6)), cardan_angles=np.empty((n, 6, 2)),
+                          ball_angles=np.empty((n, 6)))
+    _inverse_kinematics_kernel(pose, np.ascontiguousarray(model.base_points, dtype=np.float64),
+                               np.ascontiguousarray(model.platform_points, dtype=np.float64), x0, z0,
+                               np.ascontiguousarray(np.cross(z0, x0)), kin.lengths, kin.units, kin.offsets,
+                               kin.jacobian, kin.cardan_angles, kin.ball_angles)
+    return kin
+
+
+@nb.njit(**_JIT)
+def _inverse_kinematics_kernel(pose, base, platform, x0, z0, y0, lengths, units, offsets, jacobian, cardan, ball):
+    """Per sample: r = R b, d = o + r - a, l = |d|, u = d / l, J row (u, r x u); u in the home stator
+    frame (x0, y0 = u_home x x0, u_home) is (sin b, -sin a cos b, cos a cos b); the ball angle is
+    the one between u and the platform normal R e_z."""
+    rot = np.empty((3, 3))
+    for n in range(pose.shape[0]):
+        cr, cp, cy = np.cos(pose[n, 3]), np.cos(pose[n, 4]), np.cos(pose[n, 5])
+        sr, sp, sy = np.sin(pose[n, 3]), np.sin(pose[n, 4]), np.sin(pose[n, 5])
+        rot[0, 0], rot[0, 1], rot[0, 2] = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
+        rot[1, 0], rot[1, 1], rot[1, 2] = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
+        rot[2, 0], rot[2, 1], rot[2, 2] = -sp, cp * sr, cp * cr
+        for i in range(6):
+            b0, b1, b2 = platform[i, 0], platform[i, 1], platform[i, 2]
+            r0 = rot[0, 0] * b0 + rot[0, 1] * b1 + rot[0, 2] * b2
+            r1 = rot[1, 0] * b0 + rot[1, 1] * b1 + rot[1, 2] * b2
+            r2 = rot[2, 0] * b0 + rot[2, 1] * b1 + rot[2, 2] * b2
+            offsets[n, i, 0], offsets[n, i, 1], offsets[n, i, 2] = r0, r1, r2
+            d0, d1, d2 = pose[n, 0] + r0 - base[i, 0], pose[n, 1] + r1 - base[i, 1], pose[n, 2] + r2 - base[i, 2]
+            length = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            lengths[n, i] = length
+            u0, u1, u2 = d0 / length, d1 / length, d2 / length
+            units[n, i, 0], units[n, i, 1], units[n, i, 2] = u0, u1, u2
+            jacobian[n, i, 0], jacobian[n, i, 1], jacobian[n, i, 2] = u0, u1, u2
+            jacobian[n, i, 3] = r1 * u2 - r2 * u1
+            jacobian[n, i, 4] = r2 * u0 - r0 * u2
+            jacobian[n, i, 5] = r0 * u1 - r1 * u0
+            ux = u0 * x0[i, 0] + u1 * x0[i, 1] + u2 * x0[i, 2]
+            uy = u0 * y0[i, 0] + u1 * y0[i, 1] + u2 * y0[i, 2]
+            uz = u0 * z0[i, 0] + u1 * z0[i, 1] + u2 * z0[i, 2]
+            cardan[n, i, 0] = np.arctan2(-uy, uz)
+            cardan[n, i, 1] = np.arcsin(min(max(ux, -1.0), 1.0))
+            un = u0 * rot[0, 2] + u1 * rot[1, 2] + u2 * rot[2, 2]
+            ball[n, i] = np.arccos(min(max(un, -1.0), 1.0))
 
 
 def strut_accelerations(kin: StrutKinematics, twist: np.ndarray, twist_dot: np.ndarray) -> np.ndarray:
-    """Strut accelerations (N, 6) m/s^2: J twist_dot + Jdot twist."""
-    return kin.rates(twist_dot) + np.einsum("nij,nj->ni", jacobian_dot(kin, twist), twist)
+    """Strut accelerations (N, 6) m/s^2: l_ddot = u . p_ddot + (|p_dot|^2 - l_dot^2) / l, with the
+    joint's velocity p_dot = v + omega x r and acceleration p_ddot = v_dot + alpha x r +
+    omega x (omega x r) (the same as J twist_dot + Jdot twist, `jacobian_dot`)."""
+    out = np.empty(kin.lengths.shape)
+    _strut_acceleration_kernel(kin.lengths, kin.units, kin.offsets, np.ascontiguousarray(twist, dtype=np.float64),
+                               np.ascontiguousarray(twist_dot, dtype=np.float64), out)
+    return out
+
+
+@nb.njit(**_JIT)
+def _strut_acceleration_kernel(lengths, units, offsets, twist, twist_dot, out):
+    for n in range(lengths.shape[0]):
+        v0, v1, v2, w0, w1, w2 = twist[n, 0], twist[n, 1], twist[n, 2], twist[n, 3], twist[n, 4], twist[n, 5]
+        a0, a1, a2 = twist_dot[n, 0], twist_dot[n, 1], twist_dot[n, 2]
+        al0, al1, al2 = twist_dot[n, 3], twist_dot[n, 4], twist_dot[n, 5]
+        for i in range(6):
+            r0, r1, r2 = offsets[n, i, 0], offsets[n, i, 1], offsets[n, i, 2]
+            c0, c1, c2 = w1 * r2 - w2 * r1, w2 * r0 - w0 * r2, w0 * r1 - w1 * r0  # omega x r
+            p0, p1, p2 = v0 + c0, v1 + c1, v2 + c2
+            q0 = a0 + al1 * r2 - al2 * r1 + w1 * c2 - w2 * c1
+            q1 = a1 + al2 * r0 - al0 * r2 + w2 * c0 - w0 * c2
+            q2 = a2 + al0 * r1 - al1 * r0 + w0 * c1 - w1 * c0
+            u0, u1, u2 = units[n, i, 0], units[n, i, 1], units[n, i, 2]
+            ldot = u0 * p0 + u1 * p1 + u2 * p2
+            out[n, i] = u0 * q0 + u1 * q1 + u2 * q2 + (p0 * p0 + p1 * p1 + p2 * p2 - ldot * ldot) / lengths[n, i]
 
 
 def jacobian_dot(kin: StrutKinematics, twist: np.ndarray) -> np.ndarray:
@@ -186,10 +245,15 @@ class Violation:
         return f"{when}, {where}: {self.limit}: {self.value:.6g} {self.unit} (limit {self.bound:.6g} {self.unit})"
 
 
+CARDAN_FIRST, CARDAN_SECOND, BALL = "cardan angle (first hinge)", "cardan angle (second hinge)", "ball-joint angle"
+
+
 def workspace_violations(kin: StrutKinematics, limits: "Limits", lengths_dot: np.ndarray | None = None,
-                         lengths_ddot: np.ndarray | None = None, margin: float = 0.0) -> list[Violation]:
-    """Every limit crossed: stroke, cardan hinges, ball joint, Jacobian conditioning, strut speed and
-    acceleration. Returns the first crossing per (limit, strut), in sample order.
+                         lengths_ddot: np.ndarray | None = None, margin: float = 0.0,
+                         conditioning: bool = True) -> list[Violation]:
+    """Every limit crossed: stroke, cardan hinges, ball joint, Jacobian conditioning (unless
+    `conditioning` is False), strut speed and acceleration. Returns the first crossing per (limit,
+    strut), in sample order.
 
     `margin` shrinks the stroke by that many metres at both ends.
     """
@@ -197,9 +261,9 @@ def workspace_violations(kin: StrutKinematics, limits: "Limits", lengths_dot: np
     checks: list[tuple[str, np.ndarray, float, str, bool]] = [
         ("strut length below stroke minimum", lo - kin.lengths, 0.0, "m", True),
         ("strut length above stroke maximum", kin.lengths - hi, 0.0, "m", True),
-        ("cardan angle (first hinge)", np.abs(kin.cardan_angles[..., 0]), np.radians(limits.cardan_max_deg), "rad", False),
-        ("cardan angle (second hinge)", np.abs(kin.cardan_angles[..., 1]), np.radians(limits.cardan_max_deg), "rad", False),
-        ("ball-joint angle", kin.ball_angles, np.radians(limits.ball_max_deg), "rad", False),
+        (CARDAN_FIRST, np.abs(kin.cardan_angles[..., 0]), np.radians(limits.cardan_max_deg), "rad", False),
+        (CARDAN_SECOND, np.abs(kin.cardan_angles[..., 1]), np.radians(limits.cardan_max_deg), "rad", False),
+        (BALL, kin.ball_angles, np.radians(limits.ball_max_deg), "rad", False),
     ]
     if lengths_dot is not None:
         checks.append(("strut speed", np.abs(lengths_dot), limits.velocity_max, "m/s", False))
@@ -213,10 +277,61 @@ def workspace_violations(kin: StrutKinematics, limits: "Limits", lengths_dot: np
             shown = kin.lengths[n, strut] if is_excess else value[n, strut]
             limit_value = (lo if "minimum" in name else hi) if is_excess else bound
             found.append(Violation(n, int(strut) + 1, name, float(shown), float(limit_value), unit))
-    cond = np.linalg.cond(kin.jacobian)
+    cond = np.linalg.cond(kin.jacobian) if conditioning else np.ones(len(kin.lengths))
     bad = ~(cond <= limits.jacobian_condition_max)
     if bad.any():
         n = int(np.argmax(bad))
         found.append(Violation(n, 0, "condition number of the strut Jacobian", float(cond[n]),
                                limits.jacobian_condition_max, "1"))
     return sorted(found, key=lambda v: (v.sample, v.strut))
+
+
+def joint_limit_violations(pose: np.ndarray, model: "MachineModel", limits: "Limits") -> list[Violation]:
+    """The first crossing per strut of the cardan and ball-joint limits along poses (N, 6), as
+    `workspace_violations` finds them, without every angle: a compiled scan compares the strut
+    directions with the limits' sines and cosines; the angles are computed at the crossings only."""
+    pose = np.ascontiguousarray(pose, dtype=np.float64)
+    x0 = np.ascontiguousarray(model.cardan_axes, dtype=np.float64)
+    z0 = np.ascontiguousarray(model.home_directions, dtype=np.float64)
+    cardan, ball = np.radians(limits.cardan_max_deg), np.radians(limits.ball_max_deg)
+    first = np.full((6, 3), -1, dtype=np.int64)
+    _joint_limit_scan(pose, np.ascontiguousarray(model.base_points, dtype=np.float64),
+                      np.ascontiguousarray(model.platform_points, dtype=np.float64), x0, z0,
+                      np.ascontiguousarray(np.cross(z0, x0)), np.cos(cardan), np.sin(cardan), np.cos(ball), first)
+    found = []
+    for strut, which in zip(*np.nonzero(first >= 0)):
+        n = int(first[strut, which])
+        kin = inverse_kinematics(pose[n:n + 1], model)
+        name, value, bound = ((CARDAN_FIRST, abs(kin.cardan_angles[0, strut, 0]), cardan),
+                              (CARDAN_SECOND, abs(kin.cardan_angles[0, strut, 1]), cardan),
+                              (BALL, kin.ball_angles[0, strut], ball))[which]
+        found.append(Violation(n, int(strut) + 1, name, float(value), float(bound), "rad"))
+    return sorted(found, key=lambda v: (v.sample, v.strut))
+
+
+@nb.njit(**_JIT)
+def _joint_limit_scan(pose, base, platform, x0, z0, y0, cos_cardan, sin_cardan, cos_ball, first):
+    """first (6, 3): the first sample where strut i crosses its first hinge's, second hinge's or
+    ball joint's limit (-1: never). |arctan2(-u_y, u_z)| > a  <=>  u_z < cos a |(u_y, u_z)|;
+    |arcsin u_x| > a  <=>  |u_x| > sin a;  arccos(u . n) > b  <=>  u . n < cos b."""
+    for n in range(pose.shape[0]):
+        cr, cp, cy = np.cos(pose[n, 3]), np.cos(pose[n, 4]), np.cos(pose[n, 5])
+        sr, sp, sy = np.sin(pose[n, 3]), np.sin(pose[n, 4]), np.sin(pose[n, 5])
+        rot = ((cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
+               (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
+               (-sp, cp * sr, cp * cr))
+        for i in range(6):
+            b0, b1, b2 = platform[i, 0], platform[i, 1], platform[i, 2]
+            d0 = pose[n, 0] + rot[0][0] * b0 + rot[0][1] * b1 + rot[0][2] * b2 - base[i, 0]
+            d1 = pose[n, 1] + rot[1][0] * b0 + rot[1][1] * b1 + rot[1][2] * b2 - base[i, 1]
+            d2 = pose[n, 2] + rot[2][0] * b0 + rot[2][1] * b1 + rot[2][2] * b2 - base[i, 2]
+            length = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            u0, u1, u2 = d0 / length, d1 / length, d2 / length
+            ux = u0 * x0[i, 0] + u1 * x0[i, 1] + u2 * x0[i, 2]
+            uy = u0 * y0[i, 0] + u1 * y0[i, 1] + u2 * y0[i, 2]
+            uz = u0 * z0[i, 0] + u1 * z0[i, 1] + u2 * z0[i, 2]
+            un = u0 * rot[0][2] + u1 * rot[1][2] + u2 * rot[2][2]
+            crossed = (uz < cos_cardan * np.sqrt(uy * uy + uz * uz), abs(ux) > sin_cardan, un < cos_ball)
+            for k in range(3):
+                if crossed[k] and first[i, k] < 0:
+                    first[i, k] = n

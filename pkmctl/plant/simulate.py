@@ -15,7 +15,7 @@ from scipy import signal
 from pkmctl.config import FeedbackConfig, IntegratorConfig, truth_effect_names
 from pkmctl.errors import PkmUserError
 from pkmctl.machine.dynamics import inverse_dynamics, mass_matrix_and_bias, pack
-from pkmctl.machine.kinematics import inverse_kinematics, workspace_violations
+from pkmctl.machine.kinematics import inverse_kinematics, joint_limit_violations
 from pkmctl.machine.machine import Machine
 from pkmctl.machine.model import MachineModel
 from pkmctl.plant import kernel
@@ -172,8 +172,7 @@ def simulate_closed_loop(machine: Machine, ref: Reference, settings: RunSettings
         raise PkmUserError(
             f"the simulated machine left the stroke {list(machine.limits.stroke)} m at sample {sample} "
             f"(t = {t_fail:.4f} s): the state diverged or the reference is infeasible")
-    kin = inverse_kinematics(out.pose, model)
-    violations = [v for v in workspace_violations(kin, machine.limits) if "condition" not in v.limit]
+    violations = joint_limit_violations(out.pose, model, machine.limits)  # the kernel checks the stroke
     if violations:
         raise PkmUserError("the simulated machine left its workspace: " + violations[0].describe(ref.time))
     return SimulationResult(
