@@ -30,6 +30,7 @@ from pkmctl.machine.model import MachineModel
 from pkmctl.machine.small_linalg import lu_factor, lu_solve_columns
 
 _JIT = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
+_INLINE = dict(_JIT, inline="always")  # inlined at every call: the calls cost more than their arithmetic
 
 
 class BodyParams(NamedTuple):
@@ -66,29 +67,32 @@ def scratch():
     return np.empty((5, 3, 3))
 
 
-# 3-vectors are tuples (stack values, no allocation or reference counting in the kernels).
-@nb.njit(inline="always")
+# 3-vectors are tuples (stack values, no allocation or reference counting in the kernels). The
+# helpers of tuples alone are left to LLVM to inline (numba's own inlining of hundreds of calls
+# costs seconds of compile time); those that read arrays, and the per-leg functions, are inlined
+# by numba, so that no call passes (and reference-counts) arrays.
+@nb.njit(cache=True)
 def _add(a, b):
     return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True)
 def _axpy(a, s, b):
     """a + s b."""
     return (a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2])
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True)
 def _scale(s, a):
     return (s * a[0], s * a[1], s * a[2])
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True)
 def _dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True)
 def _cross(a, b):
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
@@ -111,7 +115,7 @@ def _matvec(m, v):
             m[2, 0] * v[0] + m[2, 1] * v[1] + m[2, 2] * v[2])
 
 
-@nb.njit(**_JIT)
+@nb.njit(**_INLINE)
 def rotation(roll, pitch, yaw, rot):
     """Fill rot (3, 3) with Rz(yaw) Ry(pitch) Rx(roll)."""
     cr, sr = np.cos(roll), np.sin(roll)
@@ -128,13 +132,13 @@ def rotation(roll, pitch, yaw, rot):
     rot[2, 2] = cp * cr
 
 
-@nb.njit(**_JIT)
+@nb.njit(**_INLINE)
 def _euler_wrench(inertia_w, omega, alpha):
     """I alpha + omega x (I omega)."""
     return _add(_matvec(inertia_w, alpha), _cross(omega, _matvec(inertia_w, omega)))
 
 
-@nb.njit(**_JIT)
+@nb.njit(**_INLINE)
 def leg_kinematics(a, x0, p, pdot, pddot):
     """Kinematics of the leg from cardan centre a to platform joint p (3-tuples; x0 the first hinge
     axis) for the joint's motion p, pdot, pddot: (length, 1/length, u, l_dot, u_dot, l_ddot,
@@ -165,7 +169,7 @@ def leg_kinematics(a, x0, p, pdot, pddot):
     return length, inv_l, u, ldot, udot, lddot, uddot, c, den, kk, omega, alpha, x1, y1, _cross(x0, u)
 
 
-@nb.njit(**_JIT)
+@nb.njit(**_INLINE)
 def leg_tip_force(params, i, p, pdot, pddot, cardan_viscous, want_mass, mass3, blk):
     """Force q at the platform joint of leg i that the leg's bodies demand (inertia, gravity,
     cardan viscous friction) for the tip motion p, pdot, pddot (3-tuples, m, m/s, m/s^2); its power
@@ -217,7 +221,7 @@ def leg_tip_force(params, i, p, pdot, pddot, cardan_viscous, want_mass, mass3, b
     return q, length
 
 
-@nb.njit(**_JIT)
+@nb.njit(**_INLINE)
 def _world_inertia_sym(frame, body, out):
     """out = frame @ B @ frame.T with B symmetric given as (xx, xy, xz, yy, yz, zz)."""
     bxx, bxy, bxz, byy, byz, bzz = body
@@ -286,7 +290,7 @@ def generalised_force(params, pose, twist, twist_dot, cardan_viscous, want_mass,
             _add_projected(mass3, r_vec, mass)
 
 
-@nb.njit(**_JIT)
+@nb.njit(**_INLINE)
 def _add_projected(m3, r, mass):
     """mass += G^T m3 G with G = [I, -[r]x] (3, 6): blocks m3, -m3 [r]x, [r]x m3, -[r]x m3 [r]x."""
     a = ((m3[0, 1] * r[2] - m3[0, 2] * r[1], m3[0, 2] * r[0] - m3[0, 0] * r[2], m3[0, 0] * r[1] - m3[0, 1] * r[0]),

@@ -22,6 +22,10 @@ from pkmctl.machine.dynamics import generalised_force, scratch
 from pkmctl.plant import actuators, control_laws
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")
+# Helpers of the loop are inlined into it: a call that passes the parameter tuples' arrays costs
+# more than the arithmetic of a stage. The loop holds one copy of each (the RK4 stages are a loop).
+_INLINE = dict(_JIT, inline="always")
+RK4_NODES = (0.0, 0.5, 0.5, 1.0)  # stage times as fractions of the step
 
 STATUS_OK, STATUS_NONFINITE, STATUS_STROKE = 0, 1, 2
 RK4_STABLE_STEP = 2.5  # |h lambda| kept below this (RK4's real-axis limit is 2.785)
@@ -72,7 +76,7 @@ class LoopSignals(NamedTuple):
     saturated: np.ndarray
 
 
-@nb.njit(**_JIT)
+@nb.njit(**_INLINE)
 def _cholesky_factor(a):
     """Overwrite the lower triangle of symmetric positive definite a (6, 6) with L, a = L L^T."""
     for j in range(6):
@@ -88,7 +92,7 @@ def _cholesky_factor(a):
             a[i, j] = s / d
 
 
-@nb.njit(**_JIT)
+@nb.njit(**_INLINE)
 def _forward_substitute(lower, b, out):
     """out = L^-1 b."""
     for i in range(6):
@@ -98,7 +102,7 @@ def _forward_substitute(lower, b, out):
         out[i] = s / lower[i, i]
 
 
-@nb.njit(**_JIT)
+@nb.njit(**_INLINE)
 def _cholesky_solve(a, b, out):
     """Solve a x = b for symmetric positive definite a (6, 6); a is overwritten by its factor."""
     _cholesky_factor(a)
@@ -110,7 +114,7 @@ def _cholesky_solve(a, b, out):
         out[i] = s / a[i, i]
 
 
-@nb.njit(**_JIT)
+@nb.njit(**_INLINE)
 def _mechanics(body, cardan_viscous, state, work, lengths, ldot):
     """Mass matrix, bias and Jacobian of the state into work[0:3]; strut lengths and rates (6,)."""
     mass, bias, jac = work[0], work[1], work[2]
@@ -123,7 +127,7 @@ def _mechanics(body, cardan_viscous, state, work, lengths, ldot):
         ldot[i] = v
 
 
-@nb.njit(**_JIT)
+@nb.njit(**_INLINE)
 def _derivative(actuator, hold, state, stage, weights, t_rel, f_cmd, dist0, dist1, h_sample, deriv, lengths, ldot,
                 work):
     """State derivative at RK4 stage `stage`, t_rel s into the sample, from the mechanics in work
@@ -154,7 +158,7 @@ def _derivative(actuator, hold, state, stage, weights, t_rel, f_cmd, dist0, dist
     actuators.state_derivative(actuator, hold, x, f_cmd, lengths, ldot, deriv[12:])
 
 
-@nb.njit(**_JIT)
+@nb.njit(**_INLINE)
 def _stiffness_substeps(actuator, work, ldot, h_sample, min_sub):
     """Sub-steps: min_sub times the number that keeps RK4 stable against the stiff force-rate slope
     of the actuators (the smoothed dry friction), so doubling min_sub halves every step. With the
@@ -212,7 +216,7 @@ def closed_loop(body, actuator, law, loop, ref_len, ref_vel, feedforward, len_no
     state = carry.state.copy()
     hold = carry.hold.copy()
     size = state.shape[0]
-    k1, k2, k3, k4, tmp = np.empty(size), np.empty(size), np.empty(size), np.empty(size), np.empty(size)
+    stages, tmp = np.empty((4, size)), np.empty(size)
     work = _work()
     weights = np.zeros(4)
     lengths, ldot = np.empty(6), np.empty(6)
@@ -267,31 +271,31 @@ def closed_loop(body, actuator, law, loop, ref_len, ref_vel, feedforward, len_no
         for s in range(n_sub):
             t0 = s * dt
             actuators.substep_begin(actuator, hold, t0, dt, weights)
-            if s > 0:
-                _mechanics(body, loop.cardan_viscous, state, work, lengths, ldot)
-            _derivative(actuator, hold, state, 0, weights, t0, f_cmd, d0, d1, h, k1, lengths, ldot, work)
+            for st in range(4):
+                if st == 0:
+                    if s > 0:
+                        _mechanics(body, loop.cardan_viscous, state, work, lengths, ldot)
+                    for j in range(size):
+                        tmp[j] = state[j]
+                else:
+                    for j in range(size):
+                        tmp[j] = state[j] + RK4_NODES[st] * dt * stages[st - 1, j]
+                    _mechanics(body, loop.cardan_viscous, tmp, work, lengths, ldot)
+                _derivative(actuator, hold, tmp, st, weights, t0 + RK4_NODES[st] * dt, f_cmd, d0, d1, h, stages[st],
+                            lengths, ldot, work)
             if s == 0:
                 for j in range(6):
-                    out.twist_dot[n, j] = k1[6 + j]
+                    out.twist_dot[n, j] = stages[0, 6 + j]
             for j in range(size):
-                tmp[j] = state[j] + 0.5 * dt * k1[j]
-            _mechanics(body, loop.cardan_viscous, tmp, work, lengths, ldot)
-            _derivative(actuator, hold, tmp, 1, weights, t0 + 0.5 * dt, f_cmd, d0, d1, h, k2, lengths, ldot, work)
-            for j in range(size):
-                tmp[j] = state[j] + 0.5 * dt * k2[j]
-            _mechanics(body, loop.cardan_viscous, tmp, work, lengths, ldot)
-            _derivative(actuator, hold, tmp, 2, weights, t0 + 0.5 * dt, f_cmd, d0, d1, h, k3, lengths, ldot, work)
-            for j in range(size):
-                tmp[j] = state[j] + dt * k3[j]
-            _mechanics(body, loop.cardan_viscous, tmp, work, lengths, ldot)
-            _derivative(actuator, hold, tmp, 3, weights, t0 + dt, f_cmd, d0, d1, h, k4, lengths, ldot, work)
-            for j in range(size):
-                state[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+                state[j] += dt / 6.0 * (stages[0, j] + 2.0 * stages[1, j] + 2.0 * stages[2, j] + stages[3, j])
         actuators.sample_end(actuator, hold, state[12:], f_cmd, h)
-    carry.state[:] = state
-    carry.hold[:] = hold
-    carry.rate_filter[:] = v_filt
-    carry.last_reading[:] = y_prev
+    for j in range(size):
+        carry.state[j] = state[j]
+    for j in range(hold.shape[0]):
+        carry.hold[j] = hold[j]
+    for i in range(6):
+        carry.rate_filter[i] = v_filt[i]
+        carry.last_reading[i] = y_prev[i]
     return STATUS_OK, n_stop
 
 
