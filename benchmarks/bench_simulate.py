@@ -1,9 +1,14 @@
-"""Speed of the closed-loop simulation and of the inverse dynamics (issue 2 figures).
+"""Speed of the closed-loop simulation and of the inverse dynamics (issue 2 and issue 25 figures).
 
 Run: OPENBLAS_NUM_THREADS=1 NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/bench_simulate.py
 Prints: import + compile time (cold or warm cache, whichever this run found), the median of 5 runs
 of 10 s of the learning circle at 1 kHz with every truth effect on (real-time factor, sub-steps per
-sample), inverse dynamics of 100 000 samples, and the peak memory of a 60 s simulation.
+sample); the issue-25 benchmark: 10 s of a circle of radius 0.2 m at z 0.65 m, period 2 s, under
+the machine's PD, the whole `simulate_closed_loop` call (every check of the motion kept) timed with
+every effect off but Coulomb and no noise, and with every effect on, each beside the bare loop of
+benchmarks/reference_loop.py in the same run (median of 5 after a warm-up, interleaved, so that a
+loaded machine slows both alike); inverse dynamics of 100 000 samples; the peak memory of a 60 s
+simulation.
 """
 from __future__ import annotations
 
@@ -25,6 +30,10 @@ from pkmctl.machine.machine import Machine  # noqa: E402
 from pkmctl.plant.simulate import RunSettings, reference_from_motion, simulate_closed_loop  # noqa: E402
 from pkmctl.presets import build_machine  # noqa: E402
 from pkmctl.trajectory import CircleSpec, generate  # noqa: E402
+from pkmctl.machine.dynamics import pack  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import reference_loop  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -39,6 +48,46 @@ def circle_reference(machine: Machine, seconds: float):
     keep = samples.time <= seconds + 1e-9
     twist, twist_dot = pose_rates_to_twist(samples.pose[keep], samples.pose_dot[keep], samples.pose_ddot[keep])
     return reference_from_motion(machine.truth_model, samples.time[keep], samples.pose[keep], twist, twist_dot)
+
+
+def issue_circle(machine: Machine, seconds: float = 10.0):
+    """The issue-25 circle: radius 0.2 m about (0, 0, 0.65) m, one lap in 2 s, 0.5 s ramps."""
+    period = 2.0
+    spec = CircleSpec(kind="circle", centre=(0.0, 0.0, 0.65), radius=0.2, path_speed=2 * np.pi * 0.2 / period,
+                      laps=int(np.ceil(seconds / period)), ramp_time=0.5)
+    samples = generate(spec)
+    keep = samples.time <= seconds + 1e-9
+    twist, twist_dot = pose_rates_to_twist(samples.pose[keep], samples.pose_dot[keep], samples.pose_ddot[keep])
+    return reference_from_motion(machine.truth_model, samples.time[keep], samples.pose[keep], twist, twist_dot)
+
+
+def real_time_against_bare_loop(machine: Machine, runs: int = 5) -> None:
+    """The issue-25 figures: pkmctl's whole call against the bare loop, interleaved, medians."""
+    coulomb_only = machine.with_effects({e: e == "coulomb" for e in machine.effects}).with_noise_level(0.0)
+    for label, plant in (("every effect off but Coulomb, no noise", coulomb_only), ("every effect on", machine)):
+        ref = issue_circle(plant)
+        act = plant.actuator
+        gains = (float(plant.controller.kp), float(plant.controller.kd), np.asarray(act.viscous, dtype=float),
+                 np.asarray(act.coulomb, dtype=float), float(act.sign_smoothing_velocity))
+        bare_args = (pack(plant.truth_model), np.ascontiguousarray(ref.lengths), np.ascontiguousarray(ref.rates),
+                     ref.pose[0].copy(), gains, float(plant.controller.sample_time), np.empty((len(ref.time), 6)))
+        result = simulate_closed_loop(plant, ref, RunSettings(seed=0))  # warm-up (and compile)
+        reference_loop.run(*bare_args)
+        ours, bare = [], []
+        for seed in range(runs):
+            t0 = time.perf_counter()
+            result = simulate_closed_loop(plant, ref, RunSettings(seed=seed))
+            ours.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            poses = reference_loop.run(*bare_args)
+            bare.append(time.perf_counter() - t0)
+        duration = ref.time[-1] - ref.time[0] + plant.controller.sample_time
+        mine, limit = statistics.median(ours), statistics.median(bare)
+        gap = np.abs(poses[:, :3] - result.true_pose[:, :3]).max()
+        print(f"issue-25 circle, {label}: pkmctl {mine * 1e3:.1f} ms -> {duration / mine:.0f}x real time "
+              f"(sub-steps per sample {result.substeps.mean():.3f}); bare loop {limit * 1e3:.1f} ms -> "
+              f"{duration / limit:.0f}x; ratio {limit / mine:.2f}; largest position gap between the two "
+              f"{gap * 1e3:.2f} mm")
 
 
 def main() -> None:
@@ -60,6 +109,7 @@ def main() -> None:
     print(f"closed loop, {duration:.2f} s of the learning circle, every effect on: median {median * 1e3:.1f} ms "
           f"of {[round(t * 1e3, 1) for t in times]} -> {duration / median:.1f}x real time; sub-steps per sample "
           f"mean {result.substeps.mean():.2f}, max {result.substeps.max()}")
+    real_time_against_bare_loop(machine)
     n = 100_000
     rng = np.random.default_rng(0)
     pose = machine.truth_model.home_pose + rng.uniform(-1, 1, (n, 6)) * [0.05, 0.05, 0.05, 0.1, 0.1, 0.1]
