@@ -8,6 +8,14 @@
 # Outputs go to campaign/ beside CONFIGS: the configs name their inputs as ../../campaign/...
 .DELETE_ON_ERROR:
 
+# Every core by default (JOBS=1 for one at a time). Each stage prints one line: what it made, its
+# headline figure and its time (QUIET=--quiet for none); no progress bars, which parallel stages
+# would draw over each other.
+JOBS ?= $(shell nproc 2>/dev/null || sysctl -n hw.ncpu 2>/dev/null || echo 1)
+MAKEFLAGS += -j$(JOBS)
+QUIET ?=
+RUN = @PKMCTL_PROGRESS=0 $(PKMCTL)
+
 C := $(CONFIGS)/campaign
 S := $(CONFIGS)/studies
 OUT := campaign
@@ -46,29 +54,29 @@ $(OUT)/studies/.exists: | $(OUT)/.exists
 	mkdir -p $(OUT)/studies && touch $@
 
 $(TRAJ_FILES): $(OUT)/%.h5: $(C)/%.yaml $(MACHINE) | $(SETUP) $(OUT)/.exists
-	$(PKMCTL) design-trajectory $< -o $@ --quiet
+	$(RUN) design-trajectory $< -o $@ $(QUIET)
 
 $(SIM_FILES): $(OUT)/%_pd.h5: $(C)/simulate_%_pd.yaml $(OUT)/%.h5 $(MACHINE) | $(SETUP) $(OUT)/.exists
-	$(PKMCTL) simulate $< -t $(OUT)/$*.h5 -o $@ --quiet
+	$(RUN) simulate $< -t $(OUT)/$*.h5 -o $@ $(QUIET)
 
 $(PARAMETERS): $(C)/identify.yaml $(OUT)/$(EXCITATION)_pd.h5 $(OUT)/$(EXCITATION).h5 \
 		$(OUT)/validation_circle_pd.h5 $(OUT)/validation_circle.h5 $(MACHINE) | $(SETUP)
-	$(PKMCTL) identify $< -o $@ --quiet
+	$(RUN) identify $< -o $@ $(QUIET)
 
 $(TRACKING): $(C)/evaluate_feedforward.yaml $(PARAMETERS) $(OUT)/validation_circle.h5 $(MACHINE) | $(SETUP)
-	$(PKMCTL) evaluate-feedforward $< -o $@ --quiet
+	$(RUN) evaluate-feedforward $< -o $@ $(QUIET)
 
 $(CIRCLE_STUDIES:%=$(OUT)/studies/%.h5): $(OUT)/studies/%.h5: $(S)/%.yaml $(OUT)/circle.h5 $(MACHINE) \
 		| $(SETUP) $(OUT)/studies/.exists
-	$(PKMCTL) ilc-run $< -o $@ --quiet
+	$(RUN) ilc-run $< -o $@ $(QUIET)
 
 $(SQUARE_STUDIES:%=$(OUT)/studies/%.h5): $(OUT)/studies/%.h5: $(S)/%.yaml $(OUT)/square.h5 $(OUT)/circle.h5 $(MACHINE) \
 		| $(SETUP) $(OUT)/studies/.exists
-	$(PKMCTL) ilc-run $< -o $@ --quiet
+	$(RUN) ilc-run $< -o $@ $(QUIET)
 
 $(REPORT): $(C)/report.yaml $(OUT)/$(EXCITATION).h5 $(OUT)/$(EXCITATION)_pd.h5 $(PARAMETERS) \
 		$(TRACKING) $(STUDY_FILES) $(MACHINE) | $(SETUP)
-	$(PKMCTL) report $< -o $(OUT)/report --quiet
+	$(RUN) report $< -o $(OUT)/report $(QUIET)
 
 clean-campaign:
 	rm -rf $(OUT)
@@ -90,10 +98,10 @@ $(OUT)/sweeps/.exists: | $(OUT)/.exists
 $(OUT)/sweeps/identification_monte_carlo/table.csv: $(W)/identification_monte_carlo.yaml \
 		$(C)/simulate_excitation_optimal_pd.yaml $(C)/identify.yaml $(OUT)/excitation_optimal.h5 $(MACHINE) \
 		| $(SETUP) $(OUT)/sweeps/.exists
-	$(PKMCTL) sweep $< -o $(@D) --quiet
+	$(RUN) sweep $< -o $(@D) $(QUIET)
 
 $(OUT)/sweeps/learning_gain_noise/table.csv: $(W)/learning_gain_noise.yaml $(S)/noise_1_circle_pl.yaml \
 		$(OUT)/circle.h5 $(MACHINE) | $(SETUP) $(OUT)/sweeps/.exists
-	$(PKMCTL) sweep $< -o $(@D) --quiet
+	$(RUN) sweep $< -o $(@D) $(QUIET)
 
 .PHONY: sweeps

@@ -18,6 +18,9 @@ into `PkmInterrupted` and any `PkmError` into its message and exit code (2 confi
 
 import functools
 import sys
+import time
+
+_STARTED = time.monotonic()  # before the heavy imports below: a command's time includes them
 from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, TypeVar
@@ -55,6 +58,12 @@ def warner(quiet: bool):
 def command_line() -> list[str]:
     """The command line of this run for provenance, with the program named `pkmctl` (no local path)."""
     return ["pkmctl", *sys.argv[1:]]
+
+
+def done(message: str, quiet: bool = False) -> None:
+    """The last line of a command: what it made and its headline figure, with the time since the
+    command started (imports included), so that a campaign prints one line per stage."""
+    note(f"{message} in {time.monotonic() - _STARTED:.1f} s", quiet)
 
 
 def note(message: str, quiet: bool = False) -> None:
@@ -202,8 +211,12 @@ def design_trajectory_command(
     Example: pkmctl design-trajectory configs/campaign/circle.yaml -o campaign/circle.h5
     """
     from pkmctl.commands import design_trajectory
-    target = design_trajectory.run(config, output, command_line(), status_printer(quiet))
-    note(f"wrote {target}", quiet)
+    target, design = design_trajectory.run(config, output, command_line(), status_printer(quiet))
+    record = design.trajectory
+    headline = f"trajectory of {record.time[-1] - record.time[0]:.2f} s ({len(record.time)} samples)"
+    if design.optimisation is not None:
+        headline += f", base-regressor condition number {design.optimisation.condition_number:.2f}"
+    done(f"{headline}; wrote {target}", quiet)
 
 
 @command("simulate")
@@ -227,7 +240,7 @@ def simulate_command(
     if saturated.any():
         note(f"force command saturated on {int(saturated.sum())} strut-samples "
              f"(per strut: {saturated.astype(int).tolist()})", quiet)
-    note(f"wrote {target}", quiet)
+    done(f"wrote {target}", quiet)
 
 
 @command("identify")
@@ -246,7 +259,7 @@ def identify_command(
     from pkmctl.commands import identify
 
     target, result = identify.run(config, output, command_line(), strict=strict, warn=warner(quiet))
-    note(f"{result.base.count} base parameters ({result.base.structure.describe()}); condition number "
+    done(f"{result.base.count} base parameters ({result.base.structure.describe()}); condition number "
          f"{result.estimate.condition_number:.1f}; wrote {target}", quiet)
 
 
@@ -264,7 +277,7 @@ def feedforward_command(
     """
     from pkmctl.commands import feedforward
 
-    note(f"wrote {feedforward.run(config, output, command_line(), strict=strict, warn=warner(quiet))}", quiet)
+    done(f"wrote {feedforward.run(config, output, command_line(), strict=strict, warn=warner(quiet))}", quiet)
 
 
 @command("evaluate-feedforward")
@@ -284,7 +297,7 @@ def evaluate_feedforward_command(
     target, table = evaluate_feedforward.run(config, output, command_line(), quiet, strict=strict,
                                              warn=warner(quiet))
     path = table[table.strut == "path"].set_index("variant")["rms_true_m"]
-    note("RMS path error: " + ", ".join(f"{v} {1e6 * e:.0f} um" for v, e in path.items()) + f"; wrote {target}", quiet)
+    done("RMS path error: " + ", ".join(f"{v} {1e6 * e:.0f} um" for v, e in path.items()) + f"; wrote {target}", quiet)
 
 
 @command("ilc-run")
@@ -304,7 +317,7 @@ def ilc_run_command(
     target, result = ilc_run.run(config, output, command_line(), strict=strict, warn=warner(quiet),
                                  progress=status_printer(quiet))
     design, trials = result.design, result.trials
-    note(f"{design.kind}: coupled convergence factor {design.factor:.3f} at {design.factor_freq_hz:.1f} Hz; "
+    done(f"{design.kind}: coupled convergence factor {design.factor:.3f} at {design.factor_freq_hz:.1f} Hz; "
          f"e_RMS {1e6 * trials.e_rms_true[0].max():.1f} -> {1e6 * trials.e_rms_true[-1].max():.1f} um "
          f"(noise floor {1e6 * trials.noise_floor.max():.1f} um); "
          f"wrote {target}", quiet)
@@ -335,7 +348,7 @@ def sweep_command(
     if failed:
         note(f"{len(failed)} of {len(result.outcomes)} points failed (status and message in the table); "
              f"first: point {failed[0].index}: {failed[0].message}", quiet)
-    note(f"{len(result.outcomes) - len(failed)} points done; wrote {result.plan.folder / 'table.csv'}", quiet)
+    done(f"{len(result.outcomes) - len(failed)} points done; wrote {result.plan.folder / 'table.csv'}", quiet)
 
 
 def _sweep_status(p) -> str:
@@ -359,7 +372,7 @@ def report_command(
     from pkmctl.commands import report
 
     page, figures, tables = report.run(config, output, command_line(), strict=strict, warn=warner(quiet))
-    note(f"{len(figures)} figures, {len(tables)} tables; wrote {page}", quiet)
+    done(f"{len(figures)} figures, {len(tables)} tables; wrote {page}", quiet)
 
 
 @command("init", output_param=None)
@@ -437,7 +450,7 @@ def import_measurements_command(
     from pkmctl.commands import import_measurements
 
     target = import_measurements.run(config, output, csv, command_line(), warn=warner(quiet))
-    note(f"wrote {target}", quiet)
+    done(f"wrote {target}", quiet)
 
 
 def main() -> None:

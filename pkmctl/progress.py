@@ -1,4 +1,6 @@
-"""Progress lines on stderr: shown only on a terminal and unless quiet, each overwriting the last.
+"""Progress lines on stderr: shown only on a terminal, unless quiet and unless the environment
+says PKMCTL_PROGRESS=0 (parallel stages of a campaign would draw over each other), each
+overwriting the last.
 
 A message printed while a progress line is open (a warning, an error, an interruption) first ends
 that line with `end_line()`, so it starts on a line of its own instead of being glued to the
@@ -6,6 +8,7 @@ percentage.
 """
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Callable
 
@@ -27,7 +30,7 @@ def end_line() -> None:
 
 
 def _wanted(quiet: bool) -> bool:
-    return not quiet and sys.stderr.isatty()
+    return not quiet and sys.stderr.isatty() and os.environ.get("PKMCTL_PROGRESS", "1") != "0"
 
 
 def progress_printer(total: int, label: str, quiet: bool) -> Callable[[int], None] | None:

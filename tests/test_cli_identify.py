@@ -298,7 +298,7 @@ def test_good_run_writes_the_three_outputs(ran):
     must(result)
     assert result.stdout == ""
     assert re.fullmatch(rf"pkmctl: {BASE_COUNT} base parameters \(symmetric legs[^)]*\); "
-                        rf"condition number [0-9.]+; wrote {OUTPUT}\n", result.stderr), result.stderr
+                        rf"condition number [0-9.]+; wrote {OUTPUT} in [0-9.]+ s\n", result.stderr), result.stderr
     for name in OUTPUTS:
         assert (folder / name).is_file(), name
     assert temp_files(folder) == []

@@ -111,7 +111,9 @@ def good(tmp_path_factory) -> dict[str, Path]:
     write(folder, "traj.yaml", circle_config(output="traj.h5"))
     result = pkmctl(folder, "design-trajectory", "traj.yaml")
     assert result.returncode == 0, result.stderr
-    assert result.stderr == "pkmctl: wrote traj.h5\n"
+    # one line: what it made, its headline figure, the command's time
+    assert re.fullmatch(r"pkmctl: trajectory of [0-9.]+ s \([0-9]+ samples\); wrote traj\.h5 in [0-9.]+ s\n",
+                        result.stderr), result.stderr
     write(folder, "sim.yaml", simulate_config("traj.h5", seed=1))
     result = pkmctl(folder, "simulate", "sim.yaml", "-o", "meas.h5")
     assert result.returncode == 0, result.stderr

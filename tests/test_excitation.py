@@ -24,7 +24,7 @@ def design(folder: Path, **changes) -> Path:
     shutil.copy(ROOT / "configs/machines/palida.yaml", folder / "palida.yaml")
     YAML(typ="safe", pure=True).dump({"machine": "palida.yaml", "trajectory": {**SMALL, **changes}},
                                      folder / "design.yaml")
-    return design_trajectory.run(folder / "design.yaml", folder / "exc.h5", ["test"])
+    return design_trajectory.run(folder / "design.yaml", folder / "exc.h5", ["test"])[0]
 
 
 @pytest.fixture(scope="module")
@@ -57,3 +57,28 @@ def test_impossible_constraints_are_named(tmp_path, changes, named):
     with pytest.raises(PkmUserError, match=named):
         design(tmp_path, **changes)
     assert not (tmp_path / "exc.h5").exists()
+
+
+def test_designs_evaluated_together_equal_each_alone(machine):
+    """The vectorised pass over K designs (SLSQP's finite differences) gives every design the
+    criterion and margins it gets alone, in its own order, whatever else is in the batch."""
+    from pkmctl.config import ExcitationSpec
+    from pkmctl.identification import excitation as ex
+    from pkmctl.trajectory.design import excitation_problem
+
+    spec = ExcitationSpec(**{**SMALL, "criterion": "condition"})
+    rng = np.random.default_rng(5)
+    designs = [ex.random_design(excitation_problem(machine, spec), rng) for _ in range(5)]
+    designs[3] = designs[3] * np.r_[np.ones(6), np.full(len(designs[3]) - 6, 6.0)]  # infeasible: big motion
+    together = excitation_problem(machine, spec)
+    together.evaluate_many(designs)
+    for theta in designs:
+        alone = excitation_problem(machine, spec).evaluate(theta)
+        joint = together.evaluate(theta)
+        assert joint[0] == pytest.approx(alone[0], rel=1e-12)
+        np.testing.assert_allclose(joint[1], alone[1], rtol=1e-12, atol=1e-12)
+        pose, pose_dot, pose_ddot = together.series(theta)
+        np.testing.assert_allclose(alone[1], ex.motion_margins(machine, machine.model, spec, pose, pose_dot, pose_ddot),
+                                   rtol=1e-12, atol=1e-12)
+    margins = np.array([together.evaluate(t)[1] for t in designs])
+    assert margins[3].min() < 0 < margins[[0, 1, 2, 4]].min(axis=1).max()  # the batch mixes kinds of design

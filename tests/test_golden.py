@@ -116,7 +116,7 @@ def test_touched_config_reruns_only_its_dependents(rerun):
     result = subprocess.run(["make", "-C", str(rerun.parent), "-n", "campaign", f"PKMCTL={PKMCTL}"],
                             capture_output=True, text=True, env=ENV)
     commands = [line for line in result.stdout.splitlines() if str(PKMCTL) in line]
-    assert [c.split()[1] for c in commands] == ["evaluate-feedforward", "report"], result.stdout
+    assert [c.split(str(PKMCTL))[1].split()[0] for c in commands] == ["evaluate-feedforward", "report"], result.stdout
 
 
 def test_planted_change_is_found_and_located(tmp_path):

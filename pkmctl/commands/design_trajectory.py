@@ -15,11 +15,13 @@ from pkmctl.commands.common import load_stage, output_path
 from pkmctl.config import DesignTrajectoryConfig
 from pkmctl.errors import PkmConfigError
 from pkmctl.layouts.trajectory import design_history_table, design_summary_table, write_design, write_trajectory
-from pkmctl.trajectory.design import design_trajectory
+from pkmctl.trajectory.design import TrajectoryDesign, design_trajectory
 
 
 def run(config_path: Path, output: Path | None, command_line: list[str],
-        progress: Callable[[str], None] | None = None, *, overrides: dict | None = None) -> Path:
+        progress: Callable[[str], None] | None = None, *, overrides: dict | None = None
+        ) -> tuple[Path, TrajectoryDesign]:
+    """Returns the artefact written and the design."""
     config, machine, machine_path = load_stage(config_path, DesignTrajectoryConfig, overrides)
     target = output_path(config_path, output, config.output)
     if abs(config.trajectory.sample_time - machine.controller.sample_time) > 1e-12:
@@ -37,4 +39,4 @@ def run(config_path: Path, output: Path | None, command_line: list[str],
             write_trajectory(out, design.trajectory, machine)
             if design.optimisation is not None:
                 write_design(out, design)
-    return target
+    return target, design

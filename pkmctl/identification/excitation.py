@@ -60,52 +60,55 @@ class DesignProblem:
         return theta[:6], theta[6:6 + 6 * n].reshape(6, n), theta[6 + 6 * n:].reshape(6, n)
 
     def series(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Pose and its two derivatives (G, 6) on the grid."""
-        offset, a, b = self.unpack(theta)
-        coeff = np.vstack([offset[None], a.T, b.T])  # rows: constant, sines, cosines
-        return tuple(basis @ coeff for basis in self.basis)
+        """Pose and its two derivatives on the grid: (G, 6) for one design (size,), (K, G, 6) for
+        K designs (K, size)."""
+        thetas = np.atleast_2d(theta)
+        n = self.spec.harmonics
+        offset, a, b = thetas[:, None, :6], thetas[:, 6:6 + 6 * n], thetas[:, 6 + 6 * n:]
+        # rows: constant, sines, cosines; a and b are (6, n) per design, row-major
+        coeff = np.concatenate([offset, a.reshape(-1, 6, n).transpose(0, 2, 1),
+                                b.reshape(-1, 6, n).transpose(0, 2, 1)], axis=1)  # (K, 2n + 1, 6)
+        out = tuple(np.matmul(basis[None], coeff) for basis in self.basis)
+        return out if theta.ndim == 2 else tuple(x[0] for x in out)
 
     def evaluate(self, theta: np.ndarray) -> tuple[float, np.ndarray]:
-        """(criterion, margins) of a design; margins >= 0 where every limit holds. The last
-        2 size + 2 designs are kept: SLSQP differences the objective and then the constraints at the
-        same points, and each design is evaluated once."""
-        key = theta.tobytes()
-        if key in self._cache:
-            self._cache.move_to_end(key)
-        else:
-            pose, pose_dot, pose_ddot = self.series(theta)
-            self._cache[key] = (self._criterion(pose, pose_dot, pose_ddot),
-                                motion_margins(self.machine, self.model, self.spec, pose, pose_dot, pose_ddot))
-            if len(self._cache) > 2 * self.size + 2:
-                self._cache.popitem(last=False)
-        return self._cache[key]
+        """(criterion, margins) of a design; margins >= 0 where every limit holds."""
+        self.evaluate_many([theta])
+        return self._cache[theta.tobytes()]
 
-    def _criterion(self, pose, pose_dot, pose_ddot) -> float:
-        twist, twist_dot = pose_rates_to_twist(pose, pose_dot, pose_ddot)
+    def evaluate_many(self, thetas: list[np.ndarray]) -> None:
+        """Evaluate the designs not yet known, all in one vectorised pass, into the cache of the
+        last 2 size + 2 designs (SLSQP differences the objective, then the constraints, at the
+        same points: each is evaluated once, and the objective's points together)."""
+        new = list({t.tobytes(): t for t in thetas if t.tobytes() not in self._cache}.values())
+        if new:
+            pose, pose_dot, pose_ddot = self.series(np.array(new))
+            twist, twist_dot = pose_rates_to_twist(*(x.reshape(-1, 6) for x in (pose, pose_dot, pose_ddot)))
+            criteria = self._criteria(pose.reshape(-1, 6), twist, twist_dot, len(new))
+            margins = _margins(self.machine, self.model, self.spec, pose, twist.reshape(pose.shape),
+                               twist_dot.reshape(pose.shape))
+            for theta, criterion, margin in zip(new, criteria, margins):
+                self._cache[theta.tobytes()] = (float(criterion), margin)
+        for theta in thetas:
+            self._cache.move_to_end(theta.tobytes())
+        while len(self._cache) > max(2 * self.size + 2, len(thetas)):
+            self._cache.popitem(last=False)
+
+    def _criteria(self, pose, twist, twist_dot, count: int) -> np.ndarray:
+        """(count,): the criterion of each of `count` designs from their stacked grid samples."""
         a_base = self.base.base_regressor(regressor(self.model, self.base.structure, pose, twist, twist_dot))
-        stacked = a_base.reshape(-1, a_base.shape[-1])
-        scale = np.sqrt(np.mean(stacked**2, axis=0))
-        if not np.all(scale > 0):
-            return 1e12
-        singular = singular_values(stacked / scale)
-        if singular[-1] <= 0:
-            return 1e12
-        if self.spec.criterion == "condition":
-            return float(np.log(singular[0] / singular[-1]))
-        return float(-np.sum(np.log(singular / singular[0])))
-
-
-GRAM_CONDITION_MAX = 1e6  # above it the Gram matrix's eigenvalues lose too many digits: SVD instead
-
-
-def singular_values(a: np.ndarray) -> np.ndarray:
-    """Singular values of a tall a (M, P), largest first: the square roots of the eigenvalues of
-    a^T a (P x P, a fraction of an SVD's cost for M >> P), relative error about eps cond^2; by
-    SVD where the condition number exceeds GRAM_CONDITION_MAX."""
-    eig = np.linalg.eigvalsh(a.T @ a)[::-1]
-    if eig[-1] > 0 and eig[0] <= GRAM_CONDITION_MAX**2 * eig[-1]:
-        return np.sqrt(eig)
-    return np.linalg.svd(a, compute_uv=False)
+        stacked = a_base.reshape(count, -1, a_base.shape[-1])  # (K, 6 G, B)
+        scale = np.sqrt(np.mean(stacked**2, axis=1))
+        out = np.full(count, 1e12)
+        for k in np.flatnonzero(np.all(scale > 0, axis=1)):
+            singular = np.linalg.svd(stacked[k] / scale[k], compute_uv=False)
+            if singular[-1] <= 0:
+                continue
+            if self.spec.criterion == "condition":
+                out[k] = np.log(singular[0] / singular[-1])
+            else:
+                out[k] = -np.sum(np.log(singular / singular[0]))
+        return out
 
 
 SAFETY_MARGIN = 0.01  # normalised margin the optimiser keeps, for the denser check of the final trajectory
@@ -115,35 +118,48 @@ MARGIN_NAMES = ("stroke_min", "stroke_max", "cardan", "ball_joint", "jacobian_co
 
 def motion_margins(machine: Machine, model: MachineModel, spec: ExcitationSpec, pose: np.ndarray,
                    pose_dot: np.ndarray, pose_ddot: np.ndarray) -> np.ndarray:
-    """Worst normalised margin of each limit (MARGIN_NAMES) over the samples; >= 0 is feasible."""
-    lim = machine.limits
+    """Worst normalised margin of each limit (MARGIN_NAMES) over the samples (N, 6); >= 0 is feasible."""
     twist, twist_dot = pose_rates_to_twist(pose, pose_dot, pose_ddot)
-    kin = inverse_kinematics(pose, model)
-    rates = kin.rates(twist)
-    accel = strut_accelerations(kin, twist, twist_dot)
+    return _margins(machine, model, spec, pose[None], twist[None], twist_dot[None])[0]
+
+
+def _margins(machine: Machine, model: MachineModel, spec: ExcitationSpec, pose: np.ndarray, twist: np.ndarray,
+             twist_dot: np.ndarray) -> np.ndarray:
+    """(K, len(MARGIN_NAMES)): the margins of K motions, each (G, 6) samples of pose, twist and its
+    derivative, computed on all K G samples at once."""
+    count, grid = pose.shape[:2]
+    flat = [x.reshape(-1, 6) for x in (pose, twist, twist_dot)]
+    lim = machine.limits
+    kin = inverse_kinematics(flat[0], model)
+    rates = kin.rates(flat[1])
+    accel = strut_accelerations(kin, flat[1], flat[2])
     lo, hi = lim.stroke[0] + spec.stroke_margin, lim.stroke[1] - spec.stroke_margin
     span = lim.stroke[1] - lim.stroke[0]
-    forces = inverse_dynamics(model, pose, twist, twist_dot) + model.viscous * rates + model.coulomb * np.sign(rates)
-    normal = rotation_matrix(pose[:, 3:])[:, :, 2]
-    tilt = np.arccos(np.clip(normal[:, 2], -1.0, 1.0))
+    forces = inverse_dynamics(model, *flat) + model.viscous * rates + model.coulomb * np.sign(rates)
+    tilt = np.arccos(np.clip(rotation_matrix(flat[0][:, 3:])[:, 2, 2], -1.0, 1.0))
     box = np.array([spec.box.x, spec.box.y, spec.box.z])
     half = 0.5 * (box[:, 1] - box[:, 0])
     centre = 0.5 * (box[:, 1] + box[:, 0])
     with np.errstate(invalid="ignore"):
-        cond = np.linalg.cond(kin.jacobian)
+        cond = np.linalg.cond(kin.jacobian).reshape(count, grid)
+        conditioning = np.where(np.isfinite(cond).all(axis=1), 1.0 - cond.max(axis=1) / lim.jacobian_condition_max, -1.0)
+
+    def worst(values: np.ndarray, reduce=np.max) -> np.ndarray:
+        return reduce(values.reshape(count, -1), axis=1)
+
     margins = [
-        (kin.lengths - lo).min() / span,
-        (hi - kin.lengths).min() / span,
-        1.0 - np.abs(kin.cardan_angles).max() / np.radians(lim.cardan_max_deg),
-        1.0 - kin.ball_angles.max() / np.radians(lim.ball_max_deg),
-        1.0 - np.nanmax(cond) / lim.jacobian_condition_max if np.isfinite(cond).all() else -1.0,
-        1.0 - np.abs(rates).max() / lim.velocity_max,
-        1.0 - np.abs(accel).max() / lim.acceleration_max,
-        1.0 - np.abs(forces).max() / (spec.force_margin * lim.force_max),
-        1.0 - tilt.max() / np.radians(spec.tilt_max_deg),
-        *(1.0 - np.abs(pose[:, k] - centre[k]).max() / half[k] for k in range(3)),
+        worst(kin.lengths - lo, np.min) / span,
+        worst(hi - kin.lengths, np.min) / span,
+        1.0 - worst(np.abs(kin.cardan_angles)) / np.radians(lim.cardan_max_deg),
+        1.0 - worst(kin.ball_angles) / np.radians(lim.ball_max_deg),
+        conditioning,
+        1.0 - worst(np.abs(rates)) / lim.velocity_max,
+        1.0 - worst(np.abs(accel)) / lim.acceleration_max,
+        1.0 - worst(np.abs(forces)) / (spec.force_margin * lim.force_max),
+        1.0 - worst(tilt) / np.radians(spec.tilt_max_deg),
+        *(1.0 - worst(np.abs(pose[..., k] - centre[k])) / half[k] for k in range(3)),
     ]
-    return np.array(margins)
+    return np.stack(margins, axis=1)
 
 
 @dataclass(frozen=True)
@@ -244,10 +260,16 @@ def optimise(problem: DesignProblem, progress: Callable[[str], None] | None = No
             if progress:
                 progress(f"run {run + 1}/{spec.refine}, iteration {iteration[0]}: condition number {np.exp(value):.2f}")
 
+        def together(function, points) -> list:
+            """SLSQP's map over the points of its finite differences: evaluated in one pass."""
+            points = list(points)
+            problem.evaluate_many([x * scale for x in points])
+            return [function(x) for x in points]
+
         result = minimize(objective, start / scale, method="SLSQP", callback=record,
                           constraints=[{"type": "ineq",
                                         "fun": lambda x: problem.evaluate(x * scale)[1] - SAFETY_MARGIN}],
-                          options={"maxiter": spec.max_iterations, "ftol": 1e-6})
+                          options={"maxiter": spec.max_iterations, "ftol": 1e-6, "workers": together})
         theta, factor = scale_to_feasible(problem, result.x * scale, top=1.0)  # undo tiny violations
         value = problem.evaluate(theta)[0]
         if factor > 0 and value < best[0]:
