@@ -17,7 +17,7 @@ import pytest
 import scipy.linalg as sla
 import scipy.signal as sps
 
-from pkmctl.control.frequency import (contraction_learning, coupled_convergence, lowpass_gain_squared,
+from pkmctl.control.frequency import (butterworth_sos, contraction_learning, coupled_convergence, lowpass_gain_squared,
                                       phase_lead_design, phase_lead_learning, zero_phase_lowpass)
 from pkmctl.control.ilc import (ErrorWeighting, apply_p, apply_pt, contraction_update, e_rms, e_rms_sum,
                                 gain_bound, noise_floor, p_norm, phase_lead_update, shift_ahead)
@@ -351,6 +351,22 @@ def test_zero_phase_lowpass_has_minus_6_db_at_the_cutoff_and_no_delay():
     for bad in (0.0, -1.0, 500.0, 800.0):
         with pytest.raises(PkmUserError, match="cutoff"):
             zero_phase_lowpass(np.zeros(1000), bad, T)
+
+
+@pytest.mark.parametrize("order", [1, 2, 4, 10])
+@pytest.mark.parametrize("cutoff, sample_time", [(20.0, 1e-3), (3.0, 1e-3), (180.0, 1e-3), (700.0, 2e-4)])
+def test_lowpass_gain_closed_form_is_the_digital_filters_response(order, cutoff, sample_time):
+    """The closed form (bilinear transform, prewarped cutoff) equals the frequency response of the
+    second-order sections scipy designs, across the band up to Nyquist and in the stop band."""
+    from scipy import signal as sps
+
+    nyquist = 0.5 / sample_time
+    freqs = np.r_[0.0, np.geomspace(1e-3, 0.999 * nyquist, 400)]
+    _, h = sps.sosfreqz(butterworth_sos(cutoff, sample_time, order), worN=freqs, fs=1.0 / sample_time)
+    gain = lowpass_gain_squared(freqs, cutoff, order, sample_time)
+    np.testing.assert_allclose(gain, np.abs(h) ** 2, rtol=1e-9, atol=1e-14)
+    assert gain[0] == 1.0 and lowpass_gain_squared(np.array([cutoff]), cutoff, order, sample_time)[0] == pytest.approx(0.5)
+    assert lowpass_gain_squared(np.array([nyquist, 1.3 * nyquist]), cutoff, order, sample_time).tolist() == [0.0, 0.0]
 
 
 def test_e_rms_and_noise_floor():

@@ -50,14 +50,18 @@ def _check_order(order: int) -> int:
 
 def butterworth_sos(cutoff_hz: float, sample_time: float, order: int = DEFAULT_ORDER) -> np.ndarray:
     """Second-order sections of the digital Butterworth low-pass (-3 dB at `cutoff_hz` one way)."""
+    cutoff_hz, sample_time = _check_cutoff(cutoff_hz, sample_time)
+    return sps.butter(_check_order(order), cutoff_hz, btype="low", output="sos", fs=1.0 / sample_time)
+
+
+def _check_cutoff(cutoff_hz: float, sample_time: float) -> tuple[float, float]:
     sample_time = _check_sample_time(sample_time)
-    order = _check_order(order)
     nyquist = 0.5 / sample_time
     cutoff_hz = float(cutoff_hz)
     if not (0.0 < cutoff_hz < nyquist):
         raise PkmUserError(f"low-pass cutoff must lie in (0, {nyquist:g}) Hz, the Nyquist frequency of the "
                            f"sample time {sample_time:g} s (got {cutoff_hz:g} Hz)")
-    return sps.butter(order, cutoff_hz, btype="low", output="sos", fs=1.0 / sample_time)
+    return cutoff_hz, sample_time
 
 
 def zero_phase_lowpass(signal: np.ndarray, cutoff_hz: float, sample_time: float,
@@ -87,20 +91,23 @@ def lowpass_gain_squared(freqs_hz: np.ndarray, cutoff_hz: float, order: int = DE
                          sample_time: float | None = None) -> np.ndarray:
     """|H(e^{jwT})|^2 at `freqs_hz` of the filter `zero_phase_lowpass` applies (0.5 at the cutoff).
 
-    Pass `sample_time` for the exact response of the digital filter. Without it, the gain of the
-    analogue Butterworth the digital one is designed from, 1 / (1 + (f / f_c)^(2 order)); the digital
-    one is 1 / (1 + (tan(pi f T) / tan(pi f_c T))^(2 order)). At 1 kHz and order 10 they differ by at
-    most 4e-4 for a 16 Hz cutoff, 4e-3 for 50 Hz and 1.6e-2 for 100 Hz."""
-    freqs = np.asarray(freqs_hz, dtype=float)
+    With `sample_time`, the digital filter's: the bilinear transform with the cutoff prewarped maps
+    the analogue Butterworth's 1 / (1 + (W / W_c)^(2 order)) onto the unit circle exactly, so
+    |H|^2 = 1 / (1 + (tan(pi f T) / tan(pi f_c T))^(2 order)) (0 at and above the Nyquist
+    frequency). Without it, the analogue one, 1 / (1 + (f / f_c)^(2 order)). At 1 kHz and order 10
+    they differ by at most 4e-4 for a 16 Hz cutoff, 4e-3 for 50 Hz and 1.6e-2 for 100 Hz."""
+    freqs = np.abs(np.asarray(freqs_hz, dtype=float))
     order = _check_order(order)
     if sample_time is None:
         cutoff_hz = float(cutoff_hz)
         if not (cutoff_hz > 0 and np.isfinite(cutoff_hz)):
             raise PkmUserError(f"low-pass cutoff must be a positive frequency (got {cutoff_hz:g} Hz)")
-        return 1.0 / (1.0 + (np.abs(freqs) / cutoff_hz) ** (2 * order))
-    sos = butterworth_sos(cutoff_hz, sample_time, order)
-    _, h = sps.sosfreqz(sos, worN=np.atleast_1d(freqs).ravel(), fs=1.0 / sample_time)
-    return (np.abs(h) ** 2).reshape(freqs.shape)
+        return 1.0 / (1.0 + (freqs / cutoff_hz) ** (2 * order))
+    cutoff_hz, sample_time = _check_cutoff(cutoff_hz, sample_time)
+    below = freqs < 0.5 / sample_time
+    ratio = np.tan(np.pi * np.where(below, freqs, 0.0) * sample_time) / np.tan(np.pi * cutoff_hz * sample_time)
+    with np.errstate(over="ignore"):
+        return np.where(below, 1.0 / (1.0 + ratio ** (2 * order)), 0.0)
 
 
 def fir_response(h: np.ndarray, freqs_hz: np.ndarray, sample_time: float) -> np.ndarray:
