@@ -62,3 +62,9 @@ def startup_cpu_seconds() -> float:
     subprocess.run([str(PKMCTL), "--help"], capture_output=True, env=ENV, check=True, timeout=120)
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def make_stages(dry_run_stdout: str, pkmctl_path: str) -> list[str]:
+    """The pkmctl subcommands a `make -n` would run, in order, from its printed recipes (each
+    `[ENV=... ]<pkmctl_path> <subcommand> ...`)."""
+    return [line.split(pkmctl_path, 1)[1].split()[0] for line in dry_run_stdout.splitlines() if pkmctl_path in line]

@@ -357,7 +357,8 @@ def test_identify_is_deterministic(ran):
     (one, first), (two, second) = ran["good"], ran["good_again"]
     must(first)
     must(second)
-    assert first.stderr == second.stderr
+    untimed = [re.sub(r" in [0-9.]+ s\n$", "\n", run.stderr) for run in (first, second)]
+    assert untimed[0] == untimed[1] and untimed[0].endswith(f"wrote {OUTPUT}\n"), untimed
     with h5py.File(one / OUTPUT, "r") as a, h5py.File(two / OUTPUT, "r") as b:
         for name in ("estimate", "std", "covariance", "residuals"):
             np.testing.assert_array_equal(a[name][()], b[name][()], err_msg=name)

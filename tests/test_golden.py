@@ -16,7 +16,7 @@ from pathlib import Path
 import h5py
 import pytest
 
-from helpers import ENV, PKMCTL, pkmctl
+from helpers import ENV, PKMCTL, make_stages, pkmctl
 
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = ROOT / "data/golden"
@@ -115,8 +115,7 @@ def test_touched_config_reruns_only_its_dependents(rerun):
     os.utime(config, (stamp, stamp))
     result = subprocess.run(["make", "-C", str(rerun.parent), "-n", "campaign", f"PKMCTL={PKMCTL}"],
                             capture_output=True, text=True, env=ENV)
-    commands = [line for line in result.stdout.splitlines() if str(PKMCTL) in line]
-    assert [c.split(str(PKMCTL))[1].split()[0] for c in commands] == ["evaluate-feedforward", "report"], result.stdout
+    assert make_stages(result.stdout, str(PKMCTL)) == ["evaluate-feedforward", "report"], result.stdout
 
 
 def test_planted_change_is_found_and_located(tmp_path):

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import h5py
 
-from helpers import ENV, PKMCTL, check_clean_failure, pkmctl
+from helpers import ENV, PKMCTL, check_clean_failure, make_stages, pkmctl
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -20,7 +20,7 @@ def make_dry_run(folder: Path) -> list[str]:
     result = subprocess.run(["make", "-C", str(folder), "-n", "campaign", f"PKMCTL={PKMCTL}"], capture_output=True,
                             text=True, env=ENV)
     assert result.returncode == 0, result.stderr
-    return [line.split()[1] for line in result.stdout.splitlines() if line.startswith(str(PKMCTL))]
+    return make_stages(result.stdout, str(PKMCTL))
 
 
 def test_init_writes_a_campaign_that_runs_the_whole_chain(tmp_path):
