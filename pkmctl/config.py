@@ -5,10 +5,10 @@ file and their own settings. Every model forbids unknown keys, so a misspelled k
 """
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, ClassVar, Literal, Union
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_serializer, model_validator
 
 from pkmctl.machine.kinematics import strut_lengths
 from pkmctl.machine.model import joint_points
@@ -23,6 +23,23 @@ Matrix3 = Annotated[list[Vec3], Field(min_length=3, max_length=3)]
 
 class Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+class OmitsAbsentSections(Strict):
+    """A model whose sections in `omitted_at_default` (added for a second machine) are left out of
+    its dump while they hold their default (None, or an effect switched off), so that a preset
+    which does not use them keeps its canonical form, and with it its identity (the sha256 that
+    every artefact records)."""
+
+    omitted_at_default: ClassVar[tuple[str, ...]] = ()
+
+    @model_serializer(mode="wrap")
+    def _omit_absent(self, handler):
+        data = handler(self)
+        for name in self.omitted_at_default:
+            if name in data and getattr(self, name) == type(self).model_fields[name].get_default(call_default_factory=True):
+                del data[name]
+        return data
 
 
 def _check_inertia(value: list[list[float]]) -> list[list[float]]:
@@ -153,25 +170,71 @@ class RandomForceConfig(Switch):
     bandwidth: PositiveFloat = 20.0
 
 
-class TruthConfig(Strict):
-    """Effects of the truth plant beyond the identification model; each behind its switch."""
+class ValveFrequencyErrorConfig(Switch):
+    """Hydraulic valves: the true valve's natural frequency is the nominal one times (1 + fraction)."""
+
+    enabled: bool = False
+    fraction: Annotated[float, Field(gt=-0.5, lt=0.5)] = 0.05
+
+
+class BulkModulusSpreadConfig(Switch):
+    """Hydraulic cylinders: the effective bulk modulus of each cylinder drawn once from the truth
+    seed, uniform within +-fraction of the nominal."""
+
+    enabled: bool = False
+    fraction: Annotated[float, Field(ge=0, lt=0.5)] = 0.05
+
+
+class LeakageConfig(Switch):
+    """Hydraulic cylinders: internal leakage across the piston and the valve's null leakage (their
+    coefficients are the actuator's); off, both are zero."""
+
+    enabled: bool = False
+
+
+class SupplyRippleConfig(Switch):
+    """Hydraulic supply: the supply pressure p_s + amplitude sin(2 pi frequency t) (Pa, Hz), held
+    over each controller sample."""
+
+    enabled: bool = False
+    amplitude: NonNegFloat = 2.0e5
+    frequency: PositiveFloat = 150.0
+
+
+class TruthConfig(OmitsAbsentSections):
+    """Effects of the truth plant beyond the identification model; each behind its switch. The
+    direct drives' effects (stribeck, force_ripple, current_loop, cable_drag) default to off for a
+    machine without them; the hydraulic ones (valve_frequency_error, bulk_modulus_spread, leakage,
+    supply_ripple) are left out of a preset's canonical form while off at their defaults."""
 
     seed: Seed
     leg_spread: LegSpreadConfig
-    stribeck: StribeckConfig
-    force_ripple: RippleConfig
-    current_loop: CurrentLoopConfig
+    stribeck: StribeckConfig = StribeckConfig(enabled=False)
+    force_ripple: RippleConfig = RippleConfig(enabled=False)
+    current_loop: CurrentLoopConfig = CurrentLoopConfig(enabled=False)
     cardan_friction: CardanFrictionConfig
-    cable_drag: CableDragConfig
+    cable_drag: CableDragConfig = CableDragConfig(enabled=False)
     random_force: RandomForceConfig
     coulomb: CoulombConfig
+    valve_frequency_error: ValveFrequencyErrorConfig = ValveFrequencyErrorConfig()
+    bulk_modulus_spread: BulkModulusSpreadConfig = BulkModulusSpreadConfig()
+    leakage: LeakageConfig = LeakageConfig()
+    supply_ripple: SupplyRippleConfig = SupplyRippleConfig()
+
+    omitted_at_default: ClassVar[tuple[str, ...]] = ("valve_frequency_error", "bulk_modulus_spread", "leakage", "supply_ripple")
 
 
-class SensorConfig(Strict):
+class SensorConfig(OmitsAbsentSections):
+    """Strut length (or piston position) sensors, the force estimate, and for a hydraulic machine
+    the chamber pressure transducers (`pressure_noise_rms` Pa, white, on both chambers)."""
+
     length_noise_rms: NonNegFloat
     length_quantisation: NonNegFloat
     force_noise_rms: NonNegFloat
     noise_level: NonNegFloat = 1.0
+    pressure_noise_rms: NonNegFloat | None = None
+
+    omitted_at_default: ClassVar[tuple[str, ...]] = ("pressure_noise_rms",)
 
 
 class PDConfig(Strict):
@@ -180,9 +243,43 @@ class PDConfig(Strict):
     derivative_cutoff_hz: PositiveFloat
 
 
-class ControllerConfig(Strict):
+class DecoupledControllerConfig(Strict):
+    """The decoupled single-axis controller of a hydraulic cylinder (per cylinder, on its own piston
+    position and chamber pressures; docs/hsp.md): the normalised valve command
+
+        u = kx e - kp HP(p_L - p_L,ref) + (v_ref + F_dot_ref / K_h) / v_0
+
+    delayed by `delay_samples` samples of computing time, with kx = position_gain / v_0 (1/m; v_0
+    the piston speed per unit command at no load), kp = pressure_gain (1/Pa) on the load pressure
+    through a first-order high-pass at pressure_highpass_hz, and the feedforward `none`, `velocity`
+    (v_ref / v_0, the paper's) or `full` (also the reference force as the pressure feedback's
+    reference and the compressibility flow F_dot_ref / K_h). `flow_linearisation` divides the
+    command by sqrt(max(1 - sign(u) p_L / (p_s - p_T), 0.1))."""
+
+    position_gain: PositiveFloat = 115.0
+    pressure_gain: NonNegFloat = 2.0e-8
+    pressure_highpass_hz: PositiveFloat = 10.0
+    delay_samples: Annotated[int, Field(ge=0, le=10)] = 1
+    feedforward: Literal["none", "velocity", "full"] = "full"
+    flow_linearisation: bool = False
+    rate_cutoff_hz: PositiveFloat = Field(500.0, description="low-pass of the measured position's difference (Hz)")
+
+
+class ControllerConfig(OmitsAbsentSections):
+    """The sampled controller: decentralised PD (`pd`, direct drives) or the decoupled hydraulic
+    axis controller (`decoupled`), exactly one of them."""
+
     sample_time: PositiveFloat
-    pd: PDConfig
+    pd: PDConfig | None = None
+    decoupled: DecoupledControllerConfig | None = None
+
+    omitted_at_default: ClassVar[tuple[str, ...]] = ("pd", "decoupled")
+
+    @model_validator(mode="after")
+    def _one_law(self) -> "ControllerConfig":
+        if (self.pd is None) == (self.decoupled is None):
+            raise ValueError("give exactly one of pd (direct drives) and decoupled (hydraulic cylinders)")
+        return self
 
 
 class ActuatorConfig(Strict):
@@ -197,6 +294,50 @@ class DirectDriveConfig(ActuatorConfig):
     kind: Literal["direct_drive"] = "direct_drive"
 
 
+class ValveConfig(Strict):
+    """A servo valve, critically lapped: spool position a second-order system of the normalised
+    command in [-1, 1] (`frequency_hz`, `damping`), rated flow `rated_flow` m^3/s at the total
+    pressure drop `rated_pressure_drop` Pa (two edges), the orifice's square root made linear below
+    `linear_below` Pa, and a null leakage equal to an opening of `null_leakage` on every edge."""
+
+    frequency_hz: PositiveFloat
+    damping: PositiveFloat
+    rated_flow: PositiveFloat
+    rated_pressure_drop: PositiveFloat
+    linear_below: PositiveFloat = 1.0e5
+    null_leakage: Annotated[float, Field(ge=0, lt=0.1)] = 0.003
+
+
+class HydraulicConfig(ActuatorConfig):
+    """Symmetric double-rod hydraulic cylinders, each behind its servo valve (docs/hsp.md): piston
+    `bore` and `rod` diameters (m), `half_stroke` m each side of the piston's middle, which is the
+    strut length at the home pose, `dead_volume` m^3 per chamber, effective bulk modulus
+    `bulk_modulus` Pa falling at low pressure as 1 - exp(-(p - p_vapour) / bulk_knee_pressure),
+    supply and return pressures (Pa, absolute), internal leakage m^3/(s Pa). Seal friction is the
+    preset's `friction` (viscous, and Coulomb under truth.coulomb)."""
+
+    kind: Literal["hydraulic"] = "hydraulic"
+    bore: PositiveFloat
+    rod: PositiveFloat
+    half_stroke: PositiveFloat
+    dead_volume: PositiveFloat
+    bulk_modulus: PositiveFloat
+    bulk_knee_pressure: PositiveFloat = 5.0e5
+    vapour_pressure: PositiveFloat = 6.3e3
+    supply_pressure: PositiveFloat
+    return_pressure: PositiveFloat
+    internal_leakage: NonNegFloat = 2.0e-13
+    valve: ValveConfig
+
+    @model_validator(mode="after")
+    def _physical(self) -> "HydraulicConfig":
+        if self.rod >= self.bore:
+            raise ValueError("the rod must be thinner than the bore")
+        if not self.vapour_pressure < self.return_pressure < self.supply_pressure:
+            raise ValueError("need vapour_pressure < return_pressure < supply_pressure (Pa, absolute)")
+        return self
+
+
 def _actuator_union():
     kinds = ActuatorConfig.__subclasses__()
     return kinds[0] if len(kinds) == 1 else Annotated[Union[tuple(kinds)], Field(discriminator="kind")]
@@ -205,7 +346,21 @@ def _actuator_union():
 ActuatorSpec = _actuator_union()
 
 
-class MachinePreset(Strict):
+class SpecimenConfig(Strict):
+    """A specimen fixed on the platform's table (a test stand's load): mass kg (0 to 100), its COM
+    in the platform frame (m) and its inertia about its COM (kg m^2); added to the platform's body."""
+
+    mass: Annotated[float, Field(ge=0, le=100)]
+    com: Vec3
+    inertia: Matrix3
+
+    @field_validator("inertia")
+    @classmethod
+    def _inertia_ok(cls, value):
+        return value if np.allclose(value, 0.0) else _check_inertia(value)
+
+
+class MachinePreset(OmitsAbsentSections):
     """A hexapod: geometry, bodies, limits, friction, actuators, truth effects, sensors and PD gains."""
 
     name: Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")]
@@ -213,6 +368,7 @@ class MachinePreset(Strict):
     gravity: NonNegFloat = 9.81
     geometry: GeometryConfig
     platform: PlatformConfig
+    specimen: SpecimenConfig | None = None
     stator: StatorConfig
     slider: SliderConfig
     limits: LimitsConfig
@@ -221,6 +377,17 @@ class MachinePreset(Strict):
     truth: TruthConfig
     sensors: SensorConfig
     controller: ControllerConfig
+
+    omitted_at_default: ClassVar[tuple[str, ...]] = ("specimen",)
+
+    @model_validator(mode="after")
+    def _controller_fits_actuator(self) -> "MachinePreset":
+        hydraulic = self.actuator.kind == "hydraulic"
+        if hydraulic != (self.controller.decoupled is not None):
+            raise ValueError("hydraulic actuators need controller.decoupled; direct drives controller.pd")
+        if hydraulic and self.sensors.pressure_noise_rms is None:
+            raise ValueError("hydraulic actuators need sensors.pressure_noise_rms (Pa)")
+        return self
 
     @model_validator(mode="after")
     def _home_inside_stroke(self) -> "MachinePreset":

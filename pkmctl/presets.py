@@ -10,7 +10,7 @@ import pkmctl
 from pkmctl.config import MachinePreset
 from pkmctl.configio import config_to_canonical_yaml, load_config, sha256_text
 from pkmctl.errors import PkmUserError
-from pkmctl.machine.machine import Controller, Limits, Machine, MechanismTruth, Sensors
+from pkmctl.machine.machine import Controller, DecoupledAxisController, Limits, Machine, MechanismTruth, Sensors
 from pkmctl.machine.model import MachineModel, cardan_axes, joint_points
 from pkmctl.plant.actuators import kind_module
 
@@ -69,8 +69,7 @@ def build_machine(preset: MachinePreset) -> Machine:
                       ball_max_deg=limits.ball_max_deg, force_max=limits.force_max, velocity_max=limits.velocity_max,
                       acceleration_max=limits.acceleration_max, jacobian_condition_max=limits.jacobian_condition_max),
         sensors=Sensors(**preset.sensors.model_dump()),
-        controller=Controller(sample_time=preset.controller.sample_time, kp=preset.controller.pd.kp,
-                              kd=preset.controller.pd.kd, derivative_cutoff_hz=preset.controller.pd.derivative_cutoff_hz),
+        controller=_controller(preset.controller),
         actuator=kind_module(preset.actuator.kind).from_preset(preset),
         truth=MechanismTruth(
             seed=truth.seed, leg_spread=spread.enabled and spread.fraction > 0,
@@ -79,6 +78,38 @@ def build_machine(preset: MachinePreset) -> Machine:
             random_force=truth.random_force.enabled, random_force_rms=truth.random_force.rms,
             random_force_bandwidth_hz=truth.random_force.bandwidth),
     )
+
+
+def _controller(config) -> Controller:
+    """The machine's controller: PD gains, or the decoupled hydraulic axis controller."""
+    if config.decoupled is None:
+        return Controller(sample_time=config.sample_time, kp=config.pd.kp, kd=config.pd.kd,
+                          derivative_cutoff_hz=config.pd.derivative_cutoff_hz)
+    d = config.decoupled
+    return Controller(sample_time=config.sample_time, kp=0.0, kd=0.0, derivative_cutoff_hz=d.rate_cutoff_hz,
+                      decoupled=DecoupledAxisController(
+                          position_gain=d.position_gain, pressure_gain=d.pressure_gain,
+                          pressure_highpass_hz=d.pressure_highpass_hz, delay_samples=d.delay_samples,
+                          feedforward=d.feedforward, flow_linearisation=d.flow_linearisation))
+
+
+def platform_with_specimen(preset: MachinePreset) -> tuple[float, np.ndarray, np.ndarray]:
+    """Mass kg, COM m (platform frame) and inertia about that COM kg m^2 of the platform with the
+    preset's specimen fixed on it (parallel-axis theorem); the platform alone without a specimen."""
+    m_p = float(preset.platform.mass)
+    c_p = np.asarray(preset.platform.com, dtype=float)
+    i_p = np.asarray(preset.platform.inertia, dtype=float)
+    spec = preset.specimen
+    if spec is None or spec.mass == 0:
+        return m_p, c_p, i_p
+    m_s, c_s, i_s = float(spec.mass), np.asarray(spec.com, dtype=float), np.asarray(spec.inertia, dtype=float)
+    mass = m_p + m_s
+    com = (m_p * c_p + m_s * c_s) / mass
+
+    def shift(m, d):
+        return m * (d @ d * np.eye(3) - np.outer(d, d))
+
+    return mass, com, i_p + shift(m_p, c_p - com) + i_s + shift(m_s, c_s - com)
 
 
 def nominal_model(preset: MachinePreset) -> MachineModel:
@@ -90,6 +121,7 @@ def nominal_model(preset: MachinePreset) -> MachineModel:
     home = np.asarray(geometry.home_pose, dtype=float)
     ones = np.ones(6)
     axes, u_home = cardan_axes(base, plat, home)
+    platform_mass, platform_com, platform_inertia = platform_with_specimen(preset)
     return MachineModel(
         base_points=base,
         platform_points=plat,
@@ -97,9 +129,9 @@ def nominal_model(preset: MachinePreset) -> MachineModel:
         home_directions=u_home,
         home_pose=home,
         gravity=np.array([0.0, 0.0, -preset.gravity]),
-        platform_mass=float(preset.platform.mass),
-        platform_com=np.asarray(preset.platform.com, dtype=float),
-        platform_inertia=np.asarray(preset.platform.inertia, dtype=float),
+        platform_mass=platform_mass,
+        platform_com=platform_com,
+        platform_inertia=platform_inertia,
         stator_mass=preset.stator.mass * ones,
         stator_com=preset.stator.com_distance * ones,
         stator_inertia=np.repeat(np.asarray(preset.stator.inertia, dtype=float)[None], 6, axis=0),

@@ -38,17 +38,34 @@ class Sensors:
     length_quantisation: float
     force_noise_rms: float
     noise_level: float = 1.0
+    pressure_noise_rms: float = 0.0  # Pa, per chamber pressure transducer (hydraulic actuators)
+
+
+@dataclass(frozen=True)
+class DecoupledAxisController:
+    """The decoupled single-axis controller of each hydraulic cylinder (docs/hsp.md): position loop
+    gain 1/s, load-pressure feedback gain 1/Pa through a high-pass at highpass_hz, the computing
+    delay in samples, the feedforward ("none", "velocity" or "full") and the flow linearisation."""
+
+    position_gain: float
+    pressure_gain: float
+    pressure_highpass_hz: float
+    delay_samples: int
+    feedforward: str
+    flow_linearisation: bool
 
 
 @dataclass(frozen=True)
 class Controller:
     """The sampled controller: sample time s, decentralised PD gains kp N/m and kd N s/m, and the
-    cut-off (Hz) of the first-order low-pass on the measured length's difference quotient."""
+    cut-off (Hz) of the first-order low-pass on the measured length's difference quotient; for
+    hydraulic cylinders `decoupled`, their axis controller (kp = kd = 0)."""
 
     sample_time: float
     kp: float
     kd: float
     derivative_cutoff_hz: float
+    decoupled: DecoupledAxisController | None = None
 
 
 @dataclass(frozen=True)

@@ -57,8 +57,9 @@ class LoopCarry(NamedTuple):
 class LoopSignals(NamedTuple):
     """The kernel's outputs per sample: pose, twist (N, 6), true strut lengths and rates (N, 6),
     force command after the limit (N, 6), the force sensor's reading with its noise (N, 6),
-    measured lengths (N, 6), the twist derivative under the sample's command (N, 6), sub-steps (N,)
-    and whether the command was clipped (N, 6)."""
+    measured lengths (N, 6), the twist derivative under the sample's command (N, 6), sub-steps (N,),
+    whether the command was clipped (N, 6), and the actuators' continuous states at the sample
+    (N, state_size)."""
 
     pose: np.ndarray
     twist: np.ndarray
@@ -70,6 +71,7 @@ class LoopSignals(NamedTuple):
     twist_dot: np.ndarray
     substeps: np.ndarray
     saturated: np.ndarray
+    actuator_state: np.ndarray
 
 
 @nb.njit(**_JIT)
@@ -236,7 +238,7 @@ def closed_loop(body, actuator, law, loop, ref_len, ref_vel, feedforward, len_no
             y_prev[i] = y
             e[i] = ref_len[n, i] - y
             ed[i] = ref_vel[n, i] - v_filt[i]
-        control_laws.command(law, n, e, ed, feedforward[n], f_cmd)
+        control_laws.command(law, n, e, ed, feedforward[n], state[12:], f_cmd)
         for i in range(6):
             sat = False
             if f_cmd[i] > loop.force_max:
@@ -256,6 +258,8 @@ def closed_loop(body, actuator, law, loop, ref_len, ref_vel, feedforward, len_no
             out.command[n, i] = f_cmd[i]
             out.sensed_force[n, i] = sensed[i] + force_noise[n, i]
             out.measured_lengths[n, i] = meas[i]
+        for j in range(size - 12):
+            out.actuator_state[n, j] = state[12 + j]
         # Integrate to the next sample.
         n_sub = loop.min_substeps
         if loop.adaptive:

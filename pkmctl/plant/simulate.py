@@ -19,7 +19,7 @@ from pkmctl.machine.kinematics import inverse_kinematics, workspace_violations
 from pkmctl.machine.machine import Machine
 from pkmctl.machine.model import MachineModel
 from pkmctl.plant import kernel
-from pkmctl.plant.control_laws import ComputedForce, DecentralisedPD
+from pkmctl.plant.control_laws import ComputedForce, DecentralisedPD, DecoupledAxis
 from pkmctl.signals import raise_if_interrupted
 
 if TYPE_CHECKING:
@@ -63,7 +63,9 @@ class SimulationResult:
     true_rates: np.ndarray  # m/s
     disturbance: np.ndarray  # N, the random exogenous strut force
     substeps: np.ndarray  # (N,) RK4 sub-steps used after each sample
-    saturated: np.ndarray  # (N, 6) bool, command clipped at the force limit
+    saturated: np.ndarray  # (N, 6) bool, command clipped at the command limit
+    actuator_state: np.ndarray | None = None  # (N, state_size) the actuators' continuous states (true)
+    measured_pressures: np.ndarray | None = None  # (N, 12) Pa absolute, p_A then p_B, with sensor noise
 
     @property
     def saturation_count(self) -> np.ndarray:
@@ -71,7 +73,11 @@ class SimulationResult:
 
 
 def effective_machine(machine: Machine, effects: dict[str, bool] | None, noise_level: float | None) -> Machine:
-    """The machine with truth effects switched and the sensor noise level scaled as a run asks."""
+    """The machine with truth effects switched and the sensor noise level scaled as a run asks. An
+    effect of another kind of machine (one the registry names but this machine has not) switched
+    off is already off, and is left out."""
+    if effects:
+        effects = {name: on for name, on in effects.items() if on or name in machine.effects or name not in EFFECTS}
     return machine.with_effects(effects).with_noise_level(noise_level)
 
 
@@ -132,7 +138,7 @@ def simulate_closed_loop(machine: Machine, ref: Reference, settings: RunSettings
         raise PkmUserError(
             f"the strut reference leaves the stroke [{lo}, {hi}] m at sample {n_bad} (t = {ref.time[n_bad]:.4f} s), "
             f"strut {strut + 1}: {ref.lengths[n_bad, strut]:.6g} m")
-    seeds = np.random.SeedSequence(settings.seed).spawn(3)
+    seeds = np.random.SeedSequence(settings.seed).spawn(4)
     sens = machine.sensors
     len_noise = np.random.default_rng(seeds[0]).standard_normal((n, 6)) * sens.length_noise_rms * sens.noise_level
     force_noise = np.random.default_rng(seeds[1]).standard_normal((n, 6)) * sens.force_noise_rms * sens.noise_level
@@ -140,19 +146,27 @@ def simulate_closed_loop(machine: Machine, ref: Reference, settings: RunSettings
     disturbance = (band_limited_force(np.random.default_rng(seeds[2]), n, h, truth.random_force_rms,
                                       truth.random_force_bandwidth_hz)
                    if truth.random_force else np.zeros((n, 6)))
-    law = control_law(machine, ref, settings.feedback)
+    actuator = machine.actuator
+    pressure_noise = (np.random.default_rng(seeds[3]).standard_normal((n, 12)) * sens.pressure_noise_rms
+                      * sens.noise_level if machine.controller.decoupled is not None else None)
+    law = control_law(machine, ref, settings.feedback, pressure_noise)
+    command_max = getattr(actuator, "command_max", None)  # a kind's own command limit (a valve's 1)
     loop = kernel.LoopParams(
         sample_time=float(h), min_substeps=int(settings.integrator.substeps), adaptive=bool(settings.integrator.adaptive),
         rate_filter=float(np.exp(-2 * np.pi * machine.controller.derivative_cutoff_hz * h)),
         quantisation=float(sens.length_quantisation if sens.noise_level > 0 else 0.0),
-        force_max=float(machine.limits.force_max), stroke_min=float(lo), stroke_max=float(hi),
+        force_max=float(machine.limits.force_max if command_max is None else command_max),
+        stroke_min=float(lo), stroke_max=float(hi),
         cardan_viscous=float(truth.cardan_viscous) if truth.cardan_friction else 0.0)
-    actuator = machine.actuator
     out = kernel.LoopSignals(*(np.empty((n, 6)) for _ in range(8)), substeps=np.empty(n, dtype=np.int64),
-                             saturated=np.empty((n, 6), dtype=np.bool_))
+                             saturated=np.empty((n, 6), dtype=np.bool_),
+                             actuator_state=np.empty((n, actuator.state_size)))
     carry = kernel.LoopCarry(state=np.zeros(12 + actuator.state_size), hold=np.zeros(actuator.hold_size),
                              rate_filter=np.zeros(6), last_reading=np.zeros(6))
     carry.state[:6] = ref.pose[0]
+    if hasattr(actuator, "initial_state"):  # a kind with continuous states starts at rest, carrying the load
+        static = inverse_dynamics(model, ref.pose[:1], np.zeros((1, 6)), np.zeros((1, 6)))[0]
+        carry.state[12:] = actuator.initial_state(static)
     actuator_params = actuator.kernel_params(machine.home_lengths)
     closed_loop = kernel.kernels_for(actuator_params, law).closed_loop
     args = (pack(model), actuator_params, law, loop, _c(ref.lengths), _c(ref.rates), _c(ref.feedforward), len_noise,
@@ -180,17 +194,65 @@ def simulate_closed_loop(machine: Machine, ref: Reference, settings: RunSettings
         time=ref.time, reference_lengths=ref.lengths, measured_lengths=out.measured_lengths,
         measured_forces=out.sensed_force, commanded_forces=out.command, feedforward=ref.feedforward,
         true_pose=out.pose, true_twist=out.twist, true_twist_dot=out.twist_dot, true_lengths=out.lengths,
-        true_rates=out.rates, disturbance=disturbance, substeps=out.substeps, saturated=out.saturated)
+        true_rates=out.rates, disturbance=disturbance, substeps=out.substeps, saturated=out.saturated,
+        actuator_state=out.actuator_state if actuator.state_size else None,
+        measured_pressures=(None if pressure_noise is None else
+                            out.actuator_state[:, law.pressure_a:law.pressure_b + 6] + pressure_noise))
 
 
-def control_law(machine: Machine, ref: Reference, feedback: FeedbackConfig) -> DecentralisedPD | ComputedForce:
-    """The kernel's control law: the machine's decentralised PD, or computed-force feedback along
-    the reference (natural frequency and damping of `feedback`, the nominal strut-space mass)."""
+def control_law(machine: Machine, ref: Reference, feedback: FeedbackConfig,
+                pressure_noise: np.ndarray | None = None) -> DecentralisedPD | ComputedForce | DecoupledAxis:
+    """The kernel's control law: the machine's decentralised controller (PD, or for hydraulic
+    cylinders the decoupled axis controller, with the chamber pressure noise (N, 12) Pa), or
+    computed-force feedback along the reference (natural frequency and damping of `feedback`, the
+    nominal strut-space mass)."""
+    if machine.controller.decoupled is not None:
+        if feedback.law != "pd":
+            raise PkmUserError(f"feedback law {feedback.law!r} is for direct drives; a hydraulic machine has its "
+                               "decoupled axis controller (feedback: {law: pd})")
+        return decoupled_axis_law(machine, ref, pressure_noise)
     if feedback.law == "computed_force":
         omega = 2 * np.pi * feedback.bandwidth_hz
         return ComputedForce(kp=float(omega**2), kd=float(2 * feedback.damping * omega),
                              strut_mass=_c(strut_space_gain(machine.model, ref)))
     return DecentralisedPD(kp=float(machine.controller.kp), kd=float(machine.controller.kd))
+
+
+def reference_forces(machine: Machine, ref: Reference) -> np.ndarray:
+    """Strut forces (N, 6) N the reference motion needs: its feedforward when given, else the
+    nominal model's rigid bodies and friction (viscous, Coulomb with the exact sign)."""
+    if np.any(ref.feedforward):
+        return ref.feedforward
+    model = machine.model
+    return (rigid_body_feedforward(model, ref) + model.viscous * ref.rates + model.coulomb * np.sign(ref.rates))
+
+
+def decoupled_axis_law(machine: Machine, ref: Reference, pressure_noise: np.ndarray | None = None) -> DecoupledAxis:
+    """The decoupled axis controller of a hydraulic machine along `ref` (docs/hsp.md): its gains in
+    command units (v_0, the no-load speed at full opening), and the feedforward the controller's
+    `feedforward` asks for: none, velocity (v_ref / v_0), or full (also the reference force as the
+    load pressure's reference and the compressibility flow F_dot / K_h at the reference)."""
+    ctrl, act, h = machine.controller.decoupled, machine.actuator, machine.controller.sample_time
+    n = len(ref.time)
+    v0 = act.speed_at_load(0.0)
+    command_ff, pressure_ref = np.zeros((n, 6)), np.zeros((n, 6))
+    if ctrl.feedforward in ("velocity", "full"):
+        command_ff += ref.rates / v0
+    if ctrl.feedforward == "full":
+        forces = reference_forces(machine, ref)
+        pressure_ref = forces / act.area
+        p_m = act.mean_pressure()
+        stiffness = act.hydraulic_stiffness(ref.lengths - machine.home_lengths, p_m + 0.5 * pressure_ref,
+                                            p_m - 0.5 * pressure_ref)
+        command_ff += np.gradient(forces, h, axis=0) / stiffness / v0
+    delay = int(ctrl.delay_samples)
+    return DecoupledAxis(
+        kx=float(ctrl.position_gain / v0), kp=float(ctrl.pressure_gain),
+        hp_pole=float(np.exp(-2 * np.pi * ctrl.pressure_highpass_hz * h)),
+        p_range=float(act.supply_pressure - act.return_pressure), flow_linearisation=bool(ctrl.flow_linearisation),
+        delay=delay, pressure_a=int(act.pressure_a_index), pressure_b=int(act.pressure_b_index), command_ff=_c(command_ff),
+        pressure_ref=_c(pressure_ref), pressure_noise=_c(np.zeros((n, 12)) if pressure_noise is None else pressure_noise),
+        memory=np.zeros(6 * (2 + max(delay, 1))))
 
 
 def reference_from_motion(model: MachineModel, time: np.ndarray, pose: np.ndarray, twist: np.ndarray,
