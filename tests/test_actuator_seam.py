@@ -161,8 +161,9 @@ def test_a_kind_must_implement_every_seam_function():
 
 def test_built_in_kinds_are_found_by_name():
     assert kind_module("direct_drive").KIND == "direct_drive"
-    with pytest.raises(ValueError, match="no actuator kind 'hydraulic'; built in: \\['direct_drive'\\]"):
-        kind_module("hydraulic")
+    assert kind_module("hydraulic").KIND == "hydraulic"
+    with pytest.raises(ValueError, match="no actuator kind 'pneumatic'; built in: \\['direct_drive', 'hydraulic'\\]"):
+        kind_module("pneumatic")
 
 
 def test_another_process_still_loads_the_cached_kernel(runs, tmp_path):

@@ -13,8 +13,10 @@ from scipy import signal
 from pkmctl.errors import PkmUserError
 from pkmctl.machine.dynamics import inverse_dynamics
 from pkmctl.machine.kinematics import inverse_kinematics, pose_rates_to_twist
+from pkmctl.machine.machine import MECHANISM_EFFECTS
+from pkmctl.plant.actuators import direct_drive
 from pkmctl.plant.actuators.direct_drive import strut_friction
-from pkmctl.presets import build_machine
+from pkmctl.presets import build_machine, load_preset, shipped_presets
 from pkmctl.plant.simulate import (
     EFFECTS,
     RunSettings,
@@ -26,6 +28,7 @@ from pkmctl.plant.simulate import (
 )
 from pkmctl.trajectory import quintic_step
 
+PALIDA_EFFECTS = MECHANISM_EFFECTS + direct_drive.EFFECTS  # the direct-drive machine's
 PER_LEG = ("stator_mass", "stator_com", "stator_inertia", "slider_mass", "slider_com", "slider_inertia")
 
 
@@ -202,9 +205,13 @@ def test_truth_model_reproducible_from_seed(preset, machine, truth):
 
 # ----------------------------------------------------------------------------- effect switches
 def test_the_machine_switches_every_effect_of_the_config(machine):
-    """One registry: the effects a config may name are those the machine (mechanism + its actuator
-    kind) switches."""
-    assert sorted(machine.effects) == sorted(EFFECTS)
+    """One registry: the effects a config may name are those the machines (mechanism + their actuator
+    kinds) switch, each machine its own."""
+    assert sorted(machine.effects) == sorted(PALIDA_EFFECTS)
+    every = set()
+    for name in shipped_presets():
+        every |= set(build_machine(load_preset(name)).effects)
+    assert sorted(every) == sorted(EFFECTS)
 
 
 def _switched(machine) -> dict[str, bool]:
@@ -216,7 +223,7 @@ def _switched(machine) -> dict[str, bool]:
             "leg_spread": t.leg_spread, "cardan_friction": t.cardan_friction, "random_force": t.random_force}
 
 
-@pytest.mark.parametrize("name", EFFECTS)
+@pytest.mark.parametrize("name", PALIDA_EFFECTS)
 def test_with_effects_switches_exactly_the_named_effect(machine, name):
     before = _switched(machine)
     assert all(before.values())  # the preset has every effect on
@@ -241,7 +248,8 @@ def test_kernel_params_follow_the_switches(machine, truth):
     assert machine.truth.cardan_viscous == 0.05
     np.testing.assert_allclose(full.home_lengths, inverse_kinematics(truth.home_pose[None], truth).lengths[0],
                                rtol=0, atol=0)
-    off = machine.with_effects({name: False for name in EFFECTS})
+    off = machine.with_effects({name: False for name in machine.effects})
+    assert effective_machine(machine, {name: False for name in EFFECTS}, None) == off  # others' effects: off
     bare = off.actuator.kernel_params(off.home_lengths)
     assert not bare.dry_friction and not bare.stribeck
     assert bare.lag_time_constant == 0.0 and bare.ripple_amplitude.size == 0 and bare.cable_stiffness == 0.0
