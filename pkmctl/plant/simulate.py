@@ -121,8 +121,12 @@ class RunSettings:
 
 
 def simulate_closed_loop(machine: Machine, ref: Reference, settings: RunSettings,
-                         progress: Callable[[int], None] | None = None, chunk: int = 2000) -> SimulationResult:
+                         progress: Callable[[int], None] | None = None, chunk: int = 2000,
+                         command_excitation: np.ndarray | None = None) -> SimulationResult:
     """Run the closed loop on the truth plant of `machine` (effects and noise as it says).
+    `command_excitation` (N, 6), in the command's units (N for force-controlled drives, the
+    normalised valve command for valves), is added to the law's command (as a feedforward is), e.g.
+    a multisine for a frequency response.
 
     The kernel runs `chunk` samples at a time, calling `progress(samples_done)` after each, so that
     a progress bar moves and signals are handled between chunks."""
@@ -149,7 +153,11 @@ def simulate_closed_loop(machine: Machine, ref: Reference, settings: RunSettings
     actuator = machine.actuator
     pressure_noise = (np.random.default_rng(seeds[3]).standard_normal((n, 12)) * sens.pressure_noise_rms
                       * sens.noise_level if machine.controller.decoupled is not None else None)
+    if command_excitation is not None and machine.controller.decoupled is None:
+        ref = replace(ref, feedforward=ref.feedforward + command_excitation)
     law = control_law(machine, ref, settings.feedback, pressure_noise)
+    if command_excitation is not None and machine.controller.decoupled is not None:
+        law = law._replace(command_ff=_c(law.command_ff + command_excitation))
     command_max = getattr(actuator, "command_max", None)  # a kind's own command limit (a valve's 1)
     loop = kernel.LoopParams(
         sample_time=float(h), min_substeps=int(settings.integrator.substeps), adaptive=bool(settings.integrator.adaptive),
