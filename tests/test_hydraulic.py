@@ -7,6 +7,7 @@ regime's tracking. SI units; pressures absolute in Pa.
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -287,3 +288,27 @@ def test_a_run_records_pressures(hsp, heave):
     assert np.abs(run.commanded_forces).max() <= 1.0  # the normalised valve command, clipped at 1
     load = run.actuator_state[:, 12:18] - run.actuator_state[:, 18:24]
     np.testing.assert_allclose(run.measured_forces, hsp.actuator.area * load, atol=6 * 10.8)
+
+
+def test_simulate_writes_the_pressures_with_their_convention(tmp_path):
+    """`pkmctl design-trajectory` and `pkmctl simulate` on the HSP configs: the measurement has the
+    valve commands (not forces), both chamber pressures in Pa absolute with the sign convention
+    stated on each dataset, and the states under truth/."""
+    import h5py
+
+    from pkmctl.commands import design_trajectory, simulate as simulate_command
+
+    configs = Path(__file__).resolve().parents[1] / "configs" / "hsp"
+    trajectory = design_trajectory.run(configs / "heave_10hz.yaml", tmp_path / "heave.h5", ["test"])
+    target, saturated = simulate_command.run(configs / "simulate_heave_10hz.yaml", tmp_path / "run.h5", trajectory,
+                                             ["test"], True)
+    assert not saturated.any()
+    with h5py.File(target) as f:
+        assert "measured/commanded_forces" not in f and f["measured/valve_commands"].attrs["units"] == "1"
+        assert "p_L = p_A - p_B" in f.attrs["pressure_convention"]
+        for name in ("measured/pressure_a", "measured/pressure_b", "truth/pressure_a", "truth/pressure_b"):
+            assert f[name].attrs["units"] == "Pa" and "absolute" in f[name].attrs["long_name"]
+            assert "positive when it pushes the strut out" in f[name].attrs["long_name"]
+        p_a = f["truth/pressure_a"][()]
+        assert 50 * BAR < p_a.min() and p_a.max() < 211 * BAR  # absolute, inside [p_T, p_s]
+        assert np.abs(f["truth/spool_position"][()]).max() <= 1.05

@@ -6,10 +6,18 @@ measured/commanded_forces N, measured/reference_lengths m, measured/feedforward 
 a simulation only: truth/pose, truth/twist, truth/twist_dot, truth/lengths, truth/length_rates,
 truth/disturbance (N, 6), diagnostics/substeps (N,), diagnostics/saturated (N, 6). Root
 attributes: sample_time s and the machine's identity.
+
+A machine whose actuators have their own command and states (hydraulic cylinders) writes, instead
+of measured/commanded_forces, its measured/valve_commands (N, 6) (normalised, in [-1, 1], positive
+opening supply to chamber A, which extends the strut), its measured chamber pressures
+measured/pressure_a and measured/pressure_b (N, 6) Pa, and its continuous states under truth/
+(truth/spool_position, truth/spool_rate, truth/pressure_a, truth/pressure_b). Pressures are
+absolute, in Pa; the load pressure p_L = p_A - p_B is positive when it pushes the strut out; each
+pressure dataset's long name and the root attribute pressure_convention say so.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +44,15 @@ TRUTH = {
     "lengths": Field("truth/lengths", "m", "true strut lengths", ("N", 6)),
     "length_rates": Field("truth/length_rates", "m/s", "true strut velocities", ("N", 6)),
     "disturbance": Field("truth/disturbance", "N", "random exogenous strut force", ("N", 6)),
+}
+PRESSURE_CONVENTION = "absolute pressure in Pa; load pressure p_L = p_A - p_B, positive when it pushes the strut out"
+HYDRAULIC_MEASURED = {
+    "valve_commands": Field("measured/valve_commands", "1", "valve commands held over each sample (after the limit), "
+                            "normalised to [-1, 1], positive opens supply to chamber A (extends the strut)", ("N", 6)),
+    "pressure_a": Field("measured/pressure_a", "Pa", "chamber A pressure, measured (with the transducer's noise); "
+                        + PRESSURE_CONVENTION, ("N", 6)),
+    "pressure_b": Field("measured/pressure_b", "Pa", "chamber B pressure, measured (with the transducer's noise); "
+                        + PRESSURE_CONVENTION, ("N", 6)),
 }
 DIAGNOSTICS = {
     "substeps": Field("diagnostics/substeps", "1", "RK4 sub-steps after each sample", ("N",)),
@@ -74,8 +91,20 @@ def write_measured(out: ArtefactWriter, record: MeasurementRecord) -> None:
 def write_measurement(out: ArtefactWriter, result, machine: Machine) -> None:
     """Write a `SimulationResult` as a measurement artefact, truth and diagnostics included."""
     record = MeasurementRecord.from_simulation(result)
+    state_fields = getattr(machine.actuator, "STATE_FIELDS", ())
+    if getattr(machine.actuator, "command_units", "N") != "N":  # not a force command: its own dataset
+        record = replace(record, commanded_forces=None)
     write_measured(out, record)
     write_fields(out, TRUTH, record.truth)
+    if result.measured_pressures is not None:
+        write_fields(out, HYDRAULIC_MEASURED, {"valve_commands": result.commanded_forces,
+                                               "pressure_a": result.measured_pressures[:, :6],
+                                               "pressure_b": result.measured_pressures[:, 6:]})
+        out.attrs("/", pressure_convention=PRESSURE_CONVENTION)
+    if state_fields and result.actuator_state is not None:
+        table = {name: Field(f"truth/{name}", units, long_name, ("N", 6)) for name, units, long_name in state_fields}
+        write_fields(out, table, {name: result.actuator_state[:, 6 * k:6 * k + 6]
+                                  for k, (name, _, _) in enumerate(state_fields)})
     write_fields(out, DIAGNOSTICS, {"substeps": result.substeps, "saturated": result.saturated.astype(np.uint8)})
     out.attrs("/", sample_time=float(machine.controller.sample_time))
     write_machine_identity(out, machine)

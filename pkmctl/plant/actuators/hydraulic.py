@@ -37,7 +37,6 @@ from pkmctl.plant.actuators import register_kind
 
 KIND = "hydraulic"
 EFFECTS = ("coulomb", "valve_frequency_error", "bulk_modulus_spread", "leakage", "supply_ripple")
-STATE_NAMES = ("spool_position", "spool_rate", "pressure_a", "pressure_b")  # blocks of 6 in x
 PRESSURE_A, PRESSURE_B = 12, 18  # where p_A and p_B start in x
 VAPOUR_RELAXATION = 2.0e3  # 1/s, how fast a chamber below vapour pressure returns to it
 _JIT = dict(cache=True, nogil=True, error_model="numpy")
@@ -106,6 +105,14 @@ class Hydraulic:
     command_max = 1.0  # the normalised valve command's limit: the kernel clips the command there
     command_units = "1"
     pressure_a_index, pressure_b_index = PRESSURE_A, PRESSURE_B  # where a law finds p_A, p_B in x
+    STATE_FIELDS = (  # the blocks of 6 of x as a measurement artefact stores them: name, units, long name
+        ("spool_position", "1", "valve spool opening, normalised, positive opens supply to chamber A"),
+        ("spool_rate", "1/s", "rate of the valve spool opening"),
+        ("pressure_a", "Pa", "chamber A pressure, true; absolute pressure in Pa; load pressure p_L = p_A - p_B, "
+                             "positive when it pushes the strut out"),
+        ("pressure_b", "Pa", "chamber B pressure, true; absolute pressure in Pa; load pressure p_L = p_A - p_B, "
+                             "positive when it pushes the strut out"),
+    )
 
     @property
     def area(self) -> float:
