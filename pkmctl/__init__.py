@@ -19,6 +19,8 @@ _EXPORTS = {
     "CircleSpec": "pkmctl.trajectory.spec",
     "SquareSpec": "pkmctl.trajectory.spec",
     "FourierSpec": "pkmctl.trajectory.spec",
+    "SineSweepSpec": "pkmctl.trajectory.spec",
+    "vibration_sine": "pkmctl.trajectory.vibration",
     "ExcitationSpec": "pkmctl.config",
     # the stages and their results
     "design_trajectory": "pkmctl.trajectory.design",

@@ -312,3 +312,32 @@ def test_simulate_writes_the_pressures_with_their_convention(tmp_path):
         p_a = f["truth/pressure_a"][()]
         assert 50 * BAR < p_a.min() and p_a.max() < 211 * BAR  # absolute, inside [p_T, p_s]
         assert np.abs(f["truth/spool_position"][()]).max() <= 1.05
+
+
+def test_a_multi_axis_sine_sweep_is_analytic_and_checked(hsp):
+    """The sweep's velocities and accelerations are the time derivatives of its poses (central
+    differences agree to 1e-4 of their range), its frequency runs from start to stop, and a sweep
+    beyond the machine's speed is refused by the limits check."""
+    from pkmctl.errors import PkmUserError
+    from pkmctl.trajectory import SineSweepSpec, generate
+
+    spec = SineSweepSpec(offset=tuple(hsp.model.home_pose), peak_to_peak=(0.004, 0.0, 0.002, 0.0, 0.004, 0.0),
+                         phase_deg=(0, 0, 90, 0, 0, 0), start_hz=2.0, stop_hz=40.0, sweep_time=2.0, fade_time=0.2,
+                         sample_time=2e-4, rest_before=0.05, rest_after=0.05)
+    fine = spec.model_copy(update={"sample_time": 5e-5})  # the differences' own error, h^2 q'''/6, tiny
+    s = generate(fine)
+    h = fine.sample_time
+    vel = (s.pose[2:] - s.pose[:-2]) / (2 * h)
+    acc = (s.pose[2:] - 2 * s.pose[1:-1] + s.pose[:-2]) / h**2
+    assert np.abs(vel - s.pose_dot[1:-1]).max() < 1e-4 * np.abs(s.pose_dot).max()
+    assert np.abs(acc - s.pose_ddot[1:-1]).max() < 1e-3 * np.abs(s.pose_ddot).max()
+    x = s.pose[:, 0] - hsp.model.home_pose[0]
+    up = np.flatnonzero((x[:-1] < 0) & (x[1:] >= 0))
+    cycles = 2.0 * 2.0 * (40 / 2 - 1) / np.log(40 / 2)  # integral of f0 (f1/f0)^(tau/T) over the sweep: 25.4
+    assert abs(len(up) - cycles) <= 1
+    late = s.time[up[-3:]]
+    assert 1 / np.diff(late).mean() == pytest.approx(40.0 * (40 / 2) ** ((late.mean() - 0.05 - 2.0) / 2.0), rel=0.02)
+    design = pkmctl.design_trajectory(hsp, spec)
+    np.testing.assert_allclose(design.trajectory.pose, s.pose[::4], rtol=0, atol=1e-12)
+    with pytest.raises(PkmUserError, match="infeasible"):
+        pkmctl.design_trajectory(hsp, spec.model_copy(update={"peak_to_peak": (0.05, 0, 0, 0, 0, 0), "stop_hz": 60.0}))

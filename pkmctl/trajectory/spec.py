@@ -5,6 +5,8 @@
 - ``circle``: a horizontal circle at constant orientation (level), with C2 speed ramps.
 - ``square``: a horizontal square, each edge a rest-to-rest quintic move, dwells at the corners.
 - ``fourier``: a finite Fourier series (the paper's eq. 10) about ``offset``, faded in and out.
+- ``sine_sweep``: a sine of rising (or falling) frequency in any direction of the platform, faded in
+  and out (a vibration test stand's sweep; the sine of one frequency is a ``fourier`` of one harmonic).
 
 Every kind has the common fields ``sample_time`` (controller sample time, s) and ``rest_before`` /
 ``rest_after`` (time at rest at the first / last pose, s). Poses are (x, y, z, roll, pitch, yaw) in
@@ -31,6 +33,7 @@ __all__ = [
     "CircleSpec",
     "SquareSpec",
     "FourierSpec",
+    "SineSweepSpec",
     "TrajectorySpec",
     "parse_trajectory_spec",
 ]
@@ -243,12 +246,45 @@ class FourierSpec(_TrajectoryBase):
         return 2.0 * math.pi * self.fundamental_hz
 
 
-TrajectorySpec = Annotated[Union[CircleSpec, SquareSpec, FourierSpec], Field(discriminator="kind")]
+class SineSweepSpec(_TrajectoryBase):
+    """A multi-axis sine sweep about ``offset``: with tau = t - rest_before over the sweep's
+    ``sweep_time`` T and the instantaneous frequency f(tau) from ``start_hz`` to ``stop_hz``
+    (``linear``: f0 + (f1 - f0) tau / T; ``logarithmic``: f0 (f1 / f0)^(tau / T)), coordinate k is
+
+        q_k(t) = offset_k + w(tau) * peak_to_peak_k / 2 * sin(phi(tau) + phase_k),  phi' = 2 pi f
+
+    with w rising from 0 to 1 over ``fade_time`` at the start of the sweep as a quintic step and
+    falling back over ``fade_time`` at its end; at rest during ``rest_before`` and ``rest_after``."""
+
+    kind: Literal["sine_sweep"] = "sine_sweep"
+    offset: Annotated[Vec6, Field(description="Pose [x, y, z, roll, pitch, yaw] (m, rad) about which the sweep runs.")]
+    peak_to_peak: Annotated[Vec6, Field(description="Peak-to-peak amplitude per pose coordinate (m, rad).")]
+    phase_deg: Annotated[Vec6, Field(description="Phase per coordinate (deg).")] = (0.0,) * 6
+    start_hz: Annotated[FiniteFloat, Field(gt=0, description="Frequency at the start of the sweep (Hz).")]
+    stop_hz: Annotated[FiniteFloat, Field(gt=0, description="Frequency at the end of the sweep (Hz).")]
+    sweep_time: Annotated[FiniteFloat, Field(gt=0, description="Duration of the sweep in s, fades included.")]
+    law: Literal["linear", "logarithmic"] = "logarithmic"
+    fade_time: Annotated[FiniteFloat, Field(gt=0, description="Duration in s of the fade-in and of the fade-out.")]
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "SineSweepSpec":
+        if not 2 * self.fade_time <= self.sweep_time:
+            raise ValueError(f"the two fades (2 x {self.fade_time} s) must fit in sweep_time {self.sweep_time} s")
+        nyquist = 0.5 / self.sample_time
+        if not max(self.start_hz, self.stop_hz) < nyquist:
+            raise ValueError(f"the sweep's frequencies must be below the Nyquist frequency {nyquist} Hz")
+        if not any(self.peak_to_peak):
+            raise ValueError("peak_to_peak must not be all 0")
+        check_sample_count(self.rest_before + self.sweep_time + self.rest_after, self.sample_time)
+        return self
+
+
+TrajectorySpec = Annotated[Union[CircleSpec, SquareSpec, FourierSpec, SineSweepSpec], Field(discriminator="kind")]
 """The trajectory part of a ``design-trajectory`` config, chosen by ``kind``."""
 
 _ADAPTER: TypeAdapter[Any] = TypeAdapter(TrajectorySpec)
 
 
-def parse_trajectory_spec(data: Any) -> CircleSpec | SquareSpec | FourierSpec:
+def parse_trajectory_spec(data: Any) -> CircleSpec | SquareSpec | FourierSpec | SineSweepSpec:
     """Validate a mapping (e.g. loaded YAML) as a :data:`TrajectorySpec`; raises ``ValidationError``."""
     return _ADAPTER.validate_python(data)

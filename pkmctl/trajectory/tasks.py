@@ -19,7 +19,8 @@ import numpy as np
 
 from pkmctl.trajectory.fourier import fourier_duration, fourier_motion, periodic_window
 from pkmctl.trajectory.profiles import quintic_move, speed_ramp
-from pkmctl.trajectory.spec import CircleSpec, FourierSpec, SquareSpec
+from pkmctl.trajectory.spec import CircleSpec, FourierSpec, SineSweepSpec, SquareSpec
+from pkmctl.trajectory.vibration import sine_sweep_motion
 
 __all__ = [
     "TrajectorySamples",
@@ -35,7 +36,7 @@ __all__ = [
     "validation_circle",
 ]
 
-AnySpec = CircleSpec | SquareSpec | FourierSpec
+AnySpec = CircleSpec | SquareSpec | FourierSpec | SineSweepSpec
 
 
 @dataclass(frozen=True, eq=False)
@@ -169,6 +170,8 @@ def duration(spec: AnySpec) -> float:
             + spec.rest_after
     if isinstance(spec, FourierSpec):
         return fourier_duration(spec)
+    if isinstance(spec, SineSweepSpec):
+        return spec.rest_before + spec.sweep_time + spec.rest_after
     raise TypeError(f"not a trajectory spec: {type(spec).__name__}")
 
 
@@ -183,6 +186,9 @@ def breakpoints(spec: AnySpec) -> np.ndarray:
     elif isinstance(spec, FourierSpec):
         start, end = periodic_window(spec)
         points = [spec.rest_before, start, end, end + spec.fade_time]
+    elif isinstance(spec, SineSweepSpec):
+        t0, t1 = spec.rest_before, spec.rest_before + spec.sweep_time
+        points = [t0, t0 + spec.fade_time, t1 - spec.fade_time, t1]
     else:
         raise TypeError(f"not a trajectory spec: {type(spec).__name__}")
     return np.unique(np.asarray(points, dtype=float))
@@ -209,6 +215,8 @@ def evaluate(spec: AnySpec, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.n
         return _square_motion(spec, t)
     if isinstance(spec, FourierSpec):
         return fourier_motion(spec, t)
+    if isinstance(spec, SineSweepSpec):
+        return sine_sweep_motion(spec, t)
     raise TypeError(f"not a trajectory spec: {type(spec).__name__}")
 
 
@@ -231,6 +239,9 @@ def describe(spec: AnySpec) -> str:
             f"fourier: {spec.n_harmonics} harmonic(s) of {spec.fundamental_hz:g} Hz, "
             f"{spec.periods} period(s), {spec.fade_time:g} s fades"
         )
+    if isinstance(spec, SineSweepSpec):
+        return (f"sine_sweep: {spec.law} {spec.start_hz:g} to {spec.stop_hz:g} Hz over {spec.sweep_time:g} s, "
+                f"peak to peak {list(spec.peak_to_peak)} (m, rad), {spec.fade_time:g} s fades")
     raise TypeError(f"not a trajectory spec: {type(spec).__name__}")
 
 

@@ -1,6 +1,6 @@
 """Vibration trajectories of a test stand (docs/hsp.md): a sine in any platform direction, as the
-Fourier series of one harmonic, faded in and out, that `design_trajectory` samples and checks
-against every limit of the machine."""
+Fourier series of one harmonic, faded in and out, and the motion of a multi-axis sine sweep
+(`SineSweepSpec`), which `design_trajectory` samples and checks against every limit of the machine."""
 from __future__ import annotations
 
 from collections.abc import Sequence
@@ -8,7 +8,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from pkmctl.machine.machine import Machine
-from pkmctl.trajectory.spec import FourierSpec
+from pkmctl.trajectory.profiles import quintic_step
+from pkmctl.trajectory.spec import FourierSpec, SineSweepSpec
 
 
 def vibration_sine(machine: Machine, *, direction: Sequence[float], peak_to_peak: float, frequency_hz: float,
@@ -22,7 +23,8 @@ def vibration_sine(machine: Machine, *, direction: Sequence[float], peak_to_peak
 
     >>> import pkmctl
     >>> hsp = pkmctl.build_machine(pkmctl.load_preset("hsp"))
-    >>> spec = vibration_sine(hsp, direction=[0, 0, 1, 0, 0, 0], peak_to_peak=0.025, frequency_hz=10, periods=5)
+    >>> spec = pkmctl.vibration_sine(hsp, direction=[0, 0, 1, 0, 0, 0], peak_to_peak=0.025, frequency_hz=10,
+    ...                              periods=5)
     >>> round(spec.a[2][0], 4)
     0.0125
     """
@@ -38,3 +40,34 @@ def vibration_sine(machine: Machine, *, direction: Sequence[float], peak_to_peak
         b=tuple((float(v * np.sin(phase)),) for v in amplitude), offset=tuple(float(v) for v in centre),
         periods=int(periods), fade_time=float(fade_time), sample_time=float(machine.controller.sample_time),
         rest_before=float(rest_before), rest_after=float(rest_after))
+
+
+def sweep_phase(spec: SineSweepSpec, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """phi (rad), phi' = 2 pi f (rad/s) and phi'' (rad/s^2) of the sweep at tau s into it."""
+    f0, f1, T = spec.start_hz, spec.stop_hz, spec.sweep_time
+    if spec.law == "linear" or f0 == f1:
+        rate = (f1 - f0) / T
+        return 2 * np.pi * (f0 * tau + 0.5 * rate * tau**2), 2 * np.pi * (f0 + rate * tau), 2 * np.pi * rate * np.ones_like(tau)
+    k = np.log(f1 / f0) / T
+    f = f0 * np.exp(k * tau)
+    return 2 * np.pi * (f - f0) / k, 2 * np.pi * f, 2 * np.pi * k * f
+
+
+def sine_sweep_motion(spec: SineSweepSpec, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pose, pose_dot, pose_ddot (N, 6) of the sweep at times t (s), analytically (see SineSweepSpec)."""
+    T, fade = spec.sweep_time, spec.fade_time
+    tau = np.clip(np.asarray(t, dtype=float) - spec.rest_before, 0.0, T)
+    rise, rise_d, rise_dd = quintic_step(tau / fade)
+    fall, fall_d, fall_dd = quintic_step((T - tau) / fade)
+    w = rise * fall
+    w_d = (rise_d * fall - rise * fall_d) / fade
+    w_dd = (rise_dd * fall - 2 * rise_d * fall_d + rise * fall_dd) / fade**2
+    phi, phi_d, phi_dd = sweep_phase(spec, tau)
+    arg = phi[:, None] + np.radians(np.asarray(spec.phase_deg))[None, :]
+    s, c = np.sin(arg), np.cos(arg)
+    amp = 0.5 * np.asarray(spec.peak_to_peak, dtype=float)[None, :]
+    w, w_d, w_dd, phi_d, phi_dd = (v[:, None] for v in (w, w_d, w_dd, phi_d, phi_dd))
+    pose = np.asarray(spec.offset, dtype=float)[None, :] + amp * w * s
+    pose_dot = amp * (w_d * s + w * c * phi_d)
+    pose_ddot = amp * (w_dd * s + 2 * w_d * c * phi_d + w * (c * phi_dd - s * phi_d**2))
+    return pose, pose_dot, pose_ddot
