@@ -234,6 +234,27 @@ def _fourier(draw, value: dict) -> dict:
     return value
 
 
+def _sine_sweep(draw, value: dict) -> dict:
+    """A sweep that fits its fades, stays below the Nyquist frequency and moves some coordinate."""
+    value = _sized(draw, value)
+    nyquist = 0.5 / value.get("sample_time", 0.001)
+    for key in ("start_hz", "stop_hz"):
+        value[key] = min(value[key], 0.4 * nyquist)
+    value["sweep_time"] = min(max(value["sweep_time"], 2 * value["fade_time"]), 4 * value["fade_time"])
+    if not any(value["peak_to_peak"]):
+        value["peak_to_peak"][draw(st.integers(0, 5))] = 0.01
+    return value
+
+
+def _hydraulic(draw, value: dict) -> dict:
+    """A thinner rod than the bore; vapour < return < supply pressure."""
+    value["rod"] = min(value["rod"], 0.5 * value["bore"])
+    vapour = value.get("vapour_pressure", 6.3e3)
+    value["return_pressure"] = max(value["return_pressure"], 2 * vapour)
+    value["supply_pressure"] = max(value["supply_pressure"], 2 * value["return_pressure"])
+    return value
+
+
 def _logged_excitation(draw, value: dict) -> dict:
     lo, hi = sorted(value["window_s"])
     value["window_s"] = [lo, hi if hi > lo else lo + 1.0]
@@ -294,6 +315,15 @@ def _machine(draw, value: dict) -> dict:
     high = float(lengths.max()) * draw(st.floats(1.01, 2.0))
     value["limits"]["stroke"] = [low, high]
     value["slider"]["com_from_tip"] = min(value["slider"]["com_from_tip"], low)
+    # the controller of the actuators' kind: PD for direct drives, the decoupled one for cylinders
+    hydraulic = (value.get("actuator") or {}).get("kind") == "hydraulic"
+    controller = value["controller"]
+    keep, drop = ("decoupled", "pd") if hydraulic else ("pd", "decoupled")
+    controller.pop(drop, None)
+    if controller.get(keep) is None:
+        controller[keep] = {} if hydraulic else {"kp": 1.0, "kd": 0.0, "derivative_cutoff_hz": 100.0}
+    if hydraulic and value["sensors"].get("pressure_noise_rms") is None:
+        value["sensors"]["pressure_noise_rms"] = 1.0e4
     return value
 
 
@@ -304,6 +334,7 @@ FIXUPS = {
     "SimulateConfig": _one_feedforward, "IlcConfig": _ilc,
     "LoggedExcitation": _logged_excitation, "MeasurementInput": _one_description,
     "SweepPoints": _sweep_points, "SweepConfig": _sweep,
+    "SineSweepSpec": _sine_sweep, "HydraulicConfig": _hydraulic, "SpecimenConfig": _inertia,
 }
 
 
