@@ -232,10 +232,16 @@ def test_the_controller_applies_its_command_one_sample_late(hsp):
 
 
 def test_the_axis_loop_has_margins(hsp):
+    """The preset's gains on the linearised axis: stable (closed-loop poles), every oscillatory pole
+    damped above 0.2, |S| below 2.5 and |T| below 2; without the pressure feedback the hydraulic
+    resonance's own damping is too small and the same position gain is unstable."""
     loop = axis_loop(hsp)
-    assert 1.0 < loop.sensitivity_peak < 2.5  # the tuned axis: |S| below 2.5 (a 6 dB margin)
-    assert loop.closed_loop_peak < 2.0
+    assert loop.stable and loop.least_damping > 0.2
+    assert 1.0 < loop.sensitivity_peak < 2.5 and loop.closed_loop_peak < 2.0
     assert 40.0 < loop.phase_margin_deg < 90.0
+    bare = replace(hsp, controller=replace(hsp.controller, decoupled=replace(hsp.controller.decoupled,
+                                                                             pressure_gain=0.0)))
+    assert not axis_loop(bare).stable
 
 
 def _sine(hsp, duration, direction=(0, 0, 1, 0, 0, 0), peak_to_peak=0.025):

@@ -65,6 +65,12 @@ class AxisLoop:
     crossover_hz: float
     phase_margin_deg: float
     hydraulic_hz: float
+    poles: np.ndarray  # closed-loop poles (1/s), the delay and hold as a Pade approximant
+    least_damping: float  # the smallest damping ratio among the oscillatory poles (< 0: unstable)
+
+    @property
+    def stable(self) -> bool:
+        return bool(np.all(self.poles.real < 0))
 
 
 def axis_loop(machine: Machine, axis_mass: float | None = None,
@@ -106,5 +112,26 @@ def axis_loop(machine: Machine, axis_mass: float | None = None,
     cross = int(np.argmax(mag < 1.0)) if np.any(mag < 1.0) else len(f) - 1
     margin = 180.0 + np.degrees(np.angle(loop[cross]))
     omega_h = np.sqrt(area**2 / c / axis_mass)
+    poles = _closed_loop_poles(axis_mass, b, c, k_c, area, k_q, wv, zv, (ctrl.delay_samples + 0.5) * h, wc,
+                               ctrl.pressure_gain, kx)
+    oscillatory = poles[np.abs(poles.imag) > 1e-6]
+    damping = -oscillatory.real / np.abs(oscillatory)
     return AxisLoop(f, loop, float(np.abs(sens).max()), float(np.abs(loop * sens).max()), float(f[cross]),
-                    float((margin + 180.0) % 360.0 - 180.0), float(omega_h / (2 * np.pi)))
+                    float((margin + 180.0) % 360.0 - 180.0), float(omega_h / (2 * np.pi)), poles,
+                    float(damping.min()) if damping.size else 1.0)
+
+
+def _closed_loop_poles(m, b, c, k_c, area, k_q, wv, zv, delay, wc, kp, kx) -> np.ndarray:
+    """Roots of 1 + kp HP D G_v P_p + kx D G_v P_y = 0 (the characteristic polynomial, every transfer
+    function a ratio of polynomials, the delay D = exp(-s delay) as its (3, 3) Pade approximant)."""
+    P = np.polynomial.Polynomial
+    x = delay
+    pade_num = P([120, -60 * x, 12 * x**2, -x**3])
+    pade_den = P([120, 60 * x, 12 * x**2, x**3])
+    valve_den = P([wv**2, 2 * zv * wv, 1.0])
+    plant_den = P([k_c, c]) * P([0.0, b, m]) + P([0.0, area**2])
+    highpass_den = P([wc, 1.0])
+    char = (pade_den * valve_den * plant_den * highpass_den
+            + kp * P([0.0, 1.0]) * pade_num * wv**2 * k_q * P([0.0, b, m])
+            + kx * highpass_den * pade_num * wv**2 * k_q * area)
+    return char.roots()
