@@ -3,6 +3,7 @@
 error and phase <= 5 deg at 10 Hz with the velocity feedforward, <= 1.0 mm with the full one).
 
 Run: OPENBLAS_NUM_THREADS=1 NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/bench_hsp_regime.py [--seeds 5]
+     [--specimen KG]   (another specimen mass than the preset's 25 kg, 0 to 100)
 
 The sine is faded in over 0.1 s and held for 10 periods; the figures are over the last 8 whole
 periods of the hold: the RMS over all six struts of reference - true strut length, and the phase
@@ -58,9 +59,14 @@ def figures(run, trajectory, frequency: float = 10.0, skip_periods: int = 2):
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--specimen", type=float, default=None, help="specimen mass kg (default: the preset's)")
     args = parser.parse_args()
-    hsp = pkmctl.build_machine(pkmctl.load_preset("hsp"))
-    print(f"HSP, specimen {pkmctl.load_preset('hsp').specimen.mass:g} kg, every effect on, noise on; "
+    preset = pkmctl.load_preset("hsp")
+    if args.specimen is not None:
+        preset = preset.model_validate({**preset.model_dump(), "specimen": {**preset.specimen.model_dump(),
+                                                                            "mass": args.specimen}})
+    hsp = pkmctl.build_machine(preset)
+    print(f"HSP, specimen {preset.specimen.mass:g} kg, every effect on, noise on; "
           f"median of {args.seeds} seeds")
     for name, direction in DIRECTIONS.items():
         spec = vibration_sine(hsp, direction=direction, peak_to_peak=0.025, frequency_hz=10.0, periods=10,
