@@ -2,9 +2,10 @@
 
 Sensing (noise, quantisation, the filtered rate) and the command limit are the kernel's; a law turns
 the strut errors, and if it needs them the actuators' continuous states x (a hydraulic cylinder's
-chamber pressures, to which the law adds its own sensor noise), into the command. A law is a NamedTuple of its numbers and an implementation of
-`command`, registered with `register_law` (see pkmctl.plant.seam); decentralised PD and
-computed-force feedback are built in.
+chamber pressures, to which the law adds its own sensor noise), into the command. A law is a
+NamedTuple of its numbers and an implementation of `command`, registered with `register_law` (see
+pkmctl.plant.seam); decentralised PD, computed-force feedback and the hydraulic cylinders' decoupled
+axis controller are built in.
 """
 from __future__ import annotations
 
