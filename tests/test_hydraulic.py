@@ -305,7 +305,7 @@ def test_simulate_writes_the_pressures_with_their_convention(tmp_path):
     from pkmctl.commands import design_trajectory, simulate as simulate_command
 
     configs = Path(__file__).resolve().parents[1] / "configs" / "hsp"
-    trajectory = design_trajectory.run(configs / "heave_10hz.yaml", tmp_path / "heave.h5", ["test"])
+    trajectory = design_trajectory.run(configs / "heave_10hz.yaml", tmp_path / "heave.h5", ["test"])[0]
     target, saturated = simulate_command.run(configs / "simulate_heave_10hz.yaml", tmp_path / "run.h5", trajectory,
                                              ["test"], True)
     assert not saturated.any()
