@@ -22,11 +22,10 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import h5py
 import numpy as np
-import pandas as pd
 import pydantic
 from ruamel.yaml import YAML
 from ruamel.yaml.error import YAMLError
@@ -36,6 +35,9 @@ from pkmctl.configio import config_to_canonical_yaml, sha256_text
 from pkmctl.errors import PkmConfigError, PkmUserError
 from pkmctl.run_files import check_not_input, note_input
 from pkmctl.signals import raise_if_interrupted
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 SCHEMA_VERSION = "1.0"
 KIND_VERSIONS = {kind: SCHEMA_VERSION for kind in ("trajectory", "measurement", "feedforward", "correction", "parameters",
@@ -183,7 +185,7 @@ def atomic_h5(
         temp.write_bytes(image)
 
 
-def atomic_write_csv(path: Path, frame: pd.DataFrame, index: bool = False) -> None:
+def atomic_write_csv(path: Path, frame: "pd.DataFrame", index: bool = False) -> None:
     """Write `frame` as CSV atomically; put units in column names (`force_N`, `time_s`).
 
     Raises PkmUserError if a float column holds NaN or Inf.

@@ -54,7 +54,6 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy.signal import lfilter
 
 from pkmctl.errors import PkmUserError
 
@@ -223,6 +222,7 @@ def minimum_phase(c: np.ndarray) -> np.ndarray:
 def _prediction_errors(y: np.ndarray, phi_ab: np.ndarray, theta: np.ndarray, na: int, nb: int,
                        t0: int) -> np.ndarray:
     """eps(t), t >= t0, = (A y - q^-d B u)(t) / C, zero initial conditions at t0."""
+    from scipy.signal import lfilter
     v = y[t0:] - phi_ab @ theta[:na + nb]
     return lfilter([1.0], np.concatenate([[1.0], theta[na + nb:]]), v)
 
@@ -240,6 +240,7 @@ def _fit_percent(y: np.ndarray, yhat: np.ndarray) -> float:
 
 def simulate(model: ArmaxModel, u: np.ndarray, e: np.ndarray | None = None) -> np.ndarray:
     """y of the model driven by u (and the noise e, default none) from rest: A y = q^-d B u + C e."""
+    from scipy.signal import lfilter
     u = np.asarray(u, dtype=float)
     y = lfilter(model.b_polynomial, model.a_polynomial, u)
     if e is not None:
@@ -249,6 +250,7 @@ def simulate(model: ArmaxModel, u: np.ndarray, e: np.ndarray | None = None) -> n
 
 def _estimate(u, y, na, nb, nc, delay, iterations, pem_iterations, tol, pem_tol, start):
     """ELS then Gauss-Newton PEM; returns (theta, eps, psi, t0)."""
+    from scipy.signal import lfilter
     n = len(y)
     t0 = first_row(na, nb, nc, delay) if start is None else int(start)
     if t0 < first_row(na, nb, nc, delay):
@@ -384,6 +386,7 @@ def select_orders(u, y, na_range, nb_range, nc_range, delay_range, criterion: st
 
 def impulse_response(model: ArmaxModel, n: int) -> np.ndarray:
     """(n,) Markov parameters h(0) .. h(n-1) of B q^-d / A; h(0..d-1) = 0."""
+    from scipy.signal import lfilter
     impulse = np.zeros(int(n))
     if n > 0:
         impulse[0] = 1.0

@@ -21,7 +21,6 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy import signal as sps
 
 from pkmctl.errors import PkmUserError
 
@@ -50,6 +49,7 @@ def _check_order(order: int) -> int:
 
 def butterworth_sos(cutoff_hz: float, sample_time: float, order: int = DEFAULT_ORDER) -> np.ndarray:
     """Second-order sections of the digital Butterworth low-pass (-3 dB at `cutoff_hz` one way)."""
+    from scipy import signal as sps
     cutoff_hz, sample_time = _check_cutoff(cutoff_hz, sample_time)
     return sps.butter(_check_order(order), cutoff_hz, btype="low", output="sos", fs=1.0 / sample_time)
 
@@ -76,6 +76,7 @@ def zero_phase_lowpass(signal: np.ndarray, cutoff_hz: float, sample_time: float,
     first samples back with the wrong sign, and the trial-length operator I - G L of the error-filter
     form then has an eigenvalue of about 1.02 (strut errors growing at the start of the trial after
     ~100 trials); with constant padding its spectral radius is 1 (tests/test_ilc_laws.py)."""
+    from scipy import signal as sps
     sos = butterworth_sos(cutoff_hz, sample_time, order)
     x = np.asarray(signal, dtype=float)
     if x.ndim not in (1, 2):
@@ -112,6 +113,7 @@ def lowpass_gain_squared(freqs_hz: np.ndarray, cutoff_hz: float, order: int = DE
 
 def fir_response(h: np.ndarray, freqs_hz: np.ndarray, sample_time: float) -> np.ndarray:
     """P(e^{jwT}) = sum_m h[m] e^{-jwTm} of a causal impulse response h (M,) at `freqs_hz`."""
+    from scipy import signal as sps
     sample_time = _check_sample_time(sample_time)
     h = np.asarray(h, dtype=float).ravel()
     freqs = np.atleast_1d(np.asarray(freqs_hz, dtype=float)).ravel()

@@ -30,7 +30,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import linalg as sla
-from scipy import signal as sps
 
 from pkmctl.control.frequency import PhaseLeadDesign, _designs_for, butterworth_sos, zero_phase_lowpass
 from pkmctl.errors import PkmUserError
@@ -128,6 +127,7 @@ class ErrorWeighting:
         butterworth_sos(self.corner_hz, self.sample_time, self.order)  # checks the corner against Nyquist
 
     def apply(self, x: np.ndarray) -> np.ndarray:
+        from scipy import signal as sps
         sos = butterworth_sos(self.corner_hz, self.sample_time, self.order)
         x = np.asarray(x, dtype=float)
         hx = sps.sosfilt(sos, x, axis=0)
@@ -136,6 +136,7 @@ class ErrorWeighting:
 
     def gain(self, freqs_hz: np.ndarray) -> np.ndarray:
         """W(e^{jwT}) (F,), real and positive: w + (1 - w) |H|^2."""
+        from scipy import signal as sps
         sos = butterworth_sos(self.corner_hz, self.sample_time, self.order)
         _, hf = sps.sosfreqz(sos, worN=np.asarray(freqs_hz, dtype=float), fs=1.0 / self.sample_time)
         return self.high_fraction + (1.0 - self.high_fraction) * np.abs(hf) ** 2
@@ -144,6 +145,7 @@ class ErrorWeighting:
 def apply_p(h: np.ndarray, x: np.ndarray) -> np.ndarray:
     """y = P x: causal convolution of x (N,) or (N, k) with the impulse response h (M,), truncated to
     N samples (P the lower-triangular Toeplitz matrix with h[0] on its diagonal, eq. 23)."""
+    from scipy import signal as sps
     h = _impulse(h)
     x = np.asarray(x, dtype=float)
     n = x.shape[0]

@@ -39,7 +39,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal as sps
 from scipy import stats
 
 from pkmctl.errors import PkmUserError
@@ -254,6 +253,7 @@ def zero_phase_derivatives(time: np.ndarray, signal: np.ndarray, cutoff_hz: floa
 def zero_phase_lowpass(signal: np.ndarray, step: float, cutoff_hz: float, order: int = 4) -> np.ndarray:
     """`signal` (N, ...) low-passed along time (axis 0, samples `step` s apart) by a Butterworth of
     `order` at `cutoff_hz`, forward and backward (zero phase; odd extension of about 3 / cutoff s)."""
+    from scipy import signal as sps
     n = signal.shape[0]
     sos = sps.butter(int(order), cutoff_hz / (0.5 / step), output="sos")
     padlen = int(min(n - 1, np.ceil(3.0 / (cutoff_hz * step))))
@@ -284,6 +284,7 @@ def noise_floor_rms(time: np.ndarray, signal: np.ndarray, band: tuple[float, flo
     motion has long died out: sqrt(median P(f) / (2 step)). The spectrum is the second
     difference's divided by its gain, as in :func:`choose_cutoff`; the median ignores a few lines
     (a vibration) in the band."""
+    from scipy import signal as sps
     time, signal = _check_signal(time, signal, "signal")
     step = _uniform_step(time)
     dd = np.diff(signal, n=2, axis=0)
@@ -348,6 +349,7 @@ def common_cutoff(time: np.ndarray, signal: np.ndarray, noise_rms: float | np.nd
 def _cutoff_risks(time, signal, noise_rms, derivative, order, segment_seconds, false_alarm
                   ) -> tuple[np.ndarray, np.ndarray]:
     """The candidate cutoffs (C,) Hz and each column's predicted mean-square error at each (k, C)."""
+    from scipy import signal as sps
     time, signal = _check_signal(time, signal, "signal")
     step = _uniform_step(time)
     n, k = signal.shape

@@ -21,7 +21,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import minimize
 
 from pkmctl.config import ExcitationSpec
 from pkmctl.errors import PkmUserError
@@ -226,6 +225,7 @@ def scale_to_feasible(problem: DesignProblem, theta: np.ndarray, top: float = 8.
 
 def optimise(problem: DesignProblem, progress: Callable[[str], None] | None = None) -> DesignResult:
     """Multi-start, then SLSQP; raises PkmUserError naming the constraint when nothing is feasible."""
+    from scipy.optimize import minimize  # here: its import costs half a second every command would pay
     spec = problem.spec
     rng = np.random.default_rng(np.random.SeedSequence(spec.seed))
     rest = np.concatenate([problem.model.home_pose, np.zeros(12 * spec.harmonics)])

@@ -15,7 +15,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from pkmctl.artefacts import ArtefactWriter, open_artefact, read_attribute
 from pkmctl.errors import PkmUserError
@@ -24,6 +23,8 @@ from pkmctl.layouts.fields import Field, check_machine, read_fields, write_field
 from pkmctl.machine.machine import Machine
 
 if TYPE_CHECKING:
+    import pandas as pd
+
     from pkmctl.trajectory.design import TrajectoryDesign
 
 TRAJECTORY = {
@@ -121,12 +122,14 @@ def write_design(out: ArtefactWriter, design: "TrajectoryDesign") -> None:
 
 def design_history_table(design: "TrajectoryDesign") -> pd.DataFrame:
     """The condition number per optimiser run and iteration (`<stem>_design.csv`)."""
+    import pandas as pd  # here: only a design's tables need it, and its import costs a third of a second
     return pd.DataFrame(design.optimisation.history, columns=["run", "iteration", "condition_number"])
 
 
 def design_summary_table(design: "TrajectoryDesign") -> pd.DataFrame:
     """Final and random-design condition numbers and the margin to every constraint
     (`<stem>_design_summary.csv`: columns quantity, value)."""
+    import pandas as pd
     randoms = design.optimisation.random_condition_numbers
     rows = [{"quantity": "condition_number", "value": design.optimisation.condition_number},
             {"quantity": "random_feasible_median_condition_number",

@@ -10,7 +10,6 @@ from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy import signal
 
 from pkmctl.config import FeedbackConfig, IntegratorConfig, truth_effect_names
 from pkmctl.errors import PkmUserError
@@ -85,6 +84,7 @@ def band_limited_force(rng: np.random.Generator, n: int, sample_time: float, rms
                        bandwidth: float) -> np.ndarray:
     """(n, 6) N: white noise through a 4th-order Butterworth low-pass at `bandwidth` Hz, scaled so
     that its stationary RMS is `rms` (by the filter's noise gain, not by the sample's RMS)."""
+    from scipy import signal
     if rms == 0 or n == 0:
         return np.zeros((n, 6))
     nyquist = 0.5 / sample_time
