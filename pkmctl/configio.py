@@ -312,7 +312,8 @@ def _written_loc(tree: CommentedMap, loc: _Loc) -> _Loc:
 
 
 PATH_LIMIT = 200  # characters of a key path shown in a message; a longer one keeps its end
-MESSAGE_LIMIT = 300  # characters of a message after the key path
+MESSAGE_LIMIT = 260  # characters of a message after the key path (a line stays within 400 with a
+# 60-character file path and a hostile 60-character key)
 
 
 def _labelled(loc: _Loc, message: str) -> str:
