@@ -326,6 +326,12 @@ def sweep_command(
 
     Example: pkmctl sweep configs/sweeps/learning_gain_noise.yaml
     """
+    import os
+
+    from pkmctl.sweep_workers import start_fork_server
+
+    if scheduler is None and not os.environ.get("DASK_SCHEDULER_ADDRESS"):
+        start_fork_server()  # a local cluster's workers are likely: their imports overlap this process's
     from pkmctl.commands import sweep
 
     show = status_printer(quiet)

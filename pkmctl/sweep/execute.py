@@ -23,28 +23,8 @@ from pkmctl.artefacts import atomic_write_bytes, check_inputs_current, open_arte
 from pkmctl.errors import PkmError, PkmInterrupted, PkmUserError
 from pkmctl.sweep.plan import Point, StageRun, SweepPlan
 from pkmctl.sweep.stages import STAGES
+from pkmctl.sweep_workers import WORKER_CONFIG, WORKER_ENV, start_fork_server
 
-# The local workers' environment, set before each worker process starts (Dask's
-# `distributed.nanny.pre-spawn-environ`: set after the start, as a Nanny's `env` is, it came after
-# the worker had imported numpy and numba, which read it once): BLAS, OpenMP and numba
-# single-threaded, a worker running one point at a time on one core. A variable the user's
-# environment sets explicitly wins (Dask's rule).
-WORKER_ENV = {"OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
-# Dask's settings for the local cluster (a Nanny hands the client's settings to its worker, over
-# the worker's own environment). Measured in a worker on 5-trial points of
-# configs/studies/noise_1_circle_pl.yaml (2.6 s of CPU each) against the same points in one process:
-# - Dask's default MALLOC_TRIM_THRESHOLD_=65536 makes glibc give freed memory back at once and fixes
-#   its mmap threshold at 128 KiB, so every larger numpy temporary is mapped and faulted in again:
-#   97 000 page faults and 0.30 s of system time per point, against 3 700 and 0.03 s without it;
-# - the sampling profiler (a callback walking the point's stack every 10 ms in the worker's event
-#   loop, for a dashboard the local cluster does not start) took 0.07 s of CPU per point;
-# - the event loop's 20 ms health tick and 0.5 s system monitor another 0.04 s.
-WORKER_CONFIG = {
-    "distributed.nanny.pre-spawn-environ": {**WORKER_ENV, "MALLOC_TRIM_THRESHOLD_": None},
-    "distributed.worker.profile.enabled": False,
-    "distributed.admin.tick.interval": "1s",
-    "distributed.admin.system-monitor.interval": "5s",
-}
 POLL_S = 0.5  # how often the progress line is refreshed while no point finishes
 
 
@@ -215,6 +195,7 @@ def _client(client, address: str | None, workers: int | None) -> Iterator[object
             yield dask
         return
     count = workers or len(os.sched_getaffinity(0))
+    start_fork_server()  # at once if the command started it already
     # no dashboard; the scheduler's own HTTP routes (health, metrics) on a free port of this host only,
     # not on Dask's default 8787, which another cluster may hold (Dask then warns on stderr)
     with dask_config.set(WORKER_CONFIG), \
