@@ -2,18 +2,32 @@
 the other without Dask (issue 19: at least 1.8 times faster on this machine), and the per-point
 artefacts against the stage run alone (`pkmctl diff`).
 
-Run: OPENBLAS_NUM_THREADS=1 NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/bench_sweep.py [REPEATS]
-Each repeat times, in a fresh scratch folder, (a) the 20 runs made in this process by the ilc-run
-runner one after the other (its machine code loaded before the clock starts: the strictest
-baseline), (b) the 20 runs as 20 `pkmctl ilc-run` commands one after the other (what a Makefile
-does), and (c) `pkmctl.run_sweep` of the same points with 2 workers, cluster start, worker warm-up
-and shutdown included. Prints each repeat, the CPU times, the load average (other processes on the
-machine take cores from the workers) and the medians; then `pkmctl diff` of every point's
-artefact of the last sweep against the run of (a) with the same config.
+Run: .venv/bin/python benchmarks/bench_sweep.py [REPEATS] [--commands]
+
+The points are a realistic learning study: the phase-lead half of configs/sweeps/learning_gain_noise.yaml,
+i.e. configs/studies/noise_1_circle_pl.yaml (the campaign's circle, radius 0.2 m at 0.5 m/s, two laps,
+about 6.4 s; decentralised PD with the nominal feedforward; every truth effect on; 20 trials) at gain
+fractions {0.25, 0.5, 0.75, 1.0} x sensor noise levels {0, 0.5, 1, 2, 4}. Each repeat times, in a
+scratch folder:
+
+(a) the 20 runs made in this process by the ilc-run runner one after the other, as a user would in a
+    loop, warm (one run made before the first repeat, so numba's machine code and every import are
+    loaded before the clock starts: the strictest baseline), BLAS and numba single-threaded;
+(b) `pkmctl sweep sweep.yaml -q` with `workers: 2`, as a user types it: a new process, from its start
+    to its exit (interpreter start, imports, validation, cluster start, points, table, shutdown);
+(c) with --commands, the 20 runs as 20 `pkmctl ilc-run` commands one after the other (what a Makefile
+    does).
+
+Other processes share the machine's cores, so each measurement also records the CPU time the rest
+of the machine used meanwhile (/proc/stat's busy time less this benchmark's and its children's),
+in cores, and the load average at its end. Prints every repeat, the medians, the CPU of the points
+in the workers against the same points in (a), and then `pkmctl diff` of every point's artefact of
+the last sweep against the run of (a) with the same config.
 """
 from __future__ import annotations
 
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -22,90 +36,177 @@ import tempfile
 import time
 from pathlib import Path
 
+import pandas as pd
 from ruamel.yaml import YAML
 
-from pkmctl.commands import design_trajectory, ilc_run
-from pkmctl.sweep import plan_sweep, run_sweep
+for _key in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS", "NUMBA_NUM_THREADS"):
+    os.environ.setdefault(_key, "1")  # the baseline single-threaded, as the workers are; before numpy
+
+from pkmctl.commands import design_trajectory, ilc_run  # noqa: E402
+from pkmctl.sweep import plan_sweep  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-POINTS = 20
-TASK = {"kind": "circle", "centre": [0.0, 0.0, 0.65], "radius": 0.1, "path_speed": 0.3, "ramp_time": 0.3}
-LEARN = {"machine": "palida.yaml", "trajectory": "task.h5", "seed": 0, "trials": 24, "law": {"kind": "contraction_mapping"},
-         "feedback": {"law": "pd"}, "nominal_feedforward": True}
+PKMCTL = Path(sys.executable).parent / "pkmctl"
+STUDY = ROOT / "configs/studies/noise_1_circle_pl.yaml"
+GAINS = [0.25, 0.5, 0.75, 1.0]
+NOISE = [0, 0.5, 1, 2, 4]
 
 
 def scratch(folder: Path) -> Path:
-    """The machine, the task trajectory, the learning config and the sweep of POINTS seeds."""
+    """The machine, the campaign's circle, the study's config and the sweep of its 20 points."""
     yaml = YAML(typ="safe", pure=True)
     shutil.copy(ROOT / "configs/machines/palida.yaml", folder / "palida.yaml")
-    yaml.dump({"machine": "palida.yaml", "trajectory": TASK}, folder / "task.yaml")
-    design_trajectory.run(folder / "task.yaml", folder / "task.h5", ["pkmctl", "design-trajectory"])
-    yaml.dump(LEARN, folder / "learn.yaml")
+    circle = yaml.load(ROOT / "configs/campaign/circle.yaml")
+    yaml.dump({**circle, "machine": "palida.yaml", "output": "circle.h5"}, folder / "circle.yaml")
+    design_trajectory.run(folder / "circle.yaml", folder / "circle.h5", ["pkmctl", "design-trajectory"])
+    study = yaml.load(STUDY)
+    yaml.dump({**study, "machine": "palida.yaml", "trajectory": "circle.h5", "output": "learn.h5"},
+              folder / "learn.yaml")
     yaml.dump({"output": "sweep", "workers": 2,
                "stages": [{"name": "learn", "command": "ilc-run", "config": "learn.yaml"}],
-               "points": {"seeds": {"keys": ["learn.seed"], "count": POINTS, "first": 1}},
-               "figures": [{"name": "e_last", "stage": "learn", "quantity": "e_rms_last"}]}, folder / "sweep.yaml")
+               "points": {"grid": {"learn.law.gain_fraction": GAINS, "learn.noise_level": NOISE}},
+               "figures": [{"name": "e_rms_last", "stage": "learn", "quantity": "e_rms_last"},
+                           {"name": "e_rms_last_over_floor", "stage": "learn", "quantity": "e_rms_last_over_floor"}]},
+              folder / "sweep.yaml")
     return folder / "sweep.yaml"
 
 
-def one_after_the_other(sweep: Path, folder: Path) -> tuple[float, list[Path]]:
-    """Wall and CPU seconds for the POINTS runs of the ilc-run runner in this process, and their artefacts."""
-    plan = plan_sweep(sweep)
+class Clock:
+    """Wall time, this process's and its children's CPU time, and the CPU the rest of the machine
+    used (cores on average) over a `with` block."""
+
+    def __enter__(self) -> Clock:
+        self.wall, self.mine, self.busy = time.perf_counter(), _own_cpu(), _machine_busy()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.wall = time.perf_counter() - self.wall
+        self.mine = _own_cpu() - self.mine
+        self.busy_delta = _machine_busy() - self.busy
+        self.others = max(0.0, self.busy_delta - self.mine) / self.wall
+        self.load = os.getloadavg()[0]
+
+
+def _own_cpu() -> float:
+    me, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + children.ru_utime + children.ru_stime
+
+
+def _tree_cpu(root: int) -> dict[int, float]:
+    """CPU s (user and system, its own) of `root` and of every living process under it, by pid."""
+    tick, parents, cpu = os.sysconf("SC_CLK_TCK"), {}, {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            parents[int(entry.name)] = int(fields[1])
+            cpu[int(entry.name)] = (int(fields[11]) + int(fields[12])) / tick
+    tree, grown = {root}, True
+    while grown:
+        more = {pid for pid, parent in parents.items() if parent in tree} - tree
+        tree, grown = tree | more, bool(more)
+    return {pid: cpu[pid] for pid in tree if pid in cpu}
+
+
+def _machine_busy() -> float:
+    """CPU seconds all cores spent busy since boot (/proc/stat: user, nice, system, irq, softirq, steal)."""
+    fields = [int(x) for x in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
+    return (sum(fields[:3]) + sum(fields[5:8])) / os.sysconf("SC_CLK_TCK")
+
+
+def one_after_the_other(sweep: Path, folder: Path) -> tuple[Clock, list[float], list[Path]]:
+    """The 20 runs by the ilc-run runner in this process: the clock, CPU s of each, their artefacts."""
     folder.mkdir()
-    outputs = []
-    start, cpu = time.perf_counter(), time.process_time()
-    for point in plan.points:
-        run = point.stages[0]
-        outputs.append(folder / run.artefact.name)
-        ilc_run.run(run.config, outputs[-1], ["pkmctl", "ilc-run"], overrides=run.overrides)
-    return time.perf_counter() - start, time.process_time() - cpu, outputs
+    runs = [point.stages[0] for point in plan_sweep(sweep).points]
+    outputs, cpu = [folder / run.artefact.name for run in runs], []
+    with Clock() as clock:
+        for run, output in zip(runs, outputs):
+            start = time.process_time()
+            ilc_run.run(run.config, output, ["pkmctl", "ilc-run"], overrides=run.overrides)
+            cpu.append(time.process_time() - start)
+    return clock, cpu, outputs
 
 
-def commands_one_after_the_other(sweep: Path, folder: Path) -> float:
-    """Seconds for the POINTS runs as `pkmctl ilc-run` commands, each on its point's config file."""
-    yaml, pkmctl = YAML(typ="safe", pure=True), Path(sys.executable).parent / "pkmctl"
+def swept(sweep: Path) -> tuple[Clock, pd.DataFrame]:
+    """`pkmctl sweep` of the 20 points from scratch, as a new process: the clock (its `mine` the CPU
+    of the command and of every process under it: the fork server and the workers, which this
+    process does not reap, are sampled in /proc) and its run log."""
+    shutil.rmtree(sweep.parent / "sweep", ignore_errors=True)
+    with Clock() as clock:
+        process = subprocess.Popen([str(PKMCTL), "sweep", sweep.name, "-q"], cwd=sweep.parent)
+        seen: dict[int, float] = {}
+        while process.poll() is None:
+            seen.update(_tree_cpu(process.pid))
+            time.sleep(0.1)
+        assert process.returncode == 0
+    clock.mine = sum(seen.values())
+    clock.others = max(0.0, clock.busy_delta - clock.mine) / clock.wall
+    table = pd.read_csv(sweep.parent / "sweep/table.csv")
+    assert (table.status == "done").all(), table.message.tolist()
+    return clock, pd.read_csv(sweep.parent / "sweep/run_log.csv")
+
+
+def as_commands(sweep: Path, folder: Path) -> Clock:
+    """The 20 runs as `pkmctl ilc-run` commands one after the other, each on its point's config file."""
+    yaml = YAML(typ="safe", pure=True)
     folder.mkdir()
     configs = []
     for point in plan_sweep(sweep).points:
-        configs.append(sweep.parent / f"point_{point.index}.yaml")
-        yaml.dump({**LEARN, "seed": point.values["learn.seed"]}, configs[-1])
-    start = time.perf_counter()
-    for config in configs:
-        subprocess.run([str(pkmctl), "ilc-run", config.name, "-o", str(folder / f"{config.stem}.h5"), "-q"],
-                       cwd=sweep.parent, check=True)
-    return time.perf_counter() - start
+        configs.append(folder / f"point_{point.index}.yaml")
+        learn = yaml.load(sweep.parent / "learn.yaml")
+        learn.update(machine="../palida.yaml", trajectory="../circle.h5", noise_level=point.values["learn.noise_level"])
+        learn["law"]["gain_fraction"] = point.values["learn.law.gain_fraction"]
+        yaml.dump(learn, configs[-1])
+    with Clock() as clock:
+        for config in configs:
+            subprocess.run([str(PKMCTL), "ilc-run", config.name, "-o", f"{config.stem}.h5", "-q"], cwd=folder,
+                           check=True)
+    return clock
 
 
 def main() -> None:
-    repeats = int(sys.argv[1]) if len(sys.argv) > 1 else 3
-    with tempfile.TemporaryDirectory() as tmp:
+    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    repeats, commands = int(args[0]) if args else 3, "--commands" in sys.argv
+    with tempfile.TemporaryDirectory(dir=ROOT / "campaign" if (ROOT / "campaign").is_dir() else None) as tmp:
         base = Path(tmp)
         sweep = scratch(base)
-        warm = plan_sweep(sweep).points[0].stages[0]
-        ilc_run.run(warm.config, base / "warm.h5", ["pkmctl", "ilc-run"], overrides=warm.overrides)
-        serial, commands, parallel = [], [], []
+        first = plan_sweep(sweep).points[0].stages[0]
+        ilc_run.run(first.config, base / "warm.h5", ["pkmctl", "ilc-run"], overrides=first.overrides)
+        serial, parallel, shell = [], [], []
         for k in range(repeats):
-            seconds, cpu, alone = one_after_the_other(sweep, base / f"alone{k}")
-            serial.append(seconds)
-            commands.append(commands_one_after_the_other(sweep, base / f"commands{k}"))
-            shutil.rmtree(base / "sweep", ignore_errors=True)
-            start = time.perf_counter()
-            result = run_sweep(sweep)
-            parallel.append(time.perf_counter() - start)
-            assert all(o.status == "done" for o in result.outcomes), result.failed
-            worker_cpu = sum(o.cpu_seconds for o in result.outcomes)
-            print(f"repeat {k}: in one process {serial[-1]:.1f} s (CPU {cpu:.1f} s), as commands {commands[-1]:.1f} s, "
-                  f"sweep on 2 workers {parallel[-1]:.1f} s (CPU of the points in the workers {worker_cpu:.1f} s): "
-                  f"speed-up {serial[-1] / parallel[-1]:.2f} and {commands[-1] / parallel[-1]:.2f}; load average "
-                  f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores", flush=True)
-        s, c, p = (statistics.median(x) for x in (serial, commands, parallel))
-        print(f"median of {repeats}: in one process {s:.1f} s, as commands {c:.1f} s, sweep {p:.1f} s: speed-up "
-              f"{s / p:.2f} and {c / p:.2f} ({POINTS} ilc-run points of {LEARN['trials']} trials)")
-        pkmctl = Path(sys.executable).parent / "pkmctl"
-        differing = [point.stages[0].artefact.name for point, mine in zip(result.plan.points, alone)
-                     if subprocess.run([str(pkmctl), "diff", str(point.stages[0].artefact), str(mine)],
+            clock, cpu, alone = one_after_the_other(sweep, base / f"alone{k}")
+            serial.append(clock)
+            sweep_clock, log = swept(sweep)
+            parallel.append(sweep_clock)
+            line = (f"repeat {k}: in one process {clock.wall:.1f} s (CPU {clock.mine:.1f} s; others used "
+                    f"{clock.others:.2f} cores, load {clock.load:.2f}); pkmctl sweep {sweep_clock.wall:.1f} s (CPU of "
+                    f"its processes {sweep_clock.mine:.1f} s, of the points in the workers {log.cpu_time_s.sum():.1f} s; "
+                    f"others used {sweep_clock.others:.2f} cores, load {sweep_clock.load:.2f}): speed-up "
+                    f"{clock.wall / sweep_clock.wall:.2f}")
+            if commands:
+                shell.append(as_commands(sweep, base / f"commands{k}"))
+                line += f"; as commands {shell[-1].wall:.1f} s ({shell[-1].wall / sweep_clock.wall:.2f})"
+            print(line, flush=True)
+            per_point = log.sort_values("point")
+            overhead = per_point.cpu_time_s.to_numpy() / [cpu[i] for i in per_point.point]
+            print(f"  per point: CPU in one process median {statistics.median(cpu):.2f} s, in the workers "
+                  f"{per_point.cpu_time_s.median():.2f} s (ratio median {statistics.median(overhead):.3f}); "
+                  f"sweep CPU outside the points {sweep_clock.mine - per_point.cpu_time_s.sum():.1f} s", flush=True)
+        s = statistics.median(c.wall for c in serial)
+        p = statistics.median(c.wall for c in parallel)
+        others = statistics.median(c.others for c in serial + parallel)
+        text = (f"median of {repeats}: in one process {s:.1f} s, pkmctl sweep {p:.1f} s: speed-up {s / p:.2f} "
+                f"(20 ilc-run points of 20 trials; other processes used a median {others:.2f} cores meanwhile)")
+        if commands:
+            c = statistics.median(x.wall for x in shell)
+            text += f"; as commands {c:.1f} s: speed-up {c / p:.2f}"
+        print(text)
+        differing = [point.stages[0].artefact.name for point, mine in zip(plan_sweep(sweep).points, alone)
+                     if subprocess.run([str(PKMCTL), "diff", str(point.stages[0].artefact), str(mine)],
                                        capture_output=True).returncode != 0]
-        print(f"pkmctl diff of the {POINTS} sweep artefacts against the runs alone: "
+        print("pkmctl diff of the 20 sweep artefacts against the runs alone: "
               + (f"{len(differing)} differ: {differing}" if differing else "all equal"))
 
 
