@@ -709,6 +709,8 @@ class ReportConfig(Strict):
     noise_study: list[NoiseRunRef] = Field(default_factory=list)
     long_runs: list[LearningRunRef] = Field(default_factory=list)
     actuator: Annotated[int, Field(ge=1, le=6, description="actuator of the time-history figure (the paper's 4)")] = 4
+    sweeps: list[ConfigPath] = Field(default_factory=list, description=(
+        "output folders of `pkmctl sweep` (or their table.h5), each shown as a figure and a table"))
 
 
 SweepName = Annotated[str, Field(min_length=1, max_length=40, pattern=r"^[A-Za-z][A-Za-z0-9_]*$")]

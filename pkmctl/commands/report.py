@@ -41,7 +41,7 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
     with matplotlib.style.context("default"):  # a user's matplotlibrc does not change the report
         figures = all_figures(campaign)
         rendered = [(f, _render(f, "png"), _render(f, "pdf")) for f in figures]
-        document = document_pdf.render(config.title, html.SECTIONS, [(f, png) for f, png, _ in rendered], tables,
+        document = document_pdf.render(config.title, html.sections(campaign), [(f, png) for f, png, _ in rendered], tables,
                                        [f"{s.path}\n{s.config_yaml}" for s in campaign.sources], PNG_DPI)
     provenance = Provenance.from_config(config, inputs=[machine_path] + [s.path for s in campaign.sources])
     created = [d for d in (folder, folder / "figures", folder / "tables") if not d.exists()]

@@ -9,10 +9,64 @@ sweep key as written (mappings as JSON); `done` (P,) 1, 1 where the point finish
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import h5py
 import numpy as np
 
-from pkmctl.artefacts import ArtefactWriter
-from pkmctl.sweep.table import SweepTable
+from pkmctl.artefacts import ArtefactWriter, open_artefact, read_dataset
+from pkmctl.errors import PkmUserError
+
+if TYPE_CHECKING:
+    from pkmctl.sweep.table import SweepTable
+
+SUMMARY_COLUMNS = ("parameter", "points", "within_3_sigma_fraction", "normalised_error_rms")
+
+
+@dataclass(frozen=True)
+class SweepTableData:
+    """A sweep's table as `table.h5` holds it: per point (P) its index, status, failure message, the
+    text of each varied key's value (`keys`, by key name), `done`; `figures`: column ->
+    (values (P,), unit), 0 where the point did not finish; `summaries`: normalised-error figure ->
+    column of SUMMARY_COLUMNS -> (R,) rows (each parameter, then `overall`)."""
+
+    path: Path
+    point: np.ndarray
+    status: np.ndarray
+    message: np.ndarray
+    done: np.ndarray
+    keys: dict[str, np.ndarray]
+    figures: dict[str, tuple[np.ndarray, str]]
+    summaries: dict[str, dict[str, np.ndarray]]
+
+
+def read_sweep_table(path: Path) -> SweepTableData:
+    """The table artefact `path` (kind "sweep"); PkmUserError naming what is wrong with it."""
+    path = Path(path)
+    with open_artefact(path, "sweep") as f:
+        point = read_dataset(f, "point", "1")
+        status, message = read_dataset(f, "status", ""), read_dataset(f, "message", "")
+        done = read_dataset(f, "done", "1").astype(bool)
+        keys = {name: read_dataset(f, f"keys/{name}", "") for name in _names(f, "keys")}
+        figures = {}
+        for name in _names(f, "figures"):
+            dataset = f[f"figures/{name}"]
+            figures[name] = (read_dataset(f, f"figures/{name}").astype(float), str(dataset.attrs.get("units", "")))
+        summaries = {name: {column: read_dataset(f, f"summaries/{name}/{column}") for column in SUMMARY_COLUMNS}
+                     for name in _names(f, "summaries")}
+    count = len(point)
+    for name, values in [("status", status), ("message", message), ("done", done)] + \
+            [(f"keys/{k}", v) for k, v in keys.items()] + [(f"figures/{k}", v) for k, (v, _) in figures.items()]:
+        if np.shape(values) != (count,):
+            raise PkmUserError(f"{path}: dataset {name!r} has shape {np.shape(values)}; expected ({count},), one per point")
+    return SweepTableData(path, point, status, message, done, keys, figures, summaries)
+
+
+def _names(f: h5py.File, group: str) -> list[str]:
+    """The members of `group` (by name; none if it is absent)."""
+    return list(f[group]) if isinstance(f.get(group), h5py.Group) else []
 
 
 def write_sweep_table(out: ArtefactWriter, table: SweepTable, keys: tuple[str, ...]) -> None:

@@ -395,6 +395,7 @@ BUILDERS = (excitation, validation_forces, validation_residuals, tracking_struts
 
 
 def all_figures(c: Campaign) -> list[ReportFigure]:
-    """Every figure the campaign has data for, in the report's order."""
-    return [f for f in (build(c) for build in BUILDERS) if f is not None]
+    """Every figure the campaign has data for, in the report's order; then one per sweep."""
+    from pkmctl.report.sweeps import sweep_figures  # it builds on this module
+    return [f for f in (build(c) for build in BUILDERS) if f is not None] + sweep_figures(c.sweeps)
 

@@ -23,6 +23,15 @@ SECTIONS = (
     ("provenance", "Provenance", [], ["provenance"]),
 )
 
+
+def sections(c: Campaign) -> tuple:
+    """SECTIONS, with a section of the sweeps before the provenance when the report config names any
+    (their figures and tables are named sweep_1, sweep_2, ...)."""
+    if not c.sweeps:
+        return SECTIONS
+    names = [f"sweep_{k + 1}" for k in range(len(c.sweeps))]
+    return SECTIONS[:-1] + (("sweeps", "Sweeps", names, names),) + SECTIONS[-1:]
+
 STYLE = """
 body { font-family: sans-serif; max-width: 1100px; margin: 2em auto; color: #222; line-height: 1.4; }
 h1 { border-bottom: 2px solid #446; } h2 { border-bottom: 1px solid #aab; margin-top: 2em; }
@@ -78,8 +87,8 @@ def render(c: Campaign, figures: list[tuple[ReportFigure, bytes]], tables: list[
     table_by_name = {t.name: t for t in tables}
     parts = [f"<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{html.escape(c.config.title)}"
              f"</title><style>{STYLE}</style></head><body>", f"<h1>{html.escape(c.config.title)}</h1>",
-             "<nav>" + "".join(f'<a href="#{key}">{title}</a>' for key, title, _, _ in SECTIONS) + "</nav>"]
-    for key, title, figure_names, table_names in SECTIONS:
+             "<nav>" + "".join(f'<a href="#{key}">{title}</a>' for key, title, _, _ in sections(c)) + "</nav>"]
+    for key, title, figure_names, table_names in sections(c):
         parts.append(f'<h2 id="{key}">{title}</h2>')
         parts += [_table(table_by_name[n]) for n in table_names if n in table_by_name]
         parts += [_figure(*by_name[n]) for n in figure_names if n in by_name]

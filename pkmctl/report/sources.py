@@ -4,7 +4,7 @@ A missing artefact is named with the stage that makes it; every artefact must be
 kind and made for the report's machine preset."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -13,10 +13,11 @@ from pkmctl.artefacts import article, open_artefact, read_header, read_provenanc
 from pkmctl.config import LearningRunRef, ReportConfig
 from pkmctl.configio import locate, resolve_path
 from pkmctl.control.laws import label as law_label
-from pkmctl.errors import PkmUserError
+from pkmctl.errors import PkmConfigError, PkmUserError
 from pkmctl.layouts.fields import check_machine
 from pkmctl.layouts.learning import LearningSummary, read_learning_summary
 from pkmctl.layouts.parameters import ParameterTable, read_parameter_table
+from pkmctl.layouts.sweep import read_sweep_table
 from pkmctl.layouts.tracking import Tracking, read_tracking
 from pkmctl.layouts.trajectory import TrajectoryRecord, read_design_figures, read_trajectory
 from pkmctl.machine.machine import Machine
@@ -71,6 +72,7 @@ class Campaign:
     noise_study: list[tuple[float, LearningRun]]
     long_runs: list[LearningRun]
     sources: list[Source]
+    sweeps: list = field(default_factory=list)  # pkmctl.report.sweeps.SweepRun, one per `sweeps` entry
 
 
 def load_campaign(config_path: Path, config: ReportConfig, machine: Machine) -> Campaign:
@@ -112,8 +114,31 @@ def load_campaign(config_path: Path, config: ReportConfig, machine: Machine) -> 
     noise = [(run.level, learning_run(f"noise_study[{k}]", LearningRunRef(artefact=run.artefact, task="noise study"),
                                       False, run.level)) for k, run in enumerate(config.noise_study)]
     long_runs = [learning_run(f"long_runs[{k}]", ref, False) for k, ref in enumerate(config.long_runs)]
+    sweeps = [_sweep(config_path, f"sweeps[{k}]", value, sources) for k, value in enumerate(config.sweeps)]
     return Campaign(config, excitation, attrs, parameters, tracking, learning,
-                    noise, long_runs, sources)
+                    noise, long_runs, sources, sweeps)
+
+
+def _sweep(config_path: Path, key: str, value: str, sources: list[Source]):
+    """The sweep table at `value` (a sweep's output folder, or its table.h5); a missing, foreign or
+    malformed one is a config error located at `key`, naming the file."""
+    from pkmctl.report.sweeps import SweepRun
+
+    path = resolve_path(config_path, value)
+    table = path / "table.h5" if path.is_dir() or path.suffix != ".h5" else path
+    location = f"{locate(config_path, key)}: {key}"
+    if not table.is_file():
+        raise PkmConfigError(f"{location}: {table} is missing; it is made by `pkmctl sweep` (or `make sweeps`)")
+    try:
+        found = read_header(table).kind
+        if found != "sweep":
+            raise PkmUserError(f"{table} is {article(found)} {found} artefact; expected a sweep table (kind sweep: "
+                               "the table.h5 that `pkmctl sweep` writes)")
+        data = read_sweep_table(table)
+        sources.append(_source(table, "sweep"))
+    except PkmUserError as error:
+        raise PkmConfigError(f"{location}: {error}") from None
+    return SweepRun(Path(value), data)
 
 
 def _source(path: Path, kind: str) -> Source:

@@ -211,5 +211,7 @@ BUILDERS = (claims, beyond, summary, parameters, conditioning, validation, track
 
 
 def all_tables(c: Campaign) -> list[Table]:
-    return [t for t in (build(c) for build in BUILDERS) if t is not None]
+    """Every table, in the report's order; then one per sweep."""
+    from pkmctl.report.sweeps import sweep_tables  # it builds on this module
+    return [t for t in (build(c) for build in BUILDERS) if t is not None] + sweep_tables(c.sweeps)
 
