@@ -89,6 +89,22 @@ def test_the_grid_figure_draws_the_table_s_numbers(sweeps):
     assert "first failure: point 5: stage learn: refused by the gate" in table.caption
 
 
+def test_no_axes_draws_more_than_six_lines(tmp_path):
+    """Two laws x four gains over five noise levels: eight lines per figure column, split over two
+    panels of four."""
+    rows = [[k, law, gain, noise, "done", "", 1e-6 * (1 + k)] for k, (law, gain, noise) in enumerate(
+        (law, gain, noise) for law in LAWS for gain in (0.25, 0.5, 0.75, 1.0) for noise in (0, 0.5, 1, 2, 4))]
+    frame = pd.DataFrame(rows, columns=["point", "learn.law", "learn.law.gain_fraction", "learn.noise_level",
+                                        "status", "message", "e_last_m"], dtype=object)
+    folder = write_table(tmp_path / "big", frame, {"e_last_m": "m"},
+                         ("learn.law", "learn.law.gain_fraction", "learn.noise_level"))
+    figure = sweep_figure(SweepRun(folder, read_sweep_table(folder / "table.h5")), "sweep_1")
+    assert [len(ax.lines) for ax in figure.figure.axes] == [4, 4]
+    assert figure.figure.axes[0].get_xlabel() == "learn.noise_level"  # five values: the most
+    assert figure.figure.axes[1].lines[0].get_label() == "learn.law=contraction_mapping/coupled, " \
+                                                         "learn.law.gain_fraction=0.25"
+
+
 def test_the_monte_carlo_figure_shows_the_band_and_names_the_parameter_outside(sweeps):
     run = SweepRun(sweeps[1] / "table.h5", read_sweep_table(sweeps[1] / "table.h5"))
     figure = sweep_figure(run, "sweep_2")

@@ -15,12 +15,11 @@ import numpy as np
 
 from pkmctl.layouts.sweep import SweepTableData
 from pkmctl.errors import PkmUserError
-from pkmctl.report.figures import ReportFigure, Series, _figure, _grid
+from pkmctl.report.figures import MAX_LINES, ReportFigure, Series, _figure, _grid
 from pkmctl.report.tables import Table
 
 UM = 1e6
 MAX_PANELS = 6  # figure columns drawn; the table.csv holds them all
-MAX_LINES = 12  # combinations of the other keys drawn as lines
 COVERAGE = 0.98  # fraction within 3 sigma expected of an honest uncertainty (0.997 in theory)
 RMS_BAND = (0.75, 1.33)  # RMS of the normalised errors expected of an honest uncertainty
 
@@ -133,28 +132,35 @@ def _grid_figure(run: SweepRun, name: str) -> ReportFigure:
     columns = _columns(t)
     x_key, x = _x_axis(t)
     lines = _lines(t, x_key)
-    fig, axes = _grid(max(len(columns), 1), 2.6)
+    # at most MAX_LINES lines in an axes, as in every figure of the report: more are split evenly
+    # over panels side by side
+    parts = -(-len(lines) // MAX_LINES)
+    size = -(-len(lines) // parts)
+    chunks = [list(range(k, min(k + size, len(lines)))) for k in range(0, len(lines), size)]
+    panels = [(column, chunk) for column in columns for chunk in chunks]
+    fig, axes = _grid(max(len(panels), 1), 2.6)
     data = {"done": Series(t.done.astype(np.uint8), "1", f"{run.path}:done"),
             "x": Series(x, "1", f"{run.path}:point") if x_key is None else  # a key's value as written
             Series(np.array([str(v) for v in t.keys[x_key]]), "", f"{run.path}:keys/{x_key}")}
-    for ax, column in zip(axes, columns):
+    for ax, (column, chunk) in zip(axes, panels):
         values, unit = t.figures[column]
         shown, scale = _shown_unit(unit)
-        for k, (label, members) in enumerate(lines[:MAX_LINES]):
+        for k in chunk:
+            label, members = lines[k]
             chosen = members[t.done[members]]
             order = chosen[np.argsort(x[chosen], kind="stable")]
-            ax.plot(x[order], scale * values[order], "o-", ms=3, color=f"C{k % 10}", label=label)
+            ax.plot(x[order], scale * values[order], "o-", ms=3, color=f"C{k % 10}", label=label or None)
         ax.set_ylabel(f"{column} [{shown}]", fontsize=8)
         ax.set_xlabel("point" if x_key is None else x_key, fontsize=8)
+        if lines[0][0]:
+            ax.legend(fontsize=6, loc="best")
         data[column] = Series(values, unit, f"{run.path}:figures/{column} (0 where not done)")
-    if columns and lines and lines[0][0]:
-        axes[0].legend(fontsize=6, loc="best")
     failed = int((t.status == "failed").sum())
     more = f"; the first {MAX_PANELS} of {len(t.figures)} figure columns" if len(t.figures) > MAX_PANELS else ""
-    more += f"; the first {MAX_LINES} of {len(lines)} lines" if len(lines) > MAX_LINES else ""
     caption = (f"{run.path}: each figure column of the table over "
                + ("the points" if x_key is None else x_key)
                + (", one line per value of the other keys" if lines and lines[0][0] else "")
+               + (f" ({len(chunks)} panels per column, at most {MAX_LINES} lines each)" if len(chunks) > 1 else "")
                + f"; {int(t.done.sum())} of {len(t.point)} points finished"
                + (f", {failed} failed (not drawn)" if failed else "") + more + ".")
     return ReportFigure(name, f"{run.title}: figures over its points", caption, fig, data)
