@@ -41,3 +41,6 @@ long_runs:     # the long-term study, 200 trials
   - {artefact: ../../campaign/studies/long_circle_pl.h5, task: circle, loop: decentralised_ff}
   - {artefact: ../../campaign/studies/long_circle_pl_qfilter.h5, task: circle (Q-filter form), loop: decentralised_ff}
   - {artefact: ../../campaign/studies/long_circle_cm.h5, task: circle, loop: decentralised_ff}
+# sweeps:      # after `make sweeps` (not part of `make campaign`): a figure and a table of each (docs/report.md)
+#   - ../../campaign/sweeps/learning_gain_noise
+#   - ../../campaign/sweeps/identification_monte_carlo
