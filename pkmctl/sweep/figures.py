@@ -16,23 +16,38 @@ LEARNING_UNITS = {"e_rms_first": "m", "e_rms_last": "m", "noise_floor": "m", "e_
                   "gate_factor": "1"}
 
 
-def figure_values(figure: SweepFigure, artefact: Path, machine: Machine) -> list[tuple[str, str, float]]:
-    """The columns of `figure` for one point, from the artefact of its stage."""
+def figure_values(figure: SweepFigure, artefact: Path, machine: Machine,
+                  cache: dict | None = None) -> list[tuple[str, str, float]]:
+    """The columns of `figure` for one point, from the artefact of its stage. With `cache` (a dict
+    kept over the figures of one point), each artefact is read once for all the figures read from
+    it (a learning summary takes about 0.05 s to read: its recorded config is parsed)."""
+    def read(reader):
+        if cache is None:
+            return reader(artefact, machine)
+        key = (Path(artefact), reader)
+        if key not in cache:
+            cache[key] = reader(artefact, machine)
+        return cache[key]
+
     if figure.quantity in LEARNING_UNITS:
-        run = read_learning_summary(artefact, machine, with_signals=False)
+        run = read(_learning_summary)
         value = {"e_rms_first": lambda: run.e_rms_true[0].max(), "e_rms_last": lambda: run.e_rms_true[-1].max(),
                  "noise_floor": lambda: run.noise_floor.max(),
                  "e_rms_last_over_floor": lambda: (run.e_rms_true[-1] / run.noise_floor).max(),
                  "gate_factor": lambda: run.factor}[figure.quantity]()
         unit = LEARNING_UNITS[figure.quantity]
         return [(f"{figure.name}_{unit}", unit, float(value))]
-    table = read_parameter_table(artefact, machine)
+    table = read(read_parameter_table)
     if figure.quantity == "condition_number":
         return [(f"{figure.name}_1", "1", float(table.condition_number))]
     values = {"estimate": table.estimate, "std": table.std,
               "normalised_error": (table.estimate - table.nominal) / table.std}[figure.quantity]
     units = ["1"] * len(table.names) if figure.quantity == "normalised_error" else table.units
     return [(f"{figure.name}_{name}_{_unit(unit)}", unit, float(v)) for name, unit, v in zip(table.names, units, values)]
+
+
+def _learning_summary(artefact: Path, machine: Machine):
+    return read_learning_summary(artefact, machine, with_signals=False)
 
 
 def _unit(unit: str) -> str:

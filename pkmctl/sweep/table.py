@@ -35,10 +35,10 @@ def sweep_table(plan: SweepPlan, outcomes: list[Outcome]) -> SweepTable:
         row.update({key: _cell(point.values[key]) for key in plan.keys})
         row.update(status=outcome.status, message=outcome.message)
         if outcome.status == "done":
-            runs = {run.name: run for run in point.stages}
+            runs, read = {run.name: run for run in point.stages}, {}
             for figure in plan.config.figures:
                 run = runs[figure.stage]
-                for column, unit, value in figure_values(figure, run.artefact, plan.machines[run.machine]):
+                for column, unit, value in figure_values(figure, run.artefact, plan.machines[run.machine], read):
                     row[column] = value
                     units[column] = unit
         rows.append(row)
