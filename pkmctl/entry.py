@@ -32,12 +32,25 @@ def _report(signum: int, phase: str) -> None:
     sys.exit(128 + signum)
 
 
+def _local_sweep(args: list[str]) -> bool:
+    """True for `pkmctl sweep ...` that may start a local cluster (no scheduler named on the command
+    line or in DASK_SCHEDULER_ADDRESS; no help asked for)."""
+    import os
+
+    return (args[:1] == ["sweep"] and not os.environ.get("DASK_SCHEDULER_ADDRESS")
+            and not any(a.startswith("--scheduler") or a in ("--help", "-h") for a in args))
+
+
 def main() -> None:
     for sig in _SIGNALS:
         if signal.getsignal(sig) is not signal.SIG_IGN:
             signal.signal(sig, _stop)
     phase = "before the command started; nothing was written"
     try:
+        if _local_sweep(sys.argv[1:]):  # its workers' imports overlap the CLI's own (pkmctl/sweep_workers.py)
+            from pkmctl.sweep_workers import start_fork_server
+
+            start_fork_server()
         from pkmctl.cli import main as cli_main
 
         phase = "outside the command's work; no file was being written"
