@@ -8,7 +8,8 @@ from pathlib import Path
 
 from pkmctl.sweep.execute import Outcome, Progress, execute
 from pkmctl.sweep.plan import SweepPlan, plan_sweep
-from pkmctl.sweep.table import SweepTable, sweep_table
+from pkmctl.errors import PkmError
+from pkmctl.sweep.table import SweepTable, point_figures, sweep_table
 
 __all__ = ["Outcome", "Progress", "SweepPlan", "SweepResult", "SweepTable", "plan_sweep", "run_sweep"]
 
@@ -34,5 +35,15 @@ def run_sweep(path: Path | SweepPlan, client=None, *, scheduler: str | None = No
     (`client`, else the scheduler at `scheduler`, the config's or DASK_SCHEDULER_ADDRESS, else a
     local cluster of `workers` processes), and build the table from the artefacts."""
     plan = path if isinstance(path, SweepPlan) else plan_sweep(path)
-    outcomes, interrupted = execute(plan, client, scheduler=scheduler, workers=workers, progress=progress)
-    return SweepResult(plan, outcomes, sweep_table(plan, outcomes), interrupted)
+    read: dict[int, list] = {}
+
+    def finished(outcome: Outcome) -> None:  # read its figures while the other points run
+        if outcome.status == "done":
+            try:
+                read[outcome.index] = point_figures(plan, plan.points[outcome.index])
+            except PkmError:
+                pass  # read again, and reported, when the table is built
+
+    outcomes, interrupted = execute(plan, client, scheduler=scheduler, workers=workers, progress=progress,
+                                    finished=finished)
+    return SweepResult(plan, outcomes, sweep_table(plan, outcomes, read), interrupted)

@@ -109,11 +109,13 @@ def run_point(point: Point, cwd: str) -> Outcome:
 
 
 def execute(plan: SweepPlan, client=None, *, scheduler: str | None = None, workers: int | None = None,
-            progress: Callable[[Progress], None] | None = None) -> tuple[list[Outcome], int | None]:
+            progress: Callable[[Progress], None] | None = None,
+            finished: Callable[[Outcome], None] | None = None) -> tuple[list[Outcome], int | None]:
     """Run the points of `plan` not done yet, on `client` (a `distributed.Client`), else on the
     scheduler at `scheduler` (or the config's, or DASK_SCHEDULER_ADDRESS), else on a local cluster
     of `workers` processes (or the config's, or one per core). Returns the outcome of every point
-    in point order, and the signal number if SIGINT/SIGTERM stopped the sweep (None otherwise)."""
+    in point order, and the signal number if SIGINT/SIGTERM stopped the sweep (None otherwise).
+    `finished` is called with each outcome of this run as it arrives, while other points run."""
     outcomes = {p.index: o for p in plan.points if (o := recorded(p)) is not None}
     todo = [p for p in plan.points if p.index not in outcomes]
     interrupted = None
@@ -122,7 +124,7 @@ def execute(plan: SweepPlan, client=None, *, scheduler: str | None = None, worke
         address = scheduler or plan.config.scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS") or None
         try:
             with _client(client, address, workers or plan.config.workers) as dask:
-                interrupted = _run(dask, plan, todo, outcomes, progress)
+                interrupted = _run(dask, plan, todo, outcomes, progress, finished)
         except PkmInterrupted as stop:  # while the cluster started or stopped
             interrupted = stop.signum
     if interrupted is not None:  # a point may have finished between the signal and its worker's end
@@ -132,7 +134,7 @@ def execute(plan: SweepPlan, client=None, *, scheduler: str | None = None, worke
 
 
 def _run(client, plan: SweepPlan, todo: list[Point], outcomes: dict[int, Outcome],
-         progress: Callable[[Progress], None] | None) -> int | None:
+         progress: Callable[[Progress], None] | None, on_done: Callable[[Outcome], None] | None = None) -> int | None:
     """Submit `todo` and collect each outcome as it finishes; the signal number if interrupted."""
     cwd = os.getcwd()
     # A key of its own per submission: a scheduler that still holds a finished task of the same key
@@ -150,6 +152,8 @@ def _run(client, plan: SweepPlan, todo: list[Point], outcomes: dict[int, Outcome
                 finished = set()
             for future in sorted(finished, key=futures.get):
                 outcomes[futures[future]] = _outcome(future, futures[future])
+                if on_done is not None:
+                    on_done(outcomes[futures[future]])
             if progress is not None:
                 progress(_progress(client, outcomes, len(plan.points), resumed, len(pending), started))
     except (PkmInterrupted, KeyboardInterrupt) as stop:

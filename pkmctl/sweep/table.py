@@ -12,7 +12,7 @@ import pandas as pd
 
 from pkmctl.sweep.execute import Outcome
 from pkmctl.sweep.figures import figure_values, normalised_error_summary
-from pkmctl.sweep.plan import SweepPlan
+from pkmctl.sweep.plan import Point, SweepPlan
 
 
 @dataclass(frozen=True)
@@ -27,20 +27,30 @@ class SweepTable:
     summaries: dict[str, pd.DataFrame]
 
 
-def sweep_table(plan: SweepPlan, outcomes: list[Outcome]) -> SweepTable:
-    """The table of `plan`'s points given their outcomes (in point order)."""
-    rows, units = [], {}
+def point_figures(plan: SweepPlan, point: Point) -> list[tuple[str, str, float]]:
+    """The figure columns (column, unit, value) of a finished point, read from its artefacts (each
+    artefact once)."""
+    runs, read, columns = {run.name: run for run in point.stages}, {}, []
+    for figure in plan.config.figures:
+        run = runs[figure.stage]
+        columns += figure_values(figure, run.artefact, plan.machines[run.machine], read)
+    return columns
+
+
+def sweep_table(plan: SweepPlan, outcomes: list[Outcome],
+                figures: dict[int, list[tuple[str, str, float]]] | None = None) -> SweepTable:
+    """The table of `plan`'s points given their outcomes (in point order); `figures`: the figure
+    columns of points already read (`point_figures`, by point index), the others are read here."""
+    rows, units, figures = [], {}, figures or {}
     for point, outcome in zip(plan.points, outcomes):
         row: dict[str, Any] = {"point": point.index}
         row.update({key: _cell(point.values[key]) for key in plan.keys})
         row.update(status=outcome.status, message=outcome.message)
         if outcome.status == "done":
-            runs, read = {run.name: run for run in point.stages}, {}
-            for figure in plan.config.figures:
-                run = runs[figure.stage]
-                for column, unit, value in figure_values(figure, run.artefact, plan.machines[run.machine], read):
-                    row[column] = value
-                    units[column] = unit
+            read = figures[point.index] if point.index in figures else point_figures(plan, point)
+            for column, unit, value in read:
+                row[column] = value
+                units[column] = unit
         rows.append(row)
     columns = ["point", *plan.keys, "status", "message", *units]
     frame = pd.DataFrame([[row.get(c) for c in columns] for row in rows], columns=columns, dtype=object)
