@@ -216,7 +216,11 @@ class WorkerSetup(WorkerPlugin):
     for it."""
 
     def setup(self, worker) -> None:
-        warm_up()
+        if not _WARM:  # a worker forked from the local cluster's fork server was warmed up there
+            warm_up()
+
+
+_WARM: list[bool] = []  # [True] once this process (or the one it was forked from) has warmed up
 
 
 def warm_up() -> None:
@@ -234,6 +238,7 @@ def warm_up() -> None:
     small = pkmctl.design_trajectory(machine, pkmctl.CircleSpec(centre=[0, 0, 0.65], radius=0.005, path_speed=0.05,
                                                                ramp_time=0.05)).trajectory
     pkmctl.simulate(machine, small, pkmctl.RunSettings(seed=0))
+    _WARM[:] = [True]
 
 
 def _anchored(run: StageRun, cwd: Path) -> StageRun:
