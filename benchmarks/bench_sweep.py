@@ -93,21 +93,19 @@ def _own_cpu() -> float:
 
 
 def _tree_cpu(root: int) -> dict[int, float]:
-    """CPU s (user and system, its own) of `root` and of every living process under it, by pid."""
-    tick, parents, cpu = os.sysconf("SC_CLK_TCK"), {}, {}
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            parents[int(entry.name)] = int(fields[1])
-            cpu[int(entry.name)] = (int(fields[11]) + int(fields[12])) / tick
-    tree, grown = {root}, True
-    while grown:
-        more = {pid for pid, parent in parents.items() if parent in tree} - tree
-        tree, grown = tree | more, bool(more)
-    return {pid: cpu[pid] for pid in tree if pid in cpu}
+    """CPU s (user and system, its own) of `root` and of every living process under it, by pid
+    (walked through /proc/<pid>/task/<tid>/children: a few reads, not a scan of every process)."""
+    tick, cpu, todo = os.sysconf("SC_CLK_TCK"), {}, [root]
+    while todo:
+        pid = todo.pop()
+        try:
+            fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+            for task in Path(f"/proc/{pid}/task").iterdir():
+                todo += [int(child) for child in (task / "children").read_text().split()]
+        except OSError:  # it ended meanwhile
+            continue
+        cpu[pid] = (int(fields[11]) + int(fields[12])) / tick
+    return cpu
 
 
 def _machine_busy() -> float:
@@ -139,7 +137,7 @@ def swept(sweep: Path) -> tuple[Clock, pd.DataFrame]:
         seen: dict[int, float] = {}
         while process.poll() is None:
             seen.update(_tree_cpu(process.pid))
-            time.sleep(0.1)
+            time.sleep(0.2)
         assert process.returncode == 0
     clock.mine = sum(seen.values())
     clock.others = max(0.0, clock.busy_delta - clock.mine) / clock.wall
