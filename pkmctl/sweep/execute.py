@@ -15,6 +15,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from dask import config as dask_config
 from distributed import Client, LocalCluster, get_worker, wait
 from distributed.diagnostics.plugin import WorkerPlugin
 
@@ -22,12 +23,8 @@ from pkmctl.artefacts import atomic_write_bytes, check_inputs_current, open_arte
 from pkmctl.errors import PkmError, PkmInterrupted, PkmUserError
 from pkmctl.sweep.plan import Point, StageRun, SweepPlan
 from pkmctl.sweep.stages import STAGES
+from pkmctl.sweep_workers import WORKER_CONFIG, WORKER_ENV, start_fork_server
 
-# The local workers' environment: BLAS, OpenMP and numba single-threaded (a worker runs one point at
-# a time on one core), and no Dask sampling profiler (a thread walking every stack 100 times a
-# second, for a dashboard the local cluster does not start).
-WORKER_ENV = {"OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1",
-              "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False"}
 POLL_S = 0.5  # how often the progress line is refreshed while no point finishes
 
 
@@ -112,11 +109,13 @@ def run_point(point: Point, cwd: str) -> Outcome:
 
 
 def execute(plan: SweepPlan, client=None, *, scheduler: str | None = None, workers: int | None = None,
-            progress: Callable[[Progress], None] | None = None) -> tuple[list[Outcome], int | None]:
+            progress: Callable[[Progress], None] | None = None,
+            finished: Callable[[Outcome], None] | None = None) -> tuple[list[Outcome], int | None]:
     """Run the points of `plan` not done yet, on `client` (a `distributed.Client`), else on the
     scheduler at `scheduler` (or the config's, or DASK_SCHEDULER_ADDRESS), else on a local cluster
     of `workers` processes (or the config's, or one per core). Returns the outcome of every point
-    in point order, and the signal number if SIGINT/SIGTERM stopped the sweep (None otherwise)."""
+    in point order, and the signal number if SIGINT/SIGTERM stopped the sweep (None otherwise).
+    `finished` is called with each outcome of this run as it arrives, while other points run."""
     outcomes = {p.index: o for p in plan.points if (o := recorded(p)) is not None}
     todo = [p for p in plan.points if p.index not in outcomes]
     interrupted = None
@@ -125,7 +124,7 @@ def execute(plan: SweepPlan, client=None, *, scheduler: str | None = None, worke
         address = scheduler or plan.config.scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS") or None
         try:
             with _client(client, address, workers or plan.config.workers) as dask:
-                interrupted = _run(dask, plan, todo, outcomes, progress)
+                interrupted = _run(dask, plan, todo, outcomes, progress, finished)
         except PkmInterrupted as stop:  # while the cluster started or stopped
             interrupted = stop.signum
     if interrupted is not None:  # a point may have finished between the signal and its worker's end
@@ -135,7 +134,7 @@ def execute(plan: SweepPlan, client=None, *, scheduler: str | None = None, worke
 
 
 def _run(client, plan: SweepPlan, todo: list[Point], outcomes: dict[int, Outcome],
-         progress: Callable[[Progress], None] | None) -> int | None:
+         progress: Callable[[Progress], None] | None, on_done: Callable[[Outcome], None] | None = None) -> int | None:
     """Submit `todo` and collect each outcome as it finishes; the signal number if interrupted."""
     cwd = os.getcwd()
     # A key of its own per submission: a scheduler that still holds a finished task of the same key
@@ -153,6 +152,8 @@ def _run(client, plan: SweepPlan, todo: list[Point], outcomes: dict[int, Outcome
                 finished = set()
             for future in sorted(finished, key=futures.get):
                 outcomes[futures[future]] = _outcome(future, futures[future])
+                if on_done is not None:
+                    on_done(outcomes[futures[future]])
             if progress is not None:
                 progress(_progress(client, outcomes, len(plan.points), resumed, len(pending), started))
     except (PkmInterrupted, KeyboardInterrupt) as stop:
@@ -198,11 +199,13 @@ def _client(client, address: str | None, workers: int | None) -> Iterator[object
             yield dask
         return
     count = workers or len(os.sched_getaffinity(0))
+    start_fork_server()  # at once if the command started it already
     # no dashboard; the scheduler's own HTTP routes (health, metrics) on a free port of this host only,
     # not on Dask's default 8787, which another cluster may hold (Dask then warns on stderr)
-    with LocalCluster(n_workers=count, threads_per_worker=1, processes=True, dashboard_address=None,
-                      scheduler_kwargs={"dashboard_address": "127.0.0.1:0"}, env=WORKER_ENV,
-                      silence_logs=logging.CRITICAL) as cluster, Client(cluster) as dask:
+    with dask_config.set(WORKER_CONFIG), \
+            LocalCluster(n_workers=count, threads_per_worker=1, processes=True, dashboard_address=None,
+                         scheduler_kwargs={"dashboard_address": "127.0.0.1:0"}, env=WORKER_ENV,
+                         silence_logs=logging.CRITICAL) as cluster, Client(cluster) as dask:
         dask.register_plugin(WorkerSetup(), name="pkmctl-worker-setup")
         yield dask
 
@@ -213,7 +216,11 @@ class WorkerSetup(WorkerPlugin):
     for it."""
 
     def setup(self, worker) -> None:
-        warm_up()
+        if not _WARM:  # a worker forked from the local cluster's fork server was warmed up there
+            warm_up()
+
+
+_WARM: list[bool] = []  # [True] once this process (or the one it was forked from) has warmed up
 
 
 def warm_up() -> None:
@@ -231,6 +238,7 @@ def warm_up() -> None:
     small = pkmctl.design_trajectory(machine, pkmctl.CircleSpec(centre=[0, 0, 0.65], radius=0.005, path_speed=0.05,
                                                                ramp_time=0.05)).trajectory
     pkmctl.simulate(machine, small, pkmctl.RunSettings(seed=0))
+    _WARM[:] = [True]
 
 
 def _anchored(run: StageRun, cwd: Path) -> StageRun:
