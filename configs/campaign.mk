@@ -32,9 +32,11 @@ TRACKING := $(OUT)/tracking.h5
 # their designs pass the coupled-convergence gate, the noise study, the 200-trial runs, and the
 # paper's per-strut designs where they pass it (under computed force; under PD the gate refuses them)
 LAWS := pl cm
-CIRCLE_STUDIES ?= $(foreach law,$(LAWS),circle_$(law)_decentralised circle_$(law)_decentralised_ff \
+# (the 200-trial runs first: with every core busy, the longest jobs should not be the last to start)
+CIRCLE_STUDIES ?= $(LAWS:%=long_circle_%) long_circle_pl_qfilter \
+	$(foreach law,$(LAWS),circle_$(law)_decentralised circle_$(law)_decentralised_ff \
 	circle_$(law)_centralised) $(foreach level,0 0p5 1 2 4,$(LAWS:%=noise_$(level)_circle_%)) \
-	$(LAWS:%=long_circle_%) long_circle_pl_qfilter $(LAWS:%=circle_%_paper_per_strut_cf)
+	$(LAWS:%=circle_%_paper_per_strut_cf)
 # the square's response is measured around the circle in the loops with feedforward (its dwells at
 # rest spoil a measurement around it: docs/ilc-studies.md)
 SQUARE_STUDIES ?= $(LAWS:%=square_%_decentralised) $(LAWS:%=square_%_decentralised_ff_circle_frf) \
@@ -74,8 +76,9 @@ $(SQUARE_STUDIES:%=$(OUT)/studies/%.h5): $(OUT)/studies/%.h5: $(S)/%.yaml $(OUT)
 		| $(SETUP) $(OUT)/studies/.exists
 	$(RUN) ilc-run $< -o $@ $(QUIET)
 
-$(REPORT): $(C)/report.yaml $(OUT)/$(EXCITATION).h5 $(OUT)/$(EXCITATION)_pd.h5 $(PARAMETERS) \
-		$(TRACKING) $(STUDY_FILES) $(MACHINE) | $(SETUP)
+# (the identification chain first: it is a sequence of stages, the studies fill the other cores)
+$(REPORT): $(C)/report.yaml $(TRACKING) $(PARAMETERS) $(OUT)/$(EXCITATION)_pd.h5 $(OUT)/$(EXCITATION).h5 \
+		$(STUDY_FILES) $(MACHINE) | $(SETUP)
 	$(RUN) report $< -o $(OUT)/report $(QUIET)
 
 clean-campaign:
