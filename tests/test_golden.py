@@ -52,7 +52,8 @@ def run_golden_campaign(root: Path, extra_env: dict[str, str] | None = None) -> 
     shutil.copy(ROOT / "configs/campaign.mk", root / "configs/campaign.mk")
     shutil.copytree(GOLDEN / "configs", root / "data/golden/configs")
     shutil.copy(GOLDEN / "Makefile", root / "data/golden/Makefile")
-    result = subprocess.run(["make", "-C", str(root / "data/golden"), "campaign", f"PKMCTL={PKMCTL}"],
+    # JOBS=1: one core, as every test worker has (the campaign's default is every core)
+    result = subprocess.run(["make", "-C", str(root / "data/golden"), "campaign", f"PKMCTL={PKMCTL}", "JOBS=1"],
                             capture_output=True, text=True, env={**ENV, **(extra_env or {})}, timeout=900)
     assert result.returncode == 0, result.stdout + result.stderr
     return root / "data/golden/campaign"
