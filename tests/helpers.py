@@ -64,6 +64,18 @@ def startup_cpu_seconds() -> float:
     return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
+@functools.cache
+def command_import_cpu_seconds(module: str) -> float:
+    """CPU time (s) of importing the CLI and the command module `module` (pkmctl.commands.<module>),
+    which a command does before it reads its config and declares its outputs (the heavy libraries
+    are imported by the commands that need them, not by the CLI)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    subprocess.run([sys.executable, "-c", f"import pkmctl.cli, pkmctl.commands.{module}"], capture_output=True,
+                   env=ENV, check=True, timeout=120)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
 def make_stages(dry_run_stdout: str, pkmctl_path: str) -> list[str]:
     """The pkmctl subcommands a `make -n` would run, in order, from its printed recipes (each
     `[ENV=... ]<pkmctl_path> <subcommand> ...`)."""

@@ -33,7 +33,7 @@ from ruamel.yaml import YAML
 from typer.testing import CliRunner
 
 from pkmctl.cli import app
-from tests.helpers import cpu_seconds, startup_cpu_seconds
+from tests.helpers import command_import_cpu_seconds, cpu_seconds, startup_cpu_seconds
 
 REPO = Path(__file__).resolve().parents[1]
 PRESET = REPO / "configs" / "machines" / "palida.yaml"
@@ -111,8 +111,10 @@ def start(folder: Path, *args: str) -> subprocess.Popen:
 
 def interrupt(process: subprocess.Popen, signum: int) -> tuple[str, str]:
     """Send `signum` once the process is well into its work by the CPU time it has used (it must still
-    be working); its output."""
-    wait = max(MIN_WAIT, 3 * startup_cpu_seconds())
+    be working): past three times the console script's start and half as much again as its command's
+    imports; its output."""
+    module = process.args[1].replace("-", "_")
+    wait = max(MIN_WAIT, 3 * startup_cpu_seconds(), 1.5 * command_import_cpu_seconds(module))
     try:
         began = time.monotonic()
         while cpu_seconds(process.pid) < wait:
