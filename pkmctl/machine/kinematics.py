@@ -1,5 +1,5 @@
-"""Hexapod kinematics, vectorised over samples (numpy; the per-sample inverse kinematics and
-condition numbers compiled with numba).
+"""Hexapod kinematics, vectorised over samples (numpy; the inverse kinematics, the strut
+accelerations and the joint-limit scan compiled per sample with numba).
 
 Pose x = (x, y, z, roll, pitch, yaw) in m and rad, R = Rz(yaw) Ry(pitch) Rx(roll); the platform
 origin is the centre of its joint circle. Twist = (v, omega) of the platform origin in the world
