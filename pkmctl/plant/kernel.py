@@ -315,12 +315,11 @@ def open_loop(body, actuator, hold, cardan_viscous, stage_forces, state0, dt, ou
     tmp = np.empty(size)
     work = _work()
     lengths, ldot, zero, weights = np.empty(6), np.empty(6), np.zeros(6), np.zeros(4)
-    stage_offsets = (0.0, 0.5, 0.5, 1.0)
     out_states[0] = state
     for n in range(stage_forces.shape[0]):
         for st in range(4):
             for j in range(size):
-                tmp[j] = state[j] + (stage_offsets[st] * dt * k[st - 1][j] if st > 0 else 0.0)
+                tmp[j] = state[j] + (RK4_NODES[st] * dt * k[st - 1][j] if st > 0 else 0.0)
             _mechanics(body, cardan_viscous, tmp, work, lengths, ldot)
             _derivative(actuator, hold, tmp, st, weights, 0.0, stage_forces[n, st], zero, zero, dt, k[st], lengths,
                         ldot, work)
