@@ -42,8 +42,10 @@ from ruamel.yaml import YAML
 for _key in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS", "NUMBA_NUM_THREADS"):
     os.environ.setdefault(_key, "1")  # the baseline single-threaded, as the workers are; before numpy
 
-from pkmctl.commands import design_trajectory, ilc_run  # noqa: E402
 from pkmctl.sweep import plan_sweep  # noqa: E402
+from pkmctl.sweep.stages import STAGES  # noqa: E402
+
+DESIGN, LEARN = STAGES["design-trajectory"].run, STAGES["ilc-run"].run  # what a sweep's point runs
 
 ROOT = Path(__file__).resolve().parents[1]
 PKMCTL = Path(sys.executable).parent / "pkmctl"
@@ -58,7 +60,7 @@ def scratch(folder: Path) -> Path:
     shutil.copy(ROOT / "configs/machines/palida.yaml", folder / "palida.yaml")
     circle = yaml.load(ROOT / "configs/campaign/circle.yaml")
     yaml.dump({**circle, "machine": "palida.yaml", "output": "circle.h5"}, folder / "circle.yaml")
-    design_trajectory.run(folder / "circle.yaml", folder / "circle.h5", ["pkmctl", "design-trajectory"])
+    DESIGN(folder / "circle.yaml", folder / "circle.h5", ["pkmctl", "design-trajectory"], {})
     study = yaml.load(STUDY)
     yaml.dump({**study, "machine": "palida.yaml", "trajectory": "circle.h5", "output": "learn.h5"},
               folder / "learn.yaml")
@@ -122,7 +124,7 @@ def one_after_the_other(sweep: Path, folder: Path) -> tuple[Clock, list[float], 
     with Clock() as clock:
         for run, output in zip(runs, outputs):
             start = time.process_time()
-            ilc_run.run(run.config, output, ["pkmctl", "ilc-run"], overrides=run.overrides)
+            LEARN(run.config, output, ["pkmctl", "ilc-run"], run.overrides)
             cpu.append(time.process_time() - start)
     return clock, cpu, outputs
 
@@ -171,7 +173,7 @@ def main() -> None:
         base = Path(tmp)
         sweep = scratch(base)
         first = plan_sweep(sweep).points[0].stages[0]
-        ilc_run.run(first.config, base / "warm.h5", ["pkmctl", "ilc-run"], overrides=first.overrides)
+        LEARN(first.config, base / "warm.h5", ["pkmctl", "ilc-run"], first.overrides)
         serial, parallel, shell = [], [], []
         for k in range(repeats):
             clock, cpu, alone = one_after_the_other(sweep, base / f"alone{k}")
