@@ -12,6 +12,7 @@ import numpy as np
 from pkmctl.config import FeedbackConfig
 from pkmctl.control import ilc
 from pkmctl.control.laws.base import LawDesign
+from pkmctl.control.learning_step import Schedule, diverged, next_correction
 from pkmctl.machine.machine import Machine
 from pkmctl.plant.simulate import Reference, RunSettings, simulate_closed_loop
 
@@ -66,16 +67,6 @@ class SimulatedPlant:
 
 
 @dataclass(frozen=True)
-class Schedule:
-    """How many trials, learning in trials 0 .. freeze_after - 1 only (None: in every trial), and
-    the stop: e_RMS of a trial beyond `divergence_factor` times trial 0's."""
-
-    trials: int
-    freeze_after: int | None = None
-    divergence_factor: float = 3.0
-
-
-@dataclass(frozen=True)
 class TrialRecord:
     """Trials 0..J-1: corrections (J, N, k) m, measured and true errors (J, N, k) m, e_RMS (J, k);
     the noise floor (k,) m: eq. 29 of floor_error, the non-repeating error (e_a - e_b) / sqrt(2)
@@ -105,7 +96,7 @@ def run_trials(plant: Plant, law: LawDesign, schedule: Schedule,
     learning_trials = schedule.trials if schedule.freeze_after is None else schedule.freeze_after
     u = np.zeros_like(reference)
     corrections, meas, true, rms_meas, rms_true = [], [], [], [], []
-    diverged = False
+    stopped = False
     for trial in range(schedule.trials):
         output = plant.run(u, trial)
         e_meas = reference - output.measured
@@ -117,14 +108,13 @@ def run_trials(plant: Plant, law: LawDesign, schedule: Schedule,
         rms_true.append(ilc.e_rms(e_true))
         if progress:
             progress(trial, rms_true[-1])
-        if rms_meas[-1].max() > schedule.divergence_factor * rms_meas[0].max():
-            diverged = True
+        if diverged(np.array(rms_meas), schedule.divergence_factor):
+            stopped = True
             break
-        if trial + 1 > learning_trials:
-            continue
-        u = plant.limit(law.update(u, e_meas))
+        step = next_correction(law, u, e_meas, trial, schedule)
+        u = u if step is u else plant.limit(step)
     twin_output = twin.measured if twin.true is None else twin.true
     floor_error = (true[0] - (reference - twin_output)) / np.sqrt(2.0)
     return TrialRecord(np.array(corrections), np.array(meas), np.array(true), np.array(rms_meas),
-                       np.array(rms_true), ilc.e_rms(floor_error), floor_error, diverged,
+                       np.array(rms_true), ilc.e_rms(floor_error), floor_error, stopped,
                        min(learning_trials, schedule.trials))

@@ -8,9 +8,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from pkmctl.config import LearningConfig
-from pkmctl.control.laws import design_law
-from pkmctl.control.laws.base import GatedDesign, coupled_factors, gate
-from pkmctl.control.learning import Schedule, SimulatedPlant, TrialRecord, run_trials
+from pkmctl.control.laws.base import GatedDesign
+from pkmctl.control.learning import SimulatedPlant, TrialRecord, run_trials
+from pkmctl.control.learning_step import Schedule, ilc_design
 from pkmctl.control.plant_measurement import FrequencyResponse, measure_response
 from pkmctl.errors import PkmUserError
 from pkmctl.machine.machine import Machine
@@ -101,8 +101,7 @@ def learn(machine: Machine, trajectory: TrajectoryRecord, config: LearningConfig
     plant = effective_machine(machine, config.effects, config.noise_level)
     response = measure_response(plant, ref if around is None else reference(around, None),
                                 RunSettings(config.feedback, seed=config.seed), config.measurement, progress)
-    design = coupled_factors(response, design_law(config.law, response, len(trajectory.time)))
-    gate(design, config.gate.force)
+    design = ilc_design(response, config.law, len(trajectory.time), force=config.gate.force)
     show = None if progress is None else (
         lambda j, rms: progress(f"trial {j + 1}/{config.trials}: e_RMS {1e6 * rms.max():.1f} um"))
     trials = run_trials(SimulatedPlant(plant, ref, config.feedback, config.seed, config.stroke_margin), design.law,

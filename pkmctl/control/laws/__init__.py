@@ -11,7 +11,7 @@ from types import ModuleType
 
 from pkmctl.config import LawConfig
 from pkmctl.control.laws.base import LawDesign
-from pkmctl.control.plant_measurement import FrequencyResponse
+from pkmctl.control.response import FrequencyResponse
 
 
 @cache

@@ -15,7 +15,7 @@ from typing import Protocol
 import numpy as np
 
 from pkmctl.control.frequency import coupled_convergence
-from pkmctl.control.plant_measurement import FrequencyResponse
+from pkmctl.control.response import FrequencyResponse
 from pkmctl.errors import PkmUserError
 
 Dataset = tuple[np.ndarray, str, str]  # values, units, long name

@@ -16,7 +16,7 @@ import numpy as np
 from pkmctl.config import ContractionLaw
 from pkmctl.control import armax, frequency, ilc
 from pkmctl.control.laws.base import Dataset
-from pkmctl.control.plant_measurement import FrequencyResponse, fir_from_multisine
+from pkmctl.control.response import FrequencyResponse, fir_from_multisine
 from pkmctl.errors import PkmUserError
 
 KIND = "contraction_mapping"

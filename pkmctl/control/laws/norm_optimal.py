@@ -42,7 +42,7 @@ from scipy import fft as sfft
 from pkmctl.config import NormOptimalLaw
 from pkmctl.control.frequency import fir_response
 from pkmctl.control.laws.base import Dataset
-from pkmctl.control.plant_measurement import FrequencyResponse, fir_from_multisine
+from pkmctl.control.response import FrequencyResponse, fir_from_multisine
 from pkmctl.errors import PkmUserError
 
 KIND = "norm_optimal"

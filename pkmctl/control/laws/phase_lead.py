@@ -11,7 +11,7 @@ import numpy as np
 from pkmctl.config import PhaseLeadLaw
 from pkmctl.control import frequency, ilc
 from pkmctl.control.laws.base import Dataset, coupled_factors
-from pkmctl.control.plant_measurement import FrequencyResponse
+from pkmctl.control.response import FrequencyResponse
 
 KIND = "phase_lead"
 LABEL = "phase lead"

@@ -1,0 +1,207 @@
+"""Learning control one trial at a time, for a machine reached only through files: the design from
+a measured response (`ilc_design`) and the step from one trial to the next (`ilc_step`). The trial
+loop of the simulator (`control.learning.run_trials`) takes each update from `next_correction` here.
+Nothing here imports the plant simulator. Signals (N, k) m, time first; e = desired - measured.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pkmctl.config import LawConfig
+from pkmctl.control import ilc
+from pkmctl.control.laws import design_law
+from pkmctl.control.laws.base import GatedDesign, LawDesign, coupled_factors, gate
+from pkmctl.control.response import FrequencyResponse
+from pkmctl.errors import PkmUserError
+from pkmctl.machine.dynamics import mass_matrix_and_bias
+from pkmctl.machine.machine import Machine
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """How many trials, learning in trials 0 .. freeze_after - 1 only (None: in every trial), and
+    the stop: e_RMS of a trial beyond `divergence_factor` times trial 0's."""
+
+    trials: int
+    freeze_after: int | None = None
+    divergence_factor: float = 3.0
+
+
+def diverged(e_rms: np.ndarray, factor: float) -> bool:
+    """Whether the last trial's worst e_RMS of `e_rms` (J, k) m exceeds `factor` times trial 0's."""
+    return bool(e_rms[-1].max() > factor * e_rms[0].max())
+
+
+def next_correction(law: LawDesign, u: np.ndarray, e: np.ndarray, trial: int, schedule: Schedule) -> np.ndarray:
+    """The correction (N, k) m after trial `trial` (correction u, measured error e (N, k) m): the
+    law's update while the schedule learns, else u itself (frozen)."""
+    learning_trials = schedule.trials if schedule.freeze_after is None else schedule.freeze_after
+    return u if trial + 1 > learning_trials else law.update(u, e)
+
+
+def check_coherence(response: FrequencyResponse, band_hz: float, min_coherence: float) -> None:
+    """Refuse a response whose diagonal coherence, averaged over its frequencies up to `band_hz`,
+    is below `min_coherence` for any channel (too noisy to design from)."""
+    band = response.freqs <= band_hz
+    if not band.any():
+        band = response.freqs == response.freqs.min()
+    k = response.response.shape[1]
+    diagonal = response.coherence[band][:, np.arange(k), np.arange(k)]  # (F, k)
+    mean = diagonal.mean(axis=0)
+    worst = int(np.argmin(mean))
+    if mean[worst] < min_coherence:
+        low = int(np.argmin(diagonal[:, worst]))
+        raise PkmUserError(
+            f"the response has too little coherence to design from: G[{worst + 1},{worst + 1}] (channel "
+            f"{worst + 1}) has a mean coherence of {mean[worst]:.3f} up to {band_hz:g} Hz (lowest "
+            f"{diagonal[low, worst]:.3f} at {response.freqs[band][low]:.1f} Hz); min_coherence is {min_coherence:g}: "
+            "measure again with a larger multisine rms or more periods")
+
+
+def ilc_design(response: FrequencyResponse, law: LawConfig, n_samples: int, *, force: bool = False,
+               min_coherence: float = 0.0) -> GatedDesign:
+    """The law of `law` tuned on the measured `response` for trials of `n_samples`, with its coupled
+    gate (PkmUserError when it fails, unless `force`); a response whose coherence in the law's band
+    is below `min_coherence` is refused first (0: not checked)."""
+    law_design = design_law(law, response, n_samples)
+    if min_coherence > 0:
+        check_coherence(response, law_design.band_hz, min_coherence)
+    design = coupled_factors(response, law_design)
+    gate(design, force)
+    return design
+
+
+@dataclass(frozen=True)
+class TrialHistory:
+    """The trials so far: the correction each ran with (J, N, k) m, its measured error (J, N, k) m,
+    e_RMS (J, k) m, the trigger offset found (J,) samples; the noise floor (k,) m or None."""
+
+    corrections: np.ndarray
+    errors: np.ndarray
+    e_rms: np.ndarray
+    offsets: np.ndarray
+    floor: np.ndarray | None = None
+
+    def extended(self, u: np.ndarray, e: np.ndarray, offset: int, floor: np.ndarray | None) -> "TrialHistory":
+        return TrialHistory(np.concatenate([self.corrections, u[None]]), np.concatenate([self.errors, e[None]]),
+                            np.concatenate([self.e_rms, ilc.e_rms(e)[None]]), np.append(self.offsets, offset),
+                            self.floor if floor is None else floor)
+
+    @classmethod
+    def empty(cls, n: int, k: int) -> "TrialHistory":
+        return cls(np.zeros((0, n, k)), np.zeros((0, n, k)), np.zeros((0, k)), np.zeros(0, dtype=int))
+
+
+def trigger_offset(commanded: np.ndarray, logged: np.ndarray, search: int) -> int:
+    """The lag (samples) of the logged reference (N, k) m behind the commanded one (N, k) m that
+    fits best in least squares, within +-`search`: logged[n] = commanded[n - lag]."""
+    n = len(commanded)
+    best, best_cost = 0, np.inf
+    for lag in range(-min(search, n - 2), min(search, n - 2) + 1):
+        a, b = (logged[lag:], commanded[:n - lag]) if lag >= 0 else (logged[:n + lag], commanded[-lag:])
+        cost = float(np.mean((a - b) ** 2))
+        if cost < best_cost:
+            best, best_cost = lag, cost
+    return best
+
+
+def aligned_error(reference: np.ndarray, measured: np.ndarray, lag: int) -> np.ndarray:
+    """e = reference - measured (N, k) m with the measurement moved `lag` samples earlier; the |lag|
+    samples it does not cover hold the error of the nearest sample that it does."""
+    n = len(reference)
+    e = np.empty_like(reference)
+    if lag >= 0:
+        e[: n - lag] = reference[: n - lag] - measured[lag:]
+        e[n - lag:] = e[n - lag - 1]
+    else:
+        e[-lag:] = reference[-lag:] - measured[: n + lag]
+        e[:-lag] = e[-lag]
+    return e
+
+
+def corrected_forces(machine: Machine, pose: np.ndarray, twist: np.ndarray, forces: np.ndarray,
+                     correction: np.ndarray) -> np.ndarray:
+    """The strut forces (N, 6) N of the corrected motion: the model's `forces` (N, 6) N along the
+    desired motion (pose, twist (N, 6)) plus the inertia of the correction, M_q d^2u/dt^2, M_q the
+    strut-space mass matrix J^-T M J^-1 of the nominal model (the correction is microns: its change of
+    pose, gravity and friction is left out)."""
+    h = float(machine.controller.sample_time)
+    accel = np.gradient(np.gradient(correction, h, axis=0), h, axis=0)
+    mass, _, jac = mass_matrix_and_bias(machine.model, pose, twist)
+    jinv = np.linalg.inv(jac)
+    m_q = np.swapaxes(jinv, 1, 2) @ mass @ jinv
+    return forces + np.einsum("nij,nj->ni", m_q, accel)
+
+
+def check_limits(machine: Machine, lengths: np.ndarray, rates: np.ndarray, forces: np.ndarray,
+                 stroke_margin: float) -> None:
+    """Refuse a corrected reference that leaves the stroke (by `stroke_margin` m inside it), exceeds
+    the speed or the force limit, naming the first sample and strut: lengths, rates (N, 6) m, m/s,
+    forces (N, 6) N."""
+    lim = machine.limits
+    lo, hi = lim.stroke[0] + stroke_margin, lim.stroke[1] - stroke_margin
+    h = float(machine.controller.sample_time)
+    for values, bad, unit, what in (
+            (lengths, (lengths < lo) | (lengths > hi), "m",
+             f"leaves the stroke [{lo:g}, {hi:g}] m ({stroke_margin:g} m inside the machine's)"),
+            (rates, np.abs(rates) > lim.velocity_max, "m/s", f"exceeds the speed limit {lim.velocity_max:g} m/s"),
+            (forces, np.abs(forces) > lim.force_max, "N", f"needs more than the force limit {lim.force_max:g} N")):
+        if bad.any():
+            n, strut = (int(i) for i in np.argwhere(bad)[0])
+            raise PkmUserError(f"the corrected reference {what} at sample {n} (t = {n * h:.4f} s), strut {strut + 1}: "
+                               f"{values[n, strut]:.6g} {unit}; nothing was written: lower the law's gain or "
+                               "change the task")
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """One step: the next trial's correction (N, k) m, the history with this trial, the trigger
+    offset found (samples), whether the error reached the floor, and messages for the user."""
+
+    correction: np.ndarray
+    history: TrialHistory
+    offset: int
+    at_floor: bool
+    messages: tuple[str, ...]
+
+
+def ilc_step(machine: Machine, design: GatedDesign, reference: np.ndarray, measured: np.ndarray,
+             logged_reference: np.ndarray, correction: np.ndarray, history: TrialHistory, *,
+             rates: np.ndarray, pose: np.ndarray, twist: np.ndarray, forces: np.ndarray,
+             schedule: Schedule, max_offset: int = 5, stroke_margin: float = 0.005,
+             floor: np.ndarray | None = None, twin: np.ndarray | None = None,
+             floor_factor: float = 1.2) -> StepResult:
+    """From trial J = len(history) of the correction (N, 6) m: its measured lengths (N, 6) m and the
+    reference the controller logged (N, 6) m (to find the trigger offset, at most `max_offset` samples)
+    -> the next correction, checked against the machine's limits along the desired motion (`reference`,
+    `rates` (N, 6) m, m/s; pose, twist (N, 6); model forces (N, 6) N), and the history extended.
+    PkmUserError: an offset beyond `max_offset`, an error grown past the schedule's divergence factor,
+    a corrected reference outside the limits. The floor (k,) m: `floor`, else from a `twin` run
+    without learning (N, 6) m measured at trial 0, else the history's."""
+    h = float(machine.controller.sample_time)
+    trial = len(history.e_rms)
+    lag = trigger_offset(reference + correction, logged_reference, max(3 * max_offset, 50))
+    if abs(lag) > max_offset:
+        raise PkmUserError(f"the logged reference lags the played one by {lag} samples ({lag * h:g} s); at most "
+                           f"max_offset_samples = {max_offset} are aligned: check the trigger of the logger")
+    e = aligned_error(reference, measured, lag)
+    messages = [f"trigger offset of {lag} samples ({lag * h:g} s) found and aligned"] if lag else []
+    if floor is None and twin is not None:
+        floor = ilc.e_rms((e - (reference - twin)) / np.sqrt(2.0))
+    extended = history.extended(correction, e, lag, floor)
+    if diverged(extended.e_rms, schedule.divergence_factor):
+        raise PkmUserError(f"learning diverged: e_RMS reached {1e6 * extended.e_rms[-1].max():.1f} um in trial {trial}, "
+                           f"more than {schedule.divergence_factor:g} times trial 0's "
+                           f"{1e6 * extended.e_rms[0].max():.1f} um; stop the iteration (the lowest error was in trial "
+                           f"{int(np.argmin(extended.e_rms.max(axis=1)))}); nothing was written")
+    u = next_correction(design.law, correction, e, trial, schedule)
+    check_limits(machine, reference + u, rates + np.gradient(u, h, axis=0),
+                 corrected_forces(machine, pose, twist, forces, u), stroke_margin)
+    at_floor = extended.floor is not None and bool(extended.e_rms[-1].max() <= floor_factor * extended.floor.max())
+    if at_floor:
+        messages.append(f"e_RMS {1e6 * extended.e_rms[-1].max():.2f} um is within {floor_factor:g} x the noise floor "
+                        f"{1e6 * extended.floor.max():.2f} um: the error has reached the floor, more trials learn "
+                        "noise")
+    return StepResult(u, extended, lag, at_floor, tuple(messages))

@@ -1,0 +1,115 @@
+"""The closed loop's k x k frequency response from multisine runs, one input channel at a time,
+whoever ran them: the simulated plant (`plant_measurement.measure_response`) or a real machine
+(`pkmctl response-excitation`, then `pkmctl response-build` from the imported logs). No plant here.
+
+The excitation of channel i is a periodic random-phase multisine (flat amplitude up to `top_hz`) added
+to its reference for the whole periods that fit in the run. The response is the output of that run
+minus that of the same run without excitation. Over the whole periods after the first, G[:, i] = Y / U_i,
+averaged over periods; its quality per entry is the coherence-like ratio |G|^2 / (|G|^2 + var), var
+the variance of the period average from the period-to-period spread (1 for a noise-free linear
+response, near 0 where it is noise). Signals in m, time first.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pkmctl.config import PlantMeasurementConfig
+
+
+@dataclass(frozen=True)
+class FrequencyResponse:
+    """Measured closed-loop response: freqs (F,) Hz, response (F, k, k) complex (output, input),
+    coherence (F, k, k) in [0, 1] (see the module docstring); and the raw excitation data per input
+    channel: inputs (k, M) m, outputs (k, M, k) m on the M samples of the whole periods (both empty,
+    shape (0,), for a response imported without its data)."""
+
+    freqs: np.ndarray
+    response: np.ndarray
+    coherence: np.ndarray
+    inputs: np.ndarray
+    outputs: np.ndarray
+    sample_time: float
+
+    @property
+    def has_data(self) -> bool:
+        """Whether the multisine data (time domain) are there, which the FIR-based laws need."""
+        return self.inputs.ndim == 2 and self.inputs.size > 0
+
+
+def multisine(n_period: int, sample_time: float, top_hz: float, rms: float, rng: np.random.Generator
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """One period (n_period,) of a random-phase multisine with equal amplitudes on every DFT bin
+    from the first up to `top_hz`, scaled to `rms`; and the excited bin indices."""
+    bins = np.arange(1, int(top_hz * n_period * sample_time) + 1)
+    bins = bins[bins < n_period // 2]
+    spectrum = np.zeros(n_period // 2 + 1, dtype=complex)
+    spectrum[bins] = np.exp(2j * np.pi * rng.uniform(size=bins.size))
+    period = np.fft.irfft(spectrum, n_period)
+    return period * (rms / np.sqrt(np.mean(period**2))), bins
+
+
+@dataclass(frozen=True)
+class Excitation:
+    """The multisine runs of a response measurement on trials of n samples: excitations (k, n, k) m
+    (run i excites channel i alone over `periods` whole periods of n_period samples), the excited
+    DFT bins, and the sample time s."""
+
+    excitations: np.ndarray
+    bins: np.ndarray
+    n_period: int
+    periods: int
+    sample_time: float
+
+
+def excitation(n: int, k: int, sample_time: float, measurement: PlantMeasurementConfig) -> Excitation:
+    """The k multisine runs of `measurement` (period s, top frequency Hz, rms m, seed) for a motion of
+    n samples; ValueError if fewer than two periods fit."""
+    n_period = int(round(measurement.period_s / sample_time))
+    periods = n // n_period
+    if periods < 2:
+        raise ValueError(f"the task lasts {n * sample_time:.2f} s: at least two periods of "
+                         f"{measurement.period_s} s are needed")
+    rng = np.random.default_rng(np.random.SeedSequence(measurement.seed))
+    runs = np.zeros((k, n, k))
+    for channel in range(k):
+        wave, bins = multisine(n_period, sample_time, measurement.top_hz, measurement.rms, rng)
+        runs[channel, : periods * n_period, channel] = np.tile(wave, periods)
+    return Excitation(runs, bins, n_period, periods, sample_time)
+
+
+def response_from_runs(design: Excitation, base: np.ndarray, outputs: np.ndarray) -> FrequencyResponse:
+    """The response from the measured outputs (k, n, k) m of the k excited runs of `design` and the
+    output (n, k) m of the run without excitation (module docstring)."""
+    k, n_period = design.excitations.shape[0], design.n_period
+    used = slice(n_period, design.periods * n_period)  # whole periods after the first (transient)
+    inputs = np.array([design.excitations[i, used, i] for i in range(k)])
+    responses = np.array([outputs[i, used] - base[used] for i in range(k)])
+    bins = design.bins
+    response = np.empty((len(bins), k, k), dtype=complex)
+    coherence = np.empty((len(bins), k, k))
+    for i in range(k):
+        per_u = np.fft.rfft(inputs[i].reshape(-1, n_period), axis=1)[:, bins]  # (P, F)
+        per_y = np.fft.rfft(responses[i].reshape(-1, n_period, k), axis=1)[:, bins, :]  # (P, F, k)
+        ratio = per_y / per_u[:, :, None]  # per-period estimates of G[:, i]
+        mean = ratio.mean(axis=0)
+        response[:, :, i] = mean
+        spread = np.mean(np.abs(ratio - mean) ** 2, axis=0) / max(ratio.shape[0] - 1, 1)
+        coherence[:, :, i] = np.abs(mean) ** 2 / (np.abs(mean) ** 2 + spread + 1e-300)
+    return FrequencyResponse(bins / (n_period * design.sample_time), response, coherence, inputs, responses,
+                             design.sample_time)
+
+
+def fir_from_multisine(response: FrequencyResponse, taps: int) -> np.ndarray:
+    """Channel-to-channel impulse responses h (k outputs, k inputs, taps) by least squares on the
+    multisine data: y_j = h_ji * u_i for the run that excites channel i alone."""
+    k = len(response.inputs)
+    h = np.empty((k, k, taps))
+    for i in range(k):
+        u = response.inputs[i]
+        lagged = np.zeros((len(u), taps))
+        for m in range(taps):
+            lagged[m:, m] = u[: len(u) - m]
+        h[:, i, :] = np.linalg.lstsq(lagged, response.outputs[i], rcond=None)[0].T
+    return h
