@@ -41,7 +41,9 @@ if TYPE_CHECKING:
 
 SCHEMA_VERSION = "1.0"
 KIND_VERSIONS = {kind: SCHEMA_VERSION for kind in ("trajectory", "measurement", "feedforward", "correction", "parameters",
-                                                          "tracking", "ilc", "report", "sweep")}
+                                                          "tracking", "ilc", "report", "sweep",
+                                                          "response_excitation", "response", "ilc_design",
+                                                          "ilc_history")}
 ROOT_ATTRS = ("pkmctl_schema", "schema_version", "pkmctl_version", "command_line", "created_by")
 PACKAGES = ("numpy", "scipy", "numba", "h5py", "pydantic")
 _SHORT = 60

@@ -323,6 +323,89 @@ def ilc_run_command(
          f"wrote {target}", quiet)
 
 
+@command("ilc-design")
+def ilc_design_command(
+    config: ConfigArg,
+    output: Annotated[Path | None, typer.Option("--output", "-o", help="Design artefact to write.")] = None,
+    quiet: Quiet = False,
+) -> None:
+    """Tune a learning law on a measured response artefact for the trials of a trajectory, refuse a
+    response of too little coherence and a design that fails the coupled convergence gate, and write
+    the learning design (docs/real-machine.md).
+
+    Example: pkmctl ilc-design ilc_design.yaml -o campaign/design.h5
+    """
+    from pkmctl.commands import ilc_design
+
+    target, design = ilc_design.run(config, output, command_line())
+    done(f"{design.law.describe()}; coupled convergence factor {design.factor:.3f} at "
+         f"{design.factor_freq_hz:.1f} Hz; wrote {target}", quiet)
+
+
+@command("ilc-step")
+def ilc_step_command(
+    config: ConfigArg,
+    output: Annotated[Path | None, typer.Option("--output", "-o", help="Next correction artefact to write.")] = None,
+    measurement: Annotated[Path | None, typer.Option("--measurement", "-m", help="Imported measurement of this trial.")] = None,
+    correction: Annotated[Path | None, typer.Option("--correction", help="Correction this trial ran with.")] = None,
+    history: Annotated[Path | None, typer.Option("--history", help="Trial history of the previous step.")] = None,
+    quiet: Quiet = False,
+) -> None:
+    """One trial of learning control on a machine reached through files: align the trial's imported
+    measurement, update the correction by the design's law, check it against the stroke, speed and
+    force limits, and write the next correction, its controller CSV (<stem>.csv) and the trial history
+    (<stem>_history.h5) (docs/real-machine.md).
+
+    Example: pkmctl ilc-step ilc_step.yaml -m trial3.h5 --correction c3.h5 --history c3_history.h5 -o c4.h5
+    """
+    from pkmctl.commands import ilc_step
+
+    target, result = ilc_step.run(config, output, command_line(), measurement=measurement, correction=correction,
+                                  history=history)
+    for message in result.messages:
+        note(message, quiet)
+    rms = result.history.e_rms
+    done(f"trial {len(rms) - 1}: e_RMS {1e6 * rms[-1].max():.2f} um (trial 0 {1e6 * rms[0].max():.2f} um); "
+         f"wrote {target}", quiet)
+
+
+@command("response-excitation")
+def response_excitation_command(
+    config: ConfigArg,
+    output: Annotated[Path | None, typer.Option("--output", "-o", help="Excitation artefact to write.")] = None,
+    quiet: Quiet = False,
+) -> None:
+    """Write the multisine runs that measure the 6 x 6 response on a real machine: the excitation
+    artefact and one controller CSV per run (<stem>_run0.csv without excitation, <stem>_run<i>.csv
+    exciting strut i).
+
+    Example: pkmctl response-excitation response_excitation.yaml -o campaign/excitation_runs.h5
+    """
+    from pkmctl.commands import response_excitation
+
+    target, runs = response_excitation.run(config, output, command_line())
+    done(f"7 runs of {runs.periods} periods of {runs.n_period} samples; wrote {target}", quiet)
+
+
+@command("response-build")
+def response_build_command(
+    config: ConfigArg,
+    output: Annotated[Path | None, typer.Option("--output", "-o", help="Response artefact to write.")] = None,
+    quiet: Quiet = False,
+) -> None:
+    """Build the 6 x 6 response with its coherence from the imported measurements of the runs of a
+    response-excitation artefact.
+
+    Example: pkmctl response-build response_build.yaml -o campaign/response.h5
+    """
+    from pkmctl.commands import response_build
+
+    target, response = response_build.run(config, output, command_line())
+    k = response.response.shape[1]
+    done(f"{len(response.freqs)} frequencies up to {response.freqs.max():.0f} Hz; diagonal coherence from "
+         f"{response.coherence[:, range(k), range(k)].min():.3f}; wrote {target}", quiet)
+
+
 @command("sweep")
 def sweep_command(
     config: ConfigArg,

@@ -845,6 +845,98 @@ class IlcConfig(LearningConfig):
 
 
 
+class ControllerCsvConfig(Strict):
+    """The controller CSV written for a real machine's controller to play (docs/controller-csv.md)."""
+
+    signal: Literal["correction", "reference"] = Field("correction", description=(
+        "correction: the strut reference correction to add to the controller's own reference (m); "
+        "reference: the whole corrected strut reference (m)"))
+    sample_time: Annotated[float, Field(gt=1e-6, le=1.0)] | None = Field(None, description=(
+        "s: the controller's sample time, if not the machine preset's (the signals are resampled by a "
+        "cubic spline, and the file says so)"))
+    feedforward: bool = Field(False, description=(
+        "add the feedforward strut forces (N) of the model along the desired motion (feedforward_i_N)"))
+
+
+class ResponseExcitationConfig(Strict):
+    """`pkmctl response-excitation`: the multisine runs that measure the 6 x 6 response on a real
+    machine around a trajectory (run 0 without excitation, run i exciting strut i)."""
+
+    machine: ConfigPath = Field(description="machine preset YAML, relative to this config")
+    trajectory: ConfigPath = Field(description="trajectory artefact the runs follow")
+    output: ConfigPath | None = Field(None, description="excitation artefact to write; <stem>_run<i>.csv beside it")
+    measurement: PlantMeasurementConfig = PlantMeasurementConfig()
+    csv: ControllerCsvConfig = ControllerCsvConfig()
+
+
+class ResponseBuildConfig(Strict):
+    """`pkmctl response-build`: the 6 x 6 response with its coherence from the imported measurements
+    of the runs of a `response-excitation` artefact."""
+
+    machine: ConfigPath = Field(description="machine preset YAML, relative to this config")
+    excitation: ConfigPath = Field(description="excitation artefact written by response-excitation")
+    runs: Annotated[list[ConfigPath], Field(min_length=7, max_length=7)] = Field(description=(
+        "the 7 imported measurement artefacts: run 0 (no excitation), then runs 1-6 (strut i excited)"))
+    output: ConfigPath | None = Field(None, description="response artefact to write")
+
+
+class ResponseImportConfig(Strict):
+    """`pkmctl response-import`: a 6 x 6 response measured elsewhere, from a CSV of frequency_Hz and
+    the real and imaginary part of every entry (docs/controller-csv.md)."""
+
+    machine: ConfigPath = Field(description="machine preset YAML, relative to this config")
+    csv: ConfigPath = Field(description="response CSV")
+    output: ConfigPath | None = Field(None, description="response artefact to write")
+
+
+class IlcDesignConfig(Strict):
+    """`pkmctl ilc-design`: a learning law tuned on a measured response and gated, for trials of a
+    trajectory."""
+
+    machine: ConfigPath = Field(description="machine preset YAML, relative to this config")
+    response: ConfigPath = Field(description="response artefact (response-build, response-import)")
+    trajectory: ConfigPath = Field(description="trajectory artefact of the task to learn")
+    output: ConfigPath | None = Field(None, description="design artefact to write")
+    law: LawSpec = Field(PhaseLeadLaw(), description="the learning law and its options, by `kind`")
+    gate: GateConfig = GateConfig()
+    min_coherence: Annotated[float, Field(ge=0, le=1)] = Field(0.5, description=(
+        "the least mean coherence of each diagonal entry of the response in the law's band (0: not checked)"))
+
+
+class IlcStepConfig(Strict):
+    """`pkmctl ilc-step`: one trial's imported measurement -> the next trial's correction (artefact
+    and controller CSV) and the trial history extended (docs/real-machine.md)."""
+
+    machine: ConfigPath = Field(description="machine preset YAML, relative to this config")
+    design: ConfigPath = Field(description="design artefact written by ilc-design")
+    trajectory: ConfigPath = Field(description="trajectory artefact of the task (the design's)")
+    measurement: ConfigPath | None = Field(None, description="imported measurement of this trial (or --measurement)")
+    correction: ConfigPath | None = Field(None, description=(
+        "correction artefact this trial ran with (from the previous ilc-step); none for trial 0"))
+    history: ConfigPath | None = Field(None, description="trial history of the previous step; none for trial 0")
+    output: ConfigPath | None = Field(None, description=(
+        "next correction artefact; <stem>.csv (controller CSV) and <stem>_history.h5 beside it"))
+    parameters: ConfigPath | None = Field(None, description=(
+        "parameter artefact (identify): forces of the identified model for the force check, else the nominal ones"))
+    twin: ConfigPath | None = Field(None, description=(
+        "trial 0 only: a second measurement without correction, for the noise floor"))
+    floor_m: PositiveFloat | None = Field(None, description="m: the noise floor, if known (instead of twin)")
+    floor_factor: Annotated[float, Field(ge=1)] = Field(1.2, description=(
+        "the error has reached the floor when the worst e_RMS is within this factor of it"))
+    divergence_factor: Annotated[float, Field(gt=1)] = Field(3.0, description=(
+        "stop when a trial's worst e_RMS exceeds this factor times trial 0's"))
+    max_offset_samples: Annotated[int, Field(ge=0, le=1000)] = Field(5, description=(
+        "largest trigger offset between the logged and the played reference that is aligned (samples)"))
+    stroke_margin: NonNegFloat = Field(0.005, description="m: the corrected reference stays this far inside the stroke")
+    csv: ControllerCsvConfig = ControllerCsvConfig()
+
+    @model_validator(mode="after")
+    def _one_floor(self) -> "IlcStepConfig":
+        if self.twin is not None and self.floor_m is not None:
+            raise ValueError("give twin (a measurement) or floor_m, not both")
+        return self
+
+
 class LearningRunRef(Strict):
     """One `ilc-run` artefact in the report, with what it shows: its task (a label: `circle`,
     `square`), and optionally its loop (`decentralised`: PD; `decentralised_ff`: PD + feedforward;
@@ -973,6 +1065,11 @@ STAGE_CONFIGS: dict[str, type[BaseModel]] = {
     "feedforward": FeedforwardConfig,
     "evaluate-feedforward": EvaluateFeedforwardConfig,
     "ilc-run": IlcConfig,
+    "ilc-design": IlcDesignConfig,
+    "ilc-step": IlcStepConfig,
+    "response-excitation": ResponseExcitationConfig,
+    "response-build": ResponseBuildConfig,
+    "response-import": ResponseImportConfig,
     "report": ReportConfig,
     "sweep": SweepConfig,
 }

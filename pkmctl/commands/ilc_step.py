@@ -1,0 +1,72 @@
+"""`pkmctl ilc-step`: one trial of learning control on a machine reached through files
+(`pkmctl.ilc_step`): the design, the task, this trial's imported measurement and the correction it
+ran with -> the next correction (kind "correction"), its controller CSV `<stem>.csv` and the trial
+history `<stem>_history.h5`, written together. Never imports the plant simulator."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from pkmctl.artefacts import Provenance, atomic_h5, output_group, sha256_file
+from pkmctl.commands.common import input_path, load_stage, output_path
+from pkmctl.config import IlcDesignConfig, IlcStepConfig
+from pkmctl.control.learning_step import Schedule, StepResult, TrialHistory, ilc_design, ilc_step
+from pkmctl.controller_csv import write_controller_csv
+from pkmctl.errors import PkmConfigError, PkmUserError
+from pkmctl.layouts import learning_files as files
+from pkmctl.layouts.trajectory import read_trajectory
+
+
+def run(config_path: Path, output: Path | None, command_line: list[str], *, measurement: Path | None = None,
+        correction: Path | None = None, history: Path | None = None) -> tuple[Path, StepResult]:
+    config, machine, machine_path = load_stage(config_path, IlcStepConfig)
+    target = output_path(config_path, output, config.output)
+    stem = target.with_suffix("")
+    csv_path, history_out = output_path(config_path, stem.with_suffix(".csv"), None), \
+        output_path(config_path, stem.with_name(stem.name + "_history.h5"), None)
+    opt = {"correction": correction, "history": history}
+    given = {key: input_path(config_path, opt[key], getattr(config, key), key)
+             for key in ("correction", "history", "parameters", "twin") if opt.get(key) or getattr(config, key)}
+    if ("correction" in given) != ("history" in given):
+        raise PkmConfigError(f"{config_path}: give both the correction of this trial and the history of the previous "
+                             "step, or neither (trial 0)")
+    if "twin" in given and "history" in given:
+        raise PkmConfigError(f"{config_path}: twin: a run without learning is given with trial 0 only")
+    design_path = input_path(config_path, None, config.design, "design")
+    paths = {"design": design_path, "trajectory": input_path(config_path, None, config.trajectory, "trajectory"),
+             "measurement": input_path(config_path, measurement, config.measurement or "", "measurement"), **given}
+    response, designed, n, factor = files.read_design(design_path, machine, IlcDesignConfig)
+    design = ilc_design(response, designed.law, n, force=designed.gate.force)
+    if not abs(design.factor - factor) <= 1e-9 * max(abs(factor), 1.0):
+        raise PkmUserError(f"{design_path}: the design does not reproduce (gate factor {design.factor:.12g}, "
+                           f"recorded {factor:.12g}): remake it with this pkmctl")
+    task = read_trajectory(paths["trajectory"], machine)
+    if len(task.time) != n:
+        raise PkmUserError(f"{paths['trajectory']}: {len(task.time)} samples, but {design_path} was designed for "
+                           f"trials of {n}: give the task the design was made for")
+    trial = files.trial_measurement(paths["measurement"], machine, n)
+    twin = files.trial_measurement(paths["twin"], machine, n).lengths if "twin" in paths else None
+    past = (files.read_history(paths["history"], machine, design_path, n) if "history" in paths
+            else TrialHistory.empty(n, 6))
+    u = (files.read_next_correction(paths["correction"], machine, design_path, len(past.e_rms), n)
+         if "correction" in paths else np.zeros((n, 6)))
+    forces = files.model_forces(machine, task, paths.get("parameters"))
+    result = ilc_step(machine, design, task.lengths, trial.lengths, trial.reference_lengths, u, past,
+                      rates=task.length_rates, pose=task.pose, twist=task.twist, forces=forces,
+                      schedule=Schedule(10**9, None, config.divergence_factor), max_offset=config.max_offset_samples,
+                      stroke_margin=config.stroke_margin, twin=twin, floor_factor=config.floor_factor,
+                      floor=None if config.floor_m is None else np.full(6, config.floor_m))
+    sha, j = sha256_file(design_path), len(result.history.e_rms)
+    signal = result.correction if config.csv.signal == "correction" else task.lengths + result.correction
+    signals = {config.csv.signal: signal, **({"feedforward": forces} if config.csv.feedforward else {})}
+    provenance = Provenance.from_config(config, inputs=[machine_path, *paths.values()])
+    with output_group():
+        with atomic_h5(target, "correction", command_line, provenance) as out:
+            files.write_next_correction(out, task.time, result.correction, sha, j, machine)
+        with atomic_h5(history_out, "ilc_history", command_line, provenance) as out:
+            files.write_history(out, task.time, result.history, sha, machine)
+        write_controller_csv(csv_path, task.time, signals, [
+            f"pkmctl controller CSV: {config.csv.signal} of trial {j} for machine {machine.name}",
+            f"learning design {design_path.name} (sha256 {sha})"], config.csv.sample_time)
+    return target, result

@@ -1,0 +1,45 @@
+"""`pkmctl response-excitation`: the multisine runs that measure the 6 x 6 response on a real
+machine around a trajectory (`control.response.excitation`): the excitation artefact (kind
+"response_excitation") and one controller CSV per run, `<stem>_run0.csv` (no excitation) to
+`<stem>_run6.csv` (strut i excited in run i)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from pkmctl.artefacts import Provenance, atomic_h5, output_group
+from pkmctl.commands.common import input_path, load_stage, output_path
+from pkmctl.config import ResponseExcitationConfig
+from pkmctl.control.response import Excitation, excitation
+from pkmctl.controller_csv import write_controller_csv
+from pkmctl.errors import PkmUserError
+from pkmctl.layouts.learning_files import write_excitation
+from pkmctl.layouts.trajectory import read_trajectory
+
+
+def run(config_path: Path, output: Path | None, command_line: list[str]) -> tuple[Path, Excitation]:
+    config, machine, machine_path = load_stage(config_path, ResponseExcitationConfig)
+    target = output_path(config_path, output, config.output)
+    stem = target.with_suffix("")
+    csvs = [output_path(config_path, stem.with_name(f"{stem.name}_run{i}.csv"), None) for i in range(7)]
+    inputs = [machine_path, input_path(config_path, None, config.trajectory, "trajectory")]
+    task = read_trajectory(inputs[1], machine)
+    h = float(machine.controller.sample_time)
+    try:
+        runs = excitation(len(task.time), 6, h, config.measurement)
+    except ValueError as err:
+        raise PkmUserError(f"{inputs[1]}: {err}; shorten measurement.period_s or use a longer trajectory") from None
+    with output_group():
+        with atomic_h5(target, "response_excitation", command_line, Provenance.from_config(config, inputs=inputs)) as out:
+            write_excitation(out, task.time, runs, machine)
+        for i, path in enumerate(csvs):
+            signal = runs.excitations[i - 1] if i else np.zeros_like(task.lengths)
+            what = f"multisine on strut {i}" if i else "no excitation (the response is each run minus this one)"
+            signals = ({"correction": signal} if config.csv.signal == "correction"
+                       else {"reference": task.lengths + signal})
+            write_controller_csv(path, task.time, {**signals, **({"feedforward": task.nominal_forces}
+                                                               if config.csv.feedforward else {})},
+                                 [f"pkmctl controller CSV: response measurement run {i} of 6 for machine {machine.name}: "
+                                  f"{what}", f"excitation {target.name}"], config.csv.sample_time)
+    return target, runs
