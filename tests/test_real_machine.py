@@ -18,11 +18,11 @@ from pkmctl.cli import app
 from tests.helpers import ENV, dump_yaml
 
 ROOT = Path(__file__).resolve().parents[1]
-CIRCLE = {"kind": "circle", "centre": [0.0, 0.0, 0.65], "radius": 0.03, "path_speed": 0.2, "laps": 1,
-          "ramp_time": 0.2}
+CIRCLE = {"kind": "circle", "centre": [0.0, 0.0, 0.65], "radius": 0.015, "path_speed": 0.2, "laps": 1,
+          "ramp_time": 0.15}
 LAW = {"kind": "phase_lead", "design": "coupled", "gain_fraction": 0.5}
 SEED, TRIALS = 7, 10
-MEASUREMENT = {"period_s": 0.4}
+MEASUREMENT = {"period_s": 0.35}
 runner = CliRunner()
 
 
