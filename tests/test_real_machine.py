@@ -138,3 +138,155 @@ def test_ilc_step_never_imports_the_plant_simulator(campaign):
     assert (folder / "again.h5").is_file()
     with h5py.File(folder / "again.h5") as again, h5py.File(folder / "c2.h5") as first:
         np.testing.assert_array_equal(again["length_correction"][()], first["length_correction"][()])
+
+
+# --- bad inputs: one clear message, exit 1 or 2, nothing written ---------------------------------------
+
+def write_measurement(path: Path, record, machine) -> Path:
+    from pkmctl.artefacts import Provenance, atomic_h5
+    from pkmctl.config import ImportMeasurementsConfig
+    from pkmctl.layouts.fields import write_machine_identity
+    from pkmctl.layouts.measurement import write_measured
+
+    config = ImportMeasurementsConfig(machine="palida.yaml", csv="none.csv")
+    with atomic_h5(path, "measurement", ["pkmctl", "test"], Provenance.from_config(config)) as out:
+        write_measured(out, record)
+        write_machine_identity(out, machine)
+    return path
+
+
+@pytest.fixture(scope="module")
+def trial1(campaign):
+    """The machine, the task and trial 1's imported measurement."""
+    import pkmctl
+    from pkmctl.layouts.measurement import read_measurement
+
+    folder = campaign[0]
+    machine = pkmctl.build_machine(pkmctl.load_preset(folder / "palida.yaml"))
+    return machine, pkmctl.read_trajectory(folder / "task.h5", machine), read_measurement(folder / "trial1.h5", machine)
+
+
+def step(folder: Path, measured: Path, name: str, config: str = "step.yaml", design: str | None = None):
+    """ilc-step of trial 1 (correction c1.h5, history c1_history.h5): (exit code, stderr), and that
+    none of its three outputs exists unless it succeeded."""
+    if design is not None:
+        dump_yaml(folder / config, {"machine": "palida.yaml", "design": design, "trajectory": "task.h5"})
+    code, err = cli("ilc-step", folder / config, "-m", measured, "--correction", folder / "c1.h5", "--history",
+                    folder / "c1_history.h5", "-o", folder / f"{name}.h5")
+    outputs = [folder / f"{name}{suffix}" for suffix in (".h5", ".csv", "_history.h5")]
+    assert all(p.exists() for p in outputs) if code == 0 else not any(p.exists() for p in outputs), (code, err)
+    return code, err
+
+
+def one_line(code: int, err: str, expected_code: int, *needles: str) -> None:
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert code == expected_code and len(lines) == 1 and "Traceback" not in err, (code, err)
+    for needle in needles:
+        assert needle in lines[0], (needle, lines[0])
+
+
+def test_a_trial_of_the_wrong_length_or_rate_is_refused(campaign, trial1):
+    from dataclasses import replace
+
+    folder, (machine, _, record) = campaign[0], trial1
+    short = replace(record, **{k: getattr(record, k)[:-3] for k in ("time", "lengths", "forces", "reference_lengths")})
+    one_line(*step(folder, write_measurement(folder / "short.h5", short, machine), "bad_short"), 1,
+             "short.h5", "the trial has 1170 samples", "1173")
+    slow = replace(record, time=2 * record.time)
+    one_line(*step(folder, write_measurement(folder / "slow.h5", slow, machine), "bad_slow"), 1,
+             "slow.h5", "sampled every 0.002 s", "0.001 s")
+
+
+def test_a_measurement_of_another_machine_is_refused(campaign, trial1):
+    import pkmctl
+    from pkmctl.config import MachinePreset
+
+    folder, record = campaign[0], trial1[2]
+    preset = pkmctl.load_preset(folder / "palida.yaml").model_dump()
+    preset["limits"]["force_max"] = 150.0
+    other = pkmctl.build_machine(MachinePreset.model_validate(preset))
+    one_line(*step(folder, write_measurement(folder / "other.h5", record, other), "bad_other"), 1,
+             "other.h5", "was made for machine", "remake it with this machine")
+
+
+def test_a_correction_of_another_design_is_refused(campaign):
+    folder = campaign[0]
+    dump_yaml(folder / "design2.yaml", {"machine": "palida.yaml", "response": "response.h5", "trajectory": "task.h5",
+                                        "law": {**LAW, "gain_fraction": 0.3}})
+    assert cli("ilc-design", folder / "design2.yaml", "-o", folder / "design2.h5", "-q")[0] == 0
+    one_line(*step(folder, folder / "trial1.h5", "bad_design", "step2.yaml", "design2.h5"), 1,
+             "c1", "another learning design", "design2.h5")
+
+
+def test_a_response_of_too_little_coherence_is_refused(campaign):
+    import pkmctl
+    from dataclasses import replace
+    from pkmctl.artefacts import Provenance, atomic_h5
+    from pkmctl.config import ResponseImportConfig
+    from pkmctl.layouts.learning_files import read_response, write_response
+
+    folder = campaign[0]
+    machine = pkmctl.build_machine(pkmctl.load_preset(folder / "palida.yaml"))
+    response = read_response(folder / "response.h5", machine)
+    coherence = response.coherence.copy()
+    coherence[:, 2, 2] *= 0.3  # strut 3's own response: mostly noise
+    config = ResponseImportConfig(machine="palida.yaml", csv="none.csv")
+    with atomic_h5(folder / "noisy.h5", "response", ["pkmctl", "test"], Provenance.from_config(config)) as out:
+        write_response(out, replace(response, coherence=coherence), machine, "test")
+    dump_yaml(folder / "design_noisy.yaml", {"machine": "palida.yaml", "response": "noisy.h5", "trajectory": "task.h5",
+                                             "law": LAW})
+    code, err = cli("ilc-design", folder / "design_noisy.yaml", "-o", folder / "design_noisy.h5")
+    one_line(code, err, 1, "noisy.h5", "too little coherence", "channel 3", "min_coherence is 0.5")
+    assert not (folder / "design_noisy.h5").exists()
+
+
+def test_a_trigger_offset_of_a_few_samples_is_aligned_and_a_larger_one_refused(campaign, trial1):
+    from dataclasses import replace
+
+    folder, (machine, _, record) = campaign[0], trial1
+
+    def late(k):  # the logger started k samples after the controller
+        return replace(record, **{key: np.concatenate([getattr(record, key)[k:], np.repeat(getattr(record, key)[-1:], k, 0)])
+                                  for key in ("lengths", "forces", "reference_lengths")})
+
+    code, err = step(folder, write_measurement(folder / "late2_trial.h5", late(2), machine), "late2")
+    assert code == 0 and "trigger offset found and aligned: the log starts 2 samples (0.002 s) after" in err, err
+    with h5py.File(folder / "late2_history.h5") as history, h5py.File(folder / "c2_history.h5") as aligned:
+        assert history["trigger_offset"][-1] == 2
+        e, e0 = history["trials/error_measured"][-1], aligned["trials/error_measured"][-1]
+        np.testing.assert_array_equal(e[2:], e0[2:])  # the same error, the first two samples held
+        np.testing.assert_array_equal(e[:2], e[[2, 2]])
+    one_line(*step(folder, write_measurement(folder / "late20_trial.h5", late(20), machine), "bad_late"), 1,
+             "the log starts 20 samples (0.02 s) after the played file", "max_offset_samples = 5")
+
+
+@pytest.mark.parametrize("kind,needle", [
+    ("stroke", "leaves the stroke [0.505, 0.995] m"),
+    ("speed", "exceeds the speed limit 2 m/s"),
+    ("force", "needs more than the force limit 200 N"),
+])
+def test_a_correction_beyond_the_limits_is_refused_naming_sample_and_strut(campaign, trial1, kind, needle):
+    from dataclasses import replace
+
+    folder, (machine, task, record) = campaign[0], trial1
+    t = task.time - task.time[0]
+    window = np.sin(np.pi * t / t[-1]) ** 2  # errors that start and end at zero, as a task's do
+    lengths = record.lengths.copy()
+    lengths[:, 2] -= {"stroke": 0.6 + 0 * t, "speed": 0.1 * np.sin(2 * np.pi * 8 * t) * window,  # 2.6 m/s
+                      "force": 0.02 * np.sin(2 * np.pi * 10 * t) * window}[kind]  # 0.7 m/s, 1 kN
+    path = write_measurement(folder / f"{kind}.h5", replace(record, lengths=lengths), machine)
+    dump_yaml(folder / "step_limits.yaml", {"machine": "palida.yaml", "design": "design.h5", "trajectory": "task.h5",
+                                            "divergence_factor": 1e6})  # errors this large would stop it first
+    one_line(*step(folder, path, f"bad_{kind}", "step_limits.yaml"), 1, needle, "strut 3", "at sample", "nothing was written")
+
+
+def test_a_growing_error_stops_and_the_floor_is_reported(campaign, trial1):
+    from dataclasses import replace
+
+    folder, (machine, _, record) = campaign[0], trial1
+    grown = write_measurement(folder / "grown.h5", replace(record, lengths=record.lengths - 3e-4), machine)
+    one_line(*step(folder, grown, "bad_grown"), 1, "learning diverged", "stop the iteration")
+    dump_yaml(folder / "step_floor.yaml", {"machine": "palida.yaml", "design": "design.h5", "trajectory": "task.h5",
+                                           "floor_m": 2e-5})
+    code, err = step(folder, folder / "trial1.h5", "floor", "step_floor.yaml")
+    assert code == 0 and "the error has reached the floor" in err, err

@@ -10,7 +10,7 @@ from pkmctl.config import IlcDesignConfig
 from pkmctl.configio import locate
 from pkmctl.control.laws.base import GatedDesign
 from pkmctl.control.learning_step import ilc_design
-from pkmctl.errors import PkmConfigError
+from pkmctl.errors import PkmConfigError, PkmUserError
 from pkmctl.layouts.learning_files import read_response, write_design
 from pkmctl.layouts.trajectory import read_trajectory
 
@@ -27,7 +27,11 @@ def run(config_path: Path, output: Path | None, command_line: list[str]) -> tupl
               input_path(config_path, None, config.trajectory, "trajectory")]
     response = read_response(inputs[1], machine)
     n_samples = len(read_trajectory(inputs[2], machine).time)
-    design = ilc_design(response, config.law, n_samples, force=config.gate.force, min_coherence=config.min_coherence)
+    try:
+        design = ilc_design(response, config.law, n_samples, force=config.gate.force,
+                            min_coherence=config.min_coherence)
+    except PkmUserError as err:
+        raise PkmUserError(f"{inputs[1]}: {err}") from None
     with atomic_h5(target, "ilc_design", command_line, Provenance.from_config(config, inputs=inputs)) as out:
         write_design(out, response, design, n_samples, machine)
     return target, design

@@ -55,7 +55,7 @@ def check_coherence(response: FrequencyResponse, band_hz: float, min_coherence: 
         low = int(np.argmin(diagonal[:, worst]))
         raise PkmUserError(
             f"the response has too little coherence to design from: G[{worst + 1},{worst + 1}] (channel "
-            f"{worst + 1}) has a mean coherence of {mean[worst]:.3f} up to {band_hz:g} Hz (lowest "
+            f"{worst + 1}) has a mean coherence of {mean[worst]:.3f} up to {band_hz:.1f} Hz (lowest "
             f"{diagonal[low, worst]:.3f} at {response.freqs[band][low]:.1f} Hz); min_coherence is {min_coherence:g}: "
             "measure again with a larger multisine rms or more periods")
 
@@ -95,29 +95,31 @@ class TrialHistory:
 
 
 def trigger_offset(commanded: np.ndarray, logged: np.ndarray, search: int) -> int:
-    """The lag (samples) of the logged reference (N, k) m behind the commanded one (N, k) m that
-    fits best in least squares, within +-`search`: logged[n] = commanded[n - lag]."""
+    """The samples d by which the log starts after the played file (negative: before), within
+    +-`search`, that fit the logged reference (N, k) m to the commanded one (N, k) m best in least
+    squares: logged[n] = commanded[n + d]."""
     n = len(commanded)
     best, best_cost = 0, np.inf
-    for lag in range(-min(search, n - 2), min(search, n - 2) + 1):
-        a, b = (logged[lag:], commanded[:n - lag]) if lag >= 0 else (logged[:n + lag], commanded[-lag:])
+    for d in range(-min(search, n - 2), min(search, n - 2) + 1):
+        a, b = (logged[: n - d], commanded[d:]) if d >= 0 else (logged[-d:], commanded[: n + d])
         cost = float(np.mean((a - b) ** 2))
         if cost < best_cost:
-            best, best_cost = lag, cost
+            best, best_cost = d, cost
     return best
 
 
-def aligned_error(reference: np.ndarray, measured: np.ndarray, lag: int) -> np.ndarray:
-    """e = reference - measured (N, k) m with the measurement moved `lag` samples earlier; the |lag|
-    samples it does not cover hold the error of the nearest sample that it does."""
+def aligned_error(reference: np.ndarray, measured: np.ndarray, d: int) -> np.ndarray:
+    """e = reference - measured (N, k) m of a log that starts d samples after the played file
+    (measured[n] is sample n + d); the |d| samples the log does not cover hold the error of the
+    nearest sample that it does."""
     n = len(reference)
     e = np.empty_like(reference)
-    if lag >= 0:
-        e[: n - lag] = reference[: n - lag] - measured[lag:]
-        e[n - lag:] = e[n - lag - 1]
+    if d >= 0:
+        e[d:] = reference[d:] - measured[: n - d]
+        e[:d] = e[d]
     else:
-        e[-lag:] = reference[-lag:] - measured[: n + lag]
-        e[:-lag] = e[-lag]
+        e[: n + d] = reference[: n + d] - measured[-d:]
+        e[n + d:] = e[n + d - 1]
     return e
 
 
@@ -183,11 +185,12 @@ def ilc_step(machine: Machine, design: GatedDesign, reference: np.ndarray, measu
     h = float(machine.controller.sample_time)
     trial = len(history.e_rms)
     lag = trigger_offset(reference + correction, logged_reference, max(3 * max_offset, 50))
+    when = f"{abs(lag)} samples ({abs(lag) * h:g} s) {'after' if lag > 0 else 'before'} the played file"
     if abs(lag) > max_offset:
-        raise PkmUserError(f"the logged reference lags the played one by {lag} samples ({lag * h:g} s); at most "
-                           f"max_offset_samples = {max_offset} are aligned: check the trigger of the logger")
+        raise PkmUserError(f"trigger offset: the log starts {when} (its logged reference against the played one); "
+                           f"at most max_offset_samples = {max_offset} are aligned: check the trigger of the logger")
     e = aligned_error(reference, measured, lag)
-    messages = [f"trigger offset of {lag} samples ({lag * h:g} s) found and aligned"] if lag else []
+    messages = [f"trigger offset found and aligned: the log starts {when}"] if lag else []
     if floor is None and twin is not None:
         floor = ilc.e_rms((e - (reference - twin)) / np.sqrt(2.0))
     extended = history.extended(correction, e, lag, floor)

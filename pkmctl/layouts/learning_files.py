@@ -57,7 +57,7 @@ HISTORY = {
     "corrections": Field("trials/correction", "m", "strut reference correction each trial ran with", ("J", "N", 6)),
     "errors": Field("trials/error_measured", "m", "desired minus measured strut length, aligned", ("J", "N", 6)),
     "e_rms": Field("e_rms_measured", "m", "eq. 29 per trial and strut, measured", ("J", 6)),
-    "offsets": Field("trigger_offset", "1", "trigger offset found and aligned, samples", ("J",)),
+    "offsets": Field("trigger_offset", "1", "samples the log started after the played file (negative: before), aligned", ("J",)),
     "floor": Field("noise_floor", "m", "eq. 29 of two trials without learning, per strut", (6,)),
 }
 
