@@ -52,9 +52,9 @@ def controller_text(time: np.ndarray, signals: dict[str, np.ndarray], comments: 
     grid, values = resampled(time, values, design_h if sample_time is None else sample_time)
     lines = [f"# {line}" for line in comments]
     if len(grid) != len(time) or sample_time is not None and abs(sample_time - design_h) > 1e-9 * design_h:
-        lines.append(f"# resampled from the design's sample time {design_h:.17g} s to {sample_time:.17g} s "
+        lines.append(f"# resampled from the design's sample time {design_h:.9g} s to {sample_time:.9g} s "
                      "(cubic spline through the design's samples)")
-    lines.append(f"# sample time {float(np.median(np.diff(grid))):.17g} s, {len(grid)} samples")
+    lines.append(f"# sample time {float(np.median(np.diff(grid))):.9g} s, {len(grid)} samples")
     out = io.StringIO()
     out.write("\n".join(lines) + "\n" + ",".join(names) + "\n")
     np.savetxt(out, np.column_stack([grid, values]), fmt="%.17g", delimiter=",")

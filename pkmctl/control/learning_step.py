@@ -97,13 +97,13 @@ class TrialHistory:
 def trigger_offset(commanded: np.ndarray, logged: np.ndarray, search: int) -> int:
     """The samples d by which the log starts after the played file (negative: before), within
     +-`search`, that fit the logged reference (N, k) m to the commanded one (N, k) m best in least
-    squares: logged[n] = commanded[n + d]."""
+    squares: logged[n] = commanded[n + d]; of equal fits the smallest |d| (a reference at rest fits any)."""
     n = len(commanded)
     best, best_cost = 0, np.inf
-    for d in range(-min(search, n - 2), min(search, n - 2) + 1):
+    for d in sorted(range(-min(search, n - 2), min(search, n - 2) + 1), key=abs):
         a, b = (logged[: n - d], commanded[d:]) if d >= 0 else (logged[-d:], commanded[: n + d])
         cost = float(np.mean((a - b) ** 2))
-        if cost < best_cost:
+        if cost < best_cost * (1 - 1e-9):
             best, best_cost = d, cost
     return best
 
