@@ -36,6 +36,14 @@ _EXPORTS = {
     "FeedforwardEvaluation": "pkmctl.control.evaluation",
     "learn": "pkmctl.control.learning_run",
     "LearningRun": "pkmctl.control.learning_run",
+    # learning control on a machine reached through files (docs/real-machine.md)
+    "multisine_runs": "pkmctl.control.response",
+    "response_from_runs": "pkmctl.control.response",
+    "FrequencyResponse": "pkmctl.control.response",
+    "ilc_design": "pkmctl.control.learning_step",
+    "ilc_step": "pkmctl.control.learning_step",
+    "StepResult": "pkmctl.control.learning_step",
+    "TrialHistory": "pkmctl.control.learning_step",
     # sweeps of many runs on Dask (docs/sweeps.md)
     "run_sweep": "pkmctl.sweep",
     "SweepResult": "pkmctl.sweep",

@@ -406,6 +406,24 @@ def response_build_command(
          f"{response.coherence[:, range(k), range(k)].min():.3f}; wrote {target}", quiet)
 
 
+@command("response-import")
+def response_import_command(
+    config: ConfigArg,
+    output: Annotated[Path | None, typer.Option("--output", "-o", help="Response artefact to write.")] = None,
+    csv: Annotated[Path | None, typer.Option("--csv", help="Response CSV (instead of the config's csv).")] = None,
+    quiet: Quiet = False,
+) -> None:
+    """Import a 6 x 6 response measured elsewhere from CSV (frequency_Hz; real and imaginary part and
+    coherence of every entry; docs/controller-csv.md) as a response artefact.
+
+    Example: pkmctl response-import response_import.yaml --csv analyser.csv -o campaign/response.h5
+    """
+    from pkmctl.commands import response_import
+
+    target, response = response_import.run(config, output, csv, command_line())
+    done(f"{len(response.freqs)} frequencies up to {response.freqs.max():.0f} Hz; wrote {target}", quiet)
+
+
 @command("sweep")
 def sweep_command(
     config: ConfigArg,

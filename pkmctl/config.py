@@ -882,7 +882,7 @@ class ResponseBuildConfig(Strict):
 
 class ResponseImportConfig(Strict):
     """`pkmctl response-import`: a 6 x 6 response measured elsewhere, from a CSV of frequency_Hz and
-    the real and imaginary part of every entry (docs/controller-csv.md)."""
+    the real and imaginary part and the coherence of every entry (docs/controller-csv.md)."""
 
     machine: ConfigPath = Field(description="machine preset YAML, relative to this config")
     csv: ConfigPath = Field(description="response CSV")
@@ -919,7 +919,7 @@ class IlcStepConfig(Strict):
     parameters: ConfigPath | None = Field(None, description=(
         "parameter artefact (identify): forces of the identified model for the force check, else the nominal ones"))
     twin: ConfigPath | None = Field(None, description=(
-        "trial 0 only: a second measurement without correction, for the noise floor"))
+        "trial 0 only: a second measurement without correction, for the noise floor (floor_m not given)"))
     floor_m: PositiveFloat | None = Field(None, description="m: the noise floor, if known (instead of twin)")
     floor_factor: Annotated[float, Field(ge=1)] = Field(1.2, description=(
         "the error has reached the floor when the worst e_RMS is within this factor of it"))
@@ -929,12 +929,6 @@ class IlcStepConfig(Strict):
         "largest trigger offset between the logged and the played reference that is aligned (samples)"))
     stroke_margin: NonNegFloat = Field(0.005, description="m: the corrected reference stays this far inside the stroke")
     csv: ControllerCsvConfig = ControllerCsvConfig()
-
-    @model_validator(mode="after")
-    def _one_floor(self) -> "IlcStepConfig":
-        if self.twin is not None and self.floor_m is not None:
-            raise ValueError("give twin (a measurement) or floor_m, not both")
-        return self
 
 
 class LearningRunRef(Strict):

@@ -10,7 +10,7 @@ import pytest
 import pkmctl
 from pkmctl.config import ContractionLaw, NormOptimalLaw, PlantMeasurementConfig
 from pkmctl.control.learning_step import Schedule, TrialHistory, ilc_design, ilc_step
-from pkmctl.control.response import excitation, response_from_runs
+from pkmctl.control.response import multisine_runs, response_from_runs
 from pkmctl.controller_csv import controller_text, read_controller_csv
 from pkmctl.machine.kinematics import inverse_kinematics
 
@@ -50,7 +50,7 @@ def apply(p: np.ndarray, x: np.ndarray) -> np.ndarray:
 def setting():
     machine = pkmctl.build_machine(pkmctl.load_preset("palida"))
     h = scripted_plant()
-    runs = excitation(3 * 200, K, H, PlantMeasurementConfig(period_s=0.2, rms=2e-5, seed=3))
+    runs = multisine_runs(3 * 200, K, H, PlantMeasurementConfig(period_s=0.2, rms=2e-5, seed=3))
     p_runs = lifted(h, runs.excitations.shape[1])
     response = response_from_runs(runs, np.zeros((runs.excitations.shape[1], K)),
                                   np.array([apply(p_runs, x) for x in runs.excitations]))

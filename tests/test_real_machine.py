@@ -290,3 +290,45 @@ def test_a_growing_error_stops_and_the_floor_is_reported(campaign, trial1):
                                            "floor_m": 2e-5})
     code, err = step(folder, folder / "trial1.h5", "floor", "step_floor.yaml")
     assert code == 0 and "the error has reached the floor" in err, err
+
+
+def test_a_response_from_elsewhere_is_imported_from_csv(campaign):
+    import pkmctl
+    from pkmctl.layouts.learning_files import read_response
+    from pkmctl.response_csv import COLUMNS
+
+    folder = campaign[0]
+    machine = pkmctl.build_machine(pkmctl.load_preset(folder / "palida.yaml"))
+    built = read_response(folder / "response.h5", machine)
+    columns = {"frequency_Hz": built.freqs}
+    for o in range(6):
+        for i in range(6):
+            g = built.response[:, o, i]
+            columns.update({f"G_{o + 1}_{i + 1}_real_m_per_m": g.real, f"G_{o + 1}_{i + 1}_imag_m_per_m": g.imag,
+                            f"coherence_{o + 1}_{i + 1}_1": built.coherence[:, o, i]})
+    rows = np.column_stack([columns[name] for name in COLUMNS])
+    text = "# from an analyser\n" + ",".join(COLUMNS) + "\n" + "\n".join(",".join(f"{v:.17g}" for v in row) for row in rows)
+    (folder / "analyser.csv").write_text(text + "\n")
+    dump_yaml(folder / "response_import.yaml", {"machine": "palida.yaml", "csv": "analyser.csv"})
+    code, err = cli("response-import", folder / "response_import.yaml", "-o", folder / "imported.h5")
+    assert code == 0, err
+    imported = read_response(folder / "imported.h5", machine)
+    np.testing.assert_array_equal(imported.response, built.response)
+    assert not imported.has_data
+    for law, expected in ((LAW, 0), ({"kind": "norm_optimal"}, 1)):
+        dump_yaml(folder / "design_imported.yaml", {"machine": "palida.yaml", "response": "imported.h5",
+                                                    "trajectory": "task.h5", "law": law})
+        code, err = cli("ilc-design", folder / "design_imported.yaml", "-o", folder / f"design_{law['kind']}.h5")
+        if expected:
+            one_line(code, err, 1, "imported.h5", "needs the multisine data", "use phase_lead")
+        else:
+            assert code == 0, err
+            with h5py.File(folder / "design_phase_lead.h5") as a, h5py.File(folder / "design.h5") as b:
+                assert a.attrs["coupled_factor"] == b.attrs["coupled_factor"]  # G(f) alone decides phase lead
+    rows[1, COLUMNS.index("coherence_1_1_1")] = 1.5
+    (folder / "bad_analyser.csv").write_text(
+        ",".join(COLUMNS) + "\n" + "\n".join(",".join(f"{v:.17g}" for v in row) for row in rows) + "\n")
+    code, err = cli("response-import", folder / "response_import.yaml", "--csv", folder / "bad_analyser.csv",
+                    "-o", folder / "bad_imported.h5")
+    one_line(code, err, 1, "bad_analyser.csv", "row 3, column", "(coherence_1_1_1): 1.5", "a coherence lies in [0, 1]")
+    assert not (folder / "bad_imported.h5").exists()

@@ -31,8 +31,9 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, meas
     if ("correction" in given) != ("history" in given):
         raise PkmConfigError(f"{config_path}: give both the correction of this trial and the history of the previous "
                              "step, or neither (trial 0)")
-    if "twin" in given and "history" in given:
-        raise PkmConfigError(f"{config_path}: twin: a run without learning is given with trial 0 only")
+    if "twin" in given and ("history" in given or config.floor_m is not None):
+        raise PkmConfigError(f"{config_path}: twin: a run without learning is given with trial 0 only, and "
+                             "not with floor_m")
     design_path = input_path(config_path, None, config.design, "design")
     paths = {"design": design_path, "trajectory": input_path(config_path, None, config.trajectory, "trajectory"),
              "measurement": input_path(config_path, measurement, config.measurement or "", "measurement"), **given}

@@ -11,7 +11,7 @@ import numpy as np
 from pkmctl.artefacts import Provenance, atomic_h5, output_group
 from pkmctl.commands.common import input_path, load_stage, output_path
 from pkmctl.config import ResponseExcitationConfig
-from pkmctl.control.response import Excitation, excitation
+from pkmctl.control.response import Excitation, multisine_runs
 from pkmctl.controller_csv import write_controller_csv
 from pkmctl.errors import PkmUserError
 from pkmctl.layouts.learning_files import write_excitation
@@ -27,7 +27,7 @@ def run(config_path: Path, output: Path | None, command_line: list[str]) -> tupl
     task = read_trajectory(inputs[1], machine)
     h = float(machine.controller.sample_time)
     try:
-        runs = excitation(len(task.time), 6, h, config.measurement)
+        runs = multisine_runs(len(task.time), 6, h, config.measurement)
     except ValueError as err:
         raise PkmUserError(f"{inputs[1]}: {err}; shorten measurement.period_s or use a longer trajectory") from None
     with output_group():

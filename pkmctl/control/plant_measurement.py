@@ -12,7 +12,7 @@ from dataclasses import replace
 import numpy as np
 
 from pkmctl.config import PlantMeasurementConfig
-from pkmctl.control.response import FrequencyResponse, excitation, fir_from_multisine, multisine, response_from_runs
+from pkmctl.control.response import FrequencyResponse, fir_from_multisine, multisine, multisine_runs, response_from_runs
 from pkmctl.machine.machine import Machine
 from pkmctl.plant.simulate import Reference, RunSettings, simulate_closed_loop
 
@@ -23,7 +23,7 @@ def measure_response(machine: Machine, ref: Reference, settings: RunSettings,
     """Measure the 6 x 6 response around the motion of `ref` (`control.response`) with the
     multisine of `measurement` (period s, top frequency Hz, rms m, seed); the reference must last at
     least two periods."""
-    design = excitation(len(ref.time), 6, machine.controller.sample_time, measurement)
+    design = multisine_runs(len(ref.time), 6, machine.controller.sample_time, measurement)
     base = simulate_closed_loop(machine, ref, settings).measured_lengths
     outputs = []
     for strut in range(6):

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pkmctl.config import PlantMeasurementConfig
+from pkmctl.errors import PkmUserError
 
 
 @dataclass(frozen=True)
@@ -63,7 +64,7 @@ class Excitation:
     sample_time: float
 
 
-def excitation(n: int, k: int, sample_time: float, measurement: PlantMeasurementConfig) -> Excitation:
+def multisine_runs(n: int, k: int, sample_time: float, measurement: PlantMeasurementConfig) -> Excitation:
     """The k multisine runs of `measurement` (period s, top frequency Hz, rms m, seed) for a motion of
     n samples; ValueError if fewer than two periods fit."""
     n_period = int(round(measurement.period_s / sample_time))
@@ -101,9 +102,18 @@ def response_from_runs(design: Excitation, base: np.ndarray, outputs: np.ndarray
                              design.sample_time)
 
 
+def require_data(response: FrequencyResponse, what: str) -> None:
+    """Refuse a response without its multisine data (imported as G(f) alone) for `what` needs them."""
+    if not response.has_data:
+        raise PkmUserError(f"{what} needs the multisine data of the response, which a response imported from CSV "
+                           "lacks (it holds G(f) alone): use phase_lead, or measure with response-excitation and "
+                           "response-build")
+
+
 def fir_from_multisine(response: FrequencyResponse, taps: int) -> np.ndarray:
     """Channel-to-channel impulse responses h (k outputs, k inputs, taps) by least squares on the
     multisine data: y_j = h_ji * u_i for the run that excites channel i alone."""
+    require_data(response, "a FIR model of the plant")
     k = len(response.inputs)
     h = np.empty((k, k, taps))
     for i in range(k):

@@ -16,7 +16,7 @@ import numpy as np
 from pkmctl.config import ContractionLaw
 from pkmctl.control import armax, frequency, ilc
 from pkmctl.control.laws.base import Dataset
-from pkmctl.control.response import FrequencyResponse, fir_from_multisine
+from pkmctl.control.response import FrequencyResponse, fir_from_multisine, require_data
 from pkmctl.errors import PkmUserError
 
 KIND = "contraction_mapping"
@@ -167,6 +167,7 @@ def design(config: ContractionLaw, response: FrequencyResponse, n_samples: int) 
         h = fir_from_multisine(response, config.impulse_length)
         gain = fraction_of_bound(config, mimo_norm(h, n_samples, weighting), weighting)
         return Design(h, np.full(h.shape[0], gain), weighting, None, band, response.sample_time)
+    require_data(response, "the per-strut ARMAX design")
     o = config.orders
     taps, gains, models = [], [], []
     for i in range(len(response.inputs)):
