@@ -903,6 +903,15 @@ class IlcDesignConfig(Strict):
         "the least mean coherence of each diagonal entry of the response in the law's band (0: not checked)"))
 
 
+class FloorConfig(Strict):
+    """The noise floor of the trials: the error that does not repeat from trial to trial."""
+
+    value_m: PositiveFloat | None = Field(None, description=(
+        "m: the floor, if known; else from the twin run of trial 0, else unknown"))
+    factor: Annotated[float, Field(ge=1)] = Field(1.2, description=(
+        "the error has reached the floor when the worst e_RMS is within this factor of it"))
+
+
 class IlcStepConfig(Strict):
     """`pkmctl ilc-step`: one trial's imported measurement -> the next trial's correction (artefact
     and controller CSV) and the trial history extended (docs/real-machine.md)."""
@@ -919,10 +928,8 @@ class IlcStepConfig(Strict):
     parameters: ConfigPath | None = Field(None, description=(
         "parameter artefact (identify): forces of the identified model for the force check, else the nominal ones"))
     twin: ConfigPath | None = Field(None, description=(
-        "trial 0 only: a second measurement without correction, for the noise floor (floor_m not given)"))
-    floor_m: PositiveFloat | None = Field(None, description="m: the noise floor, if known (instead of twin)")
-    floor_factor: Annotated[float, Field(ge=1)] = Field(1.2, description=(
-        "the error has reached the floor when the worst e_RMS is within this factor of it"))
+        "trial 0 only: a second measurement without correction, for the noise floor (floor.value_m not given)"))
+    floor: FloorConfig = FloorConfig()
     divergence_factor: Annotated[float, Field(gt=1)] = Field(3.0, description=(
         "stop when a trial's worst e_RMS exceeds this factor times trial 0's"))
     max_offset_samples: Annotated[int, Field(ge=0, le=1000)] = Field(5, description=(

@@ -15,6 +15,7 @@ import pytest
 from typer.testing import CliRunner
 
 from pkmctl.cli import app
+from pkmctl.control.learning import TWIN_TRIAL
 from tests.helpers import ENV, dump_yaml
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -29,7 +30,8 @@ runner = CliRunner()
 def cli(*args: str):
     """Run a pkmctl command in this process: (exit code, stderr)."""
     result = runner.invoke(app, [str(a) for a in args])
-    return result.exit_code, result.stderr
+    crashed = result.exception is not None and not isinstance(result.exception, SystemExit)
+    return result.exit_code, result.stderr + (f"Traceback: {result.exception!r}" if crashed else "")
 
 
 class StandIn:
@@ -79,6 +81,7 @@ def campaign(tmp_path_factory):
                                       "runs": [f"runs_run{i}_log.h5" for i in range(7)]})
     dump_yaml(folder / "design.yaml", {**machine, "response": "response.h5", "trajectory": "task.h5", "law": LAW})
     dump_yaml(folder / "step.yaml", {**machine, "design": "design.h5", "trajectory": "task.h5"})
+    dump_yaml(folder / "step0.yaml", {**machine, "design": "design.h5", "trajectory": "task.h5", "twin": "twin.h5"})
     stand_in = StandIn(folder)
     try:
         assert cli("response-excitation", folder / "excite.yaml", "-o", folder / "runs.h5", "-q")[0] == 0
@@ -94,10 +97,13 @@ def campaign(tmp_path_factory):
             controller = folder / ("zero.csv" if j == 0 else f"c{j}.csv")
             if j == 0:
                 shutil.copy(folder / "runs_run0.csv", controller)  # trial 0 plays no correction
+                stand_in.run(controller, SEED + TWIN_TRIAL, folder / "twin.csv")  # again, other noise: the floor
+                imported(folder, folder / "twin.csv")
             stand_in.run(controller, SEED + j, folder / f"trial{j}.csv")
             measured = imported(folder, folder / f"trial{j}.csv")
             extra = [] if j == 0 else ["--correction", folder / f"c{j}.h5", "--history", folder / f"c{j}_history.h5"]
-            code, err = cli("ilc-step", folder / "step.yaml", "-m", measured, *extra, "-o", folder / f"c{j + 1}.h5")
+            code, err = cli("ilc-step", folder / ("step0.yaml" if j == 0 else "step.yaml"), "-m", measured, *extra,
+                            "-o", folder / f"c{j + 1}.h5")
             assert code == 0, err
             steps.append(err)
             played = folder / f"c{j + 1}.h5"
@@ -121,6 +127,22 @@ def test_ten_trials_through_files_give_ilc_runs_corrections(campaign):
     with h5py.File(folder / "response.h5") as built:
         np.testing.assert_allclose(built["plant/response_real"][()], h5py.File(folder / "ilc.h5")["plant/response_real"][()],
                                    rtol=0, atol=1e-9)
+
+
+def test_the_floor_comes_from_two_trials_without_learning(campaign):
+    import pkmctl
+    from pkmctl.layouts.measurement import read_measurement
+
+    folder, _, steps = campaign
+    machine = pkmctl.build_machine(pkmctl.load_preset(folder / "palida.yaml"))
+    reference = pkmctl.read_trajectory(folder / "task.h5", machine).lengths
+    e0, e_twin = (reference - read_measurement(folder / name, machine).lengths for name in ("trial0.h5", "twin.h5"))
+    floor = np.sqrt(np.mean(((e0 - e_twin) / np.sqrt(2)) ** 2, axis=0))  # eq. 29 of the non-repeating error
+    with h5py.File(folder / "c10_history.h5") as history:
+        np.testing.assert_allclose(history["noise_floor"][()], floor, rtol=1e-12)
+        rms = history["e_rms_measured"][()].max(axis=1)
+    at_floor = [j for j, err in enumerate(steps) if "the error has reached the floor" in err]
+    assert at_floor == [j for j in range(len(steps)) if rms[j] <= 1.2 * floor.max()], (at_floor, rms, floor)
 
 
 def test_ilc_step_never_imports_the_plant_simulator(campaign):
@@ -287,7 +309,7 @@ def test_a_growing_error_stops_and_the_floor_is_reported(campaign, trial1):
     grown = write_measurement(folder / "grown.h5", replace(record, lengths=record.lengths - 3e-4), machine)
     one_line(*step(folder, grown, "bad_grown"), 1, "learning diverged", "stop the iteration")
     dump_yaml(folder / "step_floor.yaml", {"machine": "palida.yaml", "design": "design.h5", "trajectory": "task.h5",
-                                           "floor_m": 2e-5})
+                                           "floor": {"value_m": 2e-5}})
     code, err = step(folder, folder / "trial1.h5", "floor", "step_floor.yaml")
     assert code == 0 and "the error has reached the floor" in err, err
 

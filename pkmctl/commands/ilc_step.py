@@ -26,14 +26,14 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, meas
     csv_path, history_out = output_path(config_path, stem.with_suffix(".csv"), None), \
         output_path(config_path, stem.with_name(stem.name + "_history.h5"), None)
     opt = {"correction": correction, "history": history}
-    given = {key: input_path(config_path, opt[key], getattr(config, key), key)
+    given = {key: input_path(config_path, opt.get(key), getattr(config, key), key)
              for key in ("correction", "history", "parameters", "twin") if opt.get(key) or getattr(config, key)}
     if ("correction" in given) != ("history" in given):
         raise PkmConfigError(f"{config_path}: give both the correction of this trial and the history of the previous "
                              "step, or neither (trial 0)")
-    if "twin" in given and ("history" in given or config.floor_m is not None):
+    if "twin" in given and ("history" in given or config.floor.value_m is not None):
         raise PkmConfigError(f"{config_path}: twin: a run without learning is given with trial 0 only, and "
-                             "not with floor_m")
+                             "not with floor.value_m")
     design_path = input_path(config_path, None, config.design, "design")
     paths = {"design": design_path, "trajectory": input_path(config_path, None, config.trajectory, "trajectory"),
              "measurement": input_path(config_path, measurement, config.measurement or "", "measurement"), **given}
@@ -56,8 +56,8 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, meas
     result = ilc_step(machine, design, task.lengths, trial.lengths, trial.reference_lengths, u, past,
                       rates=task.length_rates, pose=task.pose, twist=task.twist, forces=forces,
                       schedule=Schedule(10**9, None, config.divergence_factor), max_offset=config.max_offset_samples,
-                      stroke_margin=config.stroke_margin, twin=twin, floor_factor=config.floor_factor,
-                      floor=None if config.floor_m is None else np.full(6, config.floor_m))
+                      stroke_margin=config.stroke_margin, twin=twin, floor_factor=config.floor.factor,
+                      floor=None if config.floor.value_m is None else np.full(6, config.floor.value_m))
     sha, j = sha256_file(design_path), len(result.history.e_rms)
     signal = result.correction if config.csv.signal == "correction" else task.lengths + result.correction
     signals = {config.csv.signal: signal, **({"feedforward": forces} if config.csv.feedforward else {})}
