@@ -932,6 +932,8 @@ class IlcStepConfig(Strict):
     floor: FloorConfig = FloorConfig()
     divergence_factor: Annotated[float, Field(gt=1)] = Field(3.0, description=(
         "stop when a trial's worst e_RMS exceeds this factor times trial 0's"))
+    growing_trials: Annotated[int, Field(ge=0, le=100)] = Field(3, description=(
+        "stop when the worst e_RMS grew in each of this many trials in a row, above the floor (0: never)"))
     max_offset_samples: Annotated[int, Field(ge=0, le=1000)] = Field(5, description=(
         "largest trigger offset between the logged and the played reference that is aligned (samples)"))
     stroke_margin: NonNegFloat = Field(0.005, description="m: the corrected reference stays this far inside the stroke")

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import pkmctl
+import pkmctl.errors
 from pkmctl.config import ContractionLaw, NormOptimalLaw, PlantMeasurementConfig
 from pkmctl.control.learning_step import Schedule, TrialHistory, ilc_design, ilc_step
 from pkmctl.control.response import multisine_runs, response_from_runs
@@ -112,3 +113,19 @@ def test_the_controller_csv_holds_every_bit_and_says_when_it_was_resampled(tmp_p
     exact = 1e-4 * np.sin(2 * np.pi * 3 * time[:, None] + np.arange(K))
     np.testing.assert_allclose(signals["correction"], exact, rtol=0, atol=1e-10)  # 1e-6 of the amplitude
     np.testing.assert_allclose(signals["feedforward"], 1.0, rtol=0, atol=1e-12)
+
+
+def test_an_error_that_grows_trial_after_trial_stops_the_iteration(setting):
+    machine, _, response, home, reference, d = setting
+    design = ilc_design(response, NormOptimalLaw(change_weight=0.5, impulse_length=TAPS), N)
+    scale = np.array([1.0, 0.9, 1.0, 1.1, 1.2])  # the worst e_RMS falls, then grows three times
+    history = TrialHistory(np.zeros((4, N, K)), scale[:4, None, None] * d, scale[:4, None] * np.sqrt(np.mean(d**2, axis=0)),
+                           np.zeros(4, dtype=int))
+    common = dict(rates=np.zeros((N, K)), pose=home, twist=np.zeros((N, K)), forces=np.zeros((N, K)),
+                  schedule=Schedule(10**9))
+    with pytest.raises(pkmctl.errors.PkmUserError, match=r"grew in each of the last 3 trials \(.* um\).*lowest error was in "
+                       r"trial 1"):
+        ilc_step(machine, design, reference, reference - 1.2 * d, reference, np.zeros((N, K)), history, **common)
+    floor = 2 * np.sqrt(np.mean(d**2, axis=0))  # all of it noise: growing at the floor is not a reason to stop
+    assert ilc_step(machine, design, reference, reference - 1.2 * d, reference, np.zeros((N, K)), history,
+                    floor=floor, **common).at_floor

@@ -56,7 +56,7 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, meas
     result = ilc_step(machine, design, task.lengths, trial.lengths, trial.reference_lengths, u, past,
                       rates=task.length_rates, pose=task.pose, twist=task.twist, forces=forces,
                       schedule=Schedule(10**9, None, config.divergence_factor), max_offset=config.max_offset_samples,
-                      stroke_margin=config.stroke_margin, twin=twin, floor_factor=config.floor.factor,
+                      stroke_margin=config.stroke_margin, twin=twin, floor_factor=config.floor.factor, growing_trials=config.growing_trials,
                       floor=None if config.floor.value_m is None else np.full(6, config.floor.value_m))
     sha, j = sha256_file(design_path), len(result.history.e_rms)
     signal = result.correction if config.csv.signal == "correction" else task.lengths + result.correction

@@ -174,13 +174,14 @@ def ilc_step(machine: Machine, design: GatedDesign, reference: np.ndarray, measu
              rates: np.ndarray, pose: np.ndarray, twist: np.ndarray, forces: np.ndarray,
              schedule: Schedule, max_offset: int = 5, stroke_margin: float = 0.005,
              floor: np.ndarray | None = None, twin: np.ndarray | None = None,
-             floor_factor: float = 1.2) -> StepResult:
+             floor_factor: float = 1.2, growing_trials: int = 3) -> StepResult:
     """From trial J = len(history) of the correction (N, 6) m: its measured lengths (N, 6) m and the
     reference the controller logged (N, 6) m (to find the trigger offset, at most `max_offset` samples)
     -> the next correction, checked against the machine's limits along the desired motion (`reference`,
     `rates` (N, 6) m, m/s; pose, twist (N, 6); model forces (N, 6) N), and the history extended.
-    PkmUserError: an offset beyond `max_offset`, an error grown past the schedule's divergence factor,
-    a corrected reference outside the limits. The floor (k,) m: `floor`, else from a `twin` run
+    PkmUserError: an offset beyond `max_offset`, an error grown past the schedule's divergence factor
+    or in each of the last `growing_trials` trials (0: not checked) while above `floor_factor` x the
+    floor, a corrected reference outside the limits. The floor (k,) m: `floor`, else from a `twin` run
     without learning (N, 6) m measured at trial 0, else the history's."""
     h = float(machine.controller.sample_time)
     trial = len(history.e_rms)
@@ -199,6 +200,13 @@ def ilc_step(machine: Machine, design: GatedDesign, reference: np.ndarray, measu
                            f"more than {schedule.divergence_factor:g} times trial 0's "
                            f"{1e6 * extended.e_rms[0].max():.1f} um; stop the iteration (the lowest error was in trial "
                            f"{int(np.argmin(extended.e_rms.max(axis=1)))}); nothing was written")
+    worst = extended.e_rms.max(axis=1)
+    above = extended.floor is None or worst[-1] > floor_factor * extended.floor.max()
+    if growing_trials and len(worst) > growing_trials and above and np.all(np.diff(worst[-growing_trials - 1:]) > 0):
+        raise PkmUserError(f"the error grew in each of the last {growing_trials} trials ("
+                           + " -> ".join(f"{1e6 * w:.2f}" for w in worst[-growing_trials - 1:])
+                           + f" um): learning does not converge on this machine; stop the iteration (the lowest error "
+                           f"was in trial {int(np.argmin(worst))}); nothing was written")
     u = next_correction(design.law, correction, e, trial, schedule)
     check_limits(machine, reference + u, rates + np.gradient(u, h, axis=0),
                  corrected_forces(machine, pose, twist, forces, u), stroke_margin)
