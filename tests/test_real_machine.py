@@ -145,21 +145,35 @@ def test_the_floor_comes_from_two_trials_without_learning(campaign):
     assert at_floor == [j for j in range(len(steps)) if rms[j] <= 1.2 * floor.max()], (at_floor, rms, floor)
 
 
-def test_ilc_step_never_imports_the_plant_simulator(campaign):
+def test_learning_through_files_never_imports_the_plant_simulator(campaign):
+    """response-build, ilc-design and ilc-step in one fresh process: the simulator's modules are never loaded."""
     folder = campaign[0]
+    runs = [["response-build", folder / "build.yaml", "-o", folder / "again_response.h5"],
+            ["ilc-design", folder / "design.yaml", "-o", folder / "again_design.h5"],
+            ["ilc-step", folder / "step.yaml", "-m", folder / "trial1.h5", "--correction", folder / "c1.h5",
+             "--history", folder / "c1_history.h5", "-o", folder / "again.h5"]]
     script = ("import sys\nfrom pkmctl.cli import main\n"
-              f"sys.argv = ['pkmctl', 'ilc-step', {str(folder / 'step.yaml')!r}, '-m', {str(folder / 'trial1.h5')!r}, "
-              f"'--correction', {str(folder / 'c1.h5')!r}, '--history', {str(folder / 'c1_history.h5')!r}, "
-              f"'-o', {str(folder / 'again.h5')!r}, '-q']\n"
-              "try:\n    main()\nexcept SystemExit as stop:\n    assert stop.code == 0, stop.code\n"
-              "print(sorted(name for name in sys.modules if name.startswith('pkmctl.plant')))\n"
-              "assert 'pkmctl.plant.simulate' not in sys.modules and 'pkmctl.plant.kernel' not in sys.modules\n")
+              f"for args in {[[str(a) for a in args] for args in runs]!r}:\n"
+              "    sys.argv = ['pkmctl', *args, '-q']\n"
+              "    try:\n        main()\n    except SystemExit as stop:\n        assert stop.code == 0, (args, stop.code)\n"
+              "loaded = sorted(name for name in sys.modules if name.startswith('pkmctl.plant'))\n"
+              "assert 'pkmctl.plant.simulate' not in loaded and 'pkmctl.plant.kernel' not in loaded, loaded\n")
     result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=ENV, cwd=ROOT,
                             timeout=120)
     assert result.returncode == 0, result.stderr
-    assert (folder / "again.h5").is_file()
     with h5py.File(folder / "again.h5") as again, h5py.File(folder / "c2.h5") as first:
         np.testing.assert_array_equal(again["length_correction"][()], first["length_correction"][()])
+
+
+def test_an_output_that_is_an_input_and_a_correction_without_history_are_refused(campaign):
+    folder = campaign[0]
+    code, err = cli("ilc-step", folder / "step.yaml", "-m", folder / "trial1.h5", "--correction", folder / "c1.h5",
+                    "--history", folder / "c2_history.h5", "-o", folder / "c2.h5")
+    one_line(code, err, 2, "c2_history.h5 is also an input of this command")
+    code, err = cli("ilc-step", folder / "step.yaml", "-m", folder / "trial1.h5", "--correction", folder / "c1.h5",
+                    "-o", folder / "lone.h5")
+    one_line(code, err, 2, "give both the correction of this trial and the history of the previous step")
+    assert not (folder / "lone.h5").exists()
 
 
 # --- bad inputs: one clear message, exit 1 or 2, nothing written ---------------------------------------
