@@ -34,9 +34,11 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, meas
     if "twin" in given and ("history" in given or config.floor.value_m is not None):
         raise PkmConfigError(f"{config_path}: twin: a run without learning is given with trial 0 only, and "
                              "not with floor.value_m")
+    if measurement is None and config.measurement is None:
+        raise PkmConfigError(f"{config_path}: measurement: no trial measurement given (set measurement or pass -m)")
     design_path = input_path(config_path, None, config.design, "design")
     paths = {"design": design_path, "trajectory": input_path(config_path, None, config.trajectory, "trajectory"),
-             "measurement": input_path(config_path, measurement, config.measurement or "", "measurement"), **given}
+             "measurement": input_path(config_path, measurement, config.measurement, "measurement"), **given}
     response, designed, n, factor = files.read_design(design_path, machine, IlcDesignConfig)
     design = ilc_design(response, designed.law, n, force=designed.gate.force)
     if not abs(design.factor - factor) <= 1e-9 * max(abs(factor), 1.0):
