@@ -6,10 +6,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy import signal
 
 import pkmctl
 import pkmctl.errors
-from pkmctl.config import ContractionLaw, NormOptimalLaw, PlantMeasurementConfig
+from pkmctl.config import ContractionLaw, NormOptimalLaw, PhaseLeadLaw, PlantMeasurementConfig
 from pkmctl.control.learning_step import Schedule, TrialHistory, ilc_design, ilc_step
 from pkmctl.control.response import multisine_runs, response_from_runs
 from pkmctl.controller_csv import controller_text, read_controller_csv
@@ -63,14 +64,14 @@ def setting():
 
 
 @pytest.mark.parametrize("law", [ContractionLaw(design="coupled", impulse_length=TAPS, gain_fraction=0.5),
-                                 NormOptimalLaw(change_weight=0.5, impulse_length=TAPS)], ids=lambda law: law.kind)
+                                 NormOptimalLaw(change_weight=0.5, impulse_length=TAPS),
+                                 PhaseLeadLaw(design="coupled", gain_fraction=0.5)], ids=lambda law: law.kind)
 def test_every_update_of_a_scripted_linear_plant_is_the_laws_formula(setting, law):
     machine, h, response, home, reference, d = setting
     design = ilc_design(response, law, N, min_coherence=0.9)
-    model = design.law.impulse
-    # the plant's FIR, but for the estimator's treatment of the input before its window as zero
-    np.testing.assert_allclose(model, h, rtol=0, atol=0.01)
-    p = lifted(model, N)
+    if law.kind != "phase_lead":  # the FIR model: the plant's, but for the estimator's input taken as 0 before its window
+        np.testing.assert_allclose(design.law.impulse, h, rtol=0, atol=0.01)
+        p = lifted(design.law.impulse, N)
     plant = lifted(h, N)
     u, history, worst = np.zeros((N, K)), TrialHistory.empty(N, K), []
     for trial in range(4):
@@ -80,10 +81,16 @@ def test_every_update_of_a_scripted_linear_plant_is_the_laws_formula(setting, la
                           schedule=Schedule(10**9))
         flat = e.T.reshape(-1)
         if law.kind == "contraction_mapping":  # u + Phi P^T e
-            du = design.law.gains[0] * p.T @ flat
-        else:  # u + (P^T P + r I)^{-1} P^T e
-            du = np.linalg.solve(p.T @ p + law.change_weight * np.eye(K * N), p.T @ flat)
-        expected = u + du.reshape(K, N).T
+            du = (design.law.gains[0] * p.T @ flat).reshape(K, N).T
+        elif law.kind == "norm_optimal":  # u + (P^T P + r I)^{-1} P^T e
+            du = np.linalg.solve(p.T @ p + law.change_weight * np.eye(K * N), p.T @ flat).reshape(K, N).T
+        else:  # u + Phi shift_{1+l}(F e), F the zero-phase Butterworth (ends padded with their own value)
+            du = np.zeros((N, K))
+            for i, channel in enumerate(design.law.channels):
+                sos = signal.butter(law.order, channel.cutoff_hz, fs=1 / H, output="sos")
+                filtered = signal.sosfiltfilt(sos, e[:, i], padtype="constant")
+                du[: N - channel.shift, i] = channel.gain * filtered[channel.shift:]  # the last 1 + l samples: 0
+        expected = u + du
         np.testing.assert_allclose(result.correction, expected, rtol=0, atol=1e-8 * np.abs(du).max())
         np.testing.assert_allclose(result.history.e_rms[-1], np.sqrt(np.mean(e**2, axis=0)), rtol=0, atol=1e-15)  # round-off of 0.7 m lengths
         assert result.offset == 0 and len(result.history.e_rms) == trial + 1
