@@ -36,7 +36,8 @@ def diverged(e_rms: np.ndarray, factor: float) -> bool:
 
 def next_correction(law: LawDesign, u: np.ndarray, e: np.ndarray, trial: int, schedule: Schedule) -> np.ndarray:
     """The correction (N, k) m after trial `trial` (correction u, measured error e (N, k) m): the
-    law's update while the schedule learns, else u itself (frozen)."""
+    law's update while the schedule learns, else u itself, the same object (frozen: a caller that
+    limits a new correction leaves it alone)."""
     learning_trials = schedule.trials if schedule.freeze_after is None else schedule.freeze_after
     return u if trial + 1 > learning_trials else law.update(u, e)
 
