@@ -368,3 +368,22 @@ def test_a_response_from_elsewhere_is_imported_from_csv(campaign):
                     "-o", folder / "bad_imported.h5")
     one_line(code, err, 1, "bad_analyser.csv", "row 3, column", "(coherence_1_1_1): 1.5", "a coherence lies in [0, 1]")
     assert not (folder / "bad_imported.h5").exists()
+
+
+def test_the_identified_model_gives_the_forces_and_the_csv_can_hold_the_whole_reference(campaign, trial1):
+    import pkmctl
+    from pkmctl.controller_csv import read_controller_csv
+
+    folder, (machine, task, _) = campaign[0], trial1
+    shutil.copy(ROOT / "data/golden/campaign/parameters.h5", folder / "parameters.h5")  # identified on this preset
+    dump_yaml(folder / "step_model.yaml", {"machine": "palida.yaml", "design": "design.h5", "trajectory": "task.h5",
+                                           "parameters": "parameters.h5",
+                                           "csv": {"signal": "reference", "feedforward": True}})
+    code, err = step(folder, folder / "trial1.h5", "model", "step_model.yaml")
+    assert code == 0, err
+    time, signals = read_controller_csv(folder / "model.csv")
+    with h5py.File(folder / "c2.h5") as same:  # the same step as the campaign's, with another CSV
+        np.testing.assert_array_equal(signals["reference"], task.lengths + same["length_correction"][()])
+    identified = pkmctl.feedforward(machine, task, pkmctl.read_identified(folder / "parameters.h5", machine))
+    assert np.abs(identified - task.nominal_forces).max() > 0.1  # the identified model is not the nominal one
+    np.testing.assert_array_equal(signals["feedforward"], identified)
