@@ -316,6 +316,14 @@ def test_a_correction_beyond_the_limits_is_refused_naming_sample_and_strut(campa
     one_line(*step(folder, path, f"bad_{kind}", "step_limits.yaml"), 1, needle, "strut 3", "at sample", "nothing was written")
 
 
+def test_a_controller_rate_too_slow_for_the_design_is_a_located_error(campaign):
+    folder = campaign[0]
+    dump_yaml(folder / "step_slow.yaml", {"machine": "palida.yaml", "design": "design.h5", "trajectory": "task.h5",
+                                          "csv": {"sample_time": 0.05}})
+    code, err = step(folder, folder / "trial1.h5", "bad_rate", "step_slow.yaml")
+    one_line(code, err, 2, "step_slow.yaml:", "csv.sample_time: 0.05 s", "at or below the design's band (13.4 Hz)")
+
+
 def test_a_growing_error_stops_and_the_floor_is_reported(campaign, trial1):
     from dataclasses import replace
 

@@ -11,6 +11,7 @@ import numpy as np
 from pkmctl.artefacts import Provenance, atomic_h5, output_group, sha256_file
 from pkmctl.commands.common import input_path, load_stage, output_path
 from pkmctl.config import IlcDesignConfig, IlcStepConfig
+from pkmctl.configio import locate
 from pkmctl.control.learning_step import Schedule, StepResult, TrialHistory, ilc_design, ilc_step
 from pkmctl.controller_csv import write_controller_csv
 from pkmctl.errors import PkmConfigError, PkmUserError
@@ -44,6 +45,10 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, meas
     if not abs(design.factor - factor) <= 1e-9 * max(abs(factor), 1.0):
         raise PkmUserError(f"{design_path}: the design does not reproduce (gate factor {design.factor:.12g}, "
                            f"recorded {factor:.12g}): remake it with this pkmctl")
+    rate = config.csv.sample_time
+    if rate is not None and not 0.5 / rate > design.law.band_hz:
+        raise PkmConfigError(f"{locate(config_path, 'csv.sample_time')}: csv.sample_time: {rate:g} s puts the Nyquist "
+                             f"frequency at or below the design's band ({design.law.band_hz:.1f} Hz)")
     task = read_trajectory(paths["trajectory"], machine)
     if len(task.time) != n:
         raise PkmUserError(f"{paths['trajectory']}: {len(task.time)} samples, but {design_path} was designed for "
