@@ -13,9 +13,10 @@ schema: $(VENV)/.installed
 	$(VENV)/bin/pkmctl schema configs/schema
 
 # Two workers (pytest-xdist), one per core; each test file stays on one worker, so its module
-# fixtures (a small campaign, a corpus of artefacts) are made once.
+# fixtures (a small campaign, a corpus of artefacts) are made once; the files go out in the order
+# of tests/conftest.py (SLOWEST_FIRST), not xdist's by number of tests.
 test: $(VENV)/.installed
-	$(SINGLE_THREAD) $(VENV)/bin/python -m pytest -q -n 2 --dist loadfile tests
+	$(SINGLE_THREAD) $(VENV)/bin/python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder tests
 
 # --- campaign: the rules are in configs/campaign.mk (also what `pkmctl init` gives a new campaign)
 PKMCTL := $(SINGLE_THREAD) $(VENV)/bin/pkmctl

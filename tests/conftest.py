@@ -80,3 +80,17 @@ def sine_motion():
         return SineMotion(centre, np.random.default_rng(seed), **kwargs)
 
     return make
+
+
+# The test files that take longest (CPU seconds on a 2-core machine, measured with `--durations`),
+# run first: `make test` hands whole files to its two workers in this order
+# (`--dist loadfile --no-loadscope-reorder`), so that no long file starts last and runs alone.
+SLOWEST_FIRST = ("test_golden.py", "test_corrupt_artefacts.py", "test_report.py", "test_logged_identification.py",
+                 "test_signals_all.py", "test_cli_identify.py", "test_fault_injection.py", "test_sweep.py",
+                 "test_fuzz_configs.py", "test_report_sweeps.py", "test_ilc_run.py", "test_cli_stages.py",
+                 "test_stale_inputs.py", "test_import_measurements.py", "test_hydraulic.py")
+
+
+def pytest_collection_modifyitems(items) -> None:
+    rank = {name: i for i, name in enumerate(SLOWEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: the rest keep their order

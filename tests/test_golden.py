@@ -1,9 +1,14 @@
-"""The golden campaign (data/golden): rerun in a scratch copy of the repository's layout, its
-artefacts equal the committed ones by `pkmctl diff` within the per-quantity tolerances stated beside
-them (data/golden/tolerances.yaml), both as this machine computes them and under another numerical
-path (older BLAS kernel, no SIMD dispatch in numpy, numba for a generic CPU, glibc's plain libm), so
-that a difference of CPU shows here before it shows on a user's CI; a planted one-sample change is
-found and located."""
+"""The golden campaign (data/golden): rerun in a scratch copy of the repository's layout under
+another numerical path than this machine's own (older BLAS kernel, no SIMD dispatch in numpy, numba
+for a generic CPU, glibc's plain libm), its artefacts equal the committed ones by `pkmctl diff`
+within the per-quantity tolerances stated beside them (data/golden/tolerances.yaml), so that a
+difference of CPU shows here before it shows on a user's CI; a planted one-sample change is found
+and located.
+
+The campaign is rerun once, on that other path: the golden files were made on one machine's native
+path, so the rerun compares two numerical paths that differ as much as two users' CPUs can,
+and a change of results in the code shows there as it would in a native rerun (which would only
+repeat the comparison at twice the cost; every other test runs the native path)."""
 from __future__ import annotations
 
 import os
@@ -70,8 +75,11 @@ def differing(rerun: Path) -> dict[str, str]:
 
 
 @pytest.fixture(scope="module")
-def rerun(tmp_path_factory) -> Path:
-    return run_golden_campaign(tmp_path_factory.mktemp("golden"))
+def rerun(tmp_path_factory) -> tuple[Path, dict[str, str], list[str]]:
+    """The rerun's campaign folder, the environment that put it on the other path, what was kept."""
+    root = tmp_path_factory.mktemp("golden")
+    env, kept = other_numerics(root / "numba-cache")
+    return run_golden_campaign(root / "campaign", env), env, kept
 
 
 def test_golden_set_covers_every_stage():
@@ -81,14 +89,10 @@ def test_golden_set_covers_every_stage():
             "report/figure_data.h5"} <= names
 
 
-def test_rerun_equals_golden(rerun):
-    assert not differing(rerun)
-
-
-def test_rerun_on_other_numerical_kernels_equals_golden(tmp_path):
-    env, kept = other_numerics(tmp_path / "numba-cache")
-    rerun = run_golden_campaign(tmp_path / "campaign", env)
-    assert not differing(rerun), (env, kept)
+def test_rerun_on_other_numerical_kernels_equals_golden(rerun):
+    campaign, env, kept = rerun
+    assert env.keys() >= {"NUMBA_CPU_NAME"}, env
+    assert not differing(campaign), (env, kept)
 
 
 def test_tolerances_are_physical_not_round_off():
@@ -105,16 +109,16 @@ def test_tolerances_are_physical_not_round_off():
 
 
 def test_make_campaign_twice_does_no_work(rerun):
-    result = subprocess.run(["make", "-C", str(rerun.parent), "-n", "campaign", f"PKMCTL={PKMCTL}"],
+    result = subprocess.run(["make", "-C", str(rerun[0].parent), "-n", "campaign", f"PKMCTL={PKMCTL}"],
                             capture_output=True, text=True, env=ENV)
     assert result.returncode == 0 and str(PKMCTL) not in result.stdout, result.stdout
 
 
 def test_touched_config_reruns_only_its_dependents(rerun):
-    config = rerun.parent / "configs/campaign/evaluate_feedforward.yaml"
+    config = rerun[0].parent / "configs/campaign/evaluate_feedforward.yaml"
     stamp = time.time() + 10
     os.utime(config, (stamp, stamp))
-    result = subprocess.run(["make", "-C", str(rerun.parent), "-n", "campaign", f"PKMCTL={PKMCTL}"],
+    result = subprocess.run(["make", "-C", str(rerun[0].parent), "-n", "campaign", f"PKMCTL={PKMCTL}"],
                             capture_output=True, text=True, env=ENV)
     assert make_stages(result.stdout, str(PKMCTL)) == ["evaluate-feedforward", "report"], result.stdout
 
