@@ -602,6 +602,35 @@ class CoulombExclusionConfig(Strict):
     min_speed: NonNegFloat = 0.02
 
 
+class ChamberFitConfig(Strict):
+    """The hydraulic actuators' identification from the chamber-pressure equations
+    (`pkmctl.identify_actuators`, docs/hsp.md, Actuator identification)."""
+
+    cutoff_hz: Annotated[float, Field(gt=0, le=1000)] = Field(100.0, description=(
+        "Hz: the zero-phase low-pass applied alike to the measured displaced flow and to every regressor column "
+        "(parallel filtering); above the excitation's top line and the hydraulic modes"))
+    valve_frequency_range: Annotated[float, Field(gt=0, lt=0.5)] = Field(0.2, description=(
+        "the spool's natural frequency is searched within the nominal one times 1 -+ this fraction (a separable "
+        "nonlinear parameter: the flow term lags with the valve)"))
+    leakage_max_relative_std: Annotated[float, Field(gt=0, le=1)] = Field(0.1, description=(
+        "a leakage coefficient is reported only where its standard deviation is at most this fraction of its "
+        "estimate; otherwise it is unidentifiable from the runs (not estimated, NaN, with a warning)"))
+
+
+class BlockedPistonConfig(Strict):
+    """A blocked-piston leakage test: each piston clamped at `piston` m from mid stroke while its valve
+    steps through `openings` (normalised command, each held `step_time` s); `pkmctl.blocked_piston_test`
+    simulates it on the truth plant."""
+
+    openings: Annotated[list[Annotated[float, Field(ge=-1, le=1)]], Field(min_length=2, max_length=100)] = Field(
+        [0.0, 0.004, 0.012, 0.03, 0.0, -0.004, -0.012, -0.03, 0.0], description=(
+            "valve commands (normalised) held in turn; small openings, comparable to the null leakage, so that "
+            "the chamber pressures settle where the valve's flow equals the leakage"))
+    step_time: Annotated[float, Field(gt=0, le=60)] = Field(0.6, description="s each opening is held")
+    piston: Annotated[float, Field(ge=-0.09, le=0.09)] = Field(0.0, description="m, piston position y = l - l_home")
+    seed: Seed = 0
+
+
 class BaseParameterConfig(Strict):
     """Random admissible states for the numerical base parameters, and the rank tolerance."""
 

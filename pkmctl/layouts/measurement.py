@@ -82,6 +82,30 @@ class MeasurementRecord:
                    result.reference_lengths, result.feedforward, truth)
 
 
+@dataclass(frozen=True)
+class HydraulicRecord:
+    """What a hydraulic machine measured (`HYDRAULIC_MEASURED`): time (N,) s, lengths (N, 6) m (the
+    piston positions plus the home lengths), valve_commands (N, 6) normalised, pressure_a and
+    pressure_b (N, 6) Pa absolute, forces (N, 6) N = A (p_A - p_B) as measured; `blocked` when the
+    pistons were clamped (a leakage test: the lengths do not move)."""
+
+    time: np.ndarray
+    lengths: np.ndarray
+    valve_commands: np.ndarray
+    pressure_a: np.ndarray
+    pressure_b: np.ndarray
+    forces: np.ndarray
+    blocked: bool = False
+
+    @classmethod
+    def from_simulation(cls, result) -> "HydraulicRecord":
+        """The measured signals of a `SimulationResult` of a hydraulic machine."""
+        if result.measured_pressures is None:
+            raise ValueError("the run has no chamber pressures: not a hydraulic machine")
+        return cls(result.time, result.measured_lengths, result.commanded_forces, result.measured_pressures[:, :6],
+                   result.measured_pressures[:, 6:], result.measured_forces)
+
+
 def write_measured(out: ArtefactWriter, record: MeasurementRecord) -> None:
     """The time and the measured signals the record holds (the optional ones only if present)."""
     write_fields(out, {"time": TIME}, {"time": record.time})
@@ -120,3 +144,14 @@ def read_measurement(path: Path, machine: Machine, with_truth: bool = False) -> 
                                                                if key in REQUIRED_MEASURED or field.path in f])
         truth = read_fields(f, path, TRUTH, dims) if with_truth and "truth" in f else None
     return MeasurementRecord(time, truth=truth, **measured)
+
+
+def read_hydraulic_measurement(path: Path, machine: Machine) -> HydraulicRecord:
+    """Read and check the measured signals of a hydraulic machine's measurement artefact."""
+    with open_artefact(path, "measurement") as f:
+        check_machine(path, f, machine, "measurement")
+        dims: dict[str, int] = {}
+        time = read_field(f, path, TIME, dims)
+        measured = read_fields(f, path, MEASURED, dims, keys=list(REQUIRED_MEASURED))
+        hydraulic = read_fields(f, path, HYDRAULIC_MEASURED, dims)
+    return HydraulicRecord(time, measured["lengths"], forces=measured["forces"], **hydraulic)

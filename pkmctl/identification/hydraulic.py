@@ -1,0 +1,229 @@
+"""Identification of the hydraulic actuators from the chamber-pressure equations (docs/hsp.md,
+Actuator identification). Pure numerics: records in, a result object out; no I/O.
+
+Per cylinder, with the piston position y = l - l_home (m), the chamber pressures p_A, p_B (Pa,
+absolute), their rates, and the spool opening x (normalised; the valve commands through the
+valve's second order, `spool_openings`), the truth model's two chamber equations
+(`pkmctl.plant.actuators.hydraulic`) read, with beta(p) = beta_0 g(p) and g the known low-pressure
+fall-off:
+
+    A y'  = K phi_A + K x_0 psi_A - (1 / beta_0) V_A p_A' / g(p_A) - C_i (p_A - p_B)
+   -A y'  = K phi_B + K x_0 psi_B - (1 / beta_0) V_B p_B' / g(p_B) + C_i (p_A - p_B)
+
+    phi_A = max(x, 0) s(p_s - p_A) - max(-x, 0) s(p_A - p_T),   psi_A = s(p_s - p_A) - s(p_A - p_T)
+    phi_B = max(-x, 0) s(p_s - p_B) - max(x, 0) s(p_B - p_T),   psi_B = s(p_s - p_B) - s(p_B - p_T)
+
+linear in theta = (K, K x_0, 1 / beta_0, C_i): flow gain, null leakage flow, compliance, internal
+leakage (A, the volumes, p_s, p_T and g are the preset's geometry and supply). Each sample gives two
+rows (the two chambers), fitted by `pkmctl.identification.estimation.fit` with its honest HAC
+covariance, both sides low-passed alike (parallel filtering) at `cutoff_hz`; the rates are central
+differences of the measured signals (the zero-phase route: the filter after them removes their
+noise). The valve's natural frequency is a separable nonlinear parameter (the flow lags with the
+spool): it is searched for the least residual, then its Gauss-Newton column is added to the final
+fit, so that its uncertainty is in the covariance. The seal friction and the moving masses are in
+the force equation, A (p_A - p_B) = mechanism + b y' + F_c sign(y'): PaLiDA's identification
+(`pkmctl.identify` on the measured forces) with its per-strut friction.
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import optimize
+from scipy import signal as sps
+
+from pkmctl.config import ChamberFitConfig
+from pkmctl.errors import PkmUserError
+from pkmctl.identification.derivatives import zero_phase_lowpass
+from pkmctl.identification.estimation import Estimate, fit
+from pkmctl.layouts.measurement import HydraulicRecord
+from pkmctl.machine.machine import Machine
+
+__all__ = ["ActuatorIdentification", "chamber_regressor", "identify_actuators", "spool_openings"]
+
+NAMES = ("flow_gain", "null_flow", "compliance", "internal_leakage", "valve_frequency_step")
+UNITS = ("m^3/(s Pa^0.5)", "m^3/(s Pa^0.5)", "1/Pa", "m^3/(s Pa)", "1")
+LEAKAGE = (1, 3)  # the columns of the leakage coefficients
+_STEP = 1e-3  # relative step of the valve frequency for its Gauss-Newton column
+
+
+@dataclass(frozen=True)
+class ActuatorIdentification:
+    """The result of `identify_actuators`, per cylinder (6,) in SI units: flow gain K (m^3/(s
+    sqrt(Pa)), one edge at full opening), effective bulk modulus beta_0 (Pa), the valve's natural
+    frequency (Hz), null leakage x_0 (fraction of full opening) and internal leakage C_i (m^3/(s Pa)),
+    each with its standard deviation; a leakage coefficient the runs cannot tell is NaN (its std the
+    one the fit gave). `estimates` the fits (one per cylinder: params in `NAMES`' order, covariance,
+    residuals (M, 2) m^3/s of the two chambers); `warnings` one line each."""
+
+    flow_gain: np.ndarray
+    flow_gain_std: np.ndarray
+    bulk_modulus: np.ndarray
+    bulk_modulus_std: np.ndarray
+    valve_frequency_hz: np.ndarray
+    valve_frequency_std: np.ndarray
+    null_leakage: np.ndarray
+    null_leakage_std: np.ndarray
+    internal_leakage: np.ndarray
+    internal_leakage_std: np.ndarray
+    estimates: tuple[Estimate, ...]
+    warnings: tuple[str, ...]
+
+    def table(self) -> list[dict]:
+        """One row per cylinder: each estimate and its std (SI units)."""
+        keys = ("flow_gain", "bulk_modulus", "valve_frequency_hz", "null_leakage", "internal_leakage")
+        stds = ("flow_gain_std", "bulk_modulus_std", "valve_frequency_std", "null_leakage_std", "internal_leakage_std")
+        return [{"cylinder": i + 1, **{k: float(getattr(self, k)[i]) for k in keys},
+                 **{k: float(getattr(self, k)[i]) for k in stds}} for i in range(6)]
+
+
+def spool_openings(commands: np.ndarray, sample_time: float, frequency_hz: float, damping: float) -> np.ndarray:
+    """Spool openings (N, k) at the samples, from valve commands (N, k) held over each sample (zero-order
+    hold) through x'' = w^2 (u - x) - 2 zeta w x', w = 2 pi frequency_hz, from rest at null."""
+    w = 2.0 * np.pi * frequency_hz
+    num, den, _ = sps.cont2discrete(([w * w], [1.0, 2.0 * damping * w, w * w]), sample_time, "zoh")
+    return sps.lfilter(np.ravel(num), den, commands, axis=0)
+
+
+def chamber_regressor(actuator, piston: np.ndarray, piston_rate: np.ndarray, pressure_a: np.ndarray,
+                      pressure_b: np.ndarray, rate_a: np.ndarray, rate_b: np.ndarray, opening: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """The chamber equations of one cylinder (module docstring) at N instants: X (N, 2, 4) in the
+    columns of theta = (K, K x_0, 1 / beta_0, C_i) and y (N, 2) = (A y', -A y') m^3/s. Inputs (N,) in
+    SI units: piston position m and rate m/s, absolute chamber pressures Pa and their rates Pa/s, the
+    spool opening (normalised); `actuator` the machine's `Hydraulic` (geometry, supply, orifice)."""
+    act = actuator
+    lin, p_s, p_t = act.linear_below, act.supply_pressure, act.return_pressure
+    root = lambda dp: dp / np.sqrt(np.sqrt(dp * dp + lin * lin))  # noqa: E731  (the orifice's smoothed root)
+    x = np.clip(opening, -1.0, 1.0)
+    pos, neg = np.maximum(x, 0.0), np.maximum(-x, 0.0)
+    v_a, v_b = act.volumes(piston)
+    g_a, g_b = (act.bulk_at(p) / act.bulk_modulus for p in (pressure_a, pressure_b))
+    if not (np.all(g_a > 0) and np.all(g_b > 0)):
+        raise PkmUserError("a chamber pressure is at or below the vapour pressure: the bulk modulus vanishes there")
+    load = pressure_a - pressure_b
+    in_a, out_a = root(p_s - pressure_a), root(pressure_a - p_t)
+    in_b, out_b = root(p_s - pressure_b), root(pressure_b - p_t)
+    rows_a = np.stack([pos * in_a - neg * out_a, in_a - out_a, -v_a * rate_a / g_a, -load], axis=-1)
+    rows_b = np.stack([neg * in_b - pos * out_b, in_b - out_b, -v_b * rate_b / g_b, load], axis=-1)
+    flow = act.area * piston_rate
+    return np.stack([rows_a, rows_b], axis=1), np.stack([flow, -flow], axis=1)
+
+
+@dataclass(frozen=True)
+class _Signals:
+    """One run's filtered rows of one cylinder, the flow columns still to be made (they depend on the
+    valve frequency)."""
+
+    commands: np.ndarray  # (N,)
+    x: np.ndarray  # (M, 2, 4) filtered regressor at the valve's nominal frequency (flow column replaced)
+    y: np.ndarray  # (M, 2)
+    raw: tuple  # the chamber signals for the flow column
+
+
+def identify_actuators(machine: Machine, runs: Sequence[HydraulicRecord], *,
+                       options: ChamberFitConfig = ChamberFitConfig()) -> ActuatorIdentification:
+    """Flow gain, bulk modulus, valve frequency and leakage of each cylinder from `runs` (motion
+    and blocked-piston records of `machine`), by the chamber equations (module docstring). A
+    leakage coefficient whose std exceeds `options.leakage_max_relative_std` times its estimate is
+    reported unidentifiable (NaN, a warning): normal motion cannot separate it; a blocked-piston
+    test can (`pkmctl.blocked_piston_test`). Raises PkmUserError for runs that cannot be used."""
+    act = machine.actuator
+    if getattr(act, "kind", None) != "hydraulic":
+        raise PkmUserError(f"machine {machine.name!r} has no hydraulic actuators to identify")
+    if not runs:
+        raise ValueError("identify_actuators needs at least one run")
+    h = machine.controller.sample_time
+    for k, run in enumerate(runs):
+        if len(run.time) < 4 * int(np.ceil(1.0 / (options.cutoff_hz * h))) + 16:
+            raise PkmUserError(f"run {k + 1}: {len(run.time)} samples are too few for a low-pass at "
+                               f"{options.cutoff_hz:g} Hz")
+        if not np.allclose(np.diff(run.time), h, rtol=1e-6, atol=0.0):
+            raise PkmUserError(f"run {k + 1}: not sampled at the controller's sample time {h} s")
+    nominal_hz = act.valve_frequency_hz
+    block = max(1, int(round(1.0 / (16.0 * options.cutoff_hz * h))))
+    results, warnings = [], []
+    for i in range(6):
+        rows = [_rows(act, machine.home_lengths[i], run, i, h, options.cutoff_hz) for run in runs]
+
+        def stacked(scale: float) -> tuple[np.ndarray, np.ndarray]:
+            xs = [_with_flow(act, r, h, nominal_hz * scale, options.cutoff_hz) for r in rows]
+            return np.concatenate(xs), np.concatenate([r.y for r in rows])
+
+        def residual(scale: float) -> float:
+            x, y = stacked(scale)
+            theta = np.linalg.lstsq(x.reshape(-1, 4) / _scale(x), y.ravel(), rcond=None)[0]
+            return float(np.sum((y.ravel() - x.reshape(-1, 4) @ (theta / _scale(x))) ** 2))
+
+        r = options.valve_frequency_range
+        scale = optimize.minimize_scalar(residual, bounds=(1.0 - r, 1.0 + r), method="bounded",
+                                         options={"xatol": 1e-5}).x
+        x, y = stacked(scale)
+        theta = np.linalg.lstsq(x.reshape(-1, 4) / _scale(x), y.ravel(), rcond=None)[0] / _scale(x)
+        up, down = stacked(scale * (1 + _STEP))[0], stacked(scale * (1 - _STEP))[0]
+        sensitivity = (up - down) @ theta / (2 * _STEP)  # d(X theta) / d(relative frequency)
+        estimate = fit(np.concatenate([x, sensitivity[..., None]], axis=-1), y, names=list(NAMES),
+                       score_block=block)
+        results.append((estimate, scale))
+    return _result(act, nominal_hz, results, options, warnings)
+
+
+def _scale(x: np.ndarray) -> np.ndarray:
+    s = np.sqrt(np.mean(x.reshape(-1, x.shape[-1]) ** 2, axis=0))
+    return np.where(s > 0, s, 1.0)
+
+
+def _rows(act, home: float, run: HydraulicRecord, i: int, h: float, cutoff: float) -> _Signals:
+    """Cylinder i's chamber rows of one run, low-passed at `cutoff`, without their ends."""
+    piston = run.lengths[:, i] - home
+    rate = np.zeros_like(piston) if run.blocked else np.gradient(piston, h)
+    p_a, p_b = run.pressure_a[:, i], run.pressure_b[:, i]
+    if not np.all(np.isfinite(np.c_[piston, p_a, p_b, run.valve_commands[:, i]])):
+        raise PkmUserError(f"cylinder {i + 1}: the run has NaN or inf in its lengths, pressures or valve commands")
+    x, y = chamber_regressor(act, piston, rate, p_a, p_b, np.gradient(p_a, h), np.gradient(p_b, h),
+                             np.zeros_like(piston))
+    inner = _interior(len(piston), h, cutoff)
+    return _Signals(run.valve_commands[:, i], zero_phase_lowpass(x, h, cutoff)[inner],
+                    zero_phase_lowpass(y, h, cutoff)[inner], (piston, p_a, p_b))
+
+
+def _interior(n: int, h: float, cutoff: float) -> slice:
+    edge = int(np.ceil(2.0 / (cutoff * h)))
+    return slice(edge, n - edge)
+
+
+def _with_flow(act, rows: _Signals, h: float, frequency_hz: float, cutoff: float) -> np.ndarray:
+    """The rows with their flow column (column 0) at the valve frequency `frequency_hz`."""
+    piston, p_a, p_b = rows.raw
+    opening = spool_openings(rows.commands, h, frequency_hz, act.valve_damping)
+    zero = np.zeros_like(piston)
+    x = chamber_regressor(act, piston, zero, p_a, p_b, zero, zero, opening)[0][..., 0]
+    out = rows.x.copy()
+    out[..., 0] = zero_phase_lowpass(x, h, cutoff)[_interior(len(piston), h, cutoff)]
+    return out
+
+
+def _result(act, nominal_hz: float, results: list, options: ChamberFitConfig, warnings: list[str]
+            ) -> ActuatorIdentification:
+    """The physical parameters (delta method for the derived ones) and the leakage decision."""
+    out = {key: np.full(6, np.nan) for key in ("k", "k_std", "b", "b_std", "f", "f_std", "x0", "x0_std", "ci", "ci_std")}
+    for i, (est, scale) in enumerate(results):
+        p, c, s = est.params, est.covariance, est.std
+        out["k"][i], out["k_std"][i] = p[0], s[0]
+        out["b"][i], out["b_std"][i] = 1.0 / p[2], s[2] / p[2] ** 2
+        out["f"][i], out["f_std"][i] = nominal_hz * (scale + p[4]), nominal_hz * s[4]
+        grad = np.array([-p[1] / p[0] ** 2, 1.0 / p[0]])  # x_0 = (K x_0) / K
+        x0_std = float(np.sqrt(grad @ c[np.ix_([0, 1], [0, 1])] @ grad))
+        out["x0_std"][i], out["ci_std"][i] = x0_std, s[3]
+        for key, value, std, label in (("x0", p[1] / p[0], x0_std, "null leakage"),
+                                       ("ci", p[3], s[3], "internal leakage")):
+            if std <= options.leakage_max_relative_std * abs(value):
+                out[key][i] = value
+            else:
+                warnings.append(f"cylinder {i + 1}: {label} is not identifiable from these runs (estimate "
+                                f"{value:.3g}, std {std:.3g}, more than {options.leakage_max_relative_std:g} of it): "
+                                "not estimated; a blocked-piston test identifies it")
+    return ActuatorIdentification(out["k"], out["k_std"], out["b"], out["b_std"], out["f"], out["f_std"],
+                                  out["x0"], out["x0_std"], out["ci"], out["ci_std"],
+                                  tuple(est for est, _ in results), tuple(warnings))
