@@ -623,9 +623,10 @@ class BlockedPistonConfig(Strict):
     simulates it on the truth plant."""
 
     openings: Annotated[list[Annotated[float, Field(ge=-1, le=1)]], Field(min_length=2, max_length=100)] = Field(
-        [0.0, 0.004, 0.012, 0.03, 0.0, -0.004, -0.012, -0.03, 0.0], description=(
+        [0.0, 0.003, 0.008, 0.015, 0.0, -0.003, -0.008, -0.015, 0.0], description=(
             "valve commands (normalised) held in turn; small openings, comparable to the null leakage, so that "
-            "the chamber pressures settle where the valve's flow equals the leakage"))
+            "the chamber pressures settle where the valve's flow equals the leakage, and some 25 bar short of "
+            "supply and tank pressure (closer, the supply's unmeasured ripple biased the leakage by 5 %)"))
     step_time: Annotated[float, Field(gt=0, le=60)] = Field(0.6, description="s each opening is held")
     piston: Annotated[float, Field(ge=-0.09, le=0.09)] = Field(0.0, description="m, piston position y = l - l_home")
     seed: Seed = 0
