@@ -1,0 +1,115 @@
+"""Identification of the HSP's hydraulic actuators (pkmctl.identify_actuators): the chamber
+regression against the simulated truth with every effect and the noise off (a known-truth test),
+then with every effect on and nominal noise; the leakage unidentifiable from motion and identified
+by the blocked-piston test; bad input refused. SI units; pressures absolute in Pa.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import pkmctl
+from pkmctl.commands.common import load_stage
+from pkmctl.config import BlockedPistonConfig, DesignTrajectoryConfig, truth_effect_names
+from pkmctl.configio import load_config
+from pkmctl.errors import PkmUserError
+from pkmctl.identification.hydraulic import chamber_regressor, identify_actuators
+from pkmctl.layouts.measurement import HydraulicRecord
+from pkmctl.plant.simulate import RunSettings, simulate
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs" / "hsp"
+ALL_OFF = {name: False for name in truth_effect_names()}
+
+
+@pytest.fixture(scope="module")
+def hsp():
+    return pkmctl.build_machine(pkmctl.load_preset("hsp"))
+
+
+@pytest.fixture(scope="module")
+def multisine(hsp):
+    """One period (1 s) of the identification multisine."""
+    config, _, _ = load_stage(CONFIGS / "identification_multisine.yaml", DesignTrajectoryConfig)
+    return pkmctl.design_trajectory(hsp, config.trajectory.model_copy(update={"periods": 1})).trajectory
+
+
+@pytest.fixture(scope="module")
+def ideal_run(hsp, multisine):
+    return simulate(hsp, multisine, RunSettings(seed=1), effects=ALL_OFF, noise_level=0.0)
+
+
+@pytest.fixture(scope="module")
+def nominal_run(hsp, multisine):
+    return simulate(hsp, multisine, RunSettings(seed=2))
+
+
+def _truth(act):
+    return act.flow_gain, act.bulk_modulus * (1.0 + act.bulk_spread), act.valve_frequency_hz * (1 + act.valve_frequency_error)
+
+
+def test_the_chamber_regression_holds_on_the_truth(hsp, ideal_run):
+    """With the true spool, pressures and piston rate of a run without effects, X theta = y to the
+    accuracy of the central differences of the pressures (sampled at 5 kHz)."""
+    act, h = hsp.actuator, hsp.controller.sample_time
+    state = ideal_run.actuator_state
+    i = 2
+    p_a, p_b = state[:, 12 + i], state[:, 18 + i]
+    x, y = chamber_regressor(act, ideal_run.true_lengths[:, i] - hsp.home_lengths[i], ideal_run.true_rates[:, i],
+                             p_a, p_b, np.gradient(p_a, h), np.gradient(p_b, h), state[:, i])
+    theta = np.array([act.flow_gain, 0.0, 1.0 / act.bulk_modulus, 0.0])
+    inner = slice(10, -10)
+    residual = (y - x @ theta)[inner]
+    assert np.sqrt(np.mean(residual**2)) < 2e-3 * np.sqrt(np.mean(y[inner] ** 2))
+    wrong = np.array([1.01 * act.flow_gain, 0.0, 1.0 / act.bulk_modulus, 0.0])  # the check can fail
+    assert np.sqrt(np.mean((y - x @ wrong)[inner] ** 2)) > 3 * np.sqrt(np.mean(residual**2))
+
+
+def test_the_known_truth_is_identified_exactly(hsp, ideal_run):
+    result = identify_actuators(hsp, [HydraulicRecord.from_simulation(ideal_run)])
+    act = hsp.actuator
+    np.testing.assert_allclose(result.flow_gain, act.flow_gain, rtol=2e-4)
+    np.testing.assert_allclose(result.bulk_modulus, act.bulk_modulus, rtol=2e-3)
+    np.testing.assert_allclose(result.valve_frequency_hz, act.valve_frequency_hz, rtol=2e-3)
+    for est in result.estimates:  # the residual is that of the differences, not of the model
+        assert np.sqrt(np.mean(est.residuals**2)) < 1e-3 * act.area * 0.1
+
+
+def test_every_effect_on_and_nominal_noise(hsp, nominal_run):
+    result = identify_actuators(hsp, [HydraulicRecord.from_simulation(nominal_run)])
+    k, beta, f_v = _truth(hsp.actuator)
+    for estimate, std, truth in ((result.flow_gain, result.flow_gain_std, k),
+                                 (result.bulk_modulus, result.bulk_modulus_std, beta),
+                                 (result.valve_frequency_hz, result.valve_frequency_std, f_v)):
+        np.testing.assert_allclose(estimate, truth, rtol=0.02)
+        assert np.all(np.abs(estimate - truth) < 5 * std)  # honest, not only close
+    # leakage from normal motion: reported unidentifiable, not estimated
+    assert np.all(np.isnan(result.null_leakage)) and np.all(np.isnan(result.internal_leakage))
+    assert sum("not identifiable" in line for line in result.warnings) == 12
+
+
+def test_the_blocked_piston_test_identifies_the_leakage(hsp, nominal_run):
+    blocked = pkmctl.blocked_piston_test(hsp, load_config(CONFIGS / "blocked_piston.yaml", BlockedPistonConfig))
+    assert blocked.blocked and np.ptp(blocked.lengths, axis=0).max() < 1e-5  # the pistons do not move
+    result = identify_actuators(hsp, [HydraulicRecord.from_simulation(nominal_run), blocked])
+    act = hsp.actuator
+    np.testing.assert_allclose(result.null_leakage, act.null_leakage, rtol=0.2)
+    np.testing.assert_allclose(result.internal_leakage, act.internal_leakage, rtol=0.2)
+    assert not result.warnings
+
+
+def test_bad_input_is_refused(hsp, nominal_run):
+    palida = pkmctl.build_machine(pkmctl.load_preset("palida"))
+    record = HydraulicRecord.from_simulation(nominal_run)
+    with pytest.raises(PkmUserError, match="no hydraulic actuators"):
+        identify_actuators(palida, [record])
+    bad = record.pressure_a.copy()
+    bad[100, 3] = np.nan
+    with pytest.raises(PkmUserError, match="cylinder 4: the run has NaN"):
+        identify_actuators(hsp, [HydraulicRecord(record.time, record.lengths, record.valve_commands, bad,
+                                                 record.pressure_b, record.forces)])
+    with pytest.raises(PkmUserError, match="too few"):
+        identify_actuators(hsp, [HydraulicRecord(*(a[:50] for a in (record.time, record.lengths, record.valve_commands,
+                                                                    record.pressure_a, record.pressure_b,
+                                                                    record.forces)))])
