@@ -606,9 +606,11 @@ class ChamberFitConfig(Strict):
     """The hydraulic actuators' identification from the chamber-pressure equations
     (`pkmctl.identify_actuators`, docs/hsp.md, Actuator identification)."""
 
-    cutoff_hz: Annotated[float, Field(gt=0, le=1000)] = Field(100.0, description=(
+    cutoff_hz: Annotated[float, Field(gt=0, le=1000)] = Field(60.0, description=(
         "Hz: the zero-phase low-pass applied alike to the measured displaced flow and to every regressor column "
-        "(parallel filtering); above the excitation's top line and the hydraulic modes"))
+        "(parallel filtering), above the excitation's top line; the pressure noise it lets into the "
+        "compressibility column biases the bulk modulus low by a share growing as its cube (0.025 % at 100 Hz, "
+        "2 sigma of the HSP's multisine)"))
     valve_frequency_range: Annotated[float, Field(gt=0, lt=0.5)] = Field(0.2, description=(
         "the spool's natural frequency is searched within the nominal one times 1 -+ this fraction (a separable "
         "nonlinear parameter: the flow term lags with the valve)"))

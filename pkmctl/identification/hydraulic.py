@@ -175,17 +175,46 @@ def _scale(x: np.ndarray) -> np.ndarray:
 
 
 def _rows(act, home: float, run: HydraulicRecord, i: int, h: float, cutoff: float) -> _Signals:
-    """Cylinder i's chamber rows of one run, low-passed at `cutoff`, without their ends."""
+    """Cylinder i's chamber rows of one run, low-passed at `cutoff`, without their ends. The
+    compressibility column is made from the filtered signals: V p' / g(p) = d/dt (V G(p)) - V' G(p),
+    G(p) = int dp / g(p), so that only low-passed signals are differentiated (differences of the raw
+    pressures, sharp where the seals' friction reverses, biased beta by two sigma)."""
     piston = run.lengths[:, i] - home
-    rate = np.zeros_like(piston) if run.blocked else np.gradient(piston, h)
+    if run.blocked:  # clamped: the position's noise is not motion
+        piston = np.full_like(piston, np.median(piston))
     p_a, p_b = run.pressure_a[:, i], run.pressure_b[:, i]
     if not np.all(np.isfinite(np.c_[piston, p_a, p_b, run.valve_commands[:, i]])):
         raise PkmUserError(f"cylinder {i + 1}: the run has NaN or inf in its lengths, pressures or valve commands")
-    x, y = chamber_regressor(act, piston, rate, p_a, p_b, np.gradient(p_a, h), np.gradient(p_b, h),
-                             np.zeros_like(piston))
+    low = lambda signal: zero_phase_lowpass(signal, h, cutoff)  # noqa: E731
+    zero = np.zeros_like(piston)
+    rate = _rate(piston, h)
+    x, _ = chamber_regressor(act, piston, rate, p_a, p_b, zero, zero, zero)
+    x = low(x)
+    v_a, v_b = act.volumes(piston)
+    g_a, g_b = _integrated_compliance(act, p_a), _integrated_compliance(act, p_b)
+    x[:, 0, 2] = -(_rate(low(v_a * g_a), h) - act.area * low(g_a * rate))
+    x[:, 1, 2] = -(_rate(low(v_b * g_b), h) + act.area * low(g_b * rate))
+    flow = act.area * _rate(low(piston), h)
     inner = _interior(len(piston), h, cutoff)
-    return _Signals(run.valve_commands[:, i], zero_phase_lowpass(x, h, cutoff)[inner],
-                    zero_phase_lowpass(y, h, cutoff)[inner], (piston, p_a, p_b))
+    return _Signals(run.valve_commands[:, i], x[inner], np.stack([flow, -flow], axis=1)[inner], (piston, p_a, p_b))
+
+
+def _integrated_compliance(act, pressure: np.ndarray) -> np.ndarray:
+    """G(p) = int dp / g(p) (Pa), g(p) = 1 - exp(-(p - p_v) / p_knee): (p - p_v) + p_knee ln(1 - exp(-(p - p_v) / p_knee))."""
+    knee = act.bulk_knee_pressure
+    u = (pressure - act.vapour_pressure) / knee
+    if not np.all(u > 0):
+        raise PkmUserError("a chamber pressure is at or below the vapour pressure: the bulk modulus vanishes there")
+    return knee * (u + np.log(-np.expm1(-u)))
+
+
+def _rate(signal: np.ndarray, h: float) -> np.ndarray:
+    """d/dt of a signal (N,) sampled every h s: the five-point central difference (error (w h)^4 / 30:
+    3e-5 at 80 Hz and 5 kHz, where the three-point one's (w h)^2 / 6 biased the fit by several sigma),
+    the three-point one at the two ends on either side (cut off with the filter's ends)."""
+    out = np.gradient(signal, h)
+    out[2:-2] = (signal[:-4] - 8.0 * signal[1:-3] + 8.0 * signal[3:-1] - signal[4:]) / (12.0 * h)
+    return out
 
 
 def _interior(n: int, h: float, cutoff: float) -> slice:

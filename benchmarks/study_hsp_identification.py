@@ -1,0 +1,122 @@
+"""The HSP's actuator identification over noise seeds (issue 23's judged figures): every truth effect
+on, nominal sensor noise, the nominal specimen.
+
+Run: OPENBLAS_NUM_THREADS=1 NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/study_hsp_identification.py [--seeds 20] [--cutoff HZ] [--substeps N]
+
+Per seed: the multisine (configs/hsp/identification_multisine.yaml, 3 s) and the friction
+excitation (configs/hsp/identification_friction.yaml, 4 s) in the closed loop, and the
+blocked-piston test (configs/hsp/blocked_piston.yaml, its seed the run's); `identify_actuators` on
+the multisine alone (leakage: reported unidentifiable?) and with the blocked test (leakage
+identified); the force equation, A (p_A - p_B) = mechanism + seal friction, by `pkmctl.identify` on
+both motions (zero-phase route, symmetric legs). Printed: the worst relative error of each
+parameter kind on the first seed, the coverage within 3 sigma and the RMS of the normalised errors
+(estimate - truth) / sigma over all seeds.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+import pkmctl
+from pkmctl.commands.common import load_stage
+from pkmctl.config import BlockedPistonConfig, DesignTrajectoryConfig
+from pkmctl.configio import load_config
+from pkmctl.identification.regressor import standard_parameters
+from pkmctl.identification.stage import identification_basis
+from pkmctl.layouts.measurement import HydraulicRecord, MeasurementRecord
+from pkmctl.plant.simulate import RunSettings, simulate
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs" / "hsp"
+MODEL = pkmctl.ModelConfig(legs="symmetric", cardan_friction=True)
+OPTIONS = dict(model=MODEL, derivatives=pkmctl.DerivativeConfig(route="zero_phase"),
+               estimator=pkmctl.EstimatorConfig(max_condition=1e4))
+
+
+def trajectory(machine, name: str):
+    config, _, _ = load_stage(CONFIGS / f"identification_{name}.yaml", DesignTrajectoryConfig)
+    return pkmctl.design_trajectory(machine, config.trajectory).trajectory
+
+
+def legs_averaged(model):
+    """The truth model with each leg body's numbers averaged over the legs (the symmetric-leg model's
+    parameters sum over the legs: exact for the masses, to second order in the 3 % spread otherwise)."""
+    fields = ("stator_mass", "stator_com", "stator_inertia", "slider_mass", "slider_com", "slider_inertia")
+    return replace(model, **{f: np.broadcast_to(getattr(model, f).mean(axis=0), getattr(model, f).shape).copy()
+                             for f in fields})
+
+
+def one_seed(machine, trajectories, blocked_test, seed: int, options: pkmctl.ChamberFitConfig, substeps: int) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """(estimate, std, truth) per parameter kind, each (6,) (m_plat (1,))."""
+    runs = [simulate(machine, t, RunSettings(integrator=pkmctl.IntegratorConfig(substeps=substeps), seed=seed))
+            for t in trajectories]
+    blocked = pkmctl.blocked_piston_test(machine, blocked_test.model_copy(update={"seed": seed}))
+    motion = pkmctl.identify_actuators(machine, [HydraulicRecord.from_simulation(runs[0])], options=options)
+    both = pkmctl.identify_actuators(machine, [HydraulicRecord.from_simulation(runs[0]), blocked], options=options)
+    act = machine.actuator
+    out = {
+        "flow gain": (both.flow_gain, both.flow_gain_std, np.full(6, act.flow_gain)),
+        "bulk modulus": (both.bulk_modulus, both.bulk_modulus_std, act.bulk_modulus * (1 + act.bulk_spread)),
+        "valve frequency": (both.valve_frequency_hz, both.valve_frequency_std,
+                            np.full(6, act.valve_frequency_hz * (1 + act.valve_frequency_error))),
+        "null leakage (blocked)": (both.null_leakage, both.null_leakage_std, np.full(6, act.null_leakage)),
+        "internal leakage (blocked)": (both.internal_leakage, both.internal_leakage_std, np.full(6, act.internal_leakage)),
+        "leakage reported unidentifiable from motion": (
+            np.isnan(np.r_[motion.null_leakage, motion.internal_leakage]).astype(float), None, None),
+    }
+    records = [pkmctl.LoggedRun(name, MeasurementRecord(r.time, r.measured_lengths, r.measured_forces, None,
+                                                        r.reference_lengths))
+               for name, r in zip(("multisine", "friction"), runs)]
+    mech = pkmctl.identify(machine, records, **OPTIONS)
+    names, est = list(mech.estimate.names), mech.estimate
+    basis = identification_basis(machine, MODEL)
+    truth = basis.from_standard(standard_parameters(legs_averaged(machine.truth_model), basis.structure))
+    for label, prefix in (("seal viscous friction", "fv_"), ("seal Coulomb friction", "fc_")):
+        idx = [names.index(f"{prefix}{i}") for i in range(1, 7)]
+        out[label] = (est.params[idx], est.std[idx], np.r_[act.viscous if prefix == "fv_" else act.coulomb])
+    j = names.index("m_plat")
+    out["moving mass m_plat (platform, specimen, sliders)"] = (est.params[[j]], est.std[[j]], truth[[j]])
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--substeps", type=int, default=1, help="RK4 steps per sample of the simulated plant")
+    parser.add_argument("--cutoff", type=float, default=None, help="Hz, the chamber fit's low-pass (default: the config's)")
+    args = parser.parse_args()
+    machine = pkmctl.build_machine(pkmctl.load_preset("hsp"))
+    trajectories = [trajectory(machine, "multisine"), trajectory(machine, "friction")]
+    blocked_test = load_config(CONFIGS / "blocked_piston.yaml", BlockedPistonConfig)
+    options = pkmctl.ChamberFitConfig(**({} if args.cutoff is None else {"cutoff_hz": args.cutoff}))
+    results = []
+    start = time.time()
+    for seed in range(args.seeds):
+        results.append(one_seed(machine, trajectories, blocked_test, seed, options, args.substeps))
+        print(f"seed {seed} done ({time.time() - start:.0f} s)", flush=True)
+    print(f"\n{'parameter':52s} {'worst |error| seed 0':>22s} {'median |error|':>15s} {'within 3 sigma':>15s} "
+          f"{'RMS z':>7s}")
+    z_all = []
+    for key in results[0]:
+        est = np.array([r[key][0] for r in results])
+        if results[0][key][1] is None:
+            print(f"{key:52s} {'':>22s} {'':>15s} {100 * est.mean():14.1f}%")
+            continue
+        std = np.array([r[key][1] for r in results])
+        truth = np.array([r[key][2] for r in results])
+        rel = np.abs(est / truth - 1)
+        z = (est - truth) / std
+        if "leakage" not in key:
+            z_all.append(z.ravel())
+        print(f"{key:52s} {100 * rel[0].max():21.3f}% {100 * np.median(rel):14.3f}% "
+              f"{100 * np.mean(np.abs(z) <= 3):14.1f}% {np.sqrt(np.mean(z**2)):7.2f}")
+    z = np.concatenate(z_all)
+    print(f"{'all but leakage':52s} {'':>22s} {'':>15s} {100 * np.mean(np.abs(z) <= 3):14.1f}% "
+          f"{np.sqrt(np.mean(z**2)):7.2f}")
+
+
+if __name__ == "__main__":
+    main()
