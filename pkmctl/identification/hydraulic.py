@@ -16,9 +16,10 @@ fall-off:
 linear in theta = (K, K x_0, 1 / beta_0, C_i): flow gain, null leakage flow, compliance, internal
 leakage (A, the volumes, p_s, p_T and g are the preset's geometry and supply). Each sample gives two
 rows (the two chambers), fitted by `pkmctl.identification.estimation.fit` with its honest HAC
-covariance, both sides low-passed alike (parallel filtering) at `cutoff_hz`; the rates are central
-differences of the measured signals (the zero-phase route: the filter after them removes their
-noise). The valve's natural frequency is a separable nonlinear parameter (the flow lags with the
+covariance, both sides low-passed alike (parallel filtering) at `cutoff_hz` (the zero-phase route:
+the displaced flow is the five-point difference of the low-passed piston position, and the
+compressibility column V p' / g(p) is d/dt (V G(p)) - V' G(p) of the low-passed V G(p), G the
+integral of 1 / g, so that no raw pressure is differentiated). The valve's natural frequency is a separable nonlinear parameter (the flow lags with the
 spool): it is searched for the least residual, then its Gauss-Newton column is added to the final
 fit, so that its uncertainty is in the covariance. The seal friction and the moving masses are in
 the force equation, A (p_A - p_B) = mechanism + b y' + F_c sign(y'): PaLiDA's identification
@@ -36,15 +37,15 @@ from scipy import signal as sps
 from pkmctl.config import ChamberFitConfig
 from pkmctl.errors import PkmUserError
 from pkmctl.identification.derivatives import zero_phase_lowpass
-from pkmctl.identification.estimation import Estimate, fit
+from pkmctl.identification.estimation import Estimate, column_scaling, fit
 from pkmctl.layouts.measurement import HydraulicRecord
 from pkmctl.machine.machine import Machine
 
 __all__ = ["ActuatorIdentification", "chamber_regressor", "identify_actuators", "spool_openings"]
 
+#: The fit's parameters: K, K x_0 (m^3/(s sqrt(Pa))), 1 / beta_0 (1/Pa), C_i (m^3/(s Pa)), and the valve
+#: frequency's relative step from the searched one (1).
 NAMES = ("flow_gain", "null_flow", "compliance", "internal_leakage", "valve_frequency_step")
-UNITS = ("m^3/(s Pa^0.5)", "m^3/(s Pa^0.5)", "1/Pa", "m^3/(s Pa)", "1")
-LEAKAGE = (1, 3)  # the columns of the leakage coefficients
 _STEP = 1e-3  # relative step of the valve frequency for its Gauss-Newton column
 
 
@@ -117,7 +118,7 @@ class _Signals:
     valve frequency)."""
 
     commands: np.ndarray  # (N,)
-    x: np.ndarray  # (M, 2, 4) filtered regressor at the valve's nominal frequency (flow column replaced)
+    x: np.ndarray  # (M, 2, 4) the filtered regressor, its flow column (0) made by `_with_flow`
     y: np.ndarray  # (M, 2)
     raw: tuple  # the chamber signals for the flow column
 
@@ -170,7 +171,7 @@ def identify_actuators(machine: Machine, runs: Sequence[HydraulicRecord], *,
 
 
 def _scale(x: np.ndarray) -> np.ndarray:
-    s = np.sqrt(np.mean(x.reshape(-1, x.shape[-1]) ** 2, axis=0))
+    s = column_scaling(x)
     return np.where(s > 0, s, 1.0)
 
 
