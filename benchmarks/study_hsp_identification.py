@@ -3,12 +3,13 @@ on, nominal sensor noise, the nominal specimen.
 
 Run: OPENBLAS_NUM_THREADS=1 NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/study_hsp_identification.py [--seeds 20] [--cutoff HZ] [--substeps N]
 
-Per seed: the multisine (configs/hsp/identification_multisine.yaml, 3 s) and the friction
-excitation (configs/hsp/identification_friction.yaml, 4 s) in the closed loop, and the
+Per seed: the multisine (configs/hsp/identification_multisine.yaml, 3 s), the friction
+excitation (configs/hsp/identification_friction.yaml, 4 s) and the mechanism's
+(configs/hsp/identification_mechanism.yaml, 4 s) in the closed loop, and the
 blocked-piston test (configs/hsp/blocked_piston.yaml, its seed the run's); `identify_actuators` on
 the multisine alone (leakage: reported unidentifiable?) and with the blocked test (leakage
 identified); the force equation, A (p_A - p_B) = mechanism + seal friction, by `pkmctl.identify` on
-both motions (zero-phase route, symmetric legs). Printed: the worst relative error of each
+the three motions (zero-phase route, symmetric legs, cardan friction). Printed: the worst relative error of each
 parameter kind on the first seed, the coverage within 3 sigma and the RMS of the normalised errors
 (estimate - truth) / sigma over all seeds.
 """
@@ -69,7 +70,7 @@ def one_seed(machine, trajectories, blocked_test, seed: int, options: pkmctl.Cha
     }
     records = [pkmctl.LoggedRun(name, MeasurementRecord(r.time, r.measured_lengths, r.measured_forces, None,
                                                         r.reference_lengths))
-               for name, r in zip(("multisine", "friction"), runs)]
+               for name, r in zip(("multisine", "friction", "mechanism"), runs)]
     mech = pkmctl.identify(machine, records, **OPTIONS)
     names, est = list(mech.estimate.names), mech.estimate
     basis = identification_basis(machine, MODEL)
@@ -89,7 +90,7 @@ def main() -> None:
     parser.add_argument("--cutoff", type=float, default=None, help="Hz, the chamber fit's low-pass (default: the config's)")
     args = parser.parse_args()
     machine = pkmctl.build_machine(pkmctl.load_preset("hsp"))
-    trajectories = [trajectory(machine, "multisine"), trajectory(machine, "friction")]
+    trajectories = [trajectory(machine, name) for name in ("multisine", "friction", "mechanism")]
     blocked_test = load_config(CONFIGS / "blocked_piston.yaml", BlockedPistonConfig)
     options = pkmctl.ChamberFitConfig(**({} if args.cutoff is None else {"cutoff_hz": args.cutoff}))
     results = []
@@ -98,7 +99,7 @@ def main() -> None:
         results.append(one_seed(machine, trajectories, blocked_test, seed, options, args.substeps))
         print(f"seed {seed} done ({time.time() - start:.0f} s)", flush=True)
     print(f"\n{'parameter':52s} {'worst |error| seed 0':>22s} {'median |error|':>15s} {'within 3 sigma':>15s} "
-          f"{'RMS z':>7s}")
+          f"{'RMS z':>7s} {'median sigma':>13s}")
     z_all = []
     for key in results[0]:
         est = np.array([r[key][0] for r in results])
@@ -112,7 +113,7 @@ def main() -> None:
         if "leakage" not in key:
             z_all.append(z.ravel())
         print(f"{key:52s} {100 * rel[0].max():21.3f}% {100 * np.median(rel):14.3f}% "
-              f"{100 * np.mean(np.abs(z) <= 3):14.1f}% {np.sqrt(np.mean(z**2)):7.2f}")
+              f"{100 * np.mean(np.abs(z) <= 3):14.1f}% {np.sqrt(np.mean(z**2)):7.2f} {100 * np.median(std / np.abs(truth)):12.3f}%")
     z = np.concatenate(z_all)
     print(f"{'all but leakage':52s} {'':>22s} {'':>15s} {100 * np.mean(np.abs(z) <= 3):14.1f}% "
           f"{np.sqrt(np.mean(z**2)):7.2f}")
