@@ -263,6 +263,27 @@ def identify_command(
          f"{result.estimate.condition_number:.1f}; wrote {target}", quiet)
 
 
+@command("identify-actuators")
+def identify_actuators_command(
+    config: ConfigArg,
+    output: Annotated[Path | None, typer.Option("--output", "-o", help="CSV table to write.")] = None,
+    quiet: Quiet = False,
+    strict: Strict = False,
+) -> None:
+    """Identify each hydraulic cylinder's flow gain, bulk modulus, valve frequency and leakage from
+    the chamber-pressure equations (docs/hsp.md, Actuator identification), with their uncertainty,
+    from measurement artefacts of normal motion and of blocked-piston tests. Writes a CSV table,
+    one row per cylinder.
+
+    Example: pkmctl identify-actuators configs/hsp/identify_actuators.yaml -o hsp_actuators.csv
+    """
+    from pkmctl.commands import identify_actuators
+
+    target, result = identify_actuators.run(config, output, strict=strict, warn=warner(quiet))
+    done(f"6 cylinders; flow gain {result.flow_gain.mean():.4g} m^3/(s sqrt(Pa)), bulk modulus "
+         f"{result.bulk_modulus.mean():.4g} Pa (means); wrote {target}", quiet)
+
+
 @command("feedforward")
 def feedforward_command(
     config: ConfigArg,

@@ -659,6 +659,24 @@ class IdentifyConfig(Strict):
         "(the headline figure); at rest the Coulomb force is anywhere within +-fc"))
 
 
+class ActuatorRunInput(Strict):
+    """A measurement artefact of a hydraulic machine for `identify-actuators`: normal motion, or a
+    blocked-piston test (`blocked`, also read from the artefact's piston_blocked attribute)."""
+
+    measurement: ConfigPath
+    blocked: bool = False
+
+
+class IdentifyActuatorsConfig(Strict):
+    """`pkmctl identify-actuators`: each hydraulic cylinder's flow gain, bulk modulus, valve
+    frequency and leakage from the chamber-pressure equations (docs/hsp.md, Actuator identification)."""
+
+    machine: ConfigPath
+    measurements: Annotated[list[ActuatorRunInput], Field(min_length=1)]
+    output: ConfigPath | None = None
+    chamber: ChamberFitConfig = ChamberFitConfig()
+
+
 class ImportMeasurementsConfig(Strict):
     """`pkmctl import-measurements`: a measurement CSV of a real machine (docs/measurement-csv.md)."""
 
@@ -1001,6 +1019,7 @@ STAGE_CONFIGS: dict[str, type[BaseModel]] = {
     "design-trajectory": DesignTrajectoryConfig,
     "simulate": SimulateConfig,
     "identify": IdentifyConfig,
+    "identify-actuators": IdentifyActuatorsConfig,
     "import-measurements": ImportMeasurementsConfig,
     "feedforward": FeedforwardConfig,
     "evaluate-feedforward": EvaluateFeedforwardConfig,

@@ -113,3 +113,47 @@ def test_bad_input_is_refused(hsp, nominal_run):
         identify_actuators(hsp, [HydraulicRecord(*(a[:50] for a in (record.time, record.lengths, record.valve_commands,
                                                                     record.pressure_a, record.pressure_b,
                                                                     record.forces)))])
+
+
+# ----------------------------------------------------------------------------- the command
+@pytest.fixture(scope="module")
+def campaign(tmp_path_factory, hsp, nominal_run):
+    """A folder with the HSP preset, the nominal run and a blocked-piston test as measurement artefacts."""
+    from pkmctl.artefacts import Provenance, atomic_h5
+    from pkmctl.config import SimulateConfig
+    from pkmctl.layouts.measurement import write_hydraulic_record, write_measurement
+
+    folder = tmp_path_factory.mktemp("hsp")
+    machine_path = folder / "hsp.yaml"
+    machine_path.write_text((CONFIGS.parent / "machines" / "hsp.yaml").read_text())
+    provenance = Provenance.from_config(SimulateConfig(machine="hsp.yaml", trajectory="t.h5", seed=2))
+    with atomic_h5(folder / "multisine.h5", "measurement", "test", provenance) as out:
+        write_measurement(out, nominal_run, hsp)
+    with atomic_h5(folder / "blocked.h5", "measurement", "test", provenance) as out:
+        write_hydraulic_record(out, pkmctl.blocked_piston_test(hsp), hsp)
+    return folder
+
+
+def test_the_command_writes_the_table(campaign):
+    from helpers import dump_yaml, pkmctl as run_pkmctl
+    import pandas as pd
+
+    dump_yaml(campaign / "ida.yaml", {"machine": "hsp.yaml", "measurements": [
+        {"measurement": "multisine.h5"}, {"measurement": "blocked.h5"}]})
+    result = run_pkmctl(campaign, "identify-actuators", "ida.yaml", "-o", "actuators.csv", "-q")
+    assert result.returncode == 0, result.stderr
+    table = pd.read_csv(campaign / "actuators.csv")
+    assert list(table.cylinder) == [1, 2, 3, 4, 5, 6]
+    np.testing.assert_allclose(table.internal_leakage_m3_per_s_Pa, 2e-13, rtol=0.2)  # the blocked flag read back
+    assert (table.bulk_modulus_Pa_std > 0).all()
+
+
+def test_the_command_refuses_bad_input_cleanly(campaign):
+    from helpers import check_clean_failure, dump_yaml, pkmctl as run_pkmctl
+
+    old = campaign / "old.csv"
+    old.write_text("kept\n")
+    dump_yaml(campaign / "bad.yaml", {"machine": "hsp.yaml", "measurements": [{"measurement": "absent.h5"}]})
+    check_clean_failure(run_pkmctl(campaign, "identify-actuators", "bad.yaml", "-o", "old.csv"), 2,
+                        ("absent.h5",))
+    assert old.read_text() == "kept\n"

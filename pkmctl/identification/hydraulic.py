@@ -72,11 +72,17 @@ class ActuatorIdentification:
     warnings: tuple[str, ...]
 
     def table(self) -> list[dict]:
-        """One row per cylinder: each estimate and its std (SI units)."""
-        keys = ("flow_gain", "bulk_modulus", "valve_frequency_hz", "null_leakage", "internal_leakage")
-        stds = ("flow_gain_std", "bulk_modulus_std", "valve_frequency_std", "null_leakage_std", "internal_leakage_std")
-        return [{"cylinder": i + 1, **{k: float(getattr(self, k)[i]) for k in keys},
-                 **{k: float(getattr(self, k)[i]) for k in stds}} for i in range(6)]
+        """One row per cylinder: each estimate and its std, units in the column names; an
+        unidentifiable leakage coefficient an empty cell."""
+        columns = (("flow_gain_m3_per_s_sqrtPa", self.flow_gain, self.flow_gain_std),
+                   ("bulk_modulus_Pa", self.bulk_modulus, self.bulk_modulus_std),
+                   ("valve_frequency_Hz", self.valve_frequency_hz, self.valve_frequency_std),
+                   ("null_leakage_opening", self.null_leakage, self.null_leakage_std),
+                   ("internal_leakage_m3_per_s_Pa", self.internal_leakage, self.internal_leakage_std))
+        cell = lambda v: "" if np.isnan(v) else float(v)  # noqa: E731
+        return [{"cylinder": i + 1, **{name: cell(value[i]) for name, value, _ in columns},
+                 **{f"{name}_std": float(std[i]) for name, _, std in columns}}
+                for i in range(6)]
 
 
 def spool_openings(commands: np.ndarray, sample_time: float, frequency_hz: float, damping: float) -> np.ndarray:

@@ -147,11 +147,25 @@ def read_measurement(path: Path, machine: Machine, with_truth: bool = False) -> 
 
 
 def read_hydraulic_measurement(path: Path, machine: Machine) -> HydraulicRecord:
-    """Read and check the measured signals of a hydraulic machine's measurement artefact."""
+    """Read and check the measured signals of a hydraulic machine's measurement artefact (blocked
+    when its root attribute piston_blocked says so)."""
     with open_artefact(path, "measurement") as f:
         check_machine(path, f, machine, "measurement")
         dims: dict[str, int] = {}
         time = read_field(f, path, TIME, dims)
         measured = read_fields(f, path, MEASURED, dims, keys=list(REQUIRED_MEASURED))
         hydraulic = read_fields(f, path, HYDRAULIC_MEASURED, dims)
-    return HydraulicRecord(time, measured["lengths"], forces=measured["forces"], **hydraulic)
+        blocked = bool(f.attrs.get("piston_blocked", False))
+    return HydraulicRecord(time, measured["lengths"], forces=measured["forces"], blocked=blocked, **hydraulic)
+
+
+def write_hydraulic_record(out: ArtefactWriter, record: HydraulicRecord, machine: Machine) -> None:
+    """Write a `HydraulicRecord` (a blocked-piston test's, say) as a measurement artefact: time,
+    measured lengths and forces, the valve commands and pressures, and the root attribute
+    piston_blocked."""
+    write_measured(out, MeasurementRecord(record.time, record.lengths, record.forces))
+    write_fields(out, HYDRAULIC_MEASURED, {"valve_commands": record.valve_commands, "pressure_a": record.pressure_a,
+                                           "pressure_b": record.pressure_b})
+    out.attrs("/", pressure_convention=PRESSURE_CONVENTION, piston_blocked=bool(record.blocked),
+              sample_time=float(machine.controller.sample_time))
+    write_machine_identity(out, machine)
