@@ -8,8 +8,9 @@ excitation (configs/hsp/identification_friction.yaml, 4 s) and the mechanism's
 (configs/hsp/identification_mechanism.yaml, 4 s) in the closed loop, and the
 blocked-piston test (configs/hsp/blocked_piston.yaml, its seed the run's); `identify_actuators` on
 the multisine alone (leakage: reported unidentifiable?) and with the blocked test (leakage
-identified); the force equation, A (p_A - p_B) = mechanism + seal friction, by `pkmctl.identify` on
-the three motions (zero-phase route, symmetric legs, cardan friction). Printed: the worst relative error of each
+identified); the force equation, A (p_A - p_B) = mechanism + seal friction, by
+`identify_force_equation` on the three motions (zero-phase route, the legs' bodies nominal, cardan
+friction). Printed: the worst relative error of each
 parameter kind on the first seed, the coverage within 3 sigma and the RMS of the normalised errors
 (estimate - truth) / sigma over all seeds.
 """
@@ -17,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -26,15 +26,11 @@ import pkmctl
 from pkmctl.commands.common import load_stage
 from pkmctl.config import BlockedPistonConfig, DesignTrajectoryConfig
 from pkmctl.configio import load_config
-from pkmctl.identification.regressor import standard_parameters
-from pkmctl.identification.stage import identification_basis
+from pkmctl.identification.hydraulic import identify_force_equation
 from pkmctl.layouts.measurement import HydraulicRecord, MeasurementRecord
 from pkmctl.plant.simulate import RunSettings, simulate
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs" / "hsp"
-MODEL = pkmctl.ModelConfig(legs="symmetric", cardan_friction=True)
-OPTIONS = dict(model=MODEL, derivatives=pkmctl.DerivativeConfig(route="zero_phase"),
-               estimator=pkmctl.EstimatorConfig(max_condition=1e4))
 
 
 def trajectory(machine, name: str):
@@ -42,16 +38,9 @@ def trajectory(machine, name: str):
     return pkmctl.design_trajectory(machine, config.trajectory).trajectory
 
 
-def legs_averaged(model):
-    """The truth model with each leg body's numbers averaged over the legs (the symmetric-leg model's
-    parameters sum over the legs: exact for the masses, to second order in the 3 % spread otherwise)."""
-    fields = ("stator_mass", "stator_com", "stator_inertia", "slider_mass", "slider_com", "slider_inertia")
-    return replace(model, **{f: np.broadcast_to(getattr(model, f).mean(axis=0), getattr(model, f).shape).copy()
-                             for f in fields})
-
-
-def one_seed(machine, trajectories, blocked_test, seed: int, options: pkmctl.ChamberFitConfig, substeps: int) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """(estimate, std, truth) per parameter kind, each (6,) (m_plat (1,))."""
+def one_seed(machine, trajectories, blocked_test, seed: int, options: pkmctl.ChamberFitConfig,
+             substeps: int) -> dict[str, tuple]:
+    """(estimate, std, truth) per parameter kind, each (6,) (the moving mass (1,))."""
     runs = [simulate(machine, t, RunSettings(integrator=pkmctl.IntegratorConfig(substeps=substeps), seed=seed))
             for t in trajectories]
     blocked = pkmctl.blocked_piston_test(machine, blocked_test.model_copy(update={"seed": seed}))
@@ -71,15 +60,13 @@ def one_seed(machine, trajectories, blocked_test, seed: int, options: pkmctl.Cha
     records = [pkmctl.LoggedRun(name, MeasurementRecord(r.time, r.measured_lengths, r.measured_forces, None,
                                                         r.reference_lengths))
                for name, r in zip(("multisine", "friction", "mechanism"), runs)]
-    mech = pkmctl.identify(machine, records, **OPTIONS)
-    names, est = list(mech.estimate.names), mech.estimate
-    basis = identification_basis(machine, MODEL)
-    truth = basis.from_standard(standard_parameters(legs_averaged(machine.truth_model), basis.structure))
+    force = identify_force_equation(machine, records)
     for label, prefix in (("seal viscous friction", "fv_"), ("seal Coulomb friction", "fc_")):
-        idx = [names.index(f"{prefix}{i}") for i in range(1, 7)]
-        out[label] = (est.params[idx], est.std[idx], np.r_[act.viscous if prefix == "fv_" else act.coulomb])
-    j = names.index("m_plat")
-    out["moving mass m_plat (platform, specimen, sliders)"] = (est.params[[j]], est.std[[j]], truth[[j]])
+        value = np.array([force.value(f"{prefix}{i}") for i in range(1, 7)])
+        out[label] = (value[:, 0], value[:, 1], np.r_[act.viscous if prefix == "fv_" else act.coulomb])
+    mass, mass_std = force.value("m_plat")
+    out["moving mass m_plat (platform and specimen)"] = (np.r_[mass], np.r_[mass_std],
+                                                         np.r_[machine.truth_model.platform_mass])
     return out
 
 

@@ -99,6 +99,22 @@ def test_the_blocked_piston_test_identifies_the_leakage(hsp, nominal_run):
     assert not result.warnings
 
 
+def test_the_force_equation_gives_friction_and_moving_mass(hsp, nominal_run):
+    """Seal friction within 25 % and the moving mass (platform and specimen) within 2 %, honestly,
+    from the one-second multisine, the legs' bodies nominal."""
+    from pkmctl.identification.hydraulic import identify_force_equation
+    from pkmctl.layouts.measurement import MeasurementRecord
+
+    record = MeasurementRecord(nominal_run.time, nominal_run.measured_lengths, nominal_run.measured_forces)
+    force = identify_force_equation(hsp, [pkmctl.LoggedRun("multisine", record)])
+    mass, std = force.value("m_plat")
+    assert abs(mass - hsp.truth_model.platform_mass) < min(0.02 * mass, 4 * std)
+    for i in range(1, 7):
+        for name, truth in ((f"fv_{i}", hsp.actuator.viscous[i - 1]), (f"fc_{i}", hsp.actuator.coulomb[i - 1])):
+            value, std = force.value(name)
+            assert abs(value - truth) < min(0.25 * truth, 4 * std), (name, value, std)
+
+
 def test_bad_input_is_refused(hsp, nominal_run):
     palida = pkmctl.build_machine(pkmctl.load_preset("palida"))
     record = HydraulicRecord.from_simulation(nominal_run)

@@ -21,9 +21,12 @@ the displaced flow is the five-point difference of the low-passed piston positio
 compressibility column V p' / g(p) is d/dt (V G(p)) - V' G(p) of the low-passed V G(p), G the
 integral of 1 / g, so that no raw pressure is differentiated). The valve's natural frequency is a separable nonlinear parameter (the flow lags with the
 spool): it is searched for the least residual, then its Gauss-Newton column is added to the final
-fit, so that its uncertainty is in the covariance. The seal friction and the moving masses are in
-the force equation, A (p_A - p_B) = mechanism + b y' + F_c sign(y'): PaLiDA's identification
-(`pkmctl.identify` on the measured forces) with its per-strut friction.
+fit, so that its uncertainty is in the covariance.
+
+The seal friction and the moving mass are in the force equation, A (p_A - p_B) = mechanism +
+b y' + F_c sign(y') (`identify_force_equation`): PaLiDA's regressor and estimator on the measured
+forces, with the legs' bodies taken from the nominal model (on the HSP their parameters are nearly
+confounded with the platform's mass: identified with them, m_plat had a sigma of 5 %).
 """
 from __future__ import annotations
 
@@ -34,14 +37,18 @@ import numpy as np
 from scipy import optimize
 from scipy import signal as sps
 
-from pkmctl.config import ChamberFitConfig
+from pkmctl.config import ChamberFitConfig, CoulombExclusionConfig, DerivativeConfig
 from pkmctl.errors import PkmUserError
 from pkmctl.identification.derivatives import zero_phase_lowpass
-from pkmctl.identification.estimation import Estimate, column_scaling, fit
+from pkmctl.identification.estimation import Estimate, coulomb_exclusion_mask, column_scaling, fit
+from pkmctl.identification.motion import parallel_filter, score_block
+from pkmctl.identification.regressor import ModelStructure, regressor, standard_parameters
+from pkmctl.identification.stage import LoggedRun, run_motion
 from pkmctl.layouts.measurement import HydraulicRecord
 from pkmctl.machine.machine import Machine
 
-__all__ = ["ActuatorIdentification", "chamber_regressor", "identify_actuators", "spool_openings"]
+__all__ = ["ActuatorIdentification", "ForceEquation", "chamber_regressor", "identify_actuators",
+           "identify_force_equation", "spool_openings"]
 
 #: The fit's parameters: K, K x_0 (m^3/(s sqrt(Pa))), 1 / beta_0 (1/Pa), C_i (m^3/(s Pa)), and the valve
 #: frequency's relative step from the searched one (1).
@@ -263,3 +270,49 @@ def _result(act, nominal_hz: float, results: list, options: ChamberFitConfig, wa
     return ActuatorIdentification(out["k"], out["k_std"], out["b"], out["b_std"], out["f"], out["f_std"],
                                   out["x0"], out["x0_std"], out["ci"], out["ci_std"],
                                   tuple(est for est, _ in results), tuple(warnings))
+
+
+@dataclass(frozen=True)
+class ForceEquation:
+    """The result of `identify_force_equation`: the estimate of the platform's 10 standard
+    parameters (with the specimen; kg, kg m, kg m^2), the seal friction per strut (viscous N s/m,
+    Coulomb N) and the cardan friction (N m s/rad) in `names`' order, and the nominal values."""
+
+    names: tuple[str, ...]
+    estimate: Estimate
+    nominal: np.ndarray
+
+    def value(self, name: str) -> tuple[float, float]:
+        """A parameter's estimate and its std."""
+        j = self.names.index(name)
+        return float(self.estimate.params[j]), float(self.estimate.std[j])
+
+
+def identify_force_equation(machine: Machine, runs: Sequence[LoggedRun], *,
+                            derivatives: DerivativeConfig = DerivativeConfig(route="zero_phase"),
+                            coulomb_exclusion: CoulombExclusionConfig = CoulombExclusionConfig(),
+                            cardan_friction: bool = True) -> ForceEquation:
+    """The platform's parameters and each strut's seal friction by least squares on the force
+    equation, the legs' bodies known (nominal): measured force minus the legs' nominal forces
+    against the platform's and the friction columns of PaLiDA's regressor (the same motion
+    estimate, parallel filter, Coulomb exclusion and HAC covariance as `pkmctl.identify`)."""
+    if not runs:
+        raise ValueError("identify_force_equation needs at least one run")
+    bodies = machine.model
+    structure = ModelStructure(cardan_friction=cardan_friction)
+    names = structure.names()
+    legs = [k for k, name in enumerate(names) if name.endswith(("_stat", "_slid"))]
+    rest = [k for k in range(len(names)) if k not in legs]
+    standard = standard_parameters(bodies, structure)
+    rows_x, rows_y, motions = [], [], []
+    for run in runs:
+        motion, threshold = run_motion(machine, bodies, run, derivatives, coulomb_exclusion, False, [])
+        a = regressor(bodies, structure, motion.pose, motion.twist, motion.twist_dot)
+        inner = motion.interior
+        keep = coulomb_exclusion_mask(motion.rates[inner], threshold, 1.0)
+        rows_y.append(parallel_filter(motion.forces - a[:, :, legs] @ standard[legs], motion)[inner][keep])
+        rows_x.append(parallel_filter(a[:, :, rest], motion)[inner][keep])
+        motions.append(motion)
+    kept = [names[k] for k in rest]
+    estimate = fit(np.concatenate(rows_x), np.concatenate(rows_y), names=kept, score_block=score_block(motions))
+    return ForceEquation(tuple(kept), estimate, standard[rest])

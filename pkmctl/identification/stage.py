@@ -41,7 +41,7 @@ from pkmctl.layouts.measurement import MeasurementRecord
 from pkmctl.layouts.trajectory import FourierExcitation
 
 __all__ = ["Identification", "LoggedRun", "ValidationSignals", "identification_basis", "identify",
-           "require_samples"]
+           "require_samples", "run_motion"]
 
 MOVING_SPEED = IdentifyConfig.model_fields["moving_speed"].default  # m/s, the config's default
 MAX_LIMIT_WARNINGS = 6  # limit crossings of a measured motion named one by one
@@ -177,8 +177,19 @@ def _prepare(machine: Machine, bodies: MachineModel, basis: BaseParameters, run:
              derivatives: DerivativeConfig, exclusion: CoulombExclusionConfig, validation: bool,
              warnings: list[str]) -> _Prepared:
     """The motion estimate, base regressor and Coulomb sign threshold of one run; its warnings."""
+    require_samples(run.label, len(run.measurement.time), basis)
+    motion, threshold = run_motion(machine, bodies, run, derivatives, exclusion, validation, warnings)
+    a_std = regressor(bodies, basis.structure, motion.pose, motion.twist, motion.twist_dot)
+    return _Prepared(run, motion, basis.base_regressor(a_std), threshold)
+
+
+def run_motion(machine: Machine, bodies: MachineModel, run: LoggedRun, derivatives: DerivativeConfig,
+               exclusion: CoulombExclusionConfig, validation: bool, warnings: list[str]
+               ) -> tuple[MotionEstimate, np.ndarray]:
+    """The motion estimate of one run by the derivative route (the zero-phase one for a validation
+    run without its excitation) and the strut speeds (6,) m/s below which its Coulomb sign is
+    uncertain; its warnings appended to `warnings`."""
     meas = run.measurement
-    require_samples(run.label, len(meas.time), basis)
     route = derivatives.route
     if route == "fourier" and run.excitation is None:
         if not validation:
@@ -190,11 +201,9 @@ def _prepare(machine: Machine, bodies: MachineModel, basis: BaseParameters, run:
     warnings += limit_warnings(run.label, machine, bodies, motion)
     if motion.route == "zero_phase" and derivatives.cutoff_hz is None:
         warnings += noise_warnings(run.label, machine, meas)
-    a_std = regressor(bodies, basis.structure, motion.pose, motion.twist, motion.twist_dot)
     _, rates, _ = zero_phase_derivatives(meas.time, meas.lengths, None, noise_rms=noise)
     jitter = np.sqrt(np.mean((rates[motion.rows] - motion.rates) ** 2, axis=0))
-    threshold = np.maximum(exclusion.min_speed, exclusion.factor * jitter)
-    return _Prepared(run, motion, basis.base_regressor(a_std), threshold)
+    return motion, np.maximum(exclusion.min_speed, exclusion.factor * jitter)
 
 
 def limit_warnings(label: str, machine: Machine, bodies: MachineModel, motion: MotionEstimate) -> list[str]:
