@@ -10,7 +10,8 @@ blocked-piston test (configs/hsp/blocked_piston.yaml, its seed the run's); `iden
 the multisine alone (leakage: reported unidentifiable?) and with the blocked test (leakage
 identified); the force equation, A (p_A - p_B) = mechanism + seal friction, by
 `identify_force_equation` on the three motions (zero-phase route, the legs' bodies nominal, cardan
-friction). Printed: the worst relative error of each
+friction); the chamber equations validated on the standard regime (configs/hsp/heave_10hz.yaml,
+its own seed), identified against nominal parameters (`validate_actuators`). Printed: the worst relative error of each
 parameter kind on the first seed, the coverage within 3 sigma and the RMS of the normalised errors
 (estimate - truth) / sigma over all seeds.
 """
@@ -26,7 +27,7 @@ import pkmctl
 from pkmctl.commands.common import load_stage
 from pkmctl.config import BlockedPistonConfig, DesignTrajectoryConfig
 from pkmctl.configio import load_config
-from pkmctl.identification.hydraulic import identify_force_equation
+from pkmctl.identification.hydraulic import identify_force_equation, validate_actuators
 from pkmctl.layouts.measurement import HydraulicRecord, MeasurementRecord
 from pkmctl.plant.simulate import RunSettings, simulate
 
@@ -39,8 +40,9 @@ def trajectory(machine, name: str):
 
 
 def one_seed(machine, trajectories, blocked_test, seed: int, options: pkmctl.ChamberFitConfig,
-             substeps: int) -> dict[str, tuple]:
-    """(estimate, std, truth) per parameter kind, each (6,) (the moving mass (1,))."""
+             substeps: int) -> tuple[dict[str, tuple], list[dict]]:
+    """(estimate, std, truth) per parameter kind, each (6,) (the moving mass (1,)); the chamber
+    equations' validation rows on the standard regime (the last trajectory)."""
     runs = [simulate(machine, t, RunSettings(integrator=pkmctl.IntegratorConfig(substeps=substeps), seed=seed))
             for t in trajectories]
     blocked = pkmctl.blocked_piston_test(machine, blocked_test.model_copy(update={"seed": seed}))
@@ -67,7 +69,7 @@ def one_seed(machine, trajectories, blocked_test, seed: int, options: pkmctl.Cha
     mass, mass_std = force.value("m_plat")
     out["moving mass m_plat (platform and specimen)"] = (np.r_[mass], np.r_[mass_std],
                                                          np.r_[machine.truth_model.platform_mass])
-    return out
+    return out, validate_actuators(machine, both, [HydraulicRecord.from_simulation(runs[3])], options=options)
 
 
 def main() -> None:
@@ -77,13 +79,17 @@ def main() -> None:
     parser.add_argument("--cutoff", type=float, default=None, help="Hz, the chamber fit's low-pass (default: the config's)")
     args = parser.parse_args()
     machine = pkmctl.build_machine(pkmctl.load_preset("hsp"))
+    config, _, _ = load_stage(CONFIGS / "heave_10hz.yaml", DesignTrajectoryConfig)
     trajectories = [trajectory(machine, name) for name in ("multisine", "friction", "mechanism")]
+    trajectories.append(pkmctl.design_trajectory(machine, config.trajectory).trajectory)
     blocked_test = load_config(CONFIGS / "blocked_piston.yaml", BlockedPistonConfig)
     options = pkmctl.ChamberFitConfig(**({} if args.cutoff is None else {"cutoff_hz": args.cutoff}))
-    results = []
+    results, validation = [], []
     start = time.time()
     for seed in range(args.seeds):
-        results.append(one_seed(machine, trajectories, blocked_test, seed, options, args.substeps))
+        out, rows = one_seed(machine, trajectories, blocked_test, seed, options, args.substeps)
+        results.append(out)
+        validation += rows
         print(f"seed {seed} done ({time.time() - start:.0f} s)", flush=True)
     print(f"\n{'parameter':52s} {'worst |error| seed 0':>22s} {'median |error|':>15s} {'within 3 sigma':>15s} "
           f"{'RMS z':>7s} {'median sigma':>13s}")
@@ -102,8 +108,17 @@ def main() -> None:
         print(f"{key:52s} {100 * rel[0].max():21.3f}% {100 * np.median(rel):14.3f}% "
               f"{100 * np.mean(np.abs(z) <= 3):14.1f}% {np.sqrt(np.mean(z**2)):7.2f} {100 * np.median(std / np.abs(truth)):12.3f}%")
     z = np.concatenate(z_all)
+    print_validation(validation)
     print(f"{'all but leakage':52s} {'':>22s} {'':>15s} {100 * np.mean(np.abs(z) <= 3):14.1f}% "
           f"{np.sqrt(np.mean(z**2)):7.2f}")
+
+
+def print_validation(rows: list[dict]) -> None:
+    """The chamber equations' residual on the standard regime relative to the displaced flow (RMS)."""
+    for label in ("identified", "nominal"):
+        ratio = np.array([r[f"rms_residual_{label}_m3_s"] / r["rms_flow_m3_s"] for r in rows])
+        print(f"validation on the standard regime (10 Hz, 25 mm p-p heave), {label} parameters: residual / flow "
+              f"RMS median {100 * np.median(ratio):.3f} %, largest {100 * ratio.max():.3f} % ({len(rows)} cylinder-runs)")
 
 
 if __name__ == "__main__":

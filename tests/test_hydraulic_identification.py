@@ -45,6 +45,11 @@ def nominal_run(hsp, multisine):
     return simulate(hsp, multisine, RunSettings(seed=2))
 
 
+@pytest.fixture(scope="module")
+def nominal_identification(hsp, nominal_run):
+    return identify_actuators(hsp, [HydraulicRecord.from_simulation(nominal_run)])
+
+
 def _truth(act):
     return act.flow_gain, act.bulk_modulus * (1.0 + act.bulk_spread), act.valve_frequency_hz * (1 + act.valve_frequency_error)
 
@@ -76,8 +81,8 @@ def test_the_known_truth_is_identified_exactly(hsp, ideal_run):
         assert np.sqrt(np.mean(est.residuals**2)) < 1e-3 * act.area * 0.1
 
 
-def test_every_effect_on_and_nominal_noise(hsp, nominal_run):
-    result = identify_actuators(hsp, [HydraulicRecord.from_simulation(nominal_run)])
+def test_every_effect_on_and_nominal_noise(hsp, nominal_identification):
+    result = nominal_identification
     k, beta, f_v = _truth(hsp.actuator)
     for estimate, std, truth in ((result.flow_gain, result.flow_gain_std, k),
                                  (result.bulk_modulus, result.bulk_modulus_std, beta),
@@ -87,6 +92,21 @@ def test_every_effect_on_and_nominal_noise(hsp, nominal_run):
     # leakage from normal motion: reported unidentifiable, not estimated
     assert np.all(np.isnan(result.null_leakage)) and np.all(np.isnan(result.internal_leakage))
     assert sum("not identifiable" in line for line in result.warnings) == 12
+
+
+def test_the_identified_model_predicts_other_motion(hsp, nominal_identification):
+    """On the standard regime's 10 Hz heave (half a second, another seed) the chamber equations'
+    residual with the identified parameters is a fraction of the nominal parameters' (whose valve is
+    5 % slow and bulk modulus without its spread) and small against the flow."""
+    from pkmctl.identification.hydraulic import validate_actuators
+    from pkmctl.trajectory.vibration import vibration_sine
+
+    sine = pkmctl.design_trajectory(hsp, vibration_sine(hsp, direction=(0, 0, 1, 0, 0, 0), peak_to_peak=0.025,
+                                                        frequency_hz=10.0, periods=5)).trajectory
+    run = HydraulicRecord.from_simulation(simulate(hsp, sine, RunSettings(seed=5)))
+    for row in validate_actuators(hsp, nominal_identification, [run]):
+        assert row["rms_residual_identified_m3_s"] < 0.2 * row["rms_residual_nominal_m3_s"]
+        assert row["rms_residual_identified_m3_s"] < 1e-3 * row["rms_flow_m3_s"]
 
 
 def test_the_blocked_piston_test_identifies_the_leakage(hsp, nominal_run):

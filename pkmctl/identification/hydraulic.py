@@ -48,7 +48,7 @@ from pkmctl.layouts.measurement import HydraulicRecord
 from pkmctl.machine.machine import Machine
 
 __all__ = ["ActuatorIdentification", "ForceEquation", "chamber_regressor", "identify_actuators",
-           "identify_force_equation", "spool_openings"]
+           "identify_force_equation", "spool_openings", "validate_actuators"]
 
 #: The fit's parameters: K, K x_0 (m^3/(s sqrt(Pa))), 1 / beta_0 (1/Pa), C_i (m^3/(s Pa)), and the valve
 #: frequency's relative step from the searched one (1).
@@ -181,6 +181,35 @@ def identify_actuators(machine: Machine, runs: Sequence[HydraulicRecord], *,
                        score_block=block)
         results.append((estimate, scale))
     return _result(act, nominal_hz, results, options, warnings)
+
+
+def validate_actuators(machine: Machine, identified: ActuatorIdentification, runs: Sequence[HydraulicRecord], *,
+                       options: ChamberFitConfig = ChamberFitConfig()) -> list[dict]:
+    """The chamber equations' residuals on other runs, per run and cylinder: RMS (m^3/s) of the
+    displaced flow A y' and of its residual with the identified parameters (a leakage coefficient not
+    identified taken as the preset's) and with the nominal ones (the preset's: valve frequency, bulk modulus,
+    leakage), both sides filtered as in the fit."""
+    act, h = machine.actuator, machine.controller.sample_time
+    rows = []
+    for k, run in enumerate(runs):
+        for i in range(6):
+            signals = _rows(act, machine.home_lengths[i], run, i, h, options.cutoff_hz)
+            rms = lambda a: float(np.sqrt(np.mean(a**2)))  # noqa: E731
+            row = {"run": k + 1, "cylinder": i + 1, "rms_flow_m3_s": rms(signals.y)}
+            for label, frequency, theta in (
+                    ("identified", identified.valve_frequency_hz[i],
+                     [identified.flow_gain[i], identified.flow_gain[i] * _or(identified.null_leakage[i], act.null_leakage),
+                      1.0 / identified.bulk_modulus[i], _or(identified.internal_leakage[i], act.internal_leakage)]),
+                    ("nominal", act.valve_frequency_hz, [act.flow_gain, act.flow_gain * act.null_leakage,
+                                                         1.0 / act.bulk_modulus, act.internal_leakage])):
+                x = _with_flow(act, signals, h, frequency, options.cutoff_hz)
+                row[f"rms_residual_{label}_m3_s"] = rms(signals.y - x @ np.asarray(theta))
+            rows.append(row)
+    return rows
+
+
+def _or(value: float, fallback: float) -> float:
+    return fallback if np.isnan(value) else float(value)
 
 
 def _scale(x: np.ndarray) -> np.ndarray:
