@@ -1,8 +1,9 @@
 """A blocked-piston leakage test on the truth plant of a hydraulic machine (docs/hsp.md, Actuator
 identification): every piston clamped at one position, its valve stepped through small openings
-without a controller, the chamber pressures integrated by the actuator kind's own equations
-(`pkmctl.plant.actuators.hydraulic`, its truth effects as the machine has them) with RK4, one step
-per controller sample, the command held over the sample. With the piston still, the valve's flow
+without a controller, the chamber pressures integrated by the actuator kind's own equations (the
+seam's `state_derivative`, as the kernel calls it: `pkmctl.plant.actuators.hydraulic`, its truth
+effects as the machine has them) with RK4, one step per controller sample, the command held over
+the sample. Numba's cache keys on this file only: after editing hydraulic.py, delete the caches. With the piston still, the valve's flow
 can only go to compressing the oil and to the leakage, which normal motion cannot separate.
 """
 from __future__ import annotations
@@ -13,11 +14,9 @@ import numpy as np
 from pkmctl.config import BlockedPistonConfig
 from pkmctl.layouts.measurement import HydraulicRecord
 from pkmctl.machine.machine import Machine
-from pkmctl.plant.actuators import hydraulic
+from pkmctl.plant.actuators import hydraulic, state_derivative
 
 __all__ = ["blocked_piston_test"]
-
-_derivative = nb.njit(cache=True, nogil=True, error_model="numpy")(hydraulic._Implementation.state_derivative)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -32,13 +31,13 @@ def _integrate(p, commands, lengths, sample_time, x, out):
     for n in range(commands.shape[0]):
         out[n] = x
         u = commands[n]
-        _derivative(p, hold, x, u, lengths, rates, k1)
+        state_derivative(p, hold, x, u, lengths, rates, k1)
         tmp[:] = x + 0.5 * h * k1
-        _derivative(p, hold, tmp, u, lengths, rates, k2)
+        state_derivative(p, hold, tmp, u, lengths, rates, k2)
         tmp[:] = x + 0.5 * h * k2
-        _derivative(p, hold, tmp, u, lengths, rates, k3)
+        state_derivative(p, hold, tmp, u, lengths, rates, k3)
         tmp[:] = x + h * k3
-        _derivative(p, hold, tmp, u, lengths, rates, k4)
+        state_derivative(p, hold, tmp, u, lengths, rates, k4)
         x += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         hold[0] += h
         hold[1] = hydraulic.supply_at(p, hold[0])
