@@ -93,7 +93,7 @@ def main() -> None:
         print(f"seed {seed} done ({time.time() - start:.0f} s)", flush=True)
     print(f"\n{'parameter':52s} {'worst |error| seed 0':>22s} {'median |error|':>15s} {'within 3 sigma':>15s} "
           f"{'RMS z':>7s} {'median sigma':>13s}")
-    z_all = []
+    z_all, z_leak = [], []
     for key in results[0]:
         est = np.array([r[key][0] for r in results])
         if results[0][key][1] is None:
@@ -103,8 +103,7 @@ def main() -> None:
         truth = np.array([r[key][2] for r in results])
         rel = np.abs(est / truth - 1)
         z = (est - truth) / std
-        if "leakage" not in key:
-            z_all.append(z.ravel())
+        (z_leak if "leakage" in key else z_all).append(z.ravel())
         print(f"{key:52s} {100 * rel[0].max():21.3f}% {100 * np.median(rel):14.3f}% "
               f"{100 * np.mean(np.abs(z) <= 3):14.1f}% {np.sqrt(np.mean(z**2)):7.2f} {100 * np.median(std / np.abs(truth)):12.3f}%")
     z = np.concatenate(z_all)

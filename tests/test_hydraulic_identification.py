@@ -145,6 +145,9 @@ def test_bad_input_is_refused(hsp, nominal_run):
     with pytest.raises(PkmUserError, match="cylinder 4: the run has NaN"):
         identify_actuators(hsp, [HydraulicRecord(record.time, record.lengths, record.valve_commands, bad,
                                                  record.pressure_b, record.forces)])
+    with pytest.raises(PkmUserError, match=r"pressure_b \(7500, 6\)"):
+        identify_actuators(hsp, [HydraulicRecord(record.time, record.lengths, record.valve_commands, record.pressure_a,
+                                                 record.pressure_b[1:], record.forces)])
     with pytest.raises(PkmUserError, match="too few"):
         identify_actuators(hsp, [HydraulicRecord(*(a[:50] for a in (record.time, record.lengths, record.valve_commands,
                                                                     record.pressure_a, record.pressure_b,

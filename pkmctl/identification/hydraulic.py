@@ -19,9 +19,10 @@ rows (the two chambers), fitted by `pkmctl.identification.estimation.fit` with i
 covariance, both sides low-passed alike (parallel filtering) at `cutoff_hz` (the zero-phase route:
 the displaced flow is the five-point difference of the low-passed piston position, and the
 compressibility column V p' / g(p) is d/dt (V G(p)) - V' G(p) of the low-passed V G(p), G the
-integral of 1 / g, so that no raw pressure is differentiated). The valve's natural frequency is a separable nonlinear parameter (the flow lags with the
-spool): it is searched for the least residual, then its Gauss-Newton column is added to the final
-fit, so that its uncertainty is in the covariance.
+integral of 1 / g, so that no raw pressure is differentiated). The valve's natural frequency is a
+separable nonlinear parameter (the flow lags with the spool; its damping is taken as the preset's):
+it is searched for the least residual, then its Gauss-Newton column is added to the final fit, so
+that its uncertainty is in the covariance.
 
 The seal friction and the moving mass are in the force equation, A (p_A - p_B) = mechanism +
 b y' + F_c sign(y') (`identify_force_equation`): PaLiDA's regressor and estimator on the measured
@@ -150,7 +151,12 @@ def identify_actuators(machine: Machine, runs: Sequence[HydraulicRecord], *,
         raise ValueError("identify_actuators needs at least one run")
     h = machine.controller.sample_time
     for k, run in enumerate(runs):
-        if len(run.time) < 4 * int(np.ceil(1.0 / (options.cutoff_hz * h))) + 16:
+        n = len(run.time)
+        shapes = {name: np.shape(getattr(run, name)) for name in ("lengths", "valve_commands", "pressure_a", "pressure_b")}
+        if any(shape != (n, 6) for shape in shapes.values()):
+            raise PkmUserError(f"run {k + 1}: every signal must have shape ({n}, 6) for its {n} sample times; got "
+                               + ", ".join(f"{name} {shape}" for name, shape in shapes.items()))
+        if n < 4 * int(np.ceil(1.0 / (options.cutoff_hz * h))) + 16:
             raise PkmUserError(f"run {k + 1}: {len(run.time)} samples are too few for a low-pass at "
                                f"{options.cutoff_hz:g} Hz")
         if not np.allclose(np.diff(run.time), h, rtol=1e-6, atol=0.0):
