@@ -106,10 +106,11 @@ def main() -> None:
         (z_leak if "leakage" in key else z_all).append(z.ravel())
         print(f"{key:52s} {100 * rel[0].max():21.3f}% {100 * np.median(rel):14.3f}% "
               f"{100 * np.mean(np.abs(z) <= 3):14.1f}% {np.sqrt(np.mean(z**2)):7.2f} {100 * np.median(std / np.abs(truth)):12.3f}%")
-    z = np.concatenate(z_all)
     print_validation(validation)
-    print(f"{'all but leakage':52s} {'':>22s} {'':>15s} {100 * np.mean(np.abs(z) <= 3):14.1f}% "
-          f"{np.sqrt(np.mean(z**2)):7.2f}")
+    for label, zs in (("all but leakage", z_all), ("all, blocked-piston leakage included", z_all + z_leak)):
+        z = np.concatenate(zs)
+        print(f"{label:52s} {'':>22s} {'':>15s} {100 * np.mean(np.abs(z) <= 3):14.1f}% "
+              f"{np.sqrt(np.mean(z**2)):7.2f}   ({z.size} values)")
 
 
 def print_validation(rows: list[dict]) -> None:
