@@ -1,7 +1,8 @@
 # Excitation of the HSP's seal friction (docs/hsp.md, Actuator identification): heave as the sum of
-# a triangle wave of 30 mm at 0.5 Hz and one of 12 mm at 1 Hz (their Fourier series to harmonic 31),
-# so that every strut moves at four constant speeds in turn (about +-0.08 and +-0.02 m/s of strut),
-# the speeds that tell viscous from Coulomb friction. Two whole periods of 2 s.
+# a triangle wave of 40 mm at 0.5 Hz and one of 9.7 mm at 1 Hz (their Fourier series to harmonic 31),
+# so that every strut moves at constant speeds in turn, about +-0.10 and +-0.035 m/s of strut (above
+# the Coulomb exclusion's 0.02 m/s): the speeds that tell viscous from Coulomb friction. Two whole
+# periods of 2 s.
 machine: ../machines/hsp.yaml
 trajectory:
   kind: fourier
@@ -15,7 +16,7 @@ trajectory:
   a:
     - [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
     - [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
-    - [0.0243171, 0.00972683, -0.0027019, 0, 0.000972683, -0.00108076, -0.000496267, 0, 0.000300211, 0.000389073, -0.000200968, 0, 0.000143888, -0.000198507, -0.000108076, 0, 8.41422e-05, 0.000120084, -6.73603e-05, 0, 5.51408e-05, -8.03871e-05, -4.5968e-05, 0, 3.89073e-05, 5.75552e-05, -3.33568e-05, 0, 2.89145e-05, -4.32304e-05, -2.53039e-05]
+    - [0.0324228, 0.00786252, -0.00360253, 0, 0.00129691, -0.000873614, -0.000661689, 0, 0.000400281, 0.000314501, -0.000267957, 0, 0.000191851, -0.00016046, -0.000144101, 0, 0.00011219, 9.70682e-05, -8.98138e-05, 0, 7.3521e-05, -6.49795e-05, -6.12907e-05, 0, 5.18764e-05, 4.65238e-05, -4.44757e-05, 0, 3.85527e-05, -3.49446e-05, -3.37386e-05]
     - [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
     - [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
     - [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
