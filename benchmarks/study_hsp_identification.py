@@ -25,8 +25,7 @@ import numpy as np
 
 import pkmctl
 from pkmctl.commands.common import load_stage
-from pkmctl.config import BlockedPistonConfig, DesignTrajectoryConfig
-from pkmctl.configio import load_config
+from pkmctl.config import BlockedPistonTestConfig, DesignTrajectoryConfig
 from pkmctl.identification.hydraulic import identify_force_equation, validate_actuators
 from pkmctl.layouts.measurement import HydraulicRecord, MeasurementRecord
 from pkmctl.plant.simulate import RunSettings, simulate
@@ -82,7 +81,7 @@ def main() -> None:
     config, _, _ = load_stage(CONFIGS / "heave_10hz.yaml", DesignTrajectoryConfig)
     trajectories = [trajectory(machine, name) for name in ("multisine", "friction", "mechanism")]
     trajectories.append(pkmctl.design_trajectory(machine, config.trajectory).trajectory)
-    blocked_test = load_config(CONFIGS / "blocked_piston.yaml", BlockedPistonConfig)
+    blocked_test = load_stage(CONFIGS / "blocked_piston.yaml", BlockedPistonTestConfig)[0].test
     options = pkmctl.ChamberFitConfig(**({} if args.cutoff is None else {"cutoff_hz": args.cutoff}))
     results, validation = [], []
     start = time.time()

@@ -263,6 +263,24 @@ def identify_command(
          f"{result.estimate.condition_number:.1f}; wrote {target}", quiet)
 
 
+@command("blocked-piston-test")
+def blocked_piston_test_command(
+    config: ConfigArg,
+    output: Annotated[Path | None, typer.Option("--output", "-o", help="Measurement artefact to write.")] = None,
+    quiet: Quiet = False,
+) -> None:
+    """Run the blocked-piston leakage test on a hydraulic machine's truth plant (every piston
+    clamped, every valve stepped through small openings) and write it as a measurement artefact for
+    identify-actuators.
+
+    Example: pkmctl blocked-piston-test configs/hsp/blocked_piston.yaml -o hsp_blocked.h5
+    """
+    from pkmctl.commands import blocked_piston_test
+
+    target, record = blocked_piston_test.run(config, output, command_line())
+    done(f"{len(record.time)} samples of the pistons blocked; wrote {target}", quiet)
+
+
 @command("identify-actuators")
 def identify_actuators_command(
     config: ConfigArg,

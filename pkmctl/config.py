@@ -659,6 +659,17 @@ class IdentifyConfig(Strict):
         "(the headline figure); at rest the Coulomb force is anywhere within +-fc"))
 
 
+class BlockedPistonTestConfig(Strict):
+    """`pkmctl blocked-piston-test`: the blocked-piston leakage test on a hydraulic machine's truth
+    plant (`pkmctl.blocked_piston_test`), written as a measurement artefact."""
+
+    machine: ConfigPath
+    output: ConfigPath | None = None
+    test: BlockedPistonConfig = BlockedPistonConfig()
+    noise_level: NonNegFloat | None = Field(None, description="overrides the preset's sensors.noise_level")
+    effects: dict[EffectName, bool] = Field(default_factory=dict, description="switch truth effects on or off")
+
+
 class ActuatorRunInput(Strict):
     """A measurement artefact of a hydraulic machine for `identify-actuators`: normal motion, or a
     blocked-piston test (`blocked`, also read from the artefact's piston_blocked attribute)."""
@@ -1020,6 +1031,7 @@ STAGE_CONFIGS: dict[str, type[BaseModel]] = {
     "simulate": SimulateConfig,
     "identify": IdentifyConfig,
     "identify-actuators": IdentifyActuatorsConfig,
+    "blocked-piston-test": BlockedPistonTestConfig,
     "import-measurements": ImportMeasurementsConfig,
     "feedforward": FeedforwardConfig,
     "evaluate-feedforward": EvaluateFeedforwardConfig,

@@ -12,8 +12,7 @@ import pytest
 
 import pkmctl
 from pkmctl.commands.common import load_stage
-from pkmctl.config import BlockedPistonConfig, DesignTrajectoryConfig, truth_effect_names
-from pkmctl.configio import load_config
+from pkmctl.config import BlockedPistonTestConfig, DesignTrajectoryConfig, truth_effect_names
 from pkmctl.errors import PkmUserError
 from pkmctl.identification.hydraulic import chamber_regressor, identify_actuators
 from pkmctl.layouts.measurement import HydraulicRecord
@@ -110,7 +109,8 @@ def test_the_identified_model_predicts_other_motion(hsp, nominal_identification)
 
 
 def test_the_blocked_piston_test_identifies_the_leakage(hsp, nominal_run):
-    blocked = pkmctl.blocked_piston_test(hsp, load_config(CONFIGS / "blocked_piston.yaml", BlockedPistonConfig))
+    config, _, _ = load_stage(CONFIGS / "blocked_piston.yaml", BlockedPistonTestConfig)
+    blocked = pkmctl.blocked_piston_test(hsp, config.test)
     assert blocked.blocked and np.ptp(blocked.lengths, axis=0).max() < 1e-5  # the pistons do not move
     result = identify_actuators(hsp, [HydraulicRecord.from_simulation(nominal_run), blocked])
     act = hsp.actuator
@@ -157,10 +157,10 @@ def test_bad_input_is_refused(hsp, nominal_run):
 # ----------------------------------------------------------------------------- the command
 @pytest.fixture(scope="module")
 def campaign(tmp_path_factory, hsp, nominal_run):
-    """A folder with the HSP preset, the nominal run and a blocked-piston test as measurement artefacts."""
+    """A folder with the HSP preset and the nominal run as a measurement artefact."""
     from pkmctl.artefacts import Provenance, atomic_h5
     from pkmctl.config import SimulateConfig
-    from pkmctl.layouts.measurement import write_hydraulic_record, write_measurement
+    from pkmctl.layouts.measurement import write_measurement
 
     folder = tmp_path_factory.mktemp("hsp")
     machine_path = folder / "hsp.yaml"
@@ -168,15 +168,16 @@ def campaign(tmp_path_factory, hsp, nominal_run):
     provenance = Provenance.from_config(SimulateConfig(machine="hsp.yaml", trajectory="t.h5", seed=2))
     with atomic_h5(folder / "multisine.h5", "measurement", "test", provenance) as out:
         write_measurement(out, nominal_run, hsp)
-    with atomic_h5(folder / "blocked.h5", "measurement", "test", provenance) as out:
-        write_hydraulic_record(out, pkmctl.blocked_piston_test(hsp), hsp)
     return folder
 
 
-def test_the_command_writes_the_table(campaign):
+def test_the_commands_test_the_blocked_piston_and_write_the_table(campaign):
     from helpers import dump_yaml, pkmctl as run_pkmctl
     import pandas as pd
 
+    dump_yaml(campaign / "blocked.yaml", {"machine": "hsp.yaml", "test": {"seed": 3}})
+    result = run_pkmctl(campaign, "blocked-piston-test", "blocked.yaml", "-o", "blocked.h5", "-q")
+    assert result.returncode == 0, result.stderr
     dump_yaml(campaign / "ida.yaml", {"machine": "hsp.yaml", "measurements": [
         {"measurement": "multisine.h5"}, {"measurement": "blocked.h5"}]})
     result = run_pkmctl(campaign, "identify-actuators", "ida.yaml", "-o", "actuators.csv", "-q")
