@@ -148,6 +148,8 @@ def test_bad_input_is_refused(hsp, nominal_run):
     with pytest.raises(PkmUserError, match=r"pressure_b \(7500, 6\)"):
         identify_actuators(hsp, [HydraulicRecord(record.time, record.lengths, record.valve_commands, record.pressure_a,
                                                  record.pressure_b[1:], record.forces)])
+    narrow = identify_actuators(hsp, [record], options=pkmctl.ChamberFitConfig(valve_frequency_range=0.02))
+    assert sum("end of its search range" in line for line in narrow.warnings) == 6  # the truth is 5 % off
     with pytest.raises(PkmUserError, match="too few"):
         identify_actuators(hsp, [HydraulicRecord(*(a[:50] for a in (record.time, record.lengths, record.valve_commands,
                                                                     record.pressure_a, record.pressure_b,

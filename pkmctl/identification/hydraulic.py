@@ -179,6 +179,10 @@ def identify_actuators(machine: Machine, runs: Sequence[HydraulicRecord], *,
         r = options.valve_frequency_range
         scale = optimize.minimize_scalar(residual, bounds=(1.0 - r, 1.0 + r), method="bounded",
                                          options={"xatol": 1e-5}).x
+        if abs(scale - 1.0) > 0.99 * r:
+            warnings.append(f"cylinder {i + 1}: the valve frequency {nominal_hz * scale:.4g} Hz is at the end of "
+                            f"its search range (nominal {nominal_hz:g} Hz -+ {100 * r:g} %): widen "
+                            "chamber.valve_frequency_range, or check the valve commands")
         x, y = stacked(scale)
         theta = np.linalg.lstsq(x.reshape(-1, 4) / _scale(x), y.ravel(), rcond=None)[0] / _scale(x)
         up, down = stacked(scale * (1 + _STEP))[0], stacked(scale * (1 - _STEP))[0]
