@@ -73,11 +73,12 @@ def test_the_chamber_regression_holds_on_the_truth(hsp, ideal_run):
 def test_the_known_truth_is_identified_exactly(hsp, ideal_run):
     result = identify_actuators(hsp, [HydraulicRecord.from_simulation(ideal_run)])
     act = hsp.actuator
-    np.testing.assert_allclose(result.flow_gain, act.flow_gain, rtol=2e-4)
-    np.testing.assert_allclose(result.bulk_modulus, act.bulk_modulus, rtol=2e-3)
-    np.testing.assert_allclose(result.valve_frequency_hz, act.valve_frequency_hz, rtol=2e-3)
-    for est in result.estimates:  # the residual is that of the differences, not of the model
-        assert np.sqrt(np.mean(est.residuals**2)) < 1e-3 * act.area * 0.1
+    np.testing.assert_allclose(result.flow_gain, act.flow_gain, rtol=1e-5)  # measured 1e-7
+    np.testing.assert_allclose(result.bulk_modulus, act.bulk_modulus, rtol=1e-4)  # 2e-6
+    np.testing.assert_allclose(result.valve_frequency_hz, act.valve_frequency_hz, rtol=1e-4)  # 3e-6
+    flow = act.area * np.sqrt(np.mean(ideal_run.true_rates**2))
+    for est in result.estimates:  # the residual is that of the differences, not of the model (2e-6)
+        assert np.sqrt(np.mean(est.residuals**2)) < 1e-4 * flow
 
 
 def test_every_effect_on_and_nominal_noise(hsp, nominal_identification):
