@@ -41,6 +41,7 @@ _EXPORTS = {
     "ChamberFitConfig": "pkmctl.config",
     "BlockedPistonConfig": "pkmctl.config",
     "feedforward": "pkmctl.control.feedforward",
+    "actuator_feedforward": "pkmctl.control.hydraulic_feedforward",
     "evaluate_feedforward": "pkmctl.control.evaluation",
     "FeedforwardEvaluation": "pkmctl.control.evaluation",
     "learn": "pkmctl.control.learning_run",

@@ -109,6 +109,28 @@ def test_the_identified_model_predicts_other_motion(hsp, nominal_identification)
         assert row["rms_residual_identified_m3_s"] < 1e-3 * row["rms_flow_m3_s"]
 
 
+def test_the_identified_model_feeds_forward(hsp, nominal_identification):
+    """The identified chamber equations and valve inverted along the standard regime's heave (half
+    a second) track it better than the controller's own feedforward from the nominal numbers."""
+    from pkmctl.control.hydraulic_feedforward import actuator_feedforward
+    from pkmctl.plant.simulate import decoupled_axis_law, simulate_closed_loop, trajectory_reference
+    from pkmctl.trajectory.vibration import vibration_sine
+
+    sine = pkmctl.design_trajectory(hsp, vibration_sine(hsp, direction=(0, 0, 1, 0, 0, 0), peak_to_peak=0.025,
+                                                        frequency_hz=10.0, periods=5)).trajectory
+    ref = trajectory_reference(hsp, sine)
+    command = actuator_feedforward(hsp, nominal_identification, ref)
+    assert np.sqrt(np.mean(command**2)) < 0.5  # well within the valve's range (the kernel clips at 1)
+    window = (sine.time >= sine.excitation.window[0] + 0.2) & (sine.time < sine.excitation.window[1])
+
+    def rms_error(excitation):
+        run = simulate_closed_loop(hsp, ref, RunSettings(seed=4), command_excitation=excitation)
+        return np.sqrt(np.mean((run.reference_lengths - run.true_lengths)[window] ** 2))
+
+    own = rms_error(None)
+    assert rms_error(command - decoupled_axis_law(hsp, ref).command_ff) < 0.4 * own  # measured 0.14 x over 8 periods
+
+
 def test_the_blocked_piston_test_identifies_the_leakage(hsp, nominal_run):
     config, _, _ = load_stage(CONFIGS / "blocked_piston.yaml", BlockedPistonTestConfig)
     blocked = pkmctl.blocked_piston_test(hsp, config.test)
