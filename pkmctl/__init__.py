@@ -61,6 +61,7 @@ _EXPORTS = {
     "MeasurementRecord": "pkmctl.layouts.measurement",
     "read_trajectory": "pkmctl.layouts.trajectory",
     "read_measurement": "pkmctl.layouts.measurement",
+    "read_hydraulic_measurement": "pkmctl.layouts.measurement",
     "read_identified": "pkmctl.layouts.parameters",
 }
 __all__ = ["__version__", *_EXPORTS]
