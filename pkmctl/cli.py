@@ -263,6 +263,45 @@ def identify_command(
          f"{result.estimate.condition_number:.1f}; wrote {target}", quiet)
 
 
+@command("blocked-piston-test")
+def blocked_piston_test_command(
+    config: ConfigArg,
+    output: Annotated[Path | None, typer.Option("--output", "-o", help="Measurement artefact to write.")] = None,
+    quiet: Quiet = False,
+) -> None:
+    """Run the blocked-piston leakage test on a hydraulic machine's truth plant (every piston
+    clamped, every valve stepped through small openings) and write it as a measurement artefact for
+    identify-actuators.
+
+    Example: pkmctl blocked-piston-test configs/hsp/blocked_piston.yaml -o hsp_blocked.h5
+    """
+    from pkmctl.commands import blocked_piston_test
+
+    target, record = blocked_piston_test.run(config, output, command_line())
+    done(f"{len(record.time)} samples of the pistons blocked; wrote {target}", quiet)
+
+
+@command("identify-actuators")
+def identify_actuators_command(
+    config: ConfigArg,
+    output: Annotated[Path | None, typer.Option("--output", "-o", help="CSV table to write.")] = None,
+    quiet: Quiet = False,
+    strict: Strict = False,
+) -> None:
+    """Identify each hydraulic cylinder's flow gain, bulk modulus, valve frequency and leakage from
+    the chamber-pressure equations (docs/hsp.md, Actuator identification), with their uncertainty,
+    from measurement artefacts of normal motion and of blocked-piston tests. Writes a CSV table,
+    one row per cylinder.
+
+    Example: pkmctl identify-actuators configs/hsp/identify_actuators.yaml -o hsp_actuators.csv
+    """
+    from pkmctl.commands import identify_actuators
+
+    target, result = identify_actuators.run(config, output, strict=strict, warn=warner(quiet))
+    done(f"6 cylinders; flow gain {result.flow_gain.mean():.4g} m^3/(s sqrt(Pa)), bulk modulus "
+         f"{result.bulk_modulus.mean():.4g} Pa (means); wrote {target}", quiet)
+
+
 @command("feedforward")
 def feedforward_command(
     config: ConfigArg,

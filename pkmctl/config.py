@@ -602,6 +602,38 @@ class CoulombExclusionConfig(Strict):
     min_speed: NonNegFloat = 0.02
 
 
+class ChamberFitConfig(Strict):
+    """The hydraulic actuators' identification from the chamber-pressure equations
+    (`pkmctl.identify_actuators`, docs/hsp.md, Actuator identification)."""
+
+    cutoff_hz: Annotated[float, Field(gt=0, le=1000)] = Field(60.0, description=(
+        "Hz: the zero-phase low-pass applied alike to the measured displaced flow and to every regressor column "
+        "(parallel filtering), above the excitation's top line; the pressure noise it lets into the "
+        "compressibility column biases the bulk modulus low by a share growing as its cube (0.025 % at 100 Hz, "
+        "2 sigma of the HSP's multisine)"))
+    valve_frequency_range: Annotated[float, Field(gt=0, lt=0.5)] = Field(0.2, description=(
+        "the spool's natural frequency is searched within the nominal one times 1 -+ this fraction (a separable "
+        "nonlinear parameter: the flow term lags with the valve)"))
+    leakage_max_relative_std: Annotated[float, Field(gt=0, le=1)] = Field(0.1, description=(
+        "a leakage coefficient is reported only where its standard deviation is at most this fraction of its "
+        "estimate; otherwise it is unidentifiable from the runs (not estimated, NaN, with a warning)"))
+
+
+class BlockedPistonConfig(Strict):
+    """A blocked-piston leakage test: each piston clamped at `piston` m from mid stroke while its valve
+    steps through `openings` (normalised command, each held `step_time` s); `pkmctl.blocked_piston_test`
+    simulates it on the truth plant."""
+
+    openings: Annotated[list[Annotated[float, Field(ge=-1, le=1)]], Field(min_length=2, max_length=100)] = Field(
+        [0.0, 0.003, 0.008, 0.015, 0.0, -0.003, -0.008, -0.015, 0.0], description=(
+            "valve commands (normalised) held in turn; small openings, comparable to the null leakage, so that "
+            "the chamber pressures settle where the valve's flow equals the leakage, and some 25 bar short of "
+            "supply and tank pressure (closer, the supply's unmeasured ripple biased the leakage by 5 %)"))
+    step_time: Annotated[float, Field(gt=0, le=60)] = Field(0.6, description="s each opening is held")
+    piston: Annotated[float, Field(ge=-0.09, le=0.09)] = Field(0.0, description="m, piston position y = l - l_home")
+    seed: Seed = 0
+
+
 class BaseParameterConfig(Strict):
     """Random admissible states for the numerical base parameters, and the rank tolerance."""
 
@@ -625,6 +657,35 @@ class IdentifyConfig(Strict):
     moving_speed: PositiveFloat = Field(0.01, description=(
         "m/s: validation residuals are also given over the samples where the strut moves faster than this "
         "(the headline figure); at rest the Coulomb force is anywhere within +-fc"))
+
+
+class BlockedPistonTestConfig(Strict):
+    """`pkmctl blocked-piston-test`: the blocked-piston leakage test on a hydraulic machine's truth
+    plant (`pkmctl.blocked_piston_test`), written as a measurement artefact."""
+
+    machine: ConfigPath
+    output: ConfigPath | None = None
+    test: BlockedPistonConfig = BlockedPistonConfig()
+    noise_level: NonNegFloat | None = Field(None, description="overrides the preset's sensors.noise_level")
+    effects: dict[EffectName, bool] = Field(default_factory=dict, description="switch truth effects on or off")
+
+
+class ActuatorRunInput(Strict):
+    """A measurement artefact of a hydraulic machine for `identify-actuators`: normal motion, or a
+    blocked-piston test (`blocked`, also read from the artefact's piston_blocked attribute)."""
+
+    measurement: ConfigPath
+    blocked: bool = False
+
+
+class IdentifyActuatorsConfig(Strict):
+    """`pkmctl identify-actuators`: each hydraulic cylinder's flow gain, bulk modulus, valve
+    frequency and leakage from the chamber-pressure equations (docs/hsp.md, Actuator identification)."""
+
+    machine: ConfigPath
+    measurements: Annotated[list[ActuatorRunInput], Field(min_length=1)]
+    output: ConfigPath | None = None
+    chamber: ChamberFitConfig = ChamberFitConfig()
 
 
 class ImportMeasurementsConfig(Strict):
@@ -1064,6 +1125,8 @@ STAGE_CONFIGS: dict[str, type[BaseModel]] = {
     "design-trajectory": DesignTrajectoryConfig,
     "simulate": SimulateConfig,
     "identify": IdentifyConfig,
+    "identify-actuators": IdentifyActuatorsConfig,
+    "blocked-piston-test": BlockedPistonTestConfig,
     "import-measurements": ImportMeasurementsConfig,
     "feedforward": FeedforwardConfig,
     "evaluate-feedforward": EvaluateFeedforwardConfig,
