@@ -105,7 +105,20 @@ class SliderConfig(Strict):
     _inertia = field_validator("inertia")(_check_inertia)
 
 
-class LimitsConfig(Strict):
+Interval = Annotated[list[float], Field(min_length=2, max_length=2)]
+
+
+class WorkspaceBox(Strict):
+    """Ranges (m) of the platform origin's x, y and z."""
+
+    x: Interval = [-0.15, 0.15]
+    y: Interval = [-0.15, 0.15]
+    z: Interval = [0.55, 0.80]
+
+    _ordered = field_validator("x", "y", "z")(_check_ordered)
+
+
+class LimitsConfig(OmitsAbsentSections):
     stroke: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
     cardan_max_deg: Annotated[float, Field(gt=0, lt=90)]
     ball_max_deg: Annotated[float, Field(gt=0, lt=90)]
@@ -113,6 +126,13 @@ class LimitsConfig(Strict):
     velocity_max: PositiveFloat
     acceleration_max: PositiveFloat
     jacobian_condition_max: Annotated[float, Field(gt=1)]
+    leg_clearance: PositiveFloat | None = Field(None, description=(
+        "smallest distance (m) between the axes of two legs (segment to segment, cardan centre to ball "
+        "joint): the legs' diameter and a margin; checked on every pose of a reference before a run"))
+    platform_box: WorkspaceBox | None = Field(None, description=(
+        "the box (m) the platform origin must stay in; checked on every pose of a reference before a run"))
+
+    omitted_at_default: ClassVar[tuple[str, ...]] = ("leg_clearance", "platform_box")
 
     _ordered = field_validator("stroke")(_check_ordered)
 
@@ -360,6 +380,52 @@ class SpecimenConfig(Strict):
         return value if np.allclose(value, 0.0) else _check_inertia(value)
 
 
+class MonitorsConfig(Strict):
+    """The safety monitors of the control unit (docs/safety.md), each a threshold that trips a
+    controlled stop; null: not watched. Evaluated at every controller sample on what the controller
+    measures."""
+
+    strut_path_error: PositiveFloat | None = Field(3e-3, description="m, |reference - measured strut length|")
+    platform_position_error: PositiveFloat | None = Field(3e-3, description=(
+        "m, the norm of the position part of the strut errors mapped through the reference's inverse Jacobian"))
+    platform_angle_error: PositiveFloat | None = Field(0.01, description=(
+        "rad, the norm of the rotation part of the strut errors mapped through the reference's inverse Jacobian"))
+    strut_speed: PositiveFloat | None = Field(1.1, description="m/s, |the measured strut rate| (the controller's filter)")
+    valve_saturation_time: PositiveFloat | None = Field(0.01, description=(
+        "s, the longest a strut's command may stay at its limit (valve fully open) without a break"))
+    chamber_pressure: Interval | None = Field(None, description=(
+        "[min, max] Pa absolute of every measured chamber pressure (hydraulic cylinders)"))
+    supply_pressure_min: PositiveFloat | None = Field(None, description=(
+        "Pa absolute, the lowest supply pressure (hydraulic supply)"))
+
+    @field_validator("chamber_pressure")
+    @classmethod
+    def _pressures_ordered(cls, value):
+        return value if value is None else _check_ordered(value)
+
+
+class StopConfig(Strict):
+    """The controlled stop a tripped monitor starts: each strut's reference decelerates from its
+    state at the trip at `deceleration`, holds for `dwell`, then moves to the home pose's strut
+    lengths (a quintic, within `deceleration` and `return_speed`). The stop is complete when every
+    measured strut is within `home_tolerance` of home and slower than `rest_speed`; it must be within
+    `time_limit` of the trip."""
+
+    deceleration: PositiveFloat = Field(20.0, description="m/s^2 per strut")
+    dwell: NonNegFloat = Field(0.05, description="s held at rest before the return")
+    return_speed: PositiveFloat = Field(0.1, description="m/s per strut, the return's top speed")
+    home_tolerance: PositiveFloat = Field(1e-3, description="m")
+    rest_speed: PositiveFloat = Field(0.02, description="m/s")
+    time_limit: Annotated[float, Field(gt=0, le=60)] = Field(1.0, description="s from the trip")
+
+
+class SafetyConfig(Strict):
+    """The control unit's safety functions: its monitors and the controlled stop."""
+
+    monitors: MonitorsConfig = MonitorsConfig()
+    stop: StopConfig = StopConfig()
+
+
 class MachinePreset(OmitsAbsentSections):
     """A hexapod: geometry, bodies, limits, friction, actuators, truth effects, sensors and PD gains."""
 
@@ -377,8 +443,9 @@ class MachinePreset(OmitsAbsentSections):
     truth: TruthConfig
     sensors: SensorConfig
     controller: ControllerConfig
+    safety: SafetyConfig | None = Field(None, description="safety monitors and the controlled stop (docs/safety.md)")
 
-    omitted_at_default: ClassVar[tuple[str, ...]] = ("specimen",)
+    omitted_at_default: ClassVar[tuple[str, ...]] = ("specimen", "safety")
 
     @model_validator(mode="after")
     def _controller_fits_actuator(self) -> "MachinePreset":
@@ -412,19 +479,6 @@ class MachinePreset(OmitsAbsentSections):
 # provenance never records a path of the machine that ran the command.
 
 ConfigPath = Annotated[str, Field(min_length=1, max_length=4096)]
-
-
-Interval = Annotated[list[float], Field(min_length=2, max_length=2)]
-
-
-class WorkspaceBox(Strict):
-    """Ranges (m) of the platform origin's x, y and z."""
-
-    x: Interval = [-0.15, 0.15]
-    y: Interval = [-0.15, 0.15]
-    z: Interval = [0.55, 0.80]
-
-    _ordered = field_validator("x", "y", "z")(_check_ordered)
 
 
 class ExcitationSpec(Strict):
@@ -501,7 +555,58 @@ def truth_effect_names() -> tuple[str, ...]:
 EffectName = Literal[truth_effect_names()]
 
 
-class SimulateConfig(Strict):
+Strut = Annotated[int, Field(ge=1, le=6, description="strut number, 1 to 6")]
+FaultTime = Annotated[float, Field(ge=0, le=1000, description="s from the start of the run")]
+
+
+class StuckValveFault(Strict):
+    """A valve's spool stuck at `opening` (normalised, positive opens supply to chamber A) from
+    `time` for `duration` s, whatever its command."""
+
+    strut: Strut
+    time: FaultTime
+    opening: Annotated[float, Field(ge=-1, le=1)] = 0.5
+    duration: PositiveFloat = Field(0.05, description="s")
+
+
+class SupplyDropFault(Strict):
+    """The supply pressure falling linearly to `pressure` (Pa absolute) over `ramp_time` s from `time`."""
+
+    time: FaultTime
+    pressure: PositiveFloat = Field(8.0e6, description="Pa absolute")
+    ramp_time: PositiveFloat = Field(0.01, description="s")
+
+
+class SensorFault(Strict):
+    """A strut's position sensor from `time` for `duration` s: `dropout` reads 0 (the signal lost),
+    `frozen` keeps its last reading."""
+
+    strut: Strut
+    time: FaultTime
+    mode: Literal["dropout", "frozen"] = "dropout"
+    duration: PositiveFloat = Field(0.01, description="s")
+
+
+class BrokenHoseFault(Strict):
+    """A broken hose: chamber `chamber` of a strut vented to the tank from `time` on, through an
+    orifice of `opening` times one valve edge at full opening."""
+
+    strut: Strut
+    time: FaultTime
+    chamber: Literal["A", "B"] = "A"
+    opening: Annotated[float, Field(gt=0, le=10)] = 1.0
+
+
+class FaultsConfig(Strict):
+    """Faults injected into a simulated run (each off unless given)."""
+
+    stuck_valve: StuckValveFault | None = None
+    supply_drop: SupplyDropFault | None = None
+    sensor: SensorFault | None = None
+    broken_hose: BrokenHoseFault | None = None
+
+
+class SimulateConfig(OmitsAbsentSections):
     """`pkmctl simulate`: the closed loop of the truth plant on a trajectory artefact."""
 
     machine: ConfigPath
@@ -517,6 +622,9 @@ class SimulateConfig(Strict):
     integrator: IntegratorConfig = IntegratorConfig()
     noise_level: NonNegFloat | None = Field(None, description="overrides the preset's sensors.noise_level")
     effects: dict[EffectName, bool] = Field(default_factory=dict, description="switch truth effects on or off")
+    faults: FaultsConfig = Field(FaultsConfig(), description="faults injected into the run (docs/safety.md)")
+
+    omitted_at_default: ClassVar[tuple[str, ...]] = ("faults",)
 
     @model_validator(mode="after")
     def _one_feedforward(self) -> "SimulateConfig":

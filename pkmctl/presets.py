@@ -10,7 +10,8 @@ import pkmctl
 from pkmctl.config import MachinePreset
 from pkmctl.configio import config_to_canonical_yaml, load_config, sha256_text
 from pkmctl.errors import PkmUserError
-from pkmctl.machine.machine import Controller, DecoupledAxisController, Limits, Machine, MechanismTruth, Sensors
+from pkmctl.machine.machine import (Controller, DecoupledAxisController, Limits, Machine, MechanismTruth, Safety,
+                                    Sensors)
 from pkmctl.machine.model import MachineModel, cardan_axes, joint_points
 from pkmctl.plant.actuators import kind_module
 
@@ -67,7 +68,11 @@ def build_machine(preset: MachinePreset) -> Machine:
         model=model,
         limits=Limits(stroke=(float(limits.stroke[0]), float(limits.stroke[1])), cardan_max_deg=limits.cardan_max_deg,
                       ball_max_deg=limits.ball_max_deg, force_max=limits.force_max, velocity_max=limits.velocity_max,
-                      acceleration_max=limits.acceleration_max, jacobian_condition_max=limits.jacobian_condition_max),
+                      acceleration_max=limits.acceleration_max, jacobian_condition_max=limits.jacobian_condition_max,
+                      leg_clearance=limits.leg_clearance,
+                      platform_box=None if limits.platform_box is None else tuple(
+                          (float(lo), float(hi)) for lo, hi in (limits.platform_box.x, limits.platform_box.y,
+                                                                limits.platform_box.z))),
         sensors=Sensors(**preset.sensors.model_dump()),
         controller=_controller(preset.controller),
         actuator=kind_module(preset.actuator.kind).from_preset(preset),
@@ -77,7 +82,18 @@ def build_machine(preset: MachinePreset) -> Machine:
             cardan_friction=truth.cardan_friction.enabled, cardan_viscous=truth.cardan_friction.viscous,
             random_force=truth.random_force.enabled, random_force_rms=truth.random_force.rms,
             random_force_bandwidth_hz=truth.random_force.bandwidth),
+        safety=_safety(preset.safety),
     )
+
+
+def _safety(config) -> Safety | None:
+    """The control unit's monitors and controlled stop (None: a machine without them)."""
+    if config is None:
+        return None
+    m = config.monitors
+    return Safety(**{name: getattr(m, name) for name in type(m).model_fields if name != "chamber_pressure"},
+                  chamber_pressure=None if m.chamber_pressure is None else tuple(m.chamber_pressure),
+                  **config.stop.model_dump())
 
 
 def _controller(config) -> Controller:

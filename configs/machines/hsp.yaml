@@ -41,6 +41,8 @@ limits:
   velocity_max: 1.0                # m/s per strut: full opening at the load p_L = p_s / 3 (1.2 m/s at no load)
   acceleration_max: 600.0          # m/s^2 per strut (over 50 g)
   jacobian_condition_max: 100.0
+  leg_clearance: 0.10              # m between two legs' axes (cylinders of about 70 mm and a margin)
+  platform_box: {x: [-0.10, 0.10], y: [-0.10, 0.10], z: [0.52, 0.69]}   # m, the platform origin
 friction:                          # seal friction of the cylinders, also the identification model's
   viscous: 1000.0                  # N s/m
   coulomb: 150.0                   # N, smoothed by truth.coulomb
@@ -89,3 +91,19 @@ controller:
     feedforward: full              # none | velocity | full
     flow_linearisation: false
     rate_cutoff_hz: 500.0
+safety:                            # the control unit's monitors and controlled stop (docs/safety.md)
+  monitors:
+    strut_path_error: 3.0e-3       # m, reference minus measured strut length
+    platform_position_error: 3.0e-3   # m, strut errors through the reference's inverse Jacobian
+    platform_angle_error: 0.01     # rad
+    strut_speed: 1.1               # m/s, measured (the valves' 1 m/s and a margin)
+    valve_saturation_time: 0.01    # s at full opening without a break
+    chamber_pressure: [1.0e6, 2.3e7]   # Pa absolute: 10 bar (cavitation, a vented chamber) to 230 bar
+    supply_pressure_min: 1.8e7     # Pa absolute (180 bar: the supply 211 bar, its ripple 2 bar)
+  stop:
+    deceleration: 20.0             # m/s^2 per strut, from the state at the trip to rest
+    dwell: 0.05                    # s at rest
+    return_speed: 0.1              # m/s per strut to the home pose
+    home_tolerance: 2.0e-3         # m, every measured strut from its home length
+    rest_speed: 0.02               # m/s
+    time_limit: 1.0                # s from the trip to the machine at rest at home

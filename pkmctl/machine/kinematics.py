@@ -230,7 +230,8 @@ def forward_kinematics(lengths: np.ndarray, model: "MachineModel", guess: np.nda
 
 @dataclass(frozen=True)
 class Violation:
-    """One limit violated at one sample and strut (strut numbers 1-6; 0 for the platform)."""
+    """One limit violated at one sample and strut (strut numbers 1-6; 0 for the platform), or
+    between two struts (`other`, the second strut's number; 0 for one strut)."""
 
     sample: int
     strut: int
@@ -238,10 +239,12 @@ class Violation:
     value: float
     bound: float
     unit: str
+    other: int = 0
 
     def describe(self, time: np.ndarray | None = None) -> str:
         when = f"sample {self.sample}" + (f" (t = {time[self.sample]:.4f} s)" if time is not None else "")
-        where = f"strut {self.strut}" if self.strut else "platform"
+        where = (f"struts {self.strut} and {self.other}" if self.other else
+                 f"strut {self.strut}" if self.strut else "platform")
         return f"{when}, {where}: {self.limit}: {self.value:.6g} {self.unit} (limit {self.bound:.6g} {self.unit})"
 
 
@@ -335,3 +338,87 @@ def _joint_limit_scan(pose, base, platform, x0, z0, y0, cos_cardan, sin_cardan, 
             for k in range(3):
                 if crossed[k] and first[i, k] < 0:
                     first[i, k] = n
+
+
+LEG_PAIRS = tuple((i, j) for i in range(6) for j in range(i + 1, 6))  # the 15 pairs of legs, 0-based
+BOX_AXES = ("x", "y", "z")
+
+
+def leg_clearances(pose: np.ndarray, model: "MachineModel") -> np.ndarray:
+    """(N, 15) m: the distance between the axes of every pair of legs (`LEG_PAIRS`), each the
+    segment from its cardan centre a_i to its ball joint p_i, along poses (N, 6)."""
+    pose = np.ascontiguousarray(pose, dtype=np.float64)
+    out = np.empty((pose.shape[0], len(LEG_PAIRS)))
+    _leg_clearance_scan(pose, np.ascontiguousarray(model.base_points, dtype=np.float64),
+                        np.ascontiguousarray(model.platform_points, dtype=np.float64),
+                        np.array(LEG_PAIRS, dtype=np.int64), out)
+    return out
+
+
+def clearance_violations(pose: np.ndarray, model: "MachineModel", limits: "Limits") -> list[Violation]:
+    """The first crossing along poses (N, 6) of the clearance between legs (`limits.leg_clearance`,
+    per pair) and of the platform origin's box (`limits.platform_box`, per coordinate and side),
+    where the machine states them."""
+    found = []
+    if limits.leg_clearance is not None:
+        clear = leg_clearances(pose, model)
+        bad = clear < limits.leg_clearance
+        for k in np.flatnonzero(bad.any(axis=0)):
+            n = int(np.argmax(bad[:, k]))
+            i, j = LEG_PAIRS[k]
+            found.append(Violation(n, i + 1, "clearance between legs", float(clear[n, k]), limits.leg_clearance,
+                                   "m", other=j + 1))
+    if limits.platform_box is not None:
+        for axis, (lo, hi) in enumerate(limits.platform_box):
+            for side, bad, bound in (("minimum", pose[:, axis] < lo, lo), ("maximum", pose[:, axis] > hi, hi)):
+                if bad.any():
+                    n = int(np.argmax(bad))
+                    found.append(Violation(n, 0, f"platform {BOX_AXES[axis]} beyond the box {side}",
+                                           float(pose[n, axis]), float(bound), "m"))
+    return sorted(found, key=lambda v: (v.sample, v.strut, v.other))
+
+
+def pose_violations(pose: np.ndarray, model: "MachineModel", limits: "Limits") -> list[Violation]:
+    """Every limit a pose alone decides beyond the stroke, first crossing each along poses (N, 6):
+    the joint cones (`joint_limit_violations`) and `clearance_violations`."""
+    found = joint_limit_violations(pose, model, limits) + clearance_violations(pose, model, limits)
+    return sorted(found, key=lambda v: (v.sample, v.strut, v.other))
+
+
+@nb.njit(**_JIT)
+def _leg_clearance_scan(pose, base, platform, pairs, out):
+    """out[n, k]: the distance between the segments a_i p_i and a_j p_j of pair k (closest points
+    of two segments, clamped to both: Ericson, Real-Time Collision Detection, 5.1.9)."""
+    tips = np.empty((6, 3))
+    for n in range(pose.shape[0]):
+        cr, cp, cy = np.cos(pose[n, 3]), np.cos(pose[n, 4]), np.cos(pose[n, 5])
+        sr, sp, sy = np.sin(pose[n, 3]), np.sin(pose[n, 4]), np.sin(pose[n, 5])
+        rot = ((cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
+               (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
+               (-sp, cp * sr, cp * cr))
+        for i in range(6):
+            for r in range(3):
+                tips[i, r] = pose[n, r] + rot[r][0] * platform[i, 0] + rot[r][1] * platform[i, 1] \
+                    + rot[r][2] * platform[i, 2]
+        for k in range(pairs.shape[0]):
+            i, j = pairs[k, 0], pairs[k, 1]
+            d1 = (tips[i, 0] - base[i, 0], tips[i, 1] - base[i, 1], tips[i, 2] - base[i, 2])
+            d2 = (tips[j, 0] - base[j, 0], tips[j, 1] - base[j, 1], tips[j, 2] - base[j, 2])
+            r0 = (base[i, 0] - base[j, 0], base[i, 1] - base[j, 1], base[i, 2] - base[j, 2])
+            a = d1[0] * d1[0] + d1[1] * d1[1] + d1[2] * d1[2]
+            e = d2[0] * d2[0] + d2[1] * d2[1] + d2[2] * d2[2]
+            f = d2[0] * r0[0] + d2[1] * r0[1] + d2[2] * r0[2]
+            c = d1[0] * r0[0] + d1[1] * r0[1] + d1[2] * r0[2]
+            b = d1[0] * d2[0] + d1[1] * d2[1] + d1[2] * d2[2]
+            denom = a * e - b * b
+            s = min(max((b * f - c * e) / denom, 0.0), 1.0) if denom > 1e-300 else 0.0
+            t = (b * s + f) / e
+            if t < 0.0:
+                t, s = 0.0, min(max(-c / a, 0.0), 1.0)
+            elif t > 1.0:
+                t, s = 1.0, min(max((b - c) / a, 0.0), 1.0)
+            dist2 = 0.0
+            for r in range(3):
+                g = r0[r] + s * d1[r] - t * d2[r]
+                dist2 += g * g
+            out[n, k] = np.sqrt(dist2)

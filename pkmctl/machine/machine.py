@@ -18,7 +18,9 @@ from pkmctl.machine.model import MachineModel
 @dataclass(frozen=True)
 class Limits:
     """Workspace and drive limits: stroke (min, max) m, hinge angles deg, force N, speed m/s,
-    acceleration m/s^2, the largest admissible condition number of the strut Jacobian."""
+    acceleration m/s^2, the largest admissible condition number of the strut Jacobian; where a
+    machine states them, the smallest distance m between two legs' axes and the box ((min, max) m
+    of x, y, z) of the platform origin."""
 
     stroke: tuple[float, float]
     cardan_max_deg: float
@@ -27,6 +29,8 @@ class Limits:
     velocity_max: float
     acceleration_max: float
     jacobian_condition_max: float
+    leg_clearance: float | None = None
+    platform_box: tuple[tuple[float, float], ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -66,6 +70,36 @@ class Controller:
     kd: float
     derivative_cutoff_hz: float
     decoupled: DecoupledAxisController | None = None
+
+
+@dataclass(frozen=True)
+class Safety:
+    """The control unit's safety functions (docs/safety.md): monitors, each tripping beyond its
+    threshold (None: not watched), and the controlled stop they start.
+
+    Monitors: strut path error m (reference minus measured length), platform path error m and rad
+    (the strut errors mapped through the reference's inverse Jacobian: position and rotation
+    norms), measured strut speed m/s, valve (command) saturation lasting longer than s, measured
+    chamber pressures outside (min, max) Pa absolute, supply pressure below Pa absolute.
+    Stop: each strut's reference decelerates from its state at the trip at `deceleration` m/s^2
+    and holds for `dwell` s, then moves to the home lengths on a quintic at most that
+    deceleration and `return_speed` m/s; complete when every measured strut is within
+    `home_tolerance` m of home and slower than `rest_speed` m/s, at most `time_limit` s after the
+    trip."""
+
+    strut_path_error: float | None
+    platform_position_error: float | None
+    platform_angle_error: float | None
+    strut_speed: float | None
+    valve_saturation_time: float | None
+    chamber_pressure: tuple[float, float] | None
+    supply_pressure_min: float | None
+    deceleration: float
+    dwell: float
+    return_speed: float
+    home_tolerance: float
+    rest_speed: float
+    time_limit: float
 
 
 @dataclass(frozen=True)
@@ -109,6 +143,7 @@ class Machine:
     controller: Controller
     actuator: Actuator
     truth: MechanismTruth
+    safety: Safety | None = None
 
     @property
     def truth_model(self) -> MachineModel:

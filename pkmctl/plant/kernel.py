@@ -27,14 +27,26 @@ _JIT = dict(cache=True, nogil=True, error_model="numpy")
 _INLINE = dict(_JIT, inline="always")
 RK4_NODES = (0.0, 0.5, 0.5, 1.0)  # stage times as fractions of the step
 
-STATUS_OK, STATUS_NONFINITE, STATUS_STROKE = 0, 1, 2
+STATUS_OK, STATUS_NONFINITE, STATUS_STROKE, STATUS_STOPPED = 0, 1, 2, 3
 RK4_STABLE_STEP = 2.5  # |h lambda| kept below this (RK4's real-axis limit is 2.785)
+# The safety monitors, in the order they are evaluated (a trip names the first; its code is index + 1).
+MONITORS = ("strut_path_error", "platform_position_error", "platform_angle_error", "strut_speed",
+            "valve_saturation", "chamber_pressure", "supply_pressure")
+# SafetyParams.state: tripped, trip sample, monitor code, strut (0: platform), value, threshold, stop
+# complete, samples run, end of the hold (s after the trip), duration of the return (s), then per
+# strut (6 each) the reference length and rate at the trip, the hold length, the saturated samples.
+TRIPPED, TRIP_SAMPLE, MONITOR, STRUT, VALUE, BOUND, COMPLETE, END, HOLD_END, RETURN_TIME = range(10)
+START_LENGTH, START_RATE, HOLD_LENGTH, SATURATED = 10, 16, 22, 28
+SAFETY_STATE_SIZE = 34
+QUINTIC_ACCELERATION, QUINTIC_SPEED = 10.0 / np.sqrt(3.0), 1.875  # peaks of s'' and s' of 10t^3 - 15t^4 + 6t^5
 
 
 class LoopParams(NamedTuple):
     """The sampled loop's numbers: sample time s, RK4 sub-steps per sample (at least) and whether
     they adapt to the stiffness, the rate filter's pole (1), the length quantisation step m (0:
-    none), the force limit N, the stroke m, and the cardan joints' viscous friction N m s/rad."""
+    none), the force limit N, the stroke m, the cardan joints' viscous friction N m s/rad, and a
+    sensor fault: the length sensor of strut `sensor_strut` (0-based; -1: none) reading 0 (or,
+    `sensor_frozen`, its last reading) over [sensor_start, sensor_end) s."""
 
     sample_time: float
     min_substeps: int
@@ -45,6 +57,46 @@ class LoopParams(NamedTuple):
     stroke_min: float
     stroke_max: float
     cardan_viscous: float
+    sensor_strut: int = -1
+    sensor_frozen: bool = False
+    sensor_start: float = 0.0
+    sensor_end: float = 0.0
+
+
+class SafetyParams(NamedTuple):
+    """The control unit's monitors and controlled stop (`pkmctl.machine.machine.Safety`), in the
+    kernel's numbers: thresholds (inf, or -inf for a minimum: not watched) of the strut error m, the
+    platform position m and angle rad errors (strut errors through `inverse_jacobian` (N, 6, 6) of
+    the reference), the measured strut speed m/s, the saturated samples in a row, the measured
+    chamber pressures Pa (p_A at x[pressure_a], p_B 6 further, with `pressure_noise` (N', 12) Pa;
+    pressure_a -1: none) and the supply pressure Pa (hold[supply_index]; -1: none). The stop: the
+    home lengths (6,) m, deceleration m/s^2, dwell s, return speed m/s, home tolerance m, rest speed
+    m/s, at most `stop_samples` samples; the law and the feedforward read their rows from
+    `reference_samples` on during the stop (the home pose at rest). `state` (SAFETY_STATE_SIZE,)
+    starts at zero and records the trip and the stop."""
+
+    enabled: bool
+    strut_error: float
+    platform_position: float
+    platform_angle: float
+    speed: float
+    saturation_samples: int
+    pressure_min: float
+    pressure_max: float
+    supply_min: float
+    pressure_a: int
+    supply_index: int
+    pressure_noise: np.ndarray
+    inverse_jacobian: np.ndarray
+    home_lengths: np.ndarray
+    deceleration: float
+    dwell: float
+    return_speed: float
+    home_tolerance: float
+    rest_speed: float
+    stop_samples: int
+    reference_samples: int
+    state: np.ndarray
 
 
 class LoopCarry(NamedTuple):
@@ -62,8 +114,9 @@ class LoopSignals(NamedTuple):
     """The kernel's outputs per sample: pose, twist (N, 6), true strut lengths and rates (N, 6),
     force command after the limit (N, 6), the force sensor's reading with its noise (N, 6),
     measured lengths (N, 6), the twist derivative under the sample's command (N, 6), sub-steps (N,),
-    whether the command was clipped (N, 6), and the actuators' continuous states at the sample
-    (N, state_size)."""
+    whether the command was clipped (N, 6), the actuators' continuous states at the sample
+    (N, state_size), and the strut reference the controller tracked (N, 6) m (the controlled stop's
+    after a trip)."""
 
     pose: np.ndarray
     twist: np.ndarray
@@ -76,6 +129,7 @@ class LoopSignals(NamedTuple):
     substeps: np.ndarray
     saturated: np.ndarray
     actuator_state: np.ndarray
+    reference: np.ndarray
 
 
 @nb.njit(**_INLINE)
@@ -192,6 +246,107 @@ def _stiffness_substeps(actuator, work, ldot, h_sample, min_sub):
     return min_sub * max(1, int(np.ceil(h_sample * lam / RK4_STABLE_STEP)))
 
 
+@nb.njit(**_INLINE)
+def _trip(st, code, strut, value, bound):
+    """Record the first monitor that trips at this sample (later ones are not recorded)."""
+    if st[TRIPPED] == 0.0:
+        st[TRIPPED], st[MONITOR], st[STRUT], st[VALUE], st[BOUND] = 1.0, code, strut, value, bound
+
+
+@nb.njit(**_INLINE)
+def _monitor(safety, n, r_len, meas, v_filt, x, hold, work):
+    """Evaluate every monitor at sample n on what the controller measures; True when one trips."""
+    st = safety.state
+    ep = work[3]
+    for i in range(6):
+        err = abs(r_len[i] - meas[i])
+        if err > safety.strut_error:
+            _trip(st, 1, i + 1, err, safety.strut_error)
+    for k in range(6):
+        v = 0.0
+        for i in range(6):
+            v += safety.inverse_jacobian[n, k, i] * (r_len[i] - meas[i])
+        ep[k] = v
+    position = np.sqrt(ep[0] * ep[0] + ep[1] * ep[1] + ep[2] * ep[2])
+    angle = np.sqrt(ep[3] * ep[3] + ep[4] * ep[4] + ep[5] * ep[5])
+    if position > safety.platform_position:
+        _trip(st, 2, 0, position, safety.platform_position)
+    if angle > safety.platform_angle:
+        _trip(st, 3, 0, angle, safety.platform_angle)
+    for i in range(6):
+        if abs(v_filt[i]) > safety.speed:
+            _trip(st, 4, i + 1, abs(v_filt[i]), safety.speed)
+    for i in range(6):
+        if st[SATURATED + i] > safety.saturation_samples:
+            _trip(st, 5, i + 1, st[SATURATED + i], safety.saturation_samples)
+    if safety.pressure_a >= 0:
+        for c in range(2):
+            for i in range(6):
+                p = x[safety.pressure_a + 6 * c + i] + safety.pressure_noise[n, 6 * c + i]
+                if p < safety.pressure_min:
+                    _trip(st, 6, i + 1, p, safety.pressure_min)
+                elif p > safety.pressure_max:
+                    _trip(st, 6, i + 1, p, safety.pressure_max)
+    if safety.supply_index >= 0 and n > 0 and hold[safety.supply_index] < safety.supply_min:
+        _trip(st, 7, 0, hold[safety.supply_index], safety.supply_min)
+    if st[TRIPPED] == 0.0:
+        return False
+    st[TRIP_SAMPLE] = n
+    return True
+
+
+@nb.njit(**_INLINE)
+def _stop_plan(safety, h, r_len, r_vel):
+    """The controlled stop from the reference (r_len m, r_vel m/s) at the trip: each strut to rest
+    at the deceleration, the hold, then a quintic to home within the deceleration and return speed."""
+    st, a = safety.state, safety.deceleration
+    braking = 0.0
+    for i in range(6):
+        st[START_LENGTH + i], st[START_RATE + i] = r_len[i], r_vel[i]
+        st[HOLD_LENGTH + i] = r_len[i] + r_vel[i] * abs(r_vel[i]) / (2.0 * a)
+        braking = max(braking, abs(r_vel[i]) / a)
+    st[HOLD_END] = braking + safety.dwell
+    duration = h
+    for i in range(6):
+        d = abs(safety.home_lengths[i] - st[HOLD_LENGTH + i])
+        duration = max(duration, np.sqrt(QUINTIC_ACCELERATION * d / a), QUINTIC_SPEED * d / safety.return_speed)
+    st[RETURN_TIME] = duration
+
+
+@nb.njit(**_INLINE)
+def _stop_reference(safety, ts, r_len, r_vel):
+    """The stop's strut reference (m, m/s) ts s after the trip."""
+    st, a = safety.state, safety.deceleration
+    hold_end, duration = st[HOLD_END], st[RETURN_TIME]
+    for i in range(6):
+        v0 = st[START_RATE + i]
+        if ts < abs(v0) / a:
+            brake = a if v0 > 0.0 else -a
+            r_len[i] = st[START_LENGTH + i] + v0 * ts - 0.5 * brake * ts * ts
+            r_vel[i] = v0 - brake * ts
+        elif ts < hold_end:
+            r_len[i], r_vel[i] = st[HOLD_LENGTH + i], 0.0
+        elif ts < hold_end + duration:
+            tau = (ts - hold_end) / duration
+            d = safety.home_lengths[i] - st[HOLD_LENGTH + i]
+            r_len[i] = st[HOLD_LENGTH + i] + d * tau * tau * tau * (10.0 - 15.0 * tau + 6.0 * tau * tau)
+            r_vel[i] = d * 30.0 * tau * tau * (1.0 - tau) * (1.0 - tau) / duration
+        else:
+            r_len[i], r_vel[i] = safety.home_lengths[i], 0.0
+
+
+@nb.njit(**_INLINE)
+def _stop_complete(safety, ts, meas, v_filt):
+    """Whether the stop's return is over and every measured strut is at rest at home."""
+    st = safety.state
+    if ts < st[HOLD_END] + st[RETURN_TIME]:
+        return False
+    for i in range(6):
+        if abs(meas[i] - safety.home_lengths[i]) > safety.home_tolerance or abs(v_filt[i]) > safety.rest_speed:
+            return False
+    return True
+
+
 @nb.njit(**_JIT)
 def _work():
     """Scratch of the loop: M, bias, J, net force, rhs, acceleration, zero twist_dot, the dynamics'
@@ -201,17 +356,22 @@ def _work():
 
 
 @nb.njit(**_JIT)
-def closed_loop(body, actuator, law, loop, ref_len, ref_vel, feedforward, len_noise, force_noise, disturbance,
+def closed_loop(body, actuator, law, loop, safety, ref_len, ref_vel, feedforward, len_noise, force_noise, disturbance,
                 carry, n_start, n_stop, out):
     """Run the sampled closed loop over samples n_start .. n_stop - 1 of N into `out` (LoopSignals);
     `carry` (LoopCarry) is updated. Returns (status, sample).
 
     body: BodyParams of the truth model; actuator: the actuator kind's NamedTuple; law: the control
-    law's NamedTuple; loop: LoopParams. The first sample starts the actuators from its command and
-    the rate filter at the first reading. The command at sample k is the law's (from
-    e = ref - measured and e_dot = ref_vel - low-pass filtered difference of the measured length),
-    clipped at the force limit. out.twist_dot receives the twist derivative at each sample (with that
-    sample's command). The equations: docs/machine-model.md, Closed loop.
+    law's NamedTuple; loop: LoopParams; safety: SafetyParams. The first sample starts the actuators
+    from its command and the rate filter at the first reading. The command at sample k is the law's
+    (from e = ref - measured and e_dot = ref_vel - low-pass filtered difference of the measured
+    length), clipped at the force limit. out.twist_dot receives the twist derivative at each sample
+    (with that sample's command). The equations: docs/machine-model.md, Closed loop.
+
+    With the safety monitors enabled, a monitor that trips starts the controlled stop at that
+    sample (docs/safety.md): the loop runs on, past n_stop and into the rows of `out` beyond N,
+    until the stop is complete or `safety.stop_samples` have passed (or a strut reaches its stroke's
+    end), and returns (STATUS_STOPPED, samples run); `safety.state` says what happened.
     """
     h = loop.sample_time
     n_samples = ref_len.shape[0]
@@ -223,26 +383,49 @@ def closed_loop(body, actuator, law, loop, ref_len, ref_vel, feedforward, len_no
     weights = np.zeros(4)
     lengths, ldot = np.empty(6), np.empty(6)
     f_cmd, e, ed, meas, sensed = np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6)
+    r_len, r_vel = np.empty(6), np.empty(6)
     v_filt, y_prev = carry.rate_filter.copy(), carry.last_reading.copy()
-    for n in range(n_start, n_stop):
+    st = safety.state
+    n, end = n_start, n_stop
+    while n < end:
+        stopping = st[TRIPPED] > 0.0
+        t = n * h
+        m = n if not stopping else safety.reference_samples + n - int(st[TRIP_SAMPLE])  # the law's row
         # Sense: true strut lengths of the current state, then Hall readings.
         _mechanics(body, loop.cardan_viscous, state, work, lengths, ldot)
         for i in range(6):
             if not np.isfinite(lengths[i]) or not np.isfinite(ldot[i]):
                 return STATUS_NONFINITE, n
             if lengths[i] < loop.stroke_min or lengths[i] > loop.stroke_max:
+                if stopping:  # the stop ends here, incomplete
+                    st[END] = n
+                    return STATUS_STOPPED, n
                 return STATUS_STROKE, n
             y = lengths[i] + len_noise[n, i]
             if loop.quantisation > 0.0:
                 y = np.round(y / loop.quantisation) * loop.quantisation
+            if i == loop.sensor_strut and loop.sensor_start <= t < loop.sensor_end:
+                y = y_prev[i] if loop.sensor_frozen else 0.0
             meas[i] = y
             if n == 0:
                 y_prev[i] = y
             v_filt[i] = loop.rate_filter * v_filt[i] + (1.0 - loop.rate_filter) * (y - y_prev[i]) / h
             y_prev[i] = y
-            e[i] = ref_len[n, i] - y
-            ed[i] = ref_vel[n, i] - v_filt[i]
-        control_laws.command(law, n, e, ed, feedforward[n], state[12:], f_cmd)
+        if stopping:
+            _stop_reference(safety, t - st[TRIP_SAMPLE] * h, r_len, r_vel)
+        else:
+            for i in range(6):
+                r_len[i] = ref_len[n, i]
+                r_vel[i] = ref_vel[n, i]
+            if safety.enabled and _monitor(safety, n, r_len, meas, v_filt, state[12:], hold, work):
+                _stop_plan(safety, h, r_len, r_vel)  # the stop starts from this reference, at this sample
+                stopping = True
+                m = safety.reference_samples
+                end = min(n + safety.stop_samples, out.pose.shape[0])
+        for i in range(6):
+            e[i] = r_len[i] - meas[i]
+            ed[i] = r_vel[i] - v_filt[i]
+        control_laws.command(law, m, e, ed, feedforward[m], state[12:], f_cmd)
         for i in range(6):
             sat = False
             if f_cmd[i] > loop.force_max:
@@ -250,6 +433,8 @@ def closed_loop(body, actuator, law, loop, ref_len, ref_vel, feedforward, len_no
             elif f_cmd[i] < -loop.force_max:
                 f_cmd[i], sat = -loop.force_max, True
             out.saturated[n, i] = sat
+            if safety.enabled:
+                st[SATURATED + i] = st[SATURATED + i] + 1.0 if sat else 0.0
         if n == 0:
             actuators.hold_start(actuator, hold, state[12:], f_cmd)
         actuators.sensed_force(actuator, hold, state[12:], f_cmd, h, sensed)
@@ -262,6 +447,7 @@ def closed_loop(body, actuator, law, loop, ref_len, ref_vel, feedforward, len_no
             out.command[n, i] = f_cmd[i]
             out.sensed_force[n, i] = sensed[i] + force_noise[n, i]
             out.measured_lengths[n, i] = meas[i]
+            out.reference[n, i] = r_len[i]
         for j in range(size - 12):
             out.actuator_state[n, j] = state[12 + j]
         # Integrate to the next sample.
@@ -275,24 +461,28 @@ def closed_loop(body, actuator, law, loop, ref_len, ref_vel, feedforward, len_no
         for s in range(n_sub):
             t0 = s * dt
             actuators.substep_begin(actuator, hold, t0, dt, weights)
-            for st in range(4):
-                if st == 0:
+            for st_ in range(4):
+                if st_ == 0:
                     if s > 0:
                         _mechanics(body, loop.cardan_viscous, state, work, lengths, ldot)
                     for j in range(size):
                         tmp[j] = state[j]
                 else:
                     for j in range(size):
-                        tmp[j] = state[j] + RK4_NODES[st] * dt * stages[st - 1, j]
+                        tmp[j] = state[j] + RK4_NODES[st_] * dt * stages[st_ - 1, j]
                     _mechanics(body, loop.cardan_viscous, tmp, work, lengths, ldot)
-                _derivative(actuator, hold, tmp, st, weights, t0 + RK4_NODES[st] * dt, f_cmd, d0, d1, h, stages[st],
-                            lengths, ldot, work)
+                _derivative(actuator, hold, tmp, st_, weights, t0 + RK4_NODES[st_] * dt, f_cmd, d0, d1, h,
+                            stages[st_], lengths, ldot, work)
             if s == 0:
                 for j in range(6):
                     out.twist_dot[n, j] = stages[0, 6 + j]
             for j in range(size):
                 state[j] += dt / 6.0 * (stages[0, j] + 2.0 * stages[1, j] + 2.0 * stages[2, j] + stages[3, j])
         actuators.sample_end(actuator, hold, state[12:], f_cmd, h)
+        n += 1
+        if stopping and _stop_complete(safety, t - st[TRIP_SAMPLE] * h, meas, v_filt):
+            st[COMPLETE] = 1.0
+            break
     for j in range(size):
         carry.state[j] = state[j]
     for j in range(hold.shape[0]):
@@ -300,6 +490,9 @@ def closed_loop(body, actuator, law, loop, ref_len, ref_vel, feedforward, len_no
     for i in range(6):
         carry.rate_filter[i] = v_filt[i]
         carry.last_reading[i] = y_prev[i]
+    if st[TRIPPED] > 0.0:
+        st[END] = n
+        return STATUS_STOPPED, n
     return STATUS_OK, n_stop
 
 

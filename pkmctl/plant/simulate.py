@@ -11,10 +11,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pkmctl.config import FeedbackConfig, IntegratorConfig, truth_effect_names
+from pkmctl.config import FaultsConfig, FeedbackConfig, IntegratorConfig, truth_effect_names
 from pkmctl.errors import PkmUserError
 from pkmctl.machine.dynamics import inverse_dynamics, mass_matrix_and_bias, pack
-from pkmctl.machine.kinematics import inverse_kinematics, joint_limit_violations
+from pkmctl.machine.kinematics import inverse_kinematics, joint_limit_violations, pose_violations
 from pkmctl.machine.machine import Machine
 from pkmctl.machine.model import MachineModel
 from pkmctl.plant import kernel
@@ -44,6 +44,35 @@ class Reference:
     feedforward: np.ndarray
 
 
+MONITOR_UNITS = ("m", "m", "rad", "m/s", "s", "Pa", "Pa")  # of kernel.MONITORS' values and thresholds
+
+
+@dataclass(frozen=True)
+class SafetyTrip:
+    """A safety monitor that tripped (`kernel.MONITORS`) and the controlled stop it started: the
+    strut (1-6; 0 for the platform or the supply), the value and threshold (`units`), the trip's
+    sample and time s, whether the stop completed (at rest at home) and the time s of the run's
+    last sample."""
+
+    monitor: str
+    strut: int
+    value: float
+    threshold: float
+    units: str
+    sample: int
+    time: float
+    stop_complete: bool
+    end_time: float
+
+    def describe(self) -> str:
+        where = f"strut {self.strut}: " if self.strut else ""
+        side = "below" if self.value < self.threshold else "beyond"
+        stop = ("controlled stop complete" if self.stop_complete else "controlled stop NOT complete")
+        return (f"safety monitor {self.monitor} tripped at t = {self.time:.4f} s ({where}{self.value:.6g} {self.units} "
+                f"{side} {self.threshold:.6g} {self.units}); {stop} at t = {self.end_time:.4f} s "
+                f"({self.end_time - self.time:.3f} s after the trip)")
+
+
 @dataclass(frozen=True)
 class SimulationResult:
     """Signals of one closed-loop run. `measured` holds what a real machine gives; `truth` the
@@ -65,6 +94,7 @@ class SimulationResult:
     saturated: np.ndarray  # (N, 6) bool, command clipped at the command limit
     actuator_state: np.ndarray | None = None  # (N, state_size) the actuators' continuous states (true)
     measured_pressures: np.ndarray | None = None  # (N, 12) Pa absolute, p_A then p_B, with sensor noise
+    trip: SafetyTrip | None = None  # the tripped monitor; then the signals run on to the stop's end
 
     @property
     def saturation_count(self) -> np.ndarray:
@@ -113,11 +143,12 @@ def rigid_body_feedforward(model: MachineModel, ref: Reference) -> np.ndarray:
 @dataclass(frozen=True)
 class RunSettings:
     """How one run is made: the feedback law, the integrator's sub-steps, the seed of the noise and
-    the random force (the options and defaults of `SimulateConfig`)."""
+    the random force, and the faults injected (the options and defaults of `SimulateConfig`)."""
 
     feedback: FeedbackConfig = FeedbackConfig()
     integrator: IntegratorConfig = IntegratorConfig()
     seed: int = 0
+    faults: FaultsConfig = FaultsConfig()
 
 
 def simulate_closed_loop(machine: Machine, ref: Reference, settings: RunSettings,
@@ -142,20 +173,30 @@ def simulate_closed_loop(machine: Machine, ref: Reference, settings: RunSettings
         raise PkmUserError(
             f"the strut reference leaves the stroke [{lo}, {hi}] m at sample {n_bad} (t = {ref.time[n_bad]:.4f} s), "
             f"strut {strut + 1}: {ref.lengths[n_bad, strut]:.6g} m")
+    violations = pose_violations(ref.pose, machine.model, machine.limits)
+    if violations:
+        raise PkmUserError("the reference leaves the workspace (refused before the run): "
+                           + violations[0].describe(ref.time))
+    machine, loop_faults = _with_faults(machine, settings.faults)
+    n_stop = 0 if machine.safety is None else int(np.ceil(machine.safety.time_limit / h)) + 1
+    run_ref = ref if n_stop == 0 else _with_stop_rows(machine, ref, n_stop)
+    n_run = n + n_stop  # the rows a run may fill: the reference's, and a controlled stop's after it
     seeds = np.random.SeedSequence(settings.seed).spawn(4)
     sens = machine.sensors
-    len_noise = np.random.default_rng(seeds[0]).standard_normal((n, 6)) * sens.length_noise_rms * sens.noise_level
-    force_noise = np.random.default_rng(seeds[1]).standard_normal((n, 6)) * sens.force_noise_rms * sens.noise_level
+    len_noise = np.random.default_rng(seeds[0]).standard_normal((n_run, 6)) * sens.length_noise_rms * sens.noise_level
+    force_noise = np.random.default_rng(seeds[1]).standard_normal((n_run, 6)) * sens.force_noise_rms * sens.noise_level
     truth = machine.truth
-    disturbance = (band_limited_force(np.random.default_rng(seeds[2]), n, h, truth.random_force_rms,
+    disturbance = (band_limited_force(np.random.default_rng(seeds[2]), n_run, h, truth.random_force_rms,
                                       truth.random_force_bandwidth_hz)
-                   if truth.random_force else np.zeros((n, 6)))
+                   if truth.random_force else np.zeros((n_run, 6)))
     actuator = machine.actuator
-    pressure_noise = (np.random.default_rng(seeds[3]).standard_normal((n, 12)) * sens.pressure_noise_rms
+    pressure_noise = (np.random.default_rng(seeds[3]).standard_normal((n_run, 12)) * sens.pressure_noise_rms
                       * sens.noise_level if machine.controller.decoupled is not None else None)
+    if command_excitation is not None:
+        command_excitation = np.concatenate([command_excitation, np.zeros((n_stop, 6))])
     if command_excitation is not None and machine.controller.decoupled is None:
-        ref = replace(ref, feedforward=ref.feedforward + command_excitation)
-    law = control_law(machine, ref, settings.feedback, pressure_noise)
+        run_ref = replace(run_ref, feedforward=run_ref.feedforward + command_excitation)
+    law = control_law(machine, run_ref, settings.feedback, pressure_noise)
     if command_excitation is not None and machine.controller.decoupled is not None:
         law = law._replace(command_ff=_c(law.command_ff + command_excitation))
     command_max = getattr(actuator, "command_max", None)  # a kind's own command limit (a valve's 1)
@@ -165,10 +206,10 @@ def simulate_closed_loop(machine: Machine, ref: Reference, settings: RunSettings
         quantisation=float(sens.length_quantisation if sens.noise_level > 0 else 0.0),
         force_max=float(machine.limits.force_max if command_max is None else command_max),
         stroke_min=float(lo), stroke_max=float(hi),
-        cardan_viscous=float(truth.cardan_viscous) if truth.cardan_friction else 0.0)
-    out = kernel.LoopSignals(*(np.empty((n, 6)) for _ in range(8)), substeps=np.empty(n, dtype=np.int64),
-                             saturated=np.empty((n, 6), dtype=np.bool_),
-                             actuator_state=np.empty((n, actuator.state_size)))
+        cardan_viscous=float(truth.cardan_viscous) if truth.cardan_friction else 0.0, **loop_faults)
+    out = kernel.LoopSignals(*(np.empty((n_run, 6)) for _ in range(8)), substeps=np.empty(n_run, dtype=np.int64),
+                             saturated=np.empty((n_run, 6), dtype=np.bool_),
+                             actuator_state=np.empty((n_run, actuator.state_size)), reference=np.empty((n_run, 6)))
     carry = kernel.LoopCarry(state=np.zeros(12 + actuator.state_size), hold=np.zeros(actuator.hold_size),
                              rate_filter=np.zeros(6), last_reading=np.zeros(6))
     carry.state[:6] = ref.pose[0]
@@ -176,9 +217,10 @@ def simulate_closed_loop(machine: Machine, ref: Reference, settings: RunSettings
         static = inverse_dynamics(model, ref.pose[:1], np.zeros((1, 6)), np.zeros((1, 6)))[0]
         carry.state[12:] = actuator.initial_state(static)
     actuator_params = actuator.kernel_params(machine.home_lengths)
+    safety = safety_params(machine, ref, n, pressure_noise)
     closed_loop = kernel.kernels_for(actuator_params, law).closed_loop
-    args = (pack(model), actuator_params, law, loop, _c(ref.lengths), _c(ref.rates), _c(ref.feedforward), len_noise,
-            force_noise, _c(disturbance), carry)
+    args = (pack(model), actuator_params, law, loop, safety, _c(run_ref.lengths), _c(run_ref.rates),
+            _c(run_ref.feedforward), len_noise, force_noise, _c(disturbance), carry)
     status, sample = kernel.STATUS_OK, 0
     for start in range(0, n, chunk):
         status, sample = closed_loop(*args, start, min(start + chunk, n), out)
@@ -194,17 +236,96 @@ def simulate_closed_loop(machine: Machine, ref: Reference, settings: RunSettings
         raise PkmUserError(
             f"the simulated machine left the stroke {list(machine.limits.stroke)} m at sample {sample} "
             f"(t = {t_fail:.4f} s): the state diverged or the reference is infeasible")
-    violations = joint_limit_violations(out.pose, model, machine.limits)  # the kernel checks the stroke
+    ran = sample if status == kernel.STATUS_STOPPED else n
+    time = run_ref.time[:ran]
+    violations = joint_limit_violations(out.pose[:ran], model, machine.limits)  # the kernel checks the stroke
     if violations:
-        raise PkmUserError("the simulated machine left its workspace: " + violations[0].describe(ref.time))
+        raise PkmUserError("the simulated machine left its workspace: " + violations[0].describe(time))
+    out = kernel.LoopSignals(*(signal[:ran] for signal in out))
     return SimulationResult(
-        time=ref.time, reference_lengths=ref.lengths, measured_lengths=out.measured_lengths,
-        measured_forces=out.sensed_force, commanded_forces=out.command, feedforward=ref.feedforward,
+        time=time, reference_lengths=out.reference, measured_lengths=out.measured_lengths,
+        measured_forces=out.sensed_force, commanded_forces=out.command, feedforward=run_ref.feedforward[:ran],
         true_pose=out.pose, true_twist=out.twist, true_twist_dot=out.twist_dot, true_lengths=out.lengths,
-        true_rates=out.rates, disturbance=disturbance, substeps=out.substeps, saturated=out.saturated,
+        true_rates=out.rates, disturbance=disturbance[:ran], substeps=out.substeps, saturated=out.saturated,
         actuator_state=out.actuator_state if actuator.state_size else None,
         measured_pressures=(None if pressure_noise is None else
-                            out.actuator_state[:, law.pressure_a:law.pressure_b + 6] + pressure_noise))
+                            out.actuator_state[:, law.pressure_a:law.pressure_b + 6] + pressure_noise[:ran]),
+        trip=None if status != kernel.STATUS_STOPPED else _trip(safety.state, time))
+
+
+def _with_faults(machine: Machine, faults: FaultsConfig) -> tuple[Machine, dict]:
+    """The machine with its actuators' faults, and the LoopParams fields of a sensor fault. Refuses
+    a fault the machine's actuators cannot have."""
+    given = [name for name in type(faults).model_fields if getattr(faults, name) is not None and name != "sensor"]
+    own = getattr(machine.actuator, "FAULTS", ())
+    wrong = [name for name in given if name not in own]
+    if wrong:
+        raise PkmUserError(f"faults.{wrong[0]}: the {machine.actuator.kind} actuators of machine {machine.name!r} "
+                           f"cannot have it (they take: {list(own) or 'none'})")
+    if given:
+        machine = replace(machine, actuator=machine.actuator.with_faults(faults))
+    f = faults.sensor
+    loop = {} if f is None else dict(sensor_strut=f.strut - 1, sensor_frozen=f.mode == "frozen",
+                                     sensor_start=float(f.time), sensor_end=float(f.time + f.duration))
+    return machine, loop
+
+
+def _with_stop_rows(machine: Machine, ref: Reference, rows: int) -> Reference:
+    """`ref` and `rows` samples after it at the home pose at rest: what the law and the feedforward
+    read during a controlled stop (the static forces at home as the feedforward, if `ref` has one)."""
+    h = machine.controller.sample_time
+    home = machine.model.home_pose
+    still = np.zeros((rows, 6))
+    static = inverse_dynamics(machine.model, home[None], np.zeros((1, 6)), np.zeros((1, 6)))[0]
+    home_lengths = inverse_kinematics(home[None], machine.model).lengths[0]
+    return Reference(np.r_[ref.time, ref.time[-1] + h * np.arange(1, rows + 1)], np.r_[ref.pose, np.tile(home, (rows, 1))],
+                     np.r_[ref.twist, still], np.r_[ref.twist_dot, still], np.r_[ref.lengths, np.tile(home_lengths, (rows, 1))],
+                     np.r_[ref.rates, still],
+                     np.r_[ref.feedforward, np.tile(static, (rows, 1)) if np.any(ref.feedforward) else still])
+
+
+def safety_params(machine: Machine, ref: Reference, n: int, pressure_noise: np.ndarray | None) -> kernel.SafetyParams:
+    """The kernel's monitors and stop for `machine` along `ref` (N = n samples; disabled when the
+    machine has no safety functions), with the chamber pressures' noise (N', 12) Pa."""
+    s, h = machine.safety, machine.controller.sample_time
+    if s is None:
+        return kernel.SafetyParams(False, *(np.inf,) * 4, 0, -np.inf, np.inf, -np.inf, -1, -1, np.zeros((1, 12)),
+                                   np.zeros((1, 6, 6)), np.zeros(6), 1.0, 0.0, 1.0, 0.0, 0.0, 0, 0,
+                                   np.zeros(kernel.SAFETY_STATE_SIZE))
+    act = machine.actuator
+    watch_pressure = s.chamber_pressure is not None and hasattr(act, "pressure_a_index")
+    watch_supply = s.supply_pressure_min is not None and hasattr(act, "supply_hold_index")
+    p_min, p_max = s.chamber_pressure if watch_pressure else (-np.inf, np.inf)
+
+    def threshold(value):
+        return np.inf if value is None else float(value)
+
+    return kernel.SafetyParams(
+        enabled=True, strut_error=threshold(s.strut_path_error), platform_position=threshold(s.platform_position_error),
+        platform_angle=threshold(s.platform_angle_error), speed=threshold(s.strut_speed),
+        saturation_samples=(2**62 if s.valve_saturation_time is None else int(np.ceil(s.valve_saturation_time / h))),
+        pressure_min=float(p_min), pressure_max=float(p_max),
+        supply_min=float(s.supply_pressure_min) if watch_supply else -np.inf,
+        pressure_a=int(act.pressure_a_index) if watch_pressure else -1,
+        supply_index=int(act.supply_hold_index) if watch_supply else -1,
+        pressure_noise=_c(np.zeros((1, 12)) if pressure_noise is None or not watch_pressure else pressure_noise),
+        inverse_jacobian=_c(np.linalg.inv(inverse_kinematics(ref.pose, machine.model).jacobian)),
+        home_lengths=_c(inverse_kinematics(machine.model.home_pose[None], machine.model).lengths[0]),
+        deceleration=float(s.deceleration), dwell=float(s.dwell), return_speed=float(s.return_speed),
+        home_tolerance=float(s.home_tolerance), rest_speed=float(s.rest_speed),
+        stop_samples=int(np.ceil(s.time_limit / h)) + 1, reference_samples=int(n),
+        state=np.zeros(kernel.SAFETY_STATE_SIZE))
+
+
+def _trip(state: np.ndarray, time: np.ndarray) -> SafetyTrip:
+    """What the kernel's safety state says of a trip, times from the run's `time` (s)."""
+    code, sample = int(state[kernel.MONITOR]), int(state[kernel.TRIP_SAMPLE])
+    value, bound = float(state[kernel.VALUE]), float(state[kernel.BOUND])
+    if kernel.MONITORS[code - 1] == "valve_saturation":  # counted in samples: as seconds
+        h = time[1] - time[0]
+        value, bound = value * h, bound * h
+    return SafetyTrip(kernel.MONITORS[code - 1], int(state[kernel.STRUT]), value, bound, MONITOR_UNITS[code - 1],
+                      sample, float(time[sample]), bool(state[kernel.COMPLETE]), float(time[-1]))
 
 
 def control_law(machine: Machine, ref: Reference, feedback: FeedbackConfig,

@@ -5,7 +5,8 @@ import numpy as np
 
 from pkmctl.errors import PkmUserError
 from pkmctl.machine.dynamics import inverse_dynamics
-from pkmctl.machine.kinematics import inverse_kinematics, pose_rates_to_twist, strut_accelerations, workspace_violations
+from pkmctl.machine.kinematics import (clearance_violations, inverse_kinematics, pose_rates_to_twist, strut_accelerations,
+                                      workspace_violations)
 from pkmctl.layouts.trajectory import TrajectoryRecord
 from pkmctl.trajectory import TrajectorySamples
 from pkmctl.machine.machine import Machine
@@ -41,13 +42,15 @@ def strut_motion(machine: Machine, samples: TrajectorySamples) -> TrajectoryReco
 
 def check_motion(machine: Machine, record: TrajectoryRecord, force_margin: float) -> None:
     """Raise PkmUserError listing where the motion leaves the workspace or exceeds a limit: stroke,
-    cardan and ball-joint ranges, Jacobian conditioning, strut speed and acceleration, and the
-    nominal forces against `force_margin` times the force limit."""
+    cardan and ball-joint ranges, the clearance between legs and the platform's box (where the
+    machine states them), Jacobian conditioning, strut speed and acceleration, and the nominal
+    forces against `force_margin` times the force limit."""
     _refuse_non_finite(record, ("pose", "twist", "twist_dot", "lengths", "length_rates", "length_accelerations"))
     with np.errstate(all="ignore"):
         kin = inverse_kinematics(record.pose, machine.model)
         found = [v.describe(record.time) for v in
-                 workspace_violations(kin, machine.limits, record.length_rates, record.length_accelerations)]
+                 workspace_violations(kin, machine.limits, record.length_rates, record.length_accelerations)
+                 + clearance_violations(record.pose, machine.model, machine.limits)]
     if not found:
         _refuse_non_finite(record, ("nominal_forces",))
     bound = force_margin * machine.limits.force_max

@@ -23,11 +23,14 @@ K is the flow gain of one edge at full opening (rated flow at half the rated val
 null leakage as an opening of every edge, C_i the internal leakage. Below the vapour pressure
 (reached only by an integration step's overshoot: beta -> 0 there) a chamber relaxes back to it.
 Effects: coulomb (seal friction's dry part), valve_frequency_error, bulk_modulus_spread, leakage
-(internal and null), supply_ripple; each switchable.
+(internal and null), supply_ripple; each switchable. Faults (`HydraulicFaults`, docs/safety.md),
+timed by the sample's time: a spool stuck at an opening, the supply falling, a chamber vented to
+the tank through an orifice (a broken hose).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+import math
+from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
 import numba as nb
@@ -66,6 +69,50 @@ class HydraulicParams(NamedTuple):
     sign_velocity: float  # m/s
     dry_friction: bool
     home_lengths: np.ndarray  # (6,) m, the piston's middle
+    stuck_strut: int = -1  # 0-based; -1: no stuck valve
+    stuck_opening: float = 0.0
+    stuck_start: float = 0.0  # s
+    stuck_end: float = 0.0  # s
+    drop_time: float = math.inf  # s, the supply starts to fall
+    drop_pressure: float = 0.0  # Pa, absolute, where it ends
+    drop_ramp: float = 1.0  # s
+    vent_strut: int = -1  # 0-based; -1: no broken hose
+    vent_chamber: int = 0  # 0: A, 1: B
+    vent_time: float = math.inf  # s
+    vent_opening: float = 0.0  # times one valve edge at full opening
+
+
+@dataclass(frozen=True)
+class HydraulicFaults:
+    """Faults of the cylinders and their supply (SI; struts 0-based, -1: none): a spool stuck at
+    `stuck_opening` over [stuck_start, stuck_end) s; the supply falling linearly from `drop_time`
+    to `drop_pressure` Pa (absolute) over `drop_ramp` s; chamber `vent_chamber` (0: A, 1: B) of
+    `vent_strut` vented to the tank from `vent_time` through `vent_opening` valve edges."""
+
+    stuck_strut: int = -1
+    stuck_opening: float = 0.0
+    stuck_start: float = 0.0
+    stuck_end: float = 0.0
+    drop_time: float = math.inf
+    drop_pressure: float = 0.0
+    drop_ramp: float = 1.0
+    vent_strut: int = -1
+    vent_chamber: int = 0
+    vent_time: float = math.inf
+    vent_opening: float = 0.0
+
+    @classmethod
+    def from_config(cls, faults) -> "HydraulicFaults":
+        """The faults of a `FaultsConfig` (its stuck valve, supply drop and broken hose)."""
+        out = {}
+        if (f := faults.stuck_valve) is not None:
+            out.update(stuck_strut=f.strut - 1, stuck_opening=f.opening, stuck_start=f.time, stuck_end=f.time + f.duration)
+        if (f := faults.supply_drop) is not None:
+            out.update(drop_time=f.time, drop_pressure=f.pressure, drop_ramp=f.ramp_time)
+        if (f := faults.broken_hose) is not None:
+            out.update(vent_strut=f.strut - 1, vent_chamber="AB".index(f.chamber), vent_time=f.time,
+                       vent_opening=f.opening)
+        return cls(**out)
 
 
 @dataclass(frozen=True)
@@ -97,6 +144,7 @@ class Hydraulic:
     coulomb: np.ndarray  # (6,) N
     sign_smoothing_velocity: float  # m/s
     enabled: frozenset[str]
+    faults: HydraulicFaults = field(default_factory=HydraulicFaults)
 
     kind = KIND
     EFFECTS = EFFECTS
@@ -104,6 +152,8 @@ class Hydraulic:
     state_size = 24
     command_max = 1.0  # the normalised valve command's limit: the kernel clips the command there
     command_units = "1"
+    supply_hold_index = 1  # where the supply pressure is in hold (the safety monitor reads it)
+    FAULTS = ("stuck_valve", "supply_drop", "broken_hose")  # the faults it takes (`with_faults`)
     pressure_a_index, pressure_b_index = PRESSURE_A, PRESSURE_B  # where a law finds p_A, p_B in x
     STATE_FIELDS = (  # the blocks of 6 of x as a measurement artefact stores them: name, units, long name
         ("spool_position", "1", "valve spool opening, normalised, positive opens supply to chamber A"),
@@ -162,6 +212,10 @@ class Hydraulic:
         x[PRESSURE_B:PRESSURE_B + 6] = self.mean_pressure() - 0.5 * p_l
         return x
 
+    def with_faults(self, faults) -> "Hydraulic":
+        """These cylinders with the stuck valve, supply drop and broken hose of `faults` (FaultsConfig)."""
+        return replace(self, faults=HydraulicFaults.from_config(faults))
+
     def with_effects(self, effects: dict[str, bool]) -> "Hydraulic":
         on = {name for name, value in effects.items() if value}
         return replace(self, enabled=(self.enabled - set(effects)) | on)
@@ -183,7 +237,8 @@ class Hydraulic:
             internal_leakage=float(self.internal_leakage) if leak else 0.0,
             viscous=_c(self.viscous), coulomb=_c(self.coulomb) if "coulomb" in on else np.zeros(6),
             sign_velocity=float(self.sign_smoothing_velocity), dry_friction="coulomb" in on,
-            home_lengths=_c(home_lengths))
+            home_lengths=_c(home_lengths), **{name: type(value)(getattr(self.faults, name))
+                                              for name, value in HydraulicParams._field_defaults.items()})
 
 
 def from_preset(preset) -> Hydraulic:
@@ -248,9 +303,13 @@ def seal_friction(v, viscous, coulomb, v_sign, dry):
 
 @nb.njit(**_JIT)
 def supply_at(p, t):
+    """The supply pressure Pa at t s: its ripple, and its fall after a supply drop."""
+    supply = p.supply
+    if t > p.drop_time:
+        supply -= (p.supply - p.drop_pressure) * min((t - p.drop_time) / p.drop_ramp, 1.0)
     if p.ripple_amplitude == 0.0:
-        return p.supply
-    return p.supply + p.ripple_amplitude * np.sin(2.0 * np.pi * p.ripple_frequency * t)
+        return supply
+    return supply + p.ripple_amplitude * np.sin(2.0 * np.pi * p.ripple_frequency * t)
 
 
 class _Implementation:
@@ -274,13 +333,21 @@ class _Implementation:
     @staticmethod
     def state_derivative(p, hold, x, f_cmd, lengths, rates, out):
         w, z = p.valve_omega, p.valve_damping
-        area = p.area
+        area, t = p.area, hold[0]
         for i in range(6):
             xv, xv_dot = x[i], x[6 + i]
             p_a, p_b = x[PRESSURE_A + i], x[PRESSURE_B + i]
             out[i] = xv_dot
             out[6 + i] = w * w * (f_cmd[i] - xv) - 2.0 * z * w * xv_dot
+            if i == p.stuck_strut and p.stuck_start <= t < p.stuck_end:
+                out[i], out[6 + i] = 0.0, 0.0  # the spool stuck: its state holds, its flow is the stuck opening's
+                xv = p.stuck_opening
             q_a, q_b = valve_flows(p, xv, p_a, p_b, hold[1])
+            if i == p.vent_strut and t >= p.vent_time:
+                if p.vent_chamber == 0:
+                    q_a -= p.flow_gain * p.vent_opening * smooth_root(p_a - p.tank, p.linear_below)
+                else:
+                    q_b -= p.flow_gain * p.vent_opening * smooth_root(p_b - p.tank, p.linear_below)
             leak = p.internal_leakage * (p_a - p_b)
             y = lengths[i] - p.home_lengths[i]
             v = rates[i]
