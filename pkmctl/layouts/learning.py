@@ -7,7 +7,8 @@ noise_floor_error (N, 6) m; plant/freqs (F,) Hz, plant/response_real, _imag, pla
 (F, 6, 6) 1; design/gains (6,), design/rho (F,), and what the law stores of its tuning (phase lead: leads,
 cutoffs Hz, Nyquist data; contraction mapping: weighting, impulse responses, ARMAX models).
 Root attributes: law, coupled_factor, coupled_factor_freq_hz, per_strut_factor, band_hz,
-diverged, freeze_after, and the machine's identity.
+diverged, freeze_after, stopped (only when a safety trip ended the iteration: why), and the
+machine's identity.
 """
 from __future__ import annotations
 
@@ -80,6 +81,8 @@ def write_learning(out: ArtefactWriter, run: "LearningRun", machine: Machine) ->
     out.attrs("/", law=design.kind, coupled_factor=design.factor, coupled_factor_freq_hz=design.factor_freq_hz,
               per_strut_factor=design.per_channel_factor, band_hz=design.law.band_hz, diverged=trials.diverged,
               freeze_after=trials.freeze_after)
+    if trials.stopped:  # a safety trip ended the iteration
+        out.attrs("/", stopped=trials.stopped)
     write_machine_identity(out, machine)
 
 

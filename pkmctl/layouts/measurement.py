@@ -14,6 +14,15 @@ measured/pressure_a and measured/pressure_b (N, 6) Pa, and its continuous states
 (truth/spool_position, truth/spool_rate, truth/pressure_a, truth/pressure_b). Pressures are
 absolute, in Pa; the load pressure p_L = p_A - p_B is positive when it pushes the strut out; each
 pressure dataset's long name and the root attribute pressure_convention say so.
+
+A run in which a safety monitor tripped (docs/safety.md) runs on through its controlled stop, every
+dataset to the stop's last sample (the time axis then ends there, or goes beyond the trajectory's
+end), measured/reference_lengths the stop's reference from the trip on, and writes the group
+safety/: its attributes monitor (the name), strut (1-6, 0 for the platform or the supply) and
+stop_complete (1: at rest at home within the time limit), and datasets trip_time, stop_end_time
+(s), value and threshold (the monitor's units), the state at the trip safety/at_trip/* (the truth
+and measured signals' rows at the trip sample, their units as theirs), and diagnostics/stopping
+(N,), 1 from the trip on.
 """
 from __future__ import annotations
 
@@ -57,6 +66,12 @@ HYDRAULIC_MEASURED = {
 DIAGNOSTICS = {
     "substeps": Field("diagnostics/substeps", "1", "RK4 sub-steps after each sample", ("N",)),
     "saturated": Field("diagnostics/saturated", "1", "1 where the command was clipped", ("N", 6)),
+}
+SAFETY = {
+    "trip_time": Field("safety/trip_time", "s", "time the safety monitor tripped (the controlled stop's start)", ()),
+    "stop_end_time": Field("safety/stop_end_time", "s", "time of the last sample: the controlled stop complete, "
+                           "or its time limit or a stroke end reached", ()),
+    "stopping": Field("diagnostics/stopping", "1", "1 from the safety trip on: the controlled stop", ("N",)),
 }
 
 
@@ -106,8 +121,29 @@ def write_measurement(out: ArtefactWriter, result, machine: Machine) -> None:
         write_fields(out, table, {name: result.actuator_state[:, 6 * k:6 * k + 6]
                                   for k, (name, _, _) in enumerate(state_fields)})
     write_fields(out, DIAGNOSTICS, {"substeps": result.substeps, "saturated": result.saturated.astype(np.uint8)})
+    if result.trip is not None:
+        write_trip(out, result, state_fields)
     out.attrs("/", sample_time=float(machine.controller.sample_time))
     write_machine_identity(out, machine)
+
+
+def write_trip(out: ArtefactWriter, result, state_fields: tuple) -> None:
+    """The safety/ group of a run whose monitor tripped (the module's docstring)."""
+    trip = result.trip
+    stopping = (np.arange(len(result.time)) >= trip.sample).astype(np.uint8)
+    write_fields(out, SAFETY, {"trip_time": trip.time, "stop_end_time": trip.end_time, "stopping": stopping})
+    for name, value in (("value", trip.value), ("threshold", trip.threshold)):
+        out.dataset(f"safety/{name}", value, trip.units, f"the monitor's {name} at the trip")
+    out.attrs("safety", monitor=trip.monitor, strut=int(trip.strut), stop_complete=int(trip.stop_complete))
+    rows = {"truth/" + key: (getattr(result, attr), TRUTH[key]) for key, attr in
+            (("pose", "true_pose"), ("twist", "true_twist"), ("lengths", "true_lengths"),
+             ("length_rates", "true_rates"))}
+    rows["measured/lengths"] = (result.measured_lengths, MEASURED["lengths"])
+    rows["measured/reference_lengths"] = (result.reference_lengths, MEASURED["reference_lengths"])
+    for k, (name, units, long_name) in enumerate(state_fields):
+        rows[f"truth/{name}"] = (result.actuator_state[:, 6 * k:6 * k + 6], Field("", units, long_name, ("N", 6)))
+    for path, (signal, field) in rows.items():
+        out.dataset(f"safety/at_trip/{path}", signal[trip.sample], field.units, f"at the trip: {field.long_name}")
 
 
 def read_measurement(path: Path, machine: Machine, with_truth: bool = False) -> MeasurementRecord:
