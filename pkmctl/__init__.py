@@ -28,6 +28,7 @@ _EXPORTS = {
     "simulate": "pkmctl.plant.simulate",
     "RunSettings": "pkmctl.plant.simulate",
     "SimulationResult": "pkmctl.plant.simulate",
+    "SafetyTrip": "pkmctl.plant.simulate",
     "identify": "pkmctl.identification.stage",
     "LoggedRun": "pkmctl.identification.stage",
     "Identification": "pkmctl.identification.stage",
@@ -42,6 +43,7 @@ _EXPORTS = {
     # the options of the stages (the config sections, with their defaults and bounds)
     "FeedbackConfig": "pkmctl.config",
     "IntegratorConfig": "pkmctl.config",
+    "FaultsConfig": "pkmctl.config",
     "ModelConfig": "pkmctl.config",
     "DerivativeConfig": "pkmctl.config",
     "EstimatorConfig": "pkmctl.config",
