@@ -87,7 +87,7 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="fewer periods averaged")
     parser.add_argument("--seeds", type=int, default=3)
     args = parser.parse_args()
-    hsp = pkmctl.build_machine(pkmctl.load_preset("hsp"))
+    hsp = replace(pkmctl.build_machine(pkmctl.load_preset("hsp")), safety=None)  # a low-gain loop's path error would trip
     modes = modal_frequencies(hsp)
     print("modal frequencies J^T K_h J vs M (nominal machine at home), Hz:", np.round(modes.frequencies, 2).tolist())
     low = replace(hsp, controller=replace(hsp.controller, decoupled=replace(

@@ -37,7 +37,7 @@ VARIANTS = {  # (pressure feedback, feedforward, flow linearisation)
 def variant(machine, pressure: bool, feedforward: str, flow: bool):
     d = machine.controller.decoupled
     d = replace(d, pressure_gain=d.pressure_gain if pressure else 0.0, feedforward=feedforward, flow_linearisation=flow)
-    return replace(machine, controller=replace(machine.controller, decoupled=d))
+    return replace(machine, safety=None, controller=replace(machine.controller, decoupled=d))  # P alone would trip
 
 
 def figures(run, trajectory, frequency: float = 10.0, skip_periods: int = 2):

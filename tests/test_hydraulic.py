@@ -76,7 +76,8 @@ def test_palida_keeps_its_canonical_form():
     """The sections added for a second machine do not appear in a preset that does not use them,
     so PaLiDA's identity (recorded in every artefact) is unchanged."""
     text = config_to_canonical_yaml(pkmctl.load_preset("palida"))
-    for key in ("specimen", "decoupled", "leakage", "supply_ripple", "pressure_noise_rms", "bulk_modulus_spread"):
+    for key in ("specimen", "decoupled", "leakage", "supply_ripple", "pressure_noise_rms", "bulk_modulus_spread",
+                "safety", "leg_clearance", "platform_box"):
         assert key not in text
     assert "kind: direct_drive" in text and "pd:" in text
 
@@ -271,11 +272,12 @@ def test_step_halving_of_the_closed_loop(hsp, heave):
 def test_the_standard_regime_tracks(hsp, heave):
     """10 Hz at 25 mm peak to peak in heave, the nominal specimen, every effect on: the full
     feedforward keeps the strut error below 1 mm RMS, the velocity feedforward alone below 1.5 mm,
-    and P alone does far worse (the feedforward is what tracks)."""
+    and P alone does far worse (the feedforward is what tracks). Without the safety monitors, which
+    would stop P alone (docs/safety.md)."""
     window = (heave.time > 0.2) & (heave.time < 0.4)
 
     def rms(mode):
-        machine = replace(hsp, controller=replace(hsp.controller, decoupled=replace(
+        machine = replace(hsp, safety=None, controller=replace(hsp.controller, decoupled=replace(
             hsp.controller.decoupled, feedforward=mode)))
         run = simulate(machine, heave, RunSettings(seed=1))
         e = run.reference_lengths - run.true_lengths
