@@ -71,7 +71,7 @@ class SafetyParams(NamedTuple):
     chamber pressures Pa (p_A at x[pressure_a], p_B 6 further, with `pressure_noise` (N', 12) Pa;
     pressure_a -1: none) and the supply pressure Pa (hold[supply_index]; -1: none). The stop: the
     home lengths (6,) m, deceleration m/s^2, dwell s, return speed m/s, home tolerance m, rest speed
-    m/s, at most `stop_samples` samples; the law and the feedforward read their rows from
+    m/s, for at most `stop_samples` samples; the law and the feedforward read their rows from
     `reference_samples` on during the stop (the home pose at rest). `state` (SAFETY_STATE_SIZE,)
     starts at zero and records the trip and the stop."""
 
@@ -246,14 +246,14 @@ def _stiffness_substeps(actuator, work, ldot, h_sample, min_sub):
     return min_sub * max(1, int(np.ceil(h_sample * lam / RK4_STABLE_STEP)))
 
 
-@nb.njit(**_INLINE)
+@nb.njit(**_JIT)
 def _trip(st, code, strut, value, bound):
     """Record the first monitor that trips at this sample (later ones are not recorded)."""
     if st[TRIPPED] == 0.0:
         st[TRIPPED], st[MONITOR], st[STRUT], st[VALUE], st[BOUND] = 1.0, code, strut, value, bound
 
 
-@nb.njit(**_INLINE)
+@nb.njit(**_JIT)
 def _monitor(safety, n, r_len, meas, v_filt, x, hold, work):
     """Evaluate every monitor at sample n on what the controller measures; True when one trips."""
     st = safety.state
@@ -295,7 +295,7 @@ def _monitor(safety, n, r_len, meas, v_filt, x, hold, work):
     return True
 
 
-@nb.njit(**_INLINE)
+@nb.njit(**_JIT)
 def _stop_plan(safety, h, r_len, r_vel):
     """The controlled stop from the reference (r_len m, r_vel m/s) at the trip: each strut to rest
     at the deceleration, the hold, then a quintic to home within the deceleration and return speed."""
@@ -313,7 +313,7 @@ def _stop_plan(safety, h, r_len, r_vel):
     st[RETURN_TIME] = duration
 
 
-@nb.njit(**_INLINE)
+@nb.njit(**_JIT)
 def _stop_reference(safety, ts, r_len, r_vel):
     """The stop's strut reference (m, m/s) ts s after the trip."""
     st, a = safety.state, safety.deceleration
@@ -335,7 +335,7 @@ def _stop_reference(safety, ts, r_len, r_vel):
             r_len[i], r_vel[i] = safety.home_lengths[i], 0.0
 
 
-@nb.njit(**_INLINE)
+@nb.njit(**_JIT)
 def _stop_complete(safety, ts, meas, v_filt):
     """Whether the stop's return is over and every measured strut is at rest at home."""
     st = safety.state
@@ -369,9 +369,10 @@ def closed_loop(body, actuator, law, loop, safety, ref_len, ref_vel, feedforward
     (with that sample's command). The equations: docs/machine-model.md, Closed loop.
 
     With the safety monitors enabled, a monitor that trips starts the controlled stop at that
-    sample (docs/safety.md): the loop runs on, past n_stop and into the rows of `out` beyond N,
-    until the stop is complete or `safety.stop_samples` have passed (or a strut reaches its stroke's
-    end), and returns (STATUS_STOPPED, samples run); `safety.state` says what happened.
+    sample (docs/safety.md), and the call returns STATUS_STOPPED with the samples it ran: at
+    n_stop, or earlier when the stop is complete, has lasted `safety.stop_samples` or a strut
+    reaches its stroke's end (then safety.state[END] is the samples run). The caller continues a
+    stop that is none of these into the rows of `out` beyond N.
     """
     h = loop.sample_time
     n_samples = ref_len.shape[0]
@@ -386,9 +387,12 @@ def closed_loop(body, actuator, law, loop, safety, ref_len, ref_vel, feedforward
     r_len, r_vel = np.empty(6), np.empty(6)
     v_filt, y_prev = carry.rate_filter.copy(), carry.last_reading.copy()
     st = safety.state
-    n, end = n_start, n_stop
-    while n < end:
+    n_run = n_stop
+    for n in range(n_start, n_stop):
         stopping = st[TRIPPED] > 0.0
+        if stopping and n - st[TRIP_SAMPLE] >= safety.stop_samples:  # the time limit: the stop ends here
+            st[END], n_run = n, n
+            break
         t = n * h
         m = n if not stopping else safety.reference_samples + n - int(st[TRIP_SAMPLE])  # the law's row
         # Sense: true strut lengths of the current state, then Hall readings.
@@ -421,7 +425,6 @@ def closed_loop(body, actuator, law, loop, safety, ref_len, ref_vel, feedforward
                 _stop_plan(safety, h, r_len, r_vel)  # the stop starts from this reference, at this sample
                 stopping = True
                 m = safety.reference_samples
-                end = min(n + safety.stop_samples, out.pose.shape[0])
         for i in range(6):
             e[i] = r_len[i] - meas[i]
             ed[i] = r_vel[i] - v_filt[i]
@@ -479,9 +482,9 @@ def closed_loop(body, actuator, law, loop, safety, ref_len, ref_vel, feedforward
             for j in range(size):
                 state[j] += dt / 6.0 * (stages[0, j] + 2.0 * stages[1, j] + 2.0 * stages[2, j] + stages[3, j])
         actuators.sample_end(actuator, hold, state[12:], f_cmd, h)
-        n += 1
         if stopping and _stop_complete(safety, t - st[TRIP_SAMPLE] * h, meas, v_filt):
-            st[COMPLETE] = 1.0
+            st[COMPLETE], st[END] = 1.0, n + 1
+            n_run = n + 1
             break
     for j in range(size):
         carry.state[j] = state[j]
@@ -491,8 +494,7 @@ def closed_loop(body, actuator, law, loop, safety, ref_len, ref_vel, feedforward
         carry.rate_filter[i] = v_filt[i]
         carry.last_reading[i] = y_prev[i]
     if st[TRIPPED] > 0.0:
-        st[END] = n
-        return STATUS_STOPPED, n
+        return STATUS_STOPPED, n_run
     return STATUS_OK, n_stop
 
 

@@ -229,6 +229,9 @@ def simulate_closed_loop(machine: Machine, ref: Reference, settings: RunSettings
         raise_if_interrupted()
         if progress is not None:
             progress(sample)
+    state = safety.state
+    if status == kernel.STATUS_STOPPED and not state[kernel.END]:  # the stop goes on, to its time limit
+        status, sample = closed_loop(*args, sample, n_run, out)
     t_fail = sample * h
     if status == kernel.STATUS_NONFINITE:
         raise PkmUserError(f"the simulation diverged (non-finite state) at sample {sample} (t = {t_fail:.4f} s)")
@@ -236,7 +239,7 @@ def simulate_closed_loop(machine: Machine, ref: Reference, settings: RunSettings
         raise PkmUserError(
             f"the simulated machine left the stroke {list(machine.limits.stroke)} m at sample {sample} "
             f"(t = {t_fail:.4f} s): the state diverged or the reference is infeasible")
-    ran = sample if status == kernel.STATUS_STOPPED else n
+    ran = int(state[kernel.END]) if status == kernel.STATUS_STOPPED else n
     time = run_ref.time[:ran]
     violations = joint_limit_violations(out.pose[:ran], model, machine.limits)  # the kernel checks the stroke
     if violations:
@@ -313,7 +316,7 @@ def safety_params(machine: Machine, ref: Reference, n: int, pressure_noise: np.n
         home_lengths=_c(inverse_kinematics(machine.model.home_pose[None], machine.model).lengths[0]),
         deceleration=float(s.deceleration), dwell=float(s.dwell), return_speed=float(s.return_speed),
         home_tolerance=float(s.home_tolerance), rest_speed=float(s.rest_speed),
-        stop_samples=int(np.ceil(s.time_limit / h)) + 1, reference_samples=int(n),
+        stop_samples=int(np.ceil(s.time_limit / h)), reference_samples=int(n),
         state=np.zeros(kernel.SAFETY_STATE_SIZE))
 
 
