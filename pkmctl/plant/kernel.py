@@ -254,10 +254,10 @@ def _trip(st, code, strut, value, bound):
 
 
 @nb.njit(**_JIT)
-def _monitor(safety, n, r_len, meas, v_filt, x, hold, work):
-    """Evaluate every monitor at sample n on what the controller measures; True when one trips."""
+def _monitor(safety, n, r_len, meas, v_filt, x, hold, ep):
+    """Evaluate every monitor at sample n on what the controller measures (ep (6,): scratch); True
+    when one trips."""
     st = safety.state
-    ep = work[3]
     for i in range(6):
         err = abs(r_len[i] - meas[i])
         if err > safety.strut_error:
@@ -421,7 +421,7 @@ def closed_loop(body, actuator, law, loop, safety, ref_len, ref_vel, feedforward
             for i in range(6):
                 r_len[i] = ref_len[n, i]
                 r_vel[i] = ref_vel[n, i]
-            if safety.enabled and _monitor(safety, n, r_len, meas, v_filt, state[12:], hold, work):
+            if safety.enabled and _monitor(safety, n, r_len, meas, v_filt, state[12:], hold, work[3]):
                 _stop_plan(safety, h, r_len, r_vel)  # the stop starts from this reference, at this sample
                 stopping = True
                 m = safety.reference_samples
