@@ -16,11 +16,13 @@ import pytest
 
 import pkmctl
 from helpers import check_clean_failure, dump_yaml, pkmctl as run_pkmctl, road_like_spec
-from pkmctl.config import FaultsConfig
+from pkmctl.config import FaultsConfig, PlantMeasurementConfig
 from pkmctl.control.learning import Schedule, TrialOutput, run_trials
+from pkmctl.control.plant_measurement import measure_response
 from pkmctl.errors import PkmUserError
 from pkmctl.machine.kinematics import LEG_PAIRS, leg_clearances, platform_joints, pose_violations
-from pkmctl.plant.simulate import RunSettings, reference_from_motion, simulate, simulate_closed_loop
+from pkmctl.plant.simulate import (RunSettings, reference_from_motion, simulate, simulate_closed_loop,
+                                   trajectory_reference)
 from pkmctl.trajectory import FourierSpec
 from pkmctl.trajectory.vibration import vibration_sine
 
@@ -194,9 +196,10 @@ def test_simulate_writes_the_stop_and_exits_1(tmp_path):
     assert trajectory.exists()
 
 
-def test_a_stopped_trial_ends_the_learning():
+def test_a_stopped_trial_ends_the_learning(hsp, heave):
     """A plant whose trial 2 is stopped by a safety monitor: the iteration ends with trials 0 and 1
-    and says why; a stopped trial 0 leaves nothing to learn from."""
+    and says why; a stopped trial 0 leaves nothing to learn from, nor does a stopped run of the
+    response measurement."""
     reference = np.zeros((50, 6))
 
     class Plant:
@@ -214,3 +217,7 @@ def test_a_stopped_trial_ends_the_learning():
     assert len(record.e_rms_true) == 2 and "trial 2 was stopped" in record.stopped and "monitor tripped" in record.stopped
     with pytest.raises(PkmUserError, match="trial 0 was stopped, nothing to learn from"):
         run_trials(Plant(0), law, Schedule(5))
+    ref = trajectory_reference(hsp, heave)
+    dropout = RunSettings(faults=FaultsConfig(sensor={"strut": 1, "time": FAULT_TIME}))
+    with pytest.raises(PkmUserError, match="measuring the closed loop's response: safety monitor strut_path_error"):
+        measure_response(hsp, ref, dropout, PlantMeasurementConfig(period_s=0.1, top_hz=100.0))

@@ -18,6 +18,7 @@ import numpy as np
 
 from pkmctl.config import PlantMeasurementConfig
 from pkmctl.machine.machine import Machine
+from pkmctl.errors import PkmUserError
 from pkmctl.plant.simulate import Reference, RunSettings, simulate_closed_loop
 
 
@@ -61,7 +62,7 @@ def measure_response(machine: Machine, ref: Reference, settings: RunSettings,
     if periods < 2:
         raise ValueError(f"the task lasts {n * h:.2f} s: at least two periods of {period_s} s are needed")
     rng = np.random.default_rng(np.random.SeedSequence(measurement.seed))
-    base = simulate_closed_loop(machine, ref, settings).measured_lengths
+    base = _untripped(simulate_closed_loop(machine, ref, settings)).measured_lengths
     used = slice(n_period, periods * n_period)  # whole periods after the first (transient)
     inputs, outputs = [], []
     spectra_u, spectra_y = [], []
@@ -71,7 +72,7 @@ def measure_response(machine: Machine, ref: Reference, settings: RunSettings,
         wave, bins = multisine(n_period, h, top_hz, rms, rng)
         excitation = np.zeros((n, 6))
         excitation[: periods * n_period, strut] = np.tile(wave, periods)
-        run = simulate_closed_loop(machine, replace(ref, lengths=ref.lengths + excitation), settings)
+        run = _untripped(simulate_closed_loop(machine, replace(ref, lengths=ref.lengths + excitation), settings))
         response = run.measured_lengths - base
         u = excitation[used, strut]
         y = response[used]
@@ -105,3 +106,10 @@ def fir_from_multisine(response: FrequencyResponse, taps: int) -> np.ndarray:
             lagged[m:, m] = u[: len(u) - m]
         h[:, i, :] = np.linalg.lstsq(lagged, response.outputs[i], rcond=None)[0].T
     return h
+
+
+def _untripped(run):
+    """A run of the response measurement, refused when a safety monitor stopped it."""
+    if run.trip is not None:
+        raise PkmUserError(f"measuring the closed loop's response: {run.trip.describe()}")
+    return run
