@@ -317,6 +317,8 @@ def ilc_run_command(
     target, result = ilc_run.run(config, output, command_line(), strict=strict, warn=warner(quiet),
                                  progress=status_printer(quiet))
     design, trials = result.design, result.trials
+    if trials.stopped:  # a safety trip ended the iteration (docs/safety.md)
+        note(trials.stopped, quiet)
     done(f"{design.kind}: coupled convergence factor {design.factor:.3f} at {design.factor_freq_hz:.1f} Hz; "
          f"e_RMS {1e6 * trials.e_rms_true[0].max():.1f} -> {1e6 * trials.e_rms_true[-1].max():.1f} um "
          f"(noise floor {1e6 * trials.noise_floor.max():.1f} um); "
