@@ -253,7 +253,7 @@ def simulate_closed_loop(machine: Machine, ref: Reference, settings: RunSettings
         actuator_state=out.actuator_state if actuator.state_size else None,
         measured_pressures=(None if pressure_noise is None else
                             out.actuator_state[:, law.pressure_a:law.pressure_b + 6] + pressure_noise[:ran]),
-        trip=None if status != kernel.STATUS_STOPPED else _trip(safety.state, time))
+        trip=None if status != kernel.STATUS_STOPPED else _safety_trip(safety.state, time))
 
 
 def _with_faults(machine: Machine, faults: FaultsConfig) -> tuple[Machine, dict]:
@@ -320,7 +320,7 @@ def safety_params(machine: Machine, ref: Reference, n: int, pressure_noise: np.n
         state=np.zeros(kernel.SAFETY_STATE_SIZE))
 
 
-def _trip(state: np.ndarray, time: np.ndarray) -> SafetyTrip:
+def _safety_trip(state: np.ndarray, time: np.ndarray) -> SafetyTrip:
     """What the kernel's safety state says of a trip, times from the run's `time` (s)."""
     code, sample = int(state[kernel.MONITOR]), int(state[kernel.TRIP_SAMPLE])
     value, bound = float(state[kernel.VALUE]), float(state[kernel.BOUND])

@@ -237,8 +237,8 @@ class Hydraulic:
             internal_leakage=float(self.internal_leakage) if leak else 0.0,
             viscous=_c(self.viscous), coulomb=_c(self.coulomb) if "coulomb" in on else np.zeros(6),
             sign_velocity=float(self.sign_smoothing_velocity), dry_friction="coulomb" in on,
-            home_lengths=_c(home_lengths), **{name: type(value)(getattr(self.faults, name))
-                                              for name, value in HydraulicParams._field_defaults.items()})
+            home_lengths=_c(home_lengths),  # the faults: HydraulicFaults' fields, named as the tuple's last ones
+            **{name: type(value)(getattr(self.faults, name)) for name, value in HydraulicParams._field_defaults.items()})
 
 
 def from_preset(preset) -> Hydraulic:
