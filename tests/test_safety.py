@@ -221,3 +221,21 @@ def test_a_stopped_trial_ends_the_learning(hsp, heave):
     dropout = RunSettings(faults=FaultsConfig(sensor={"strut": 1, "time": FAULT_TIME}))
     with pytest.raises(PkmUserError, match="measuring the closed loop's response: safety monitor strut_path_error"):
         measure_response(hsp, ref, dropout, PlantMeasurementConfig(period_s=0.1, top_hz=100.0))
+
+
+def test_a_stop_that_cannot_complete_says_so(hsp, heave):
+    """A valve stuck for good runs its strut to the stroke's end: the run ends there, the stop
+    incomplete, every signal finite to that sample. A home tolerance no strut can meet: the run ends
+    at the stop's time limit, beyond the trajectory's end."""
+    stuck = FaultsConfig(stuck_valve={"strut": 2, "time": FAULT_TIME, "opening": 1.0, "duration": 10.0})
+    run = simulate(hsp, heave, RunSettings(seed=3, faults=stuck))
+    lo, hi = hsp.limits.stroke
+    assert not run.trip.stop_complete and run.time[-1] == run.trip.end_time
+    assert np.isfinite(run.true_lengths).all() and lo <= run.true_lengths.min() and run.true_lengths.max() <= hi
+    assert abs(run.true_lengths[-1, 1] - hi) < 0.01 or abs(run.true_lengths[-1, 1] - lo) < 0.01  # at its end
+    strict = replace(hsp, safety=replace(hsp.safety, home_tolerance=1e-9))
+    run = simulate(strict, heave, RunSettings(seed=3, faults=FaultsConfig(sensor={"strut": 3, "time": 0.5})))
+    h, limit = hsp.controller.sample_time, hsp.safety.time_limit
+    assert not run.trip.stop_complete and run.trip.end_time > heave.time[-1]
+    assert run.trip.end_time - run.trip.time == pytest.approx(limit - h, abs=1e-9)
+    assert "controlled stop NOT complete" in run.trip.describe()
