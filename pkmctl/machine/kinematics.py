@@ -293,7 +293,7 @@ def joint_limit_violations(pose: np.ndarray, model: "MachineModel", limits: "Lim
     """The first crossing per strut of the cardan and ball-joint limits along poses (N, 6), as
     `workspace_violations` finds them, without every angle: a compiled scan compares the strut
     directions with the limits' sines and cosines; the angles are computed at the crossings only."""
-    pose = np.ascontiguousarray(pose, dtype=np.float64)
+    pose = np.require(pose, np.float64, ["C", "W"])  # writeable: one compiled version for every caller
     x0 = np.ascontiguousarray(model.cardan_axes, dtype=np.float64)
     z0 = np.ascontiguousarray(model.home_directions, dtype=np.float64)
     cardan, ball = np.radians(limits.cardan_max_deg), np.radians(limits.ball_max_deg)
@@ -347,7 +347,7 @@ BOX_AXES = ("x", "y", "z")
 def leg_clearances(pose: np.ndarray, model: "MachineModel") -> np.ndarray:
     """(N, 15) m: the distance between the axes of every pair of legs (`LEG_PAIRS`), each the
     segment from its cardan centre a_i to its ball joint p_i, along poses (N, 6)."""
-    pose = np.ascontiguousarray(pose, dtype=np.float64)
+    pose = np.require(pose, np.float64, ["C", "W"])  # writeable: one compiled version for every caller
     out = np.empty((pose.shape[0], len(LEG_PAIRS)))
     _leg_clearance_scan(pose, np.ascontiguousarray(model.base_points, dtype=np.float64),
                         np.ascontiguousarray(model.platform_points, dtype=np.float64),

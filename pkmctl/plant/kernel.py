@@ -248,7 +248,8 @@ def _stiffness_substeps(actuator, work, ldot, h_sample, min_sub):
 
 @nb.njit(**_JIT)
 def _trip(st, code, strut, value, bound):
-    """Record the first monitor that trips at this sample (later ones are not recorded)."""
+    """Record the first monitor that trips at this sample (later ones are not recorded); every
+    argument a float, so that one version is compiled."""
     if st[TRIPPED] == 0.0:
         st[TRIPPED], st[MONITOR], st[STRUT], st[VALUE], st[BOUND] = 1.0, code, strut, value, bound
 
@@ -261,7 +262,7 @@ def _monitor(safety, n, r_len, meas, v_filt, x, hold, ep):
     for i in range(6):
         err = abs(r_len[i] - meas[i])
         if err > safety.strut_error:
-            _trip(st, 1, i + 1, err, safety.strut_error)
+            _trip(st, 1.0, i + 1.0, err, safety.strut_error)
     for k in range(6):
         v = 0.0
         for i in range(6):
@@ -270,25 +271,25 @@ def _monitor(safety, n, r_len, meas, v_filt, x, hold, ep):
     position = np.sqrt(ep[0] * ep[0] + ep[1] * ep[1] + ep[2] * ep[2])
     angle = np.sqrt(ep[3] * ep[3] + ep[4] * ep[4] + ep[5] * ep[5])
     if position > safety.platform_position:
-        _trip(st, 2, 0, position, safety.platform_position)
+        _trip(st, 2.0, 0.0, position, safety.platform_position)
     if angle > safety.platform_angle:
-        _trip(st, 3, 0, angle, safety.platform_angle)
+        _trip(st, 3.0, 0.0, angle, safety.platform_angle)
     for i in range(6):
         if abs(v_filt[i]) > safety.speed:
-            _trip(st, 4, i + 1, abs(v_filt[i]), safety.speed)
+            _trip(st, 4.0, i + 1.0, abs(v_filt[i]), safety.speed)
     for i in range(6):
         if st[SATURATED + i] > safety.saturation_samples:
-            _trip(st, 5, i + 1, st[SATURATED + i], safety.saturation_samples)
+            _trip(st, 5.0, i + 1.0, st[SATURATED + i], float(safety.saturation_samples))
     if safety.pressure_a >= 0:
         for c in range(2):
             for i in range(6):
                 p = x[safety.pressure_a + 6 * c + i] + safety.pressure_noise[n, 6 * c + i]
                 if p < safety.pressure_min:
-                    _trip(st, 6, i + 1, p, safety.pressure_min)
+                    _trip(st, 6.0, i + 1.0, p, safety.pressure_min)
                 elif p > safety.pressure_max:
-                    _trip(st, 6, i + 1, p, safety.pressure_max)
+                    _trip(st, 6.0, i + 1.0, p, safety.pressure_max)
     if safety.supply_index >= 0 and n > 0 and hold[safety.supply_index] < safety.supply_min:
-        _trip(st, 7, 0, hold[safety.supply_index], safety.supply_min)
+        _trip(st, 7.0, 0.0, hold[safety.supply_index], safety.supply_min)
     if st[TRIPPED] == 0.0:
         return False
     st[TRIP_SAMPLE] = n

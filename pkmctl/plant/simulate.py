@@ -278,13 +278,16 @@ def _with_stop_rows(machine: Machine, ref: Reference, rows: int) -> Reference:
     read during a controlled stop (the static forces at home as the feedforward, if `ref` has one)."""
     h = machine.controller.sample_time
     home = machine.model.home_pose
-    still = np.zeros((rows, 6))
-    static = inverse_dynamics(machine.model, home[None], np.zeros((1, 6)), np.zeros((1, 6)))[0]
+    still, forces = np.zeros((rows, 6)), np.zeros((rows, 6))
+    if np.any(ref.feedforward):
+        forces[:] = inverse_dynamics(machine.model, home[None], np.zeros((1, 6)), np.zeros((1, 6)))[0]
     home_lengths = inverse_kinematics(home[None], machine.model).lengths[0]
-    return Reference(np.r_[ref.time, ref.time[-1] + h * np.arange(1, rows + 1)], np.r_[ref.pose, np.tile(home, (rows, 1))],
-                     np.r_[ref.twist, still], np.r_[ref.twist_dot, still], np.r_[ref.lengths, np.tile(home_lengths, (rows, 1))],
-                     np.r_[ref.rates, still],
-                     np.r_[ref.feedforward, np.tile(static, (rows, 1)) if np.any(ref.feedforward) else still])
+    extended = (np.r_[ref.time, ref.time[-1] + h * np.arange(1, rows + 1)], np.r_[ref.pose, np.tile(home, (rows, 1))],
+                np.r_[ref.twist, still], np.r_[ref.twist_dot, still], np.r_[ref.lengths, np.tile(home_lengths, (rows, 1))],
+                np.r_[ref.rates, still], np.r_[ref.feedforward, forces])
+    for new, old in zip(extended, (ref.time, ref.pose, ref.twist, ref.twist_dot, ref.lengths, ref.rates, ref.feedforward)):
+        new.setflags(write=old.flags.writeable)  # read-only as given: the compiled kernels keep their one version
+    return Reference(*extended)
 
 
 def safety_params(machine: Machine, ref: Reference, n: int, pressure_noise: np.ndarray | None) -> kernel.SafetyParams:
