@@ -6,7 +6,8 @@ actuators' continuous states. Between samples the force command is held; what ea
 of it (its lag, friction, ripple...) is the actuator kind's (`pkmctl.plant.actuators`), the command
 from the errors the control law's (`pkmctl.plant.control_laws`). Every parameter and state is a
 NamedTuple read by name. The equations: docs/machine-model.md, Truth plant, Closed loop and
-Integrator.
+Integrator. A machine's safety functions (its monitors and the controlled stop a trip starts) run
+in the same loop (`SafetyParams`, docs/safety.md).
 """
 from __future__ import annotations
 
