@@ -14,6 +14,7 @@ import numpy as np
 from pkmctl.config import PlantMeasurementConfig
 from pkmctl.control.response import FrequencyResponse, fir_from_multisine, multisine, multisine_runs, response_from_runs
 from pkmctl.machine.machine import Machine
+from pkmctl.errors import PkmUserError
 from pkmctl.plant.simulate import Reference, RunSettings, simulate_closed_loop
 
 
@@ -22,16 +23,23 @@ def measure_response(machine: Machine, ref: Reference, settings: RunSettings,
                      progress: Callable[[str], None] | None = None) -> FrequencyResponse:
     """Measure the 6 x 6 response around the motion of `ref` (`control.response`) with the
     multisine of `measurement` (period s, top frequency Hz, rms m, seed); the reference must last at
-    least two periods."""
+    least two periods. A run that a safety monitor stopped is refused (PkmUserError)."""
     design = multisine_runs(len(ref.time), 6, machine.controller.sample_time, measurement)
-    base = simulate_closed_loop(machine, ref, settings).measured_lengths
+    base = _untripped(simulate_closed_loop(machine, ref, settings)).measured_lengths
     outputs = []
     for strut in range(6):
         if progress:
             progress(f"measuring the response to strut {strut + 1} of 6")
         run = simulate_closed_loop(machine, replace(ref, lengths=ref.lengths + design.excitations[strut]), settings)
-        outputs.append(run.measured_lengths)
+        outputs.append(_untripped(run).measured_lengths)
     return response_from_runs(design, base, np.array(outputs))
+
+
+def _untripped(run):
+    """A run of the response measurement, refused when a safety monitor stopped it."""
+    if run.trip is not None:
+        raise PkmUserError(f"measuring the closed loop's response: {run.trip.describe()}")
+    return run
 
 
 __all__ = ["FrequencyResponse", "fir_from_multisine", "measure_response", "multisine"]
