@@ -395,3 +395,36 @@ def test_the_identified_model_gives_the_forces_and_the_csv_can_hold_the_whole_re
     identified = pkmctl.feedforward(machine, task, pkmctl.read_identified(folder / "parameters.h5", machine))
     assert np.abs(identified - task.nominal_forces).max() > 0.1  # the identified model is not the nominal one
     np.testing.assert_array_equal(signals["feedforward"], identified)
+
+
+def test_a_twin_logged_late_is_aligned_before_it_gives_the_floor(campaign, trial1):
+    import pkmctl
+    from dataclasses import replace
+    from pkmctl.layouts.measurement import read_measurement
+
+    folder, machine = campaign[0], trial1[0]
+    twin = read_measurement(folder / "twin.h5", machine)
+
+    def late(k):  # the logger of the twin run started k samples after the controller
+        return replace(twin, **{key: np.concatenate([getattr(twin, key)[k:], np.repeat(getattr(twin, key)[-1:], k, 0)])
+                                for key in ("lengths", "forces", "reference_lengths")})
+
+    reference = pkmctl.read_trajectory(folder / "task.h5", machine).lengths
+    e0, e_twin = reference - read_measurement(folder / "trial0.h5", machine).lengths, reference - twin.lengths
+    write_measurement(folder / "twin_late.h5", late(2), machine)
+    dump_yaml(folder / "step0_late.yaml", {"machine": "palida.yaml", "design": "design.h5", "trajectory": "task.h5",
+                                           "twin": "twin_late.h5"})
+    code, err = cli("ilc-step", folder / "step0_late.yaml", "-m", folder / "trial0.h5", "-o", folder / "late_twin.h5")
+    assert code == 0, err
+    with h5py.File(folder / "late_twin_history.h5") as history, h5py.File(folder / "c1_history.h5") as aligned:
+        np.testing.assert_allclose(history["noise_floor"][()], aligned["noise_floor"][()], rtol=0.02)  # per strut
+    e_twin[:2] = e_twin[2]  # the two samples the late log misses hold the nearest error
+    floor = np.sqrt(np.mean(((e0 - e_twin) / np.sqrt(2)) ** 2, axis=0))
+    with h5py.File(folder / "late_twin_history.h5") as history:
+        np.testing.assert_allclose(history["noise_floor"][()], floor, rtol=1e-12)
+    write_measurement(folder / "twin_later.h5", late(20), machine)
+    dump_yaml(folder / "step0_later.yaml", {"machine": "palida.yaml", "design": "design.h5", "trajectory": "task.h5",
+                                            "twin": "twin_later.h5"})
+    code, err = cli("ilc-step", folder / "step0_later.yaml", "-m", folder / "trial0.h5", "-o", folder / "later.h5")
+    one_line(code, err, 1, "twin_later.h5", "the log starts 20 samples", "max_offset_samples = 5")
+    assert not (folder / "later.h5").exists()

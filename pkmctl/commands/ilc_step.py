@@ -54,7 +54,7 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, meas
         raise PkmUserError(f"{paths['trajectory']}: {len(task.time)} samples, but {design_path} was designed for "
                            f"trials of {n}: give the task the design was made for")
     trial = files.trial_measurement(paths["measurement"], machine, n)
-    twin = files.trial_measurement(paths["twin"], machine, n).lengths if "twin" in paths else None
+    twin = files.trial_measurement(paths["twin"], machine, n) if "twin" in paths else None
     past = (files.read_history(paths["history"], machine, design_path, n) if "history" in paths
             else TrialHistory.empty(n, 6))
     u = (files.read_next_correction(paths["correction"], machine, design_path, len(past.e_rms), n)
@@ -63,7 +63,9 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, meas
     result = ilc_step(machine, design, task.lengths, trial.lengths, trial.reference_lengths, u, past,
                       rates=task.length_rates, pose=task.pose, twist=task.twist, forces=forces,
                       schedule=Schedule(10**9, None, config.divergence_factor), max_offset=config.max_offset_samples,
-                      stroke_margin=config.stroke_margin, twin=twin, floor_factor=config.floor.factor, growing_trials=config.growing_trials,
+                      stroke_margin=config.stroke_margin,
+                      twin=None if twin is None else (twin.lengths, twin.reference_lengths), floor_factor=config.floor.factor, growing_trials=config.growing_trials,
+                      names={key: str(paths[key]) for key in ("measurement", "correction", "twin") if key in paths},
                       floor=None if config.floor.value_m is None else np.full(6, config.floor.value_m))
     sha, j = sha256_file(design_path), len(result.history.e_rms)
     signal = result.correction if config.csv.signal == "correction" else task.lengths + result.correction

@@ -124,6 +124,22 @@ def aligned_error(reference: np.ndarray, measured: np.ndarray, d: int) -> np.nda
     return e
 
 
+def offset_words(lag: int, h: float) -> str:
+    return f"{abs(lag)} samples ({abs(lag) * h:g} s) {'after' if lag > 0 else 'before'} the played file"
+
+
+def aligned_trial(reference: np.ndarray, correction: np.ndarray, measured: np.ndarray, logged: np.ndarray,
+                  max_offset: int, h: float, what: str = "") -> tuple[int, np.ndarray]:
+    """The trigger offset of a run that played reference + correction (N, k) m, found from the reference
+    it logged (N, k) m (PkmUserError beyond `max_offset` samples), and its error aligned by it (N, k) m."""
+    lag = trigger_offset(reference + correction, logged, max(3 * max_offset, 50))
+    if abs(lag) > max_offset:
+        raise PkmUserError(f"{what}trigger offset: the log starts {offset_words(lag, h)} (its logged reference against "
+                           f"the played one); at most max_offset_samples = {max_offset} are aligned: check the trigger "
+                           "of the logger")
+    return lag, aligned_error(reference, measured, lag)
+
+
 def corrected_forces(machine: Machine, pose: np.ndarray, twist: np.ndarray, forces: np.ndarray,
                      correction: np.ndarray) -> np.ndarray:
     """The strut forces (N, 6) N of the corrected motion: the model's `forces` (N, 6) N along the
@@ -174,8 +190,8 @@ def ilc_step(machine: Machine, design: GatedDesign, reference: np.ndarray, measu
              logged_reference: np.ndarray, correction: np.ndarray, history: TrialHistory, *,
              rates: np.ndarray, pose: np.ndarray, twist: np.ndarray, forces: np.ndarray,
              schedule: Schedule, max_offset: int = 5, stroke_margin: float = 0.005,
-             floor: np.ndarray | None = None, twin: np.ndarray | None = None,
-             floor_factor: float = 1.2, growing_trials: int = 3) -> StepResult:
+             floor: np.ndarray | None = None, twin: tuple[np.ndarray, np.ndarray] | None = None,
+             floor_factor: float = 1.2, growing_trials: int = 3, names: dict[str, str] | None = None) -> StepResult:
     """From trial J = len(history) of the correction (N, 6) m: its measured lengths (N, 6) m and the
     reference the controller logged (N, 6) m (to find the trigger offset, at most `max_offset` samples)
     -> the next correction, checked against the machine's limits along the desired motion (`reference`,
@@ -183,18 +199,20 @@ def ilc_step(machine: Machine, design: GatedDesign, reference: np.ndarray, measu
     PkmUserError: an offset beyond `max_offset`, an error grown past the schedule's divergence factor
     or in each of the last `growing_trials` trials (0: not checked) while above `floor_factor` x the
     floor, a corrected reference outside the limits. The floor (k,) m: `floor`, else from a `twin` run
-    without learning (N, 6) m measured at trial 0, else the history's."""
+    without learning at trial 0 (its measured lengths and logged reference (N, 6) m, aligned as the
+    trial is), else the history's. `names`: what the messages call the "measurement", the
+    "correction" and the "twin" (file names; by default "the trial", ...)."""
     h = float(machine.controller.sample_time)
     trial = len(history.e_rms)
-    lag = trigger_offset(reference + correction, logged_reference, max(3 * max_offset, 50))
-    when = f"{abs(lag)} samples ({abs(lag) * h:g} s) {'after' if lag > 0 else 'before'} the played file"
-    if abs(lag) > max_offset:
-        raise PkmUserError(f"trigger offset: the log starts {when} (its logged reference against the played one); "
-                           f"at most max_offset_samples = {max_offset} are aligned: check the trigger of the logger")
-    e = aligned_error(reference, measured, lag)
-    messages = [f"trigger offset found and aligned: the log starts {when}"] if lag else []
+    names = {"measurement": "the trial", "correction": "the correction", "twin": "the twin run", **(names or {})}
+    lag, e = aligned_trial(reference, correction, measured, logged_reference, max_offset, h,
+                           f"{names['measurement']}: ")
+    messages = [f"trigger offset found and aligned: the log starts {offset_words(lag, h)}"] if lag else []
     if floor is None and twin is not None:
-        floor = ilc.e_rms((e - (reference - twin)) / np.sqrt(2.0))
+        twin_lag, e_twin = aligned_trial(reference, np.zeros_like(correction), *twin, max_offset, h, f"{names['twin']}: ")
+        if twin_lag:
+            messages.append(f"trigger offset of the twin run found and aligned: its log starts {offset_words(twin_lag, h)}")
+        floor = ilc.e_rms((e - e_twin) / np.sqrt(2.0))
     extended = history.extended(correction, e, lag, floor)
     if diverged(extended.e_rms, schedule.divergence_factor):
         raise PkmUserError(f"learning diverged: e_RMS reached {1e6 * extended.e_rms[-1].max():.1f} um in trial {trial}, "
