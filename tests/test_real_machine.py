@@ -428,3 +428,21 @@ def test_a_twin_logged_late_is_aligned_before_it_gives_the_floor(campaign, trial
     code, err = cli("ilc-step", folder / "step0_later.yaml", "-m", folder / "trial0.h5", "-o", folder / "later.h5")
     one_line(code, err, 1, "twin_later.h5", "the log starts 20 samples", "max_offset_samples = 5")
     assert not (folder / "later.h5").exists()
+
+
+def test_a_trial_that_played_another_correction_is_refused(campaign, trial1):
+    from dataclasses import replace
+
+    folder, (machine, task, record) = campaign[0], trial1
+    with h5py.File(folder / "c1.h5") as c1:
+        u = c1["length_correction"][()]
+    for scale, name in ((0.8, "scaled"), (-1.0, "negated")):  # the controller played scale x u, the log says so
+        played = replace(record, reference_lengths=task.lengths + scale * u)
+        one_line(*step(folder, write_measurement(folder / f"{name}_trial.h5", played, machine), f"bad_{name}"), 1,
+                 f"{name}_trial.h5", "this trial played another correction than", "c1.h5")
+    code, err = cli("ilc-step", folder / "step.yaml", "-m", folder / "twin.h5", "-o", folder / "other_c1.h5", "-q")
+    assert code == 0, err  # another run of step 0: a correction for trial 1 that c1_history.h5 does not hold
+    code, err = cli("ilc-step", folder / "step.yaml", "-m", folder / "trial1.h5", "--correction", folder / "other_c1.h5",
+                    "--history", folder / "c1_history.h5", "-o", folder / "bad_other_c1.h5")
+    one_line(code, err, 1, "other_c1.h5", "c1_history.h5", "not the correction this history's last step wrote")
+    assert not (folder / "bad_other_c1.h5").exists()

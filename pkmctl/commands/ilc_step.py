@@ -57,7 +57,8 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, meas
     twin = files.trial_measurement(paths["twin"], machine, n) if "twin" in paths else None
     past = (files.read_history(paths["history"], machine, design_path, n) if "history" in paths
             else TrialHistory.empty(n, 6))
-    u = (files.read_next_correction(paths["correction"], machine, design_path, len(past.e_rms), n)
+    u = (files.read_next_correction(paths["correction"], machine, design_path, len(past.e_rms), n,
+                                   paths["history"])
          if "correction" in paths else np.zeros((n, 6)))
     forces = files.model_forces(machine, task, paths.get("parameters"))
     result = ilc_step(machine, design, task.lengths, trial.lengths, trial.reference_lengths, u, past,
@@ -75,7 +76,7 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, meas
         with atomic_h5(target, "correction", command_line, provenance) as out:
             files.write_next_correction(out, task.time, result.correction, sha, j, machine)
         with atomic_h5(history_out, "ilc_history", command_line, provenance) as out:
-            files.write_history(out, task.time, result.history, sha, machine)
+            files.write_history(out, task.time, result.history, sha, result.correction, machine)
         write_controller_csv(csv_path, task.time, signals, [
             f"pkmctl controller CSV: {config.csv.signal} of trial {j} for machine {machine.name}",
             f"learning design {design_path.name} (sha256 {sha})"], config.csv.sample_time)

@@ -129,10 +129,20 @@ def offset_words(lag: int, h: float) -> str:
 
 
 def aligned_trial(reference: np.ndarray, correction: np.ndarray, measured: np.ndarray, logged: np.ndarray,
-                  max_offset: int, h: float, what: str = "") -> tuple[int, np.ndarray]:
+                  max_offset: int, h: float, what: str = "", played: str = "the correction") -> tuple[int, np.ndarray]:
     """The trigger offset of a run that played reference + correction (N, k) m, found from the reference
-    it logged (N, k) m (PkmUserError beyond `max_offset` samples), and its error aligned by it (N, k) m."""
-    lag = trigger_offset(reference + correction, logged, max(3 * max_offset, 50))
+    it logged (N, k) m, and its error aligned by it (N, k) m. PkmUserError: a logged reference that no
+    shift brings within 1e-9 m + 1e-3 x RMS(correction) RMS of the played one (the run played another
+    correction than `played`), an offset beyond `max_offset` samples."""
+    commanded = reference + correction
+    lag = trigger_offset(commanded, logged, max(3 * max_offset, 50))
+    n = len(commanded)
+    a, b = (logged[: n - lag], commanded[lag:]) if lag >= 0 else (logged[-lag:], commanded[: n + lag])
+    mismatch, tolerance = float(np.sqrt(np.mean((a - b) ** 2))), 1e-9 + 1e-3 * float(np.sqrt(np.mean(correction**2)))
+    if mismatch > tolerance:
+        raise PkmUserError(f"{what}its logged reference differs from the reference plus {played} by {mismatch:.3g} m RMS "
+                           f"at the best trigger offset ({lag} samples; at most {tolerance:.3g} m): this trial played "
+                           f"another correction than {played}: give the correction it played")
     if abs(lag) > max_offset:
         raise PkmUserError(f"{what}trigger offset: the log starts {offset_words(lag, h)} (its logged reference against "
                            f"the played one); at most max_offset_samples = {max_offset} are aligned: check the trigger "
@@ -206,10 +216,11 @@ def ilc_step(machine: Machine, design: GatedDesign, reference: np.ndarray, measu
     trial = len(history.e_rms)
     names = {"measurement": "the trial", "correction": "the correction", "twin": "the twin run", **(names or {})}
     lag, e = aligned_trial(reference, correction, measured, logged_reference, max_offset, h,
-                           f"{names['measurement']}: ")
+                           f"{names['measurement']}: ", names["correction"])
     messages = [f"trigger offset found and aligned: the log starts {offset_words(lag, h)}"] if lag else []
     if floor is None and twin is not None:
-        twin_lag, e_twin = aligned_trial(reference, np.zeros_like(correction), *twin, max_offset, h, f"{names['twin']}: ")
+        twin_lag, e_twin = aligned_trial(reference, np.zeros_like(correction), *twin, max_offset, h, f"{names['twin']}: ",
+                                         "no correction")
         if twin_lag:
             messages.append(f"trigger offset of the twin run found and aligned: its log starts {offset_words(twin_lag, h)}")
         floor = ilc.e_rms((e - e_twin) / np.sqrt(2.0))

@@ -10,13 +10,15 @@
   per_strut_factor, band_hz, n_samples; the law's config in the provenance.
 - kind "ilc_history" (`ilc-step`): time (N,) s, trials/correction and trials/error_measured
   (J, N, 6) m, e_rms_measured (J, 6) m, trigger_offset (J,) samples, noise_floor (6,) m when known;
-  attr design_sha256.
+  attrs design_sha256, next_correction_sha256 (`correction_sha256` of the correction this step wrote
+  with it).
 - the next correction is kind "correction" (`layouts.strut_signal`) with attrs design_sha256 and
   trial (the trial it is for).
 Every one carries the machine's identity.
 """
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 
 import numpy as np
@@ -126,13 +128,19 @@ def read_design(path: Path, machine: Machine, model) -> tuple[FrequencyResponse,
                 read_attribute(f, "coupled_factor", float))
 
 
+def correction_sha256(correction: np.ndarray) -> str:
+    """Hex sha256 of a correction's doubles (little-endian, time first): what a history records of the
+    correction written with it, so that one from another run of that step is refused."""
+    return hashlib.sha256(np.ascontiguousarray(correction, dtype="<f8").tobytes()).hexdigest()
+
+
 def write_history(out: ArtefactWriter, time: np.ndarray, history: TrialHistory, design_sha256: str,
-                  machine: Machine) -> None:
+                  next_correction: np.ndarray, machine: Machine) -> None:
     write_fields(out, HISTORY, {"time": time, "corrections": history.corrections, "errors": history.errors,
                                 "e_rms": history.e_rms, "offsets": history.offsets})
     if history.floor is not None:
         write_fields(out, HISTORY, {"floor": history.floor})
-    out.attrs("/", design_sha256=design_sha256)
+    out.attrs("/", design_sha256=design_sha256, next_correction_sha256=correction_sha256(next_correction))
     write_machine_identity(out, machine)
 
 
@@ -149,8 +157,10 @@ def read_history(path: Path, machine: Machine, design_path: Path, n_samples: int
     return TrialHistory(values["corrections"], values["errors"], values["e_rms"], values["offsets"].astype(int), floor)
 
 
-def read_next_correction(path: Path, machine: Machine, design_path: Path, trial: int, n_samples: int) -> np.ndarray:
-    """The correction (N, 6) m an earlier step wrote for trial `trial` with the design of `design_path`."""
+def read_next_correction(path: Path, machine: Machine, design_path: Path, trial: int, n_samples: int,
+                         history_path: Path) -> np.ndarray:
+    """The correction (N, 6) m an earlier step wrote for trial `trial` with the design of `design_path`,
+    the one it wrote with the history of `history_path`."""
     with open_artefact(path, "correction") as f:
         check_machine(path, f, machine, "correction")
         _same_design(path, f, design_path, "correction")
@@ -161,6 +171,12 @@ def read_next_correction(path: Path, machine: Machine, design_path: Path, trial:
         array = read_field(f, path, SIGNALS["correction"], {})
     if array.shape != (n_samples, 6):
         raise PkmUserError(f"{path}: the correction has {array.shape[0]} samples, the design's trials {n_samples}")
+    with open_artefact(history_path, "ilc_history") as f:
+        recorded = read_attribute(f, "next_correction_sha256", str, default="")
+    if recorded != correction_sha256(array):
+        raise PkmUserError(f"{path}: not the correction this history's last step wrote ({history_path} records one of "
+                           f"sha256 {recorded[:12] or 'none'}, this one is {correction_sha256(array)[:12]}): give the "
+                           "correction and the history one step wrote together")
     return array
 
 
