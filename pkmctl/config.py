@@ -852,8 +852,8 @@ class ControllerCsvConfig(Strict):
         "correction: the strut reference correction to add to the controller's own reference (m); "
         "reference: the whole corrected strut reference (m)"))
     sample_time: Annotated[float, Field(gt=1e-6, le=1.0)] | None = Field(None, description=(
-        "s: the controller's sample time, if not the machine preset's (the signals are resampled by a "
-        "cubic spline, and the file says so)"))
+        "s: the controller's sample time, if not the machine preset's (ilc-step only: the signals are "
+        "low-pass filtered when it is slower, resampled by a cubic spline, and the file says so)"))
     feedforward: bool = Field(False, description=(
         "add the feedforward strut forces (N) of the model along the desired motion (feedforward_i_N)"))
 

@@ -6,8 +6,8 @@ controller's own strut reference) or `reference_1_m` ... `reference_6_m` (the wh
 reference), optionally `feedforward_1_N` ... `feedforward_6_N`; `#` comment lines before the header say
 what the file is, for which design and trial, and at which sample time. Every number is written with
 17 significant digits, so that it reads back as the same double. At a sample time other than the
-design's, each column is resampled by a cubic spline through the design's samples (not-a-knot ends),
-and the header says so.
+design's, each column is resampled (`control.resampling`: low-pass filtered first when the controller
+is slower, then a cubic spline through the design's samples), and the header says so.
 """
 from __future__ import annotations
 
@@ -17,21 +17,10 @@ from pathlib import Path
 import numpy as np
 
 from pkmctl.artefacts import atomic_write_bytes
+from pkmctl.control.resampling import resampled
 from pkmctl.errors import PkmUserError
 
 SIGNALS = {"correction": "m", "reference": "m", "feedforward": "N"}
-
-
-def resampled(time: np.ndarray, values: np.ndarray, sample_time: float) -> tuple[np.ndarray, np.ndarray]:
-    """time (N,) s and values (N, k) on the grid of `sample_time` s from time[0] to no later than
-    time[-1], by a cubic spline (the values themselves where the grids agree)."""
-    h = float(np.median(np.diff(time)))
-    if abs(sample_time - h) <= 1e-9 * h:
-        return time, values
-    from scipy.interpolate import CubicSpline
-
-    grid = time[0] + sample_time * np.arange(int(np.floor((time[-1] - time[0]) / sample_time + 1e-9)) + 1)
-    return grid, CubicSpline(time, values, axis=0)(grid)
 
 
 def controller_text(time: np.ndarray, signals: dict[str, np.ndarray], comments: list[str],
@@ -49,11 +38,8 @@ def controller_text(time: np.ndarray, signals: dict[str, np.ndarray], comments: 
     if not np.isfinite(values).all():
         raise PkmUserError("refusing to write a controller CSV with NaN or Inf values")
     design_h = float(np.median(np.diff(time)))
-    grid, values = resampled(time, values, design_h if sample_time is None else sample_time)
-    lines = [f"# {line}" for line in comments]
-    if len(grid) != len(time) or sample_time is not None and abs(sample_time - design_h) > 1e-9 * design_h:
-        lines.append(f"# resampled from the design's sample time {design_h:.9g} s to {sample_time:.9g} s "
-                     "(cubic spline through the design's samples)")
+    grid, values, note = resampled(time, values, design_h if sample_time is None else sample_time)
+    lines = [f"# {line}" for line in comments] + ([f"# {note}"] if note else [])
     lines.append(f"# sample time {float(np.median(np.diff(grid))):.9g} s, {len(grid)} samples")
     out = io.StringIO()
     out.write("\n".join(lines) + "\n" + ",".join(names) + "\n")

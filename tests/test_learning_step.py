@@ -122,6 +122,20 @@ def test_the_controller_csv_holds_every_bit_and_says_when_it_was_resampled(tmp_p
     np.testing.assert_allclose(signals["feedforward"], 1.0, rtol=0, atol=1e-12)
 
 
+def test_a_slower_controller_gets_the_signal_low_pass_filtered_not_aliased(tmp_path):
+    t = np.arange(800) * H
+    slow = 1e-4 * np.sin(2 * np.pi * 3 * t[:, None] + np.arange(K))
+    fast = 1e-4 * np.sin(2 * np.pi * 200 * t[:, None])  # above the 125 Hz Nyquist frequency of 4 ms: would fold to 50 Hz
+    path = tmp_path / "slow.csv"
+    path.write_text(controller_text(t, {"correction": slow + fast}, ["test"], sample_time=4e-3))
+    assert "# resampled from the design's sample time 0.001 s to 0.004 s (low-pass filtered first: zero-phase " \
+           "Butterworth of order 4 at 100 Hz" in path.read_text()
+    time, signals = read_controller_csv(path)
+    exact = 1e-4 * np.sin(2 * np.pi * 3 * time[:, None] + np.arange(K))
+    np.testing.assert_allclose(signals["correction"][3:-3], exact[3:-3], rtol=0, atol=2e-6)  # 200 Hz filtered out
+    np.testing.assert_allclose(signals["correction"], exact, rtol=0, atol=1e-5)  # but for the filter's ends
+
+
 def test_an_error_that_grows_trial_after_trial_stops_the_iteration(setting):
     machine, _, response, home, reference, d = setting
     design = ilc_design(response, NormOptimalLaw(change_weight=0.5, impulse_length=TAPS), N)

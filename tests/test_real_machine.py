@@ -446,3 +446,12 @@ def test_a_trial_that_played_another_correction_is_refused(campaign, trial1):
                     "--history", folder / "c1_history.h5", "-o", folder / "bad_other_c1.h5")
     one_line(code, err, 1, "other_c1.h5", "c1_history.h5", "not the correction this history's last step wrote")
     assert not (folder / "bad_other_c1.h5").exists()
+
+
+def test_an_excitation_at_another_rate_than_the_machines_is_a_located_error(campaign):
+    folder = campaign[0]
+    dump_yaml(folder / "excite_fast.yaml", {"machine": "palida.yaml", "trajectory": "task.h5",
+                                            "measurement": MEASUREMENT, "csv": {"sample_time": 0.5e-3}})
+    code, err = cli("response-excitation", folder / "excite_fast.yaml", "-o", folder / "fast_runs.h5")
+    one_line(code, err, 2, "excite_fast.yaml:", "csv.sample_time: 0.0005 s", "leave csv.sample_time out")
+    assert not list(folder.glob("fast_runs*"))

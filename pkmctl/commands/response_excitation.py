@@ -13,19 +13,24 @@ from pkmctl.commands.common import input_path, load_stage, output_path
 from pkmctl.config import ResponseExcitationConfig
 from pkmctl.control.response import Excitation, multisine_runs
 from pkmctl.controller_csv import write_controller_csv
-from pkmctl.errors import PkmUserError
+from pkmctl.configio import locate
+from pkmctl.errors import PkmConfigError, PkmUserError
 from pkmctl.layouts.learning_files import write_excitation
 from pkmctl.layouts.trajectory import read_trajectory
 
 
 def run(config_path: Path, output: Path | None, command_line: list[str]) -> tuple[Path, Excitation]:
     config, machine, machine_path = load_stage(config_path, ResponseExcitationConfig)
+    h = float(machine.controller.sample_time)
+    if config.csv.sample_time is not None and abs(config.csv.sample_time - h) > 1e-9 * h:
+        raise PkmConfigError(f"{locate(config_path, 'csv.sample_time')}: csv.sample_time: {config.csv.sample_time:g} s; "
+                             f"the excitation is played and logged at the machine's sample time {h:g} s (a multisine "
+                             "resampled would not be the one response-build divides by): leave csv.sample_time out")
     target = output_path(config_path, output, config.output)
     stem = target.with_suffix("")
     csvs = [output_path(config_path, stem.with_name(f"{stem.name}_run{i}.csv"), None) for i in range(7)]
     inputs = [machine_path, input_path(config_path, None, config.trajectory, "trajectory")]
     task = read_trajectory(inputs[1], machine)
-    h = float(machine.controller.sample_time)
     try:
         runs = multisine_runs(len(task.time), 6, h, config.measurement)
     except ValueError as err:
@@ -41,5 +46,5 @@ def run(config_path: Path, output: Path | None, command_line: list[str]) -> tupl
             write_controller_csv(path, task.time, {**signals, **({"feedforward": task.nominal_forces}
                                                                if config.csv.feedforward else {})},
                                  [f"pkmctl controller CSV: response measurement run {i} of 6 for machine {machine.name}: "
-                                  f"{what}", f"excitation {target.name}"], config.csv.sample_time)
+                                  f"{what}", f"excitation {target.name}"])
     return target, runs
