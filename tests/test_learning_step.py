@@ -77,7 +77,7 @@ def test_every_update_of_a_scripted_linear_plant_is_the_laws_formula(setting, la
     for trial in range(4):
         e = d - apply(plant, u)  # e = desired - measured, the disturbance less what the correction undoes
         result = ilc_step(machine, design, reference, reference - e, reference + u, u, history,
-                          rates=np.zeros((N, K)), pose=home, twist=np.zeros((N, K)), forces=np.zeros((N, K)),
+                          time=np.arange(N) * H, rates=np.zeros((N, K)), accelerations=np.zeros((N, K)), pose=home, twist=np.zeros((N, K)), forces=np.zeros((N, K)),
                           schedule=Schedule(10**9))
         flat = e.T.reshape(-1)
         if law.kind == "contraction_mapping":  # u + Phi P^T e
@@ -142,7 +142,7 @@ def test_an_error_that_grows_trial_after_trial_stops_the_iteration(setting):
     scale = np.array([1.0, 0.9, 1.0, 1.1, 1.2])  # the worst e_RMS falls, then grows three times
     history = TrialHistory(np.zeros((4, N, K)), scale[:4, None, None] * d, scale[:4, None] * np.sqrt(np.mean(d**2, axis=0)),
                            np.zeros(4, dtype=int))
-    common = dict(rates=np.zeros((N, K)), pose=home, twist=np.zeros((N, K)), forces=np.zeros((N, K)),
+    common = dict(time=np.arange(N) * H, rates=np.zeros((N, K)), accelerations=np.zeros((N, K)), pose=home, twist=np.zeros((N, K)), forces=np.zeros((N, K)),
                   schedule=Schedule(10**9))
     with pytest.raises(pkmctl.errors.PkmUserError, match=r"grew in each of the last 3 trials \(.* um\).*lowest error was in "
                        r"trial 1"):
@@ -150,3 +150,17 @@ def test_an_error_that_grows_trial_after_trial_stops_the_iteration(setting):
     floor = 2 * np.sqrt(np.mean(d**2, axis=0))  # all of it noise: growing at the floor is not a reason to stop
     assert ilc_step(machine, design, reference, reference - 1.2 * d, reference, np.zeros((N, K)), history,
                     floor=floor, **common).at_floor
+
+
+def test_a_correction_beyond_the_acceleration_limit_is_refused(setting):
+    from dataclasses import replace
+
+    machine, _, response, home, reference, d = setting
+    design = ilc_design(response, PhaseLeadLaw(design="coupled", gain_fraction=0.5), N)
+    common = dict(time=np.arange(N) * H, rates=np.zeros((N, K)), accelerations=np.zeros((N, K)), pose=home,
+                  twist=np.zeros((N, K)), forces=np.zeros((N, K)), schedule=Schedule(10**9))
+    args = (machine, design, reference, reference - d, reference, np.zeros((N, K)), TrialHistory.empty(N, K))
+    ilc_step(*args, **common)  # 50 um at 4 Hz: well inside every limit of the machine
+    slow = replace(machine, limits=replace(machine.limits, acceleration_max=1e-3))
+    with pytest.raises(pkmctl.errors.PkmUserError, match=r"strut acceleration: .* m/s\^2 \(limit 0.001 m/s\^2\)"):
+        ilc_step(slow, *args[1:], **common)

@@ -4,6 +4,7 @@ only the controller CSV pkmctl writes and logs a measurement CSV; the response a
 those files give ilc-run's corrections trial for trial; ilc-step never imports the simulator."""
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 import sys
@@ -297,9 +298,9 @@ def test_a_trigger_offset_of_a_few_samples_is_aligned_and_a_larger_one_refused(c
 
 
 @pytest.mark.parametrize("kind,needle", [
-    ("stroke", "leaves the stroke [0.505, 0.995] m"),
-    ("speed", "exceeds the speed limit 2 m/s"),
-    ("force", "needs more than the force limit 200 N"),
+    ("stroke", "strut length above stroke maximum"),
+    ("speed", "strut speed"),
+    ("force", "strut force"),
 ])
 def test_a_correction_beyond_the_limits_is_refused_naming_sample_and_strut(campaign, trial1, kind, needle):
     from dataclasses import replace
@@ -313,7 +314,17 @@ def test_a_correction_beyond_the_limits_is_refused_naming_sample_and_strut(campa
     path = write_measurement(folder / f"{kind}.h5", replace(record, lengths=lengths), machine)
     dump_yaml(folder / "step_limits.yaml", {"machine": "palida.yaml", "design": "design.h5", "trajectory": "task.h5",
                                             "divergence_factor": 1e6})  # errors this large would stop it first
-    one_line(*step(folder, path, f"bad_{kind}", "step_limits.yaml"), 1, needle, "strut 3", "at sample", "nothing was written")
+    limit = {"stroke": "(limit 0.995 m)", "speed": "(limit 2 m/s)", "force": "(limit 200 N)"}[kind]
+    code, err = step(folder, path, f"bad_{kind}", "step_limits.yaml")
+    one_line(code, err, 1, needle, limit, "strut 3", "at sample", "nothing was written")
+    if kind == "speed":  # checked as written: at a controller's 0.25 ms, the sample of its CSV
+        dump_yaml(folder / "step_limits_fast.yaml", {"machine": "palida.yaml", "design": "design.h5",
+                                                     "trajectory": "task.h5", "divergence_factor": 1e6,
+                                                     "csv": {"sample_time": 0.25e-3}})
+        fast_code, fast = step(folder, path, "bad_speed_fast", "step_limits_fast.yaml")
+        one_line(fast_code, fast, 1, needle, limit, "strut 3")
+        (n, t), (n_fast, t_fast) = (re.search(r"at sample (\d+) \(t = ([\d.]+) s\)", text).groups() for text in (err, fast))
+        assert int(n) > 10 and abs(int(n_fast) - 4 * int(n)) <= 4 and abs(float(t_fast) - float(t)) <= 1e-3, (err, fast)
 
 
 def test_a_controller_rate_too_slow_for_the_design_is_a_located_error(campaign):

@@ -13,9 +13,11 @@ from pkmctl.config import LawConfig
 from pkmctl.control import ilc
 from pkmctl.control.laws import design_law
 from pkmctl.control.laws.base import GatedDesign, LawDesign, coupled_factors, gate
+from pkmctl.control.resampling import resampled
 from pkmctl.control.response import FrequencyResponse
 from pkmctl.errors import PkmUserError
 from pkmctl.machine.dynamics import mass_matrix_and_bias
+from pkmctl.machine.kinematics import Violation, strut_violations
 from pkmctl.machine.machine import Machine
 
 
@@ -164,24 +166,29 @@ def corrected_forces(machine: Machine, pose: np.ndarray, twist: np.ndarray, forc
     return forces + np.einsum("nij,nj->ni", m_q, accel)
 
 
-def check_limits(machine: Machine, lengths: np.ndarray, rates: np.ndarray, forces: np.ndarray,
-                 stroke_margin: float) -> None:
-    """Refuse a corrected reference that leaves the stroke (by `stroke_margin` m inside it), exceeds
-    the speed or the force limit, naming the first sample and strut: lengths, rates (N, 6) m, m/s,
-    forces (N, 6) N."""
+def check_limits(machine: Machine, time: np.ndarray, reference: np.ndarray, rates: np.ndarray,
+                 accelerations: np.ndarray, correction: np.ndarray, forces: np.ndarray, stroke_margin: float,
+                 sample_time: float | None = None) -> None:
+    """Refuse a corrected reference as the controller CSV holds it (resampled to `sample_time` s when
+    given, `control.resampling`) that leaves the stroke (by `stroke_margin` m inside it) or exceeds the
+    speed or the acceleration limit (`machine.kinematics.strut_violations`), or whose forces (N, 6) N
+    (on the design's grid) exceed the force limit, naming the sample, its time and the strut: the
+    desired motion's time (N,) s, lengths, rates, accelerations (N, 6) m, m/s, m/s^2 and the
+    correction (N, 6) m."""
     lim = machine.limits
-    lo, hi = lim.stroke[0] + stroke_margin, lim.stroke[1] - stroke_margin
-    h = float(machine.controller.sample_time)
-    for values, bad, unit, what in (
-            (lengths, (lengths < lo) | (lengths > hi), "m",
-             f"leaves the stroke [{lo:g}, {hi:g}] m ({stroke_margin:g} m inside the machine's)"),
-            (rates, np.abs(rates) > lim.velocity_max, "m/s", f"exceeds the speed limit {lim.velocity_max:g} m/s"),
-            (forces, np.abs(forces) > lim.force_max, "N", f"needs more than the force limit {lim.force_max:g} N")):
-        if bad.any():
-            n, strut = (int(i) for i in np.argwhere(bad)[0])
-            raise PkmUserError(f"the corrected reference {what} at sample {n} (t = {n * h:.4f} s), strut {strut + 1}: "
-                               f"{values[n, strut]:.6g} {unit}; nothing was written: lower the law's gain or "
-                               "change the task")
+    step = float(np.median(np.diff(time))) if sample_time is None else sample_time
+    grid, written, _ = resampled(time, np.concatenate([reference, rates, accelerations, correction], axis=1), step)
+    lengths, speed, accel, u = np.split(written, 4, axis=1)
+    du = np.gradient(u, step, axis=0)
+    found = strut_violations(lengths + u, lim, speed + du, accel + np.gradient(du, step, axis=0), stroke_margin)
+    where, bad = grid, np.abs(forces) > lim.force_max
+    if not found and bad.any():
+        n, strut = (int(i) for i in np.argwhere(bad)[0])
+        found, where = [Violation(n, strut + 1, "strut force", float(abs(forces[n, strut])), lim.force_max, "N")], time
+    if found:
+        raise PkmUserError(f"the corrected reference crosses a limit at {found[0].describe(where)} (the stroke taken "
+                           f"{stroke_margin:g} m inside the machine's, checked as the controller CSV holds it); nothing "
+                           "was written: lower the law's gain or change the task")
 
 
 @dataclass(frozen=True)
@@ -198,14 +205,15 @@ class StepResult:
 
 def ilc_step(machine: Machine, design: GatedDesign, reference: np.ndarray, measured: np.ndarray,
              logged_reference: np.ndarray, correction: np.ndarray, history: TrialHistory, *,
-             rates: np.ndarray, pose: np.ndarray, twist: np.ndarray, forces: np.ndarray,
-             schedule: Schedule, max_offset: int = 5, stroke_margin: float = 0.005,
+             time: np.ndarray, rates: np.ndarray, accelerations: np.ndarray, pose: np.ndarray, twist: np.ndarray,
+             forces: np.ndarray, schedule: Schedule, sample_time: float | None = None, max_offset: int = 5, stroke_margin: float = 0.005,
              floor: np.ndarray | None = None, twin: tuple[np.ndarray, np.ndarray] | None = None,
              floor_factor: float = 1.2, growing_trials: int = 3, names: dict[str, str] | None = None) -> StepResult:
     """From trial J = len(history) of the correction (N, 6) m: its measured lengths (N, 6) m and the
     reference the controller logged (N, 6) m (to find the trigger offset, at most `max_offset` samples)
-    -> the next correction, checked against the machine's limits along the desired motion (`reference`,
-    `rates` (N, 6) m, m/s; pose, twist (N, 6); model forces (N, 6) N), and the history extended.
+    -> the next correction, checked against the machine's limits along the desired motion (`time` (N,) s;
+    `reference`, `rates`, `accelerations` (N, 6) m, m/s, m/s^2; pose, twist (N, 6); model forces (N, 6) N)
+    as the controller CSV at `sample_time` s (None: the design's) holds it, and the history extended.
     PkmUserError: an offset beyond `max_offset`, an error grown past the schedule's divergence factor
     or in each of the last `growing_trials` trials (0: not checked) while above `floor_factor` x the
     floor, a corrected reference outside the limits. The floor (k,) m: `floor`, else from a `twin` run
@@ -238,8 +246,8 @@ def ilc_step(machine: Machine, design: GatedDesign, reference: np.ndarray, measu
                            + f" um): learning does not converge on this machine; stop the iteration (the lowest error "
                            f"was in trial {int(np.argmin(worst))}); nothing was written")
     u = next_correction(design.law, correction, e, trial, schedule)
-    check_limits(machine, reference + u, rates + np.gradient(u, h, axis=0),
-                 corrected_forces(machine, pose, twist, forces, u), stroke_margin)
+    check_limits(machine, time, reference, rates, accelerations, u, corrected_forces(machine, pose, twist, forces, u),
+                 stroke_margin, sample_time)
     at_floor = extended.floor is not None and bool(extended.e_rms[-1].max() <= floor_factor * extended.floor.max())
     if at_floor:
         messages.append(f"e_RMS {1e6 * extended.e_rms[-1].max():.2f} um is within {floor_factor:g} x the noise floor "

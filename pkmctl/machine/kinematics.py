@@ -248,6 +248,46 @@ class Violation:
 CARDAN_FIRST, CARDAN_SECOND, BALL = "cardan angle (first hinge)", "cardan angle (second hinge)", "ball-joint angle"
 
 
+def _stroke_checks(limits: "Limits", margin: float) -> tuple[list, float, float]:
+    lo, hi = limits.stroke[0] + margin, limits.stroke[1] - margin
+    return [("strut length below stroke minimum", lambda lengths: lo - lengths, 0.0, "m", True),
+            ("strut length above stroke maximum", lambda lengths: lengths - hi, 0.0, "m", True)], lo, hi
+
+
+def _rate_checks(limits: "Limits", lengths_dot: np.ndarray | None, lengths_ddot: np.ndarray | None) -> list:
+    checks = []
+    if lengths_dot is not None:
+        checks.append(("strut speed", np.abs(lengths_dot), limits.velocity_max, "m/s", False))
+    if lengths_ddot is not None:
+        checks.append(("strut acceleration", np.abs(lengths_ddot), limits.acceleration_max, "m/s^2", False))
+    return checks
+
+
+def _first_crossings(checks: list, lengths: np.ndarray, lo: float, hi: float) -> list[Violation]:
+    """The first crossing per (check, strut) of checks (name, value (N, 6) or a function of the
+    lengths, bound, unit, whether the value is an excess of a stroke end)."""
+    found: list[Violation] = []
+    for name, value, bound, unit, is_excess in checks:
+        value = value(lengths) if callable(value) else value
+        bad = value > bound
+        for strut in np.flatnonzero(bad.any(axis=0)):
+            n = int(np.argmax(bad[:, strut]))
+            shown = lengths[n, strut] if is_excess else value[n, strut]
+            limit_value = (lo if "minimum" in name else hi) if is_excess else bound
+            found.append(Violation(n, int(strut) + 1, name, float(shown), float(limit_value), unit))
+    return found
+
+
+def strut_violations(lengths: np.ndarray, limits: "Limits", lengths_dot: np.ndarray | None = None,
+                     lengths_ddot: np.ndarray | None = None, margin: float = 0.0) -> list[Violation]:
+    """The strut-space part of `workspace_violations`: stroke (shrunk by `margin` m at both ends), strut
+    speed and acceleration of lengths (N, 6) m, their rates (N, 6) m/s and accelerations (N, 6) m/s^2;
+    the first crossing per (limit, strut), in sample order."""
+    stroke, lo, hi = _stroke_checks(limits, margin)
+    return sorted(_first_crossings(stroke + _rate_checks(limits, lengths_dot, lengths_ddot), lengths, lo, hi),
+                  key=lambda v: (v.sample, v.strut))
+
+
 def workspace_violations(kin: StrutKinematics, limits: "Limits", lengths_dot: np.ndarray | None = None,
                          lengths_ddot: np.ndarray | None = None, margin: float = 0.0,
                          conditioning: bool = True) -> list[Violation]:
@@ -257,26 +297,13 @@ def workspace_violations(kin: StrutKinematics, limits: "Limits", lengths_dot: np
 
     `margin` shrinks the stroke by that many metres at both ends.
     """
-    lo, hi = limits.stroke[0] + margin, limits.stroke[1] - margin
-    checks: list[tuple[str, np.ndarray, float, str, bool]] = [
-        ("strut length below stroke minimum", lo - kin.lengths, 0.0, "m", True),
-        ("strut length above stroke maximum", kin.lengths - hi, 0.0, "m", True),
+    stroke, lo, hi = _stroke_checks(limits, margin)
+    joints = [
         (CARDAN_FIRST, np.abs(kin.cardan_angles[..., 0]), np.radians(limits.cardan_max_deg), "rad", False),
         (CARDAN_SECOND, np.abs(kin.cardan_angles[..., 1]), np.radians(limits.cardan_max_deg), "rad", False),
         (BALL, kin.ball_angles, np.radians(limits.ball_max_deg), "rad", False),
     ]
-    if lengths_dot is not None:
-        checks.append(("strut speed", np.abs(lengths_dot), limits.velocity_max, "m/s", False))
-    if lengths_ddot is not None:
-        checks.append(("strut acceleration", np.abs(lengths_ddot), limits.acceleration_max, "m/s^2", False))
-    found: list[Violation] = []
-    for name, value, bound, unit, is_excess in checks:
-        bad = value > bound
-        for strut in np.flatnonzero(bad.any(axis=0)):
-            n = int(np.argmax(bad[:, strut]))
-            shown = kin.lengths[n, strut] if is_excess else value[n, strut]
-            limit_value = (lo if "minimum" in name else hi) if is_excess else bound
-            found.append(Violation(n, int(strut) + 1, name, float(shown), float(limit_value), unit))
+    found = _first_crossings(stroke + joints + _rate_checks(limits, lengths_dot, lengths_ddot), kin.lengths, lo, hi)
     cond = np.linalg.cond(kin.jacobian) if conditioning else np.ones(len(kin.lengths))
     bad = ~(cond <= limits.jacobian_condition_max)
     if bad.any():
