@@ -466,3 +466,13 @@ def test_an_excitation_at_another_rate_than_the_machines_is_a_located_error(camp
     code, err = cli("response-excitation", folder / "excite_fast.yaml", "-o", folder / "fast_runs.h5")
     one_line(code, err, 2, "excite_fast.yaml:", "csv.sample_time: 0.0005 s", "leave csv.sample_time out")
     assert not list(folder.glob("fast_runs*"))
+
+
+def test_an_excitation_beyond_the_limits_is_refused_before_it_is_written(campaign):
+    folder = campaign[0]
+    dump_yaml(folder / "excite_loud.yaml", {"machine": "palida.yaml", "trajectory": "task.h5",
+                                            "measurement": {**MEASUREMENT, "rms": 1e-3, "top_hz": 20.0}})  # 1 mm to 20 Hz
+    code, err = cli("response-excitation", folder / "excite_loud.yaml", "-o", folder / "loud_runs.h5")
+    one_line(code, err, 1, "run 1 (the task's reference plus the multisine on strut 1) crosses a limit at sample",
+             "strut 1: strut acceleration", "(limit 150 m/s^2)", "lower measurement.rms")
+    assert not list(folder.glob("loud_runs*"))

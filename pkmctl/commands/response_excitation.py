@@ -11,6 +11,7 @@ import numpy as np
 from pkmctl.artefacts import Provenance, atomic_h5, output_group
 from pkmctl.commands.common import input_path, load_stage, output_path
 from pkmctl.config import ResponseExcitationConfig
+from pkmctl.control.learning_step import check_limits
 from pkmctl.control.response import Excitation, multisine_runs
 from pkmctl.controller_csv import write_controller_csv
 from pkmctl.configio import locate
@@ -35,6 +36,10 @@ def run(config_path: Path, output: Path | None, command_line: list[str]) -> tupl
         runs = multisine_runs(len(task.time), 6, h, config.measurement)
     except ValueError as err:
         raise PkmUserError(f"{inputs[1]}: {err}; shorten measurement.period_s or use a longer trajectory") from None
+    for i, signal in enumerate(runs.excitations, start=1):  # not the force: docs/real-machine.md, section 1
+        check_limits(machine, task.time, task.lengths, task.length_rates, task.length_accelerations, signal, None, 0.0,
+                     what=f"run {i} (the task's reference plus the multisine on strut {i})",
+                     advice="lower measurement.rms or measurement.top_hz")
     with output_group():
         with atomic_h5(target, "response_excitation", command_line, Provenance.from_config(config, inputs=inputs)) as out:
             write_excitation(out, task.time, runs, machine)

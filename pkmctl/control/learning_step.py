@@ -167,28 +167,28 @@ def corrected_forces(machine: Machine, pose: np.ndarray, twist: np.ndarray, forc
 
 
 def check_limits(machine: Machine, time: np.ndarray, reference: np.ndarray, rates: np.ndarray,
-                 accelerations: np.ndarray, correction: np.ndarray, forces: np.ndarray, stroke_margin: float,
-                 sample_time: float | None = None) -> None:
+                 accelerations: np.ndarray, correction: np.ndarray, forces: np.ndarray | None, stroke_margin: float,
+                 sample_time: float | None = None, what: str = "the corrected reference",
+                 advice: str = "lower the law's gain or change the task") -> None:
     """Refuse a corrected reference as the controller CSV holds it (resampled to `sample_time` s when
     given, `control.resampling`) that leaves the stroke (by `stroke_margin` m inside it) or exceeds the
     speed or the acceleration limit (`machine.kinematics.strut_violations`), or whose forces (N, 6) N
-    (on the design's grid) exceed the force limit, naming the sample, its time and the strut: the
+    (on the design's grid; None: not checked) exceed the force limit, naming the sample, its time and the strut: the
     desired motion's time (N,) s, lengths, rates, accelerations (N, 6) m, m/s, m/s^2 and the
-    correction (N, 6) m."""
+    correction (N, 6) m; the message calls the signal `what` and ends with `advice`."""
     lim = machine.limits
     step = float(np.median(np.diff(time))) if sample_time is None else sample_time
     grid, written, _ = resampled(time, np.concatenate([reference, rates, accelerations, correction], axis=1), step)
     lengths, speed, accel, u = np.split(written, 4, axis=1)
     du = np.gradient(u, step, axis=0)
     found = strut_violations(lengths + u, lim, speed + du, accel + np.gradient(du, step, axis=0), stroke_margin)
-    where, bad = grid, np.abs(forces) > lim.force_max
+    where, bad = grid, np.zeros(1, dtype=bool) if forces is None else np.abs(forces) > lim.force_max
     if not found and bad.any():
         n, strut = (int(i) for i in np.argwhere(bad)[0])
         found, where = [Violation(n, strut + 1, "strut force", float(abs(forces[n, strut])), lim.force_max, "N")], time
     if found:
-        raise PkmUserError(f"the corrected reference crosses a limit at {found[0].describe(where)} (the stroke taken "
-                           f"{stroke_margin:g} m inside the machine's, checked as the controller CSV holds it); nothing "
-                           "was written: lower the law's gain or change the task")
+        raise PkmUserError(f"{what} crosses a limit at {found[0].describe(where)} (the stroke taken {stroke_margin:g} m "
+                           f"inside the machine's, checked as the controller CSV holds it); nothing was written: {advice}")
 
 
 @dataclass(frozen=True)
