@@ -933,7 +933,11 @@ class IlcStepConfig(Strict):
     divergence_factor: Annotated[float, Field(gt=1)] = Field(3.0, description=(
         "stop when a trial's worst e_RMS exceeds this factor times trial 0's"))
     growing_trials: Annotated[int, Field(ge=0, le=100)] = Field(3, description=(
-        "stop when the worst e_RMS grew in each of this many trials in a row, above the floor (0: never)"))
+        "stop when the worst e_RMS grew by more than growth_margin in each of this many trials in a row, above "
+        "the floor (0: never)"))
+    growth_margin: Annotated[float, Field(ge=0, le=10)] = Field(0.05, description=(
+        "1: the fraction by which the worst e_RMS must grow from one trial to the next to count as growing "
+        "(noise at an unknown floor grows by a little as often as not)"))
     max_offset_samples: Annotated[int, Field(ge=0, le=1000)] = Field(5, description=(
         "largest trigger offset between the logged and the played reference that is aligned (samples)"))
     stroke_margin: NonNegFloat = Field(0.005, description="m: the corrected reference stays this far inside the stroke")

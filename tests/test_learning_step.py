@@ -144,9 +144,16 @@ def test_an_error_that_grows_trial_after_trial_stops_the_iteration(setting):
                            np.zeros(4, dtype=int))
     common = dict(time=np.arange(N) * H, rates=np.zeros((N, K)), accelerations=np.zeros((N, K)), pose=home, twist=np.zeros((N, K)), forces=np.zeros((N, K)),
                   schedule=Schedule(10**9))
-    with pytest.raises(pkmctl.errors.PkmUserError, match=r"grew in each of the last 3 trials \(.* um\).*lowest error was in "
+    with pytest.raises(pkmctl.errors.PkmUserError, match=r"grew by more than 5 % in each of the last 3 trials \(.* um\).*lowest error was in "
                        r"trial 1"):
         ilc_step(machine, design, reference, reference - 1.2 * d, reference, np.zeros((N, K)), history, **common)
+    noisy = np.array([1.0, 0.9, 0.91, 0.92, 0.93])  # 1 % a trial, no floor known: noise, not divergence
+    at_noise = TrialHistory(np.zeros((4, N, K)), noisy[:4, None, None] * d,
+                            noisy[:4, None] * np.sqrt(np.mean(d**2, axis=0)), np.zeros(4, dtype=int))
+    ilc_step(machine, design, reference, reference - 0.93 * d, reference, np.zeros((N, K)), at_noise, **common)
+    with pytest.raises(pkmctl.errors.PkmUserError, match=r"grew by more than 0.5 % in each"):
+        ilc_step(machine, design, reference, reference - 0.93 * d, reference, np.zeros((N, K)), at_noise,
+                 growth_margin=0.005, **common)
     floor = 2 * np.sqrt(np.mean(d**2, axis=0))  # all of it noise: growing at the floor is not a reason to stop
     assert ilc_step(machine, design, reference, reference - 1.2 * d, reference, np.zeros((N, K)), history,
                     floor=floor, **common).at_floor

@@ -67,6 +67,7 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, meas
                       schedule=Schedule(10**9, None, config.divergence_factor), max_offset=config.max_offset_samples,
                       stroke_margin=config.stroke_margin,
                       twin=None if twin is None else (twin.lengths, twin.reference_lengths), floor_factor=config.floor.factor, growing_trials=config.growing_trials,
+                      growth_margin=config.growth_margin,
                       names={key: str(paths[key]) for key in ("measurement", "correction", "twin") if key in paths},
                       floor=None if config.floor.value_m is None else np.full(6, config.floor.value_m))
     sha, j = sha256_file(design_path), len(result.history.e_rms)

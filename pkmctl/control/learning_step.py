@@ -208,15 +208,15 @@ def ilc_step(machine: Machine, design: GatedDesign, reference: np.ndarray, measu
              time: np.ndarray, rates: np.ndarray, accelerations: np.ndarray, pose: np.ndarray, twist: np.ndarray,
              forces: np.ndarray, schedule: Schedule, sample_time: float | None = None, max_offset: int = 5, stroke_margin: float = 0.005,
              floor: np.ndarray | None = None, twin: tuple[np.ndarray, np.ndarray] | None = None,
-             floor_factor: float = 1.2, growing_trials: int = 3, names: dict[str, str] | None = None) -> StepResult:
+             floor_factor: float = 1.2, growing_trials: int = 3, growth_margin: float = 0.05, names: dict[str, str] | None = None) -> StepResult:
     """From trial J = len(history) of the correction (N, 6) m: its measured lengths (N, 6) m and the
     reference the controller logged (N, 6) m (to find the trigger offset, at most `max_offset` samples)
     -> the next correction, checked against the machine's limits along the desired motion (`time` (N,) s;
     `reference`, `rates`, `accelerations` (N, 6) m, m/s, m/s^2; pose, twist (N, 6); model forces (N, 6) N)
     as the controller CSV at `sample_time` s (None: the design's) holds it, and the history extended.
     PkmUserError: an offset beyond `max_offset`, an error grown past the schedule's divergence factor
-    or in each of the last `growing_trials` trials (0: not checked) while above `floor_factor` x the
-    floor, a corrected reference outside the limits. The floor (k,) m: `floor`, else from a `twin` run
+    or by more than `growth_margin` (a fraction) in each of the last `growing_trials` trials (0: not
+    checked) while above `floor_factor` x the floor (noise at the floor grows a little as often as not), a corrected reference outside the limits. The floor (k,) m: `floor`, else from a `twin` run
     without learning at trial 0 (its measured lengths and logged reference (N, 6) m, aligned as the
     trial is), else the history's. `names`: what the messages call the "measurement", the
     "correction" and the "twin" (file names; by default "the trial", ...)."""
@@ -240,8 +240,11 @@ def ilc_step(machine: Machine, design: GatedDesign, reference: np.ndarray, measu
                            f"{int(np.argmin(extended.e_rms.max(axis=1)))}); nothing was written")
     worst = extended.e_rms.max(axis=1)
     above = extended.floor is None or worst[-1] > floor_factor * extended.floor.max()
-    if growing_trials and len(worst) > growing_trials and above and np.all(np.diff(worst[-growing_trials - 1:]) > 0):
-        raise PkmUserError(f"the error grew in each of the last {growing_trials} trials ("
+    recent = worst[-growing_trials - 1:]
+    if (growing_trials and len(worst) > growing_trials and above
+            and np.all(recent[1:] > (1.0 + growth_margin) * recent[:-1])):
+        raise PkmUserError(f"the error grew by more than {100 * growth_margin:g} % in each of the last {growing_trials} "
+                           "trials ("
                            + " -> ".join(f"{1e6 * w:.2f}" for w in worst[-growing_trials - 1:])
                            + f" um): learning does not converge on this machine; stop the iteration (the lowest error "
                            f"was in trial {int(np.argmin(worst))}); nothing was written")
