@@ -146,8 +146,18 @@ def test_the_floor_comes_from_two_trials_without_learning(campaign):
     assert at_floor == [j for j in range(len(steps)) if rms[j] <= 1.2 * floor.max()], (at_floor, rms, floor)
 
 
+#: The pkmctl.plant modules that building a `Machine` from its preset loads (`presets.build_machine`:
+#: the preset's actuator kind is found among `plant.actuators`' modules, which define each kind's
+#: parameters and register its force law with numba's `overload` through `plant.seam`); no code of
+#: them runs but the parameters' construction: the closed-loop kernel, its control laws and the
+#: simulation (`plant.kernel`, `plant.control_laws`, `plant.simulate`) are never imported.
+MACHINE_ONLY = {"pkmctl.plant", "pkmctl.plant.seam", "pkmctl.plant.actuators", "pkmctl.plant.actuators.direct_drive",
+                "pkmctl.plant.actuators.hydraulic"}
+
+
 def test_learning_through_files_never_imports_the_plant_simulator(campaign):
-    """response-build, ilc-design and ilc-step in one fresh process: the simulator's modules are never loaded."""
+    """response-build, ilc-design and ilc-step in one fresh process: of the simulator's package only
+    the actuator parameters that every Machine holds are loaded, none of the simulator."""
     folder = campaign[0]
     runs = [["response-build", folder / "build.yaml", "-o", folder / "again_response.h5"],
             ["ilc-design", folder / "design.yaml", "-o", folder / "again_design.h5"],
@@ -158,7 +168,7 @@ def test_learning_through_files_never_imports_the_plant_simulator(campaign):
               "    sys.argv = ['pkmctl', *args, '-q']\n"
               "    try:\n        main()\n    except SystemExit as stop:\n        assert stop.code == 0, (args, stop.code)\n"
               "loaded = sorted(name for name in sys.modules if name.startswith('pkmctl.plant'))\n"
-              "assert 'pkmctl.plant.simulate' not in loaded and 'pkmctl.plant.kernel' not in loaded, loaded\n")
+              f"assert loaded == {sorted(MACHINE_ONLY)!r}, loaded\n")
     result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=ENV, cwd=ROOT,
                             timeout=120)
     assert result.returncode == 0, result.stderr
