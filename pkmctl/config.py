@@ -938,6 +938,9 @@ class IlcStepConfig(Strict):
     growth_margin: Annotated[float, Field(ge=0, le=10)] = Field(0.05, description=(
         "1: the fraction by which the worst e_RMS must grow from one trial to the next to count as growing "
         "(noise at an unknown floor grows by a little as often as not)"))
+    freeze_after: Annotated[int, Field(ge=0)] | None = Field(None, description=(
+        "learn in trials 0 .. freeze_after - 1 only, as ilc-run's freeze_after: the step of a later trial "
+        "writes the correction it was given (None: learn in every trial)"))
     max_offset_samples: Annotated[int, Field(ge=0, le=1000)] = Field(5, description=(
         "largest trigger offset between the logged and the played reference that is aligned (samples)"))
     stroke_margin: NonNegFloat = Field(0.005, description="m: the corrected reference stays this far inside the stroke")

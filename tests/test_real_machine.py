@@ -486,3 +486,15 @@ def test_an_excitation_beyond_the_limits_is_refused_before_it_is_written(campaig
     one_line(code, err, 1, "run 1 (the task's reference plus the multisine on strut 1) crosses a limit at sample",
              "strut 1: strut acceleration", "(limit 150 m/s^2)", "lower measurement.rms")
     assert not list(folder.glob("loud_runs*"))
+
+
+def test_freeze_after_makes_a_later_step_write_the_correction_it_was_given(campaign):
+    folder = campaign[0]
+    dump_yaml(folder / "step_frozen.yaml", {"machine": "palida.yaml", "design": "design.h5", "trajectory": "task.h5",
+                                            "freeze_after": 1})
+    code, err = step(folder, folder / "trial1.h5", "frozen", "step_frozen.yaml")
+    assert code == 0, err
+    with h5py.File(folder / "frozen.h5") as frozen, h5py.File(folder / "c1.h5") as given, \
+            h5py.File(folder / "c2.h5") as learned:
+        np.testing.assert_array_equal(frozen["length_correction"][()], given["length_correction"][()])
+        assert np.abs(learned["length_correction"][()] - given["length_correction"][()]).max() > 1e-7

@@ -64,7 +64,7 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, meas
     result = ilc_step(machine, design, task.lengths, trial.lengths, trial.reference_lengths, u, past,
                       time=task.time, rates=task.length_rates, accelerations=task.length_accelerations,
                       sample_time=config.csv.sample_time, pose=task.pose, twist=task.twist, forces=forces,
-                      schedule=Schedule(10**9, None, config.divergence_factor), max_offset=config.max_offset_samples,
+                      schedule=Schedule(10**9, config.freeze_after, config.divergence_factor), max_offset=config.max_offset_samples,
                       stroke_margin=config.stroke_margin,
                       twin=None if twin is None else (twin.lengths, twin.reference_lengths), floor_factor=config.floor.factor, growing_trials=config.growing_trials,
                       growth_margin=config.growth_margin,
