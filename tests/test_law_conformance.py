@@ -13,7 +13,7 @@ from pkmctl.config import LawConfig
 from pkmctl.control.laws import design_law, law_modules
 from pkmctl.control.laws.base import coupled_factors, gate
 from pkmctl.control.learning import Schedule, TrialOutput, run_trials
-from pkmctl.control.plant_measurement import FrequencyResponse
+from pkmctl.control.response import FrequencyResponse
 from pkmctl.errors import PkmUserError
 
 T = 1e-3

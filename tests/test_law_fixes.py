@@ -17,7 +17,7 @@ from pkmctl.control import frequency
 from pkmctl.control.laws.base import coupled_factors
 from pkmctl.control.laws.contraction_mapping import mimo_norm
 from pkmctl.control.laws.phase_lead import design as design_phase_lead
-from pkmctl.control.plant_measurement import FrequencyResponse
+from pkmctl.control.response import FrequencyResponse
 
 T = 1e-3
 

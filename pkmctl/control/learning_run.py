@@ -11,7 +11,8 @@ from pkmctl.config import LearningConfig
 from pkmctl.control.laws.base import GatedDesign
 from pkmctl.control.learning import SimulatedPlant, TrialRecord, run_trials
 from pkmctl.control.learning_step import Schedule, ilc_design
-from pkmctl.control.plant_measurement import FrequencyResponse, measure_response
+from pkmctl.control.plant_measurement import measure_response
+from pkmctl.control.response import FrequencyResponse
 from pkmctl.errors import PkmUserError
 from pkmctl.machine.machine import Machine
 from pkmctl.plant.simulate import RunSettings, effective_machine, trajectory_reference

@@ -12,7 +12,7 @@ from dataclasses import replace
 import numpy as np
 
 from pkmctl.config import PlantMeasurementConfig
-from pkmctl.control.response import FrequencyResponse, fir_from_multisine, multisine, multisine_runs, response_from_runs
+from pkmctl.control.response import FrequencyResponse, multisine_runs, response_from_runs
 from pkmctl.machine.machine import Machine
 from pkmctl.plant.simulate import Reference, RunSettings, simulate_closed_loop
 
@@ -33,5 +33,3 @@ def measure_response(machine: Machine, ref: Reference, settings: RunSettings,
         outputs.append(run.measured_lengths)
     return response_from_runs(design, base, np.array(outputs))
 
-
-__all__ = ["FrequencyResponse", "fir_from_multisine", "measure_response", "multisine"]

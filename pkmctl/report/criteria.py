@@ -27,7 +27,7 @@ import numpy as np
 from pkmctl.config import PhaseLeadLaw
 from pkmctl.control.laws import design_law
 from pkmctl.control.laws.base import GatedDesign, coupled_factors
-from pkmctl.control.plant_measurement import FrequencyResponse
+from pkmctl.control.response import FrequencyResponse
 from pkmctl.control.spectrum import periodogram
 
 BLOCK = 5
