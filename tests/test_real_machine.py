@@ -498,3 +498,13 @@ def test_freeze_after_makes_a_later_step_write_the_correction_it_was_given(campa
             h5py.File(folder / "c2.h5") as learned:
         np.testing.assert_array_equal(frozen["length_correction"][()], given["length_correction"][()])
         assert np.abs(learned["length_correction"][()] - given["length_correction"][()]).max() > 1e-7
+
+
+def test_a_law_frequency_above_the_nyquist_frequency_is_the_same_located_error_as_ilc_runs(campaign):
+    folder = campaign[0]
+    dump_yaml(folder / "design_high.yaml", {"machine": "palida.yaml", "response": "response.h5", "trajectory": "task.h5",
+                                            "law": {**LAW, "cutoff_hz": 600.0}})
+    code, err = cli("ilc-design", folder / "design_high.yaml", "-o", folder / "design_high.h5")
+    one_line(code, err, 2, "design_high.yaml:", "law.cutoff_hz: 600 Hz must be below the Nyquist frequency 500 Hz of "
+             "the machine's controller (sample time 0.001 s)")
+    assert not (folder / "design_high.h5").exists()

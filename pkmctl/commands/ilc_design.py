@@ -9,7 +9,7 @@ from pkmctl.commands.common import input_path, load_stage, output_path
 from pkmctl.config import IlcDesignConfig
 from pkmctl.configio import locate
 from pkmctl.control.laws.base import GatedDesign
-from pkmctl.control.learning_step import ilc_design
+from pkmctl.control.learning_step import ilc_design, nyquist_problems
 from pkmctl.errors import PkmConfigError, PkmUserError
 from pkmctl.layouts.learning_files import read_response, write_design
 from pkmctl.layouts.trajectory import read_trajectory
@@ -17,11 +17,9 @@ from pkmctl.layouts.trajectory import read_trajectory
 
 def run(config_path: Path, output: Path | None, command_line: list[str]) -> tuple[Path, GatedDesign]:
     config, machine, machine_path = load_stage(config_path, IlcDesignConfig)
-    nyquist = 0.5 / machine.controller.sample_time
-    high = [(key, hz) for key, hz in config.law.frequencies() if not hz < nyquist]
+    high = nyquist_problems(config.law.frequencies(), machine.controller.sample_time)
     if high:
-        raise PkmConfigError([f"{locate(config_path, key)}: {key}: {hz:g} Hz must be below the Nyquist frequency "
-                              f"{nyquist:g} Hz of the machine's controller" for key, hz in high])
+        raise PkmConfigError([f"{locate(config_path, key)}: {key}: {problem}" for key, problem in high])
     target = output_path(config_path, output, config.output)
     inputs = [machine_path, input_path(config_path, None, config.response, "response"),
               input_path(config_path, None, config.trajectory, "trajectory")]

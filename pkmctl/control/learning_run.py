@@ -10,7 +10,7 @@ import numpy as np
 from pkmctl.config import LearningConfig
 from pkmctl.control.laws.base import GatedDesign
 from pkmctl.control.learning import SimulatedPlant, TrialRecord, run_trials
-from pkmctl.control.learning_step import Schedule, ilc_design
+from pkmctl.control.learning_step import Schedule, ilc_design, nyquist_problems
 from pkmctl.control.plant_measurement import measure_response
 from pkmctl.control.response import FrequencyResponse
 from pkmctl.errors import PkmUserError
@@ -39,12 +39,8 @@ def config_problems(config: LearningConfig, sample_time: float, n_samples: int) 
     """What the options and the machine's sample time (s) alone decide, for a trajectory of
     `n_samples`: (key, what is wrong) per problem. Every frequency below the Nyquist frequency, a
     multisine period that excites at least one bin, trials that fit in memory."""
-    nyquist = 0.5 / sample_time
     m = config.measurement
-    frequencies = [("measurement.top_hz", m.top_hz), *config.law.frequencies()]
-    problems = [(key, f"{value:g} Hz must be below the Nyquist frequency {nyquist:g} Hz of the machine's "
-                      f"controller (sample time {sample_time:g} s)")
-                for key, value in frequencies if not value < nyquist]
+    problems = nyquist_problems([("measurement.top_hz", m.top_hz), *config.law.frequencies()], sample_time)
     n_period = int(round(m.period_s / sample_time))
     if n_period < 4 or int(m.top_hz * n_period * sample_time) < 1:
         problems.append(("measurement.period_s", f"{m.period_s:g} s with top_hz {m.top_hz:g} Hz excites no "

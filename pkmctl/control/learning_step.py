@@ -44,6 +44,14 @@ def next_correction(law: LawDesign, u: np.ndarray, e: np.ndarray, trial: int, sc
     return u if trial + 1 > learning_trials else law.update(u, e)
 
 
+def nyquist_problems(frequencies: list[tuple[str, float]], sample_time: float) -> list[tuple[str, str]]:
+    """(key, what is wrong) for each option's frequency (key, Hz) not below the Nyquist frequency of
+    the machine's controller (sample time s)."""
+    nyquist = 0.5 / sample_time
+    return [(key, f"{value:g} Hz must be below the Nyquist frequency {nyquist:g} Hz of the machine's "
+                  f"controller (sample time {sample_time:g} s)") for key, value in frequencies if not value < nyquist]
+
+
 def check_coherence(response: FrequencyResponse, band_hz: float, min_coherence: float) -> None:
     """Refuse a response whose diagonal coherence, averaged over its frequencies up to `band_hz`,
     is below `min_coherence` for any channel (too noisy to design from)."""
