@@ -111,7 +111,7 @@ def read_measurement_csv(path: Path | str, machine: Machine, *, time_tolerance: 
     header_row = header_index + 1
     names = [cell.strip().strip('"').strip() for cell in next(csv.reader([lines[header_index]]))]
     columns = _check_header(path, header_row, names)
-    rows, values = _parse_cells(path, lines, header_index, names)
+    rows, values = parse_cells(path, lines, header_index, names)
     time = values[:, columns[TIME]]
     missing = _check_time(path, rows, time, columns[TIME], machine, time_tolerance, max_gap_samples)
     signals = {group.dataset: values[:, [columns[name] for name in group.columns()]]
@@ -181,7 +181,7 @@ def _check_header(path: Path, row: int, names: list[str]) -> dict[str, int]:
     return columns
 
 
-def _parse_cells(path: Path, lines: list[str], header_index: int, names: list[str]
+def parse_cells(path: Path, lines: list[str], header_index: int, names: list[str]
                  ) -> tuple[np.ndarray, np.ndarray]:
     """Row numbers (M,) (1-based lines of the file) and values (M, C) of the data rows."""
     rows: list[int] = []

@@ -12,7 +12,7 @@ import numpy as np
 from pkmctl.control.response import FrequencyResponse
 from pkmctl.errors import PkmUserError
 from pkmctl.machine.machine import Machine
-from pkmctl.measurement_csv import _parse_cells, column_letter
+from pkmctl.measurement_csv import parse_cells, column_letter
 from pkmctl.run_files import note_input
 
 K = 6
@@ -37,7 +37,7 @@ def read_response_csv(path: Path, machine: Machine) -> FrequencyResponse:
                            f"input i of 1-6, G_o_i_real_m_per_m, G_o_i_imag_m_per_m and coherence_o_i_1, once each"
                            + (f"; missing {', '.join(missing[:4])}{' ...' if len(missing) > 4 else ''}" if missing else "")
                            + (f"; unknown {', '.join(unknown[:4])}" if unknown else ""))
-    rows, values = _parse_cells(path, lines, header, names)
+    rows, values = parse_cells(path, lines, header, names)
     column = {name: values[:, names.index(name)] for name in COLUMNS}
     freqs = column["frequency_Hz"]
     nyquist = 0.5 / machine.controller.sample_time
