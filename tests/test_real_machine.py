@@ -238,10 +238,10 @@ def test_a_trial_of_the_wrong_length_or_rate_is_refused(campaign, trial1):
     folder, (machine, _, record) = campaign[0], trial1
     short = replace(record, **{k: getattr(record, k)[:-3] for k in ("time", "lengths", "forces", "reference_lengths")})
     one_line(*step(folder, write_measurement(folder / "short.h5", short, machine), "bad_short"), 1,
-             "short.h5", "the trial has 1170 samples", "1173")
+             "short.h5", "the trial has 1170 samples, but", "design.h5 was designed for trials of 1173")
     slow = replace(record, time=2 * record.time)
     one_line(*step(folder, write_measurement(folder / "slow.h5", slow, machine), "bad_slow"), 1,
-             "slow.h5", "sampled every 0.002 s", "0.001 s")
+             "slow.h5", "sampled every 0.002 s", "design.h5 sample every 0.001 s")
 
 
 def test_a_measurement_of_another_machine_is_refused(campaign, trial1):

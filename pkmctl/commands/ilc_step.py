@@ -12,11 +12,22 @@ from pkmctl.artefacts import Provenance, atomic_h5, output_group, sha256_file
 from pkmctl.commands.common import input_path, load_stage, output_path
 from pkmctl.config import IlcDesignConfig, IlcStepConfig
 from pkmctl.configio import locate
-from pkmctl.control.learning_step import Schedule, StepResult, TrialHistory, ilc_design, ilc_step
+from pkmctl.control.learning_step import Schedule, StepResult, TrialHistory, check_trial, ilc_design, ilc_step
 from pkmctl.controller_csv import write_controller_csv
 from pkmctl.errors import PkmConfigError, PkmUserError
 from pkmctl.layouts import learning_files as files
+from pkmctl.layouts.measurement import read_measurement
 from pkmctl.layouts.trajectory import read_trajectory
+
+
+def trial_run(path: Path, machine, n_samples: int, design_path: Path):
+    """The imported measurement of a trial (`MeasurementRecord`), checked (`check_trial`)."""
+    record = read_measurement(path, machine)
+    try:
+        check_trial(record.time, record.reference_lengths, n_samples, machine, str(design_path))
+    except PkmUserError as err:
+        raise PkmUserError(f"{path}: {err}") from None
+    return record
 
 
 def run(config_path: Path, output: Path | None, command_line: list[str], *, measurement: Path | None = None,
@@ -53,14 +64,19 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, meas
     if len(task.time) != n:
         raise PkmUserError(f"{paths['trajectory']}: {len(task.time)} samples, but {design_path} was designed for "
                            f"trials of {n}: give the task the design was made for")
-    trial = files.trial_measurement(paths["measurement"], machine, n)
-    twin = files.trial_measurement(paths["twin"], machine, n) if "twin" in paths else None
+    trial = trial_run(paths["measurement"], machine, n, design_path)
+    twin = trial_run(paths["twin"], machine, n, design_path) if "twin" in paths else None
     past = (files.read_history(paths["history"], machine, design_path, n) if "history" in paths
             else TrialHistory.empty(n, 6))
     u = (files.read_next_correction(paths["correction"], machine, design_path, len(past.e_rms), n,
                                    paths["history"])
          if "correction" in paths else np.zeros((n, 6)))
-    forces = files.model_forces(machine, task, paths.get("parameters"))
+    forces = task.nominal_forces  # the model's along the task: the identified one's, given its parameters
+    if "parameters" in paths:
+        from pkmctl.control.feedforward import feedforward
+        from pkmctl.layouts.parameters import read_identified
+
+        forces = feedforward(machine, task, read_identified(paths["parameters"], machine))
     result = ilc_step(machine, design, task.lengths, trial.lengths, trial.reference_lengths, u, past,
                       time=task.time, rates=task.length_rates, accelerations=task.length_accelerations,
                       sample_time=config.csv.sample_time, pose=task.pose, twist=task.twist, forces=forces,

@@ -105,6 +105,24 @@ class TrialHistory:
         return cls(np.zeros((0, n, k)), np.zeros((0, n, k)), np.zeros((0, k)), np.zeros(0, dtype=int))
 
 
+def check_trial(time: np.ndarray, logged_reference: np.ndarray | None, n_samples: int, machine: Machine,
+                design: str) -> None:
+    """Refuse a trial (its time (M,) s and logged reference) of another length than the `n_samples`
+    of the design (`design` names it), at another sample time than the machine's, or without its
+    logged reference (the trigger offset is found from it)."""
+    h = float(machine.controller.sample_time)
+    if len(time) != n_samples:
+        raise PkmUserError(f"the trial has {len(time)} samples, but {design} was designed for trials of {n_samples} "
+                           f"({n_samples * h:g} s at {h:g} s): log the whole trial, no more")
+    step = float(np.median(np.diff(time)))
+    if abs(step - h) > 1e-6 * h:
+        raise PkmUserError(f"the trial is sampled every {step:.9g} s, but machine {machine.name!r} and {design} "
+                           f"sample every {h:g} s")
+    if logged_reference is None:
+        raise PkmUserError("the trial has no logged reference (reference_1_m ... reference_6_m); ilc-step needs it "
+                           "to find the trigger offset: log the controller's strut reference")
+
+
 def trigger_offset(commanded: np.ndarray, logged: np.ndarray, search: int) -> int:
     """The samples d by which the log starts after the played file (negative: before), within
     +-`search`, that fit the logged reference (N, k) m to the commanded one (N, k) m best in least

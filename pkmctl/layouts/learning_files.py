@@ -192,34 +192,3 @@ def _same_design(path: Path, f, design_path: Path, what: str) -> None:
     if recorded != sha256_file(design_path):
         raise PkmUserError(f"{path}: this {what} was made with another learning design (sha256 {recorded[:12] or 'none'}) "
                            f"than {design_path} (sha256 {sha256_file(design_path)[:12]}); use the files of one design")
-
-
-def trial_measurement(path: Path, machine: Machine, n_samples: int):
-    """The imported measurement of one trial (`MeasurementRecord`): n_samples at the machine's
-    sample time, with the reference the controller logged (to find the trigger offset)."""
-    from pkmctl.layouts.measurement import read_measurement
-
-    record = read_measurement(path, machine)
-    h = float(machine.controller.sample_time)
-    if len(record.time) != n_samples:
-        raise PkmUserError(f"{path}: the trial has {len(record.time)} samples, but the design's trials have "
-                           f"{n_samples} ({n_samples * h:g} s at {h:g} s): log the whole trial, no more")
-    step = float(np.median(np.diff(record.time)))
-    if abs(step - h) > 1e-6 * h:
-        raise PkmUserError(f"{path}: the trial is sampled every {step:.9g} s, but machine {machine.name!r} and the "
-                           f"design sample every {h:g} s")
-    if record.reference_lengths is None:
-        raise PkmUserError(f"{path}: the trial has no logged reference (reference_1_m ... reference_6_m); "
-                           "ilc-step needs it to find the trigger offset: log the controller's strut reference")
-    return record
-
-
-def model_forces(machine: Machine, task, parameters: Path | None) -> np.ndarray:
-    """Strut forces (N, 6) N along the task: the identified model's (a parameter artefact), else the
-    nominal ones of the trajectory."""
-    if parameters is None:
-        return task.nominal_forces
-    from pkmctl.control.feedforward import feedforward
-    from pkmctl.layouts.parameters import read_identified
-
-    return feedforward(machine, task, read_identified(parameters, machine))
