@@ -24,9 +24,10 @@ SIGNALS = {"correction": "m", "reference": "m", "feedforward": "N"}
 
 
 def controller_text(time: np.ndarray, signals: dict[str, np.ndarray], comments: list[str],
-                    sample_time: float | None = None) -> str:
+                    sample_time: float | None = None, name: str = "the controller CSV") -> str:
     """The CSV text: `signals` by kind ("correction" or "reference", and optionally "feedforward"),
-    each (N, 6) at the design's times (N,) s, resampled to `sample_time` s when given."""
+    each (N, 6) at the design's times (N,) s, resampled to `sample_time` s when given; `name` is
+    what a refusal calls the file."""
     if sum(kind in signals for kind in ("correction", "reference")) != 1:
         raise ValueError("give a correction or a reference, not both")
     names, columns = ["time_s"], []
@@ -36,7 +37,9 @@ def controller_text(time: np.ndarray, signals: dict[str, np.ndarray], comments: 
             columns.append(np.asarray(signals[kind], dtype=float))
     values = np.concatenate(columns, axis=1)
     if not np.isfinite(values).all():
-        raise PkmUserError("refusing to write a controller CSV with NaN or Inf values")
+        n, column = (int(i) for i in np.argwhere(~np.isfinite(values))[0])
+        raise PkmUserError(f"{name}: refusing to write a controller CSV with NaN or Inf values (first at sample {n}, "
+                           f"{names[1 + column]}: {values[n, column]}); nothing was written")
     design_h = float(np.median(np.diff(time)))
     grid, values, note = resampled(time, values, design_h if sample_time is None else sample_time)
     lines = [f"# {line}" for line in comments] + ([f"# {note}"] if note else [])
@@ -50,7 +53,7 @@ def controller_text(time: np.ndarray, signals: dict[str, np.ndarray], comments: 
 def write_controller_csv(path: Path, time: np.ndarray, signals: dict[str, np.ndarray], comments: list[str],
                          sample_time: float | None = None) -> None:
     """Write the controller CSV atomically (inside an open output group, with the other outputs)."""
-    atomic_write_bytes(Path(path), controller_text(time, signals, comments, sample_time).encode("utf-8"))
+    atomic_write_bytes(Path(path), controller_text(time, signals, comments, sample_time, str(path)).encode("utf-8"))
 
 
 def read_controller_csv(path: Path) -> tuple[np.ndarray, dict[str, np.ndarray]]:

@@ -13,7 +13,7 @@ import pkmctl.errors
 from pkmctl.config import ContractionLaw, NormOptimalLaw, PhaseLeadLaw, PlantMeasurementConfig
 from pkmctl.control.learning_step import Schedule, TrialHistory, ilc_design, ilc_step
 from pkmctl.control.response import multisine_runs, response_from_runs
-from pkmctl.controller_csv import controller_text, read_controller_csv
+from pkmctl.controller_csv import controller_text, read_controller_csv, write_controller_csv
 from pkmctl.machine.kinematics import inverse_kinematics
 
 N, K, TAPS, H = 200, 6, 30, 1e-3
@@ -120,6 +120,15 @@ def test_the_controller_csv_holds_every_bit_and_says_when_it_was_resampled(tmp_p
     exact = 1e-4 * np.sin(2 * np.pi * 3 * time[:, None] + np.arange(K))
     np.testing.assert_allclose(signals["correction"], exact, rtol=0, atol=1e-10)  # 1e-6 of the amplitude
     np.testing.assert_allclose(signals["feedforward"], 1.0, rtol=0, atol=1e-12)
+
+
+def test_a_controller_csv_of_non_numbers_is_refused_naming_the_file(tmp_path):
+    bad = np.zeros((10, K))
+    bad[4, 2] = np.nan
+    with pytest.raises(pkmctl.errors.PkmUserError, match=r"nan.csv: refusing .* NaN or Inf values \(first at sample 4, "
+                       r"correction_3_m: nan\)"):
+        write_controller_csv(tmp_path / "nan.csv", np.arange(10) * H, {"correction": bad}, ["test"])
+    assert not (tmp_path / "nan.csv").exists()
 
 
 def test_a_slower_controller_gets_the_signal_low_pass_filtered_not_aliased(tmp_path):
