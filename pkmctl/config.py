@@ -909,7 +909,7 @@ class FloorConfig(Strict):
     value_m: PositiveFloat | None = Field(None, description=(
         "m: the floor, if known; else from the twin run of trial 0, else unknown"))
     factor: Annotated[float, Field(ge=1)] = Field(1.2, description=(
-        "the error has reached the floor when the worst e_RMS is within this factor of it"))
+        "the error has reached the floor when each strut's e_RMS is within this factor of its floor"))
 
 
 class IlcStepConfig(Strict):

@@ -166,6 +166,10 @@ def test_an_error_that_grows_trial_after_trial_stops_the_iteration(setting):
     floor = 2 * np.sqrt(np.mean(d**2, axis=0))  # all of it noise: growing at the floor is not a reason to stop
     assert ilc_step(machine, design, reference, reference - 1.2 * d, reference, np.zeros((N, K)), history,
                     floor=floor, **common).at_floor
+    uneven = floor.copy()  # strut 1's floor high, the others' below their error: not at the floor, strut by strut
+    uneven[0], uneven[1:] = 10 * floor[0], 0.1 * floor[1:]
+    assert not ilc_step(machine, design, reference, reference - 0.5 * d, reference, np.zeros((N, K)), TrialHistory.empty(N, K),
+                        floor=uneven, **common).at_floor
 
 
 def test_a_correction_beyond_the_acceleration_limit_is_refused(setting):

@@ -141,9 +141,9 @@ def test_the_floor_comes_from_two_trials_without_learning(campaign):
     floor = np.sqrt(np.mean(((e0 - e_twin) / np.sqrt(2)) ** 2, axis=0))  # eq. 29 of the non-repeating error
     with h5py.File(folder / "c10_history.h5") as history:
         np.testing.assert_allclose(history["noise_floor"][()], floor, rtol=1e-12)
-        rms = history["e_rms_measured"][()].max(axis=1)
+        rms = history["e_rms_measured"][()]
     at_floor = [j for j, err in enumerate(steps) if "the error has reached the floor" in err]
-    assert at_floor == [j for j in range(len(steps)) if rms[j] <= 1.2 * floor.max()], (at_floor, rms, floor)
+    assert at_floor == [j for j in range(len(steps)) if np.all(rms[j] <= 1.2 * floor)], (at_floor, rms, floor)
 
 
 #: The pkmctl.plant modules that building a `Machine` from its preset loads (`presets.build_machine`:

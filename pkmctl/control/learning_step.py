@@ -242,7 +242,7 @@ def ilc_step(machine: Machine, design: GatedDesign, reference: np.ndarray, measu
     as the controller CSV at `sample_time` s (None: the design's) holds it, and the history extended.
     PkmUserError: an offset beyond `max_offset`, an error grown past the schedule's divergence factor
     or by more than `growth_margin` (a fraction) in each of the last `growing_trials` trials (0: not
-    checked) while above `floor_factor` x the floor (noise at the floor grows a little as often as not), a corrected reference outside the limits. The floor (k,) m: `floor`, else from a `twin` run
+    checked) while some strut is above `floor_factor` x its floor (noise at the floor grows a little as often as not), a corrected reference outside the limits. The floor (k,) m: `floor`, else from a `twin` run
     without learning at trial 0 (its measured lengths and logged reference (N, 6) m, aligned as the
     trial is), else the history's. `names`: what the messages call the "measurement", the
     "correction" and the "twin" (file names; by default "the trial", ...)."""
@@ -265,7 +265,7 @@ def ilc_step(machine: Machine, design: GatedDesign, reference: np.ndarray, measu
                            f"{1e6 * extended.e_rms[0].max():.1f} um; stop the iteration (the lowest error was in trial "
                            f"{int(np.argmin(extended.e_rms.max(axis=1)))}); nothing was written")
     worst = extended.e_rms.max(axis=1)
-    above = extended.floor is None or worst[-1] > floor_factor * extended.floor.max()
+    above = extended.floor is None or bool(np.any(extended.e_rms[-1] > floor_factor * extended.floor))  # per strut
     recent = worst[-growing_trials - 1:]
     if (growing_trials and len(worst) > growing_trials and above
             and np.all(recent[1:] > (1.0 + growth_margin) * recent[:-1])):
@@ -277,9 +277,10 @@ def ilc_step(machine: Machine, design: GatedDesign, reference: np.ndarray, measu
     u = next_correction(design.law, correction, e, trial, schedule)
     check_limits(machine, time, reference, rates, accelerations, u, corrected_forces(machine, pose, twist, forces, u),
                  stroke_margin, sample_time)
-    at_floor = extended.floor is not None and bool(extended.e_rms[-1].max() <= floor_factor * extended.floor.max())
+    at_floor = extended.floor is not None and bool(np.all(extended.e_rms[-1] <= floor_factor * extended.floor))
     if at_floor:
-        messages.append(f"e_RMS {1e6 * extended.e_rms[-1].max():.2f} um is within {floor_factor:g} x the noise floor "
-                        f"{1e6 * extended.floor.max():.2f} um: the error has reached the floor, more trials learn "
-                        "noise")
+        ratio = extended.e_rms[-1] / extended.floor
+        messages.append(f"e_RMS is within {floor_factor:g} x the noise floor on every strut (at most "
+                        f"{ratio.max():.2f} x, strut {int(np.argmax(ratio)) + 1}: {1e6 * extended.e_rms[-1].max():.2f} um "
+                        f"worst e_RMS): the error has reached the floor, more trials learn noise")
     return StepResult(u, extended, lag, at_floor, tuple(messages))
