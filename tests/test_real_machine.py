@@ -342,7 +342,14 @@ def test_a_controller_rate_too_slow_for_the_design_is_a_located_error(campaign):
     dump_yaml(folder / "step_slow.yaml", {"machine": "palida.yaml", "design": "design.h5", "trajectory": "task.h5",
                                           "csv": {"sample_time": 0.05}})
     code, err = step(folder, folder / "trial1.h5", "bad_rate", "step_slow.yaml")
-    one_line(code, err, 2, "step_slow.yaml:", "csv.sample_time: 0.05 s", "at or below the design's band (13.4 Hz)")
+    one_line(code, err, 2, "step_slow.yaml:", "csv.sample_time: 0.05 s", "at or below the band of design.h5 (13.4 Hz)")
+    shutil.copy(folder / "design.h5", folder / "design_edited.h5")
+    with h5py.File(folder / "design_edited.h5", "r+") as edited:  # a design that no longer reproduces
+        edited.attrs["coupled_factor"] = 0.123
+    dump_yaml(folder / "step_slow_edited.yaml", {"machine": "palida.yaml", "design": "design_edited.h5",
+                                                 "trajectory": "task.h5", "csv": {"sample_time": 0.05}})
+    code, err = step(folder, folder / "trial1.h5", "bad_rate_edited", "step_slow_edited.yaml")
+    one_line(code, err, 2, "step_slow_edited.yaml:", "csv.sample_time: 0.05 s")  # the config error first
 
 
 def test_a_growing_error_stops_and_the_floor_is_reported(campaign, trial1):

@@ -51,15 +51,15 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, meas
     design_path = input_path(config_path, None, config.design, "design")
     paths = {"design": design_path, "trajectory": input_path(config_path, None, config.trajectory, "trajectory"),
              "measurement": input_path(config_path, measurement, config.measurement, "measurement"), **given}
-    response, designed, n, factor = files.read_design(design_path, machine, IlcDesignConfig)
+    response, designed, n, factor, band_hz = files.read_design(design_path, machine, IlcDesignConfig)
+    rate = config.csv.sample_time  # a config error, before any other file is read or the design remade
+    if rate is not None and not 0.5 / rate > band_hz:
+        raise PkmConfigError(f"{locate(config_path, 'csv.sample_time')}: csv.sample_time: {rate:g} s puts the Nyquist "
+                             f"frequency at or below the band of {design_path.name} ({band_hz:.1f} Hz)")
     design = ilc_design(response, designed.law, n, force=designed.gate.force)
     if not abs(design.factor - factor) <= 1e-9 * max(abs(factor), 1.0):
         raise PkmUserError(f"{design_path}: the design does not reproduce (gate factor {design.factor:.12g}, "
                            f"recorded {factor:.12g}): remake it with this pkmctl")
-    rate = config.csv.sample_time
-    if rate is not None and not 0.5 / rate > design.law.band_hz:
-        raise PkmConfigError(f"{locate(config_path, 'csv.sample_time')}: csv.sample_time: {rate:g} s puts the Nyquist "
-                             f"frequency at or below the design's band ({design.law.band_hz:.1f} Hz)")
     task = read_trajectory(paths["trajectory"], machine)
     if len(task.time) != n:
         raise PkmUserError(f"{paths['trajectory']}: {len(task.time)} samples, but {design_path} was designed for "

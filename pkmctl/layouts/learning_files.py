@@ -119,13 +119,13 @@ def write_design(out: ArtefactWriter, response: FrequencyResponse, design: Gated
               per_strut_factor=design.per_channel_factor, band_hz=design.law.band_hz, n_samples=n_samples)
 
 
-def read_design(path: Path, machine: Machine, model) -> tuple[FrequencyResponse, object, int, float]:
-    """The response, the recorded config (as `model`), the trial length and the gate factor of a
-    design artefact made for `machine`."""
+def read_design(path: Path, machine: Machine, model) -> tuple[FrequencyResponse, object, int, float, float]:
+    """The response, the recorded config (as `model`), the trial length, the gate factor and the
+    law's band (Hz) of a design artefact made for `machine`."""
     with open_artefact(path, "ilc_design") as f:
         check_machine(path, f, machine, "learning design")
         return (_response(f, path), read_recorded_config(f, model), read_attribute(f, "n_samples", int),
-                read_attribute(f, "coupled_factor", float))
+                read_attribute(f, "coupled_factor", float), read_attribute(f, "band_hz", float))
 
 
 def correction_sha256(correction: np.ndarray) -> str:
