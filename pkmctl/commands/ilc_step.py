@@ -68,8 +68,7 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, meas
     twin = trial_run(paths["twin"], machine, n, design_path) if "twin" in paths else None
     past = (files.read_history(paths["history"], machine, design_path, n) if "history" in paths
             else TrialHistory.empty(n, 6))
-    u = (files.read_next_correction(paths["correction"], machine, design_path, len(past.e_rms), n,
-                                   paths["history"])
+    u = (files.read_next_correction(paths["correction"], machine, design_path, len(past.e_rms), n, paths["history"])
          if "correction" in paths else np.zeros((n, 6)))
     forces = task.nominal_forces  # the model's along the task: the identified one's, given its parameters
     if "parameters" in paths:
@@ -80,9 +79,10 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, meas
     result = ilc_step(machine, design, task.lengths, trial.lengths, trial.reference_lengths, u, past,
                       time=task.time, rates=task.length_rates, accelerations=task.length_accelerations,
                       sample_time=config.csv.sample_time, pose=task.pose, twist=task.twist, forces=forces,
-                      schedule=Schedule(10**9, config.freeze_after, config.divergence_factor), max_offset=config.max_offset_samples,
-                      stroke_margin=config.stroke_margin,
-                      twin=None if twin is None else (twin.lengths, twin.reference_lengths), floor_factor=config.floor.factor, growing_trials=config.growing_trials,
+                      schedule=Schedule(10**9, config.freeze_after, config.divergence_factor),
+                      max_offset=config.max_offset_samples, stroke_margin=config.stroke_margin,
+                      twin=None if twin is None else (twin.lengths, twin.reference_lengths),
+                      floor_factor=config.floor.factor, growing_trials=config.growing_trials,
                       growth_margin=config.growth_margin,
                       names={key: str(paths[key]) for key in ("measurement", "correction", "twin") if key in paths},
                       floor=None if config.floor.value_m is None else np.full(6, config.floor.value_m))

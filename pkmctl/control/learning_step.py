@@ -232,9 +232,10 @@ class StepResult:
 def ilc_step(machine: Machine, design: GatedDesign, reference: np.ndarray, measured: np.ndarray,
              logged_reference: np.ndarray, correction: np.ndarray, history: TrialHistory, *,
              time: np.ndarray, rates: np.ndarray, accelerations: np.ndarray, pose: np.ndarray, twist: np.ndarray,
-             forces: np.ndarray, schedule: Schedule, sample_time: float | None = None, max_offset: int = 5, stroke_margin: float = 0.005,
-             floor: np.ndarray | None = None, twin: tuple[np.ndarray, np.ndarray] | None = None,
-             floor_factor: float = 1.2, growing_trials: int = 3, growth_margin: float = 0.05, names: dict[str, str] | None = None) -> StepResult:
+             forces: np.ndarray, schedule: Schedule, sample_time: float | None = None, max_offset: int = 5,
+             stroke_margin: float = 0.005, floor: np.ndarray | None = None,
+             twin: tuple[np.ndarray, np.ndarray] | None = None, floor_factor: float = 1.2, growing_trials: int = 3,
+             growth_margin: float = 0.05, names: dict[str, str] | None = None) -> StepResult:
     """From trial J = len(history) of the correction (N, 6) m: its measured lengths (N, 6) m and the
     reference the controller logged (N, 6) m (to find the trigger offset, at most `max_offset` samples)
     -> the next correction, checked against the machine's limits along the desired motion (`time` (N,) s;
@@ -242,7 +243,8 @@ def ilc_step(machine: Machine, design: GatedDesign, reference: np.ndarray, measu
     as the controller CSV at `sample_time` s (None: the design's) holds it, and the history extended.
     PkmUserError: an offset beyond `max_offset`, an error grown past the schedule's divergence factor
     or by more than `growth_margin` (a fraction) in each of the last `growing_trials` trials (0: not
-    checked) while some strut is above `floor_factor` x its floor (noise at the floor grows a little as often as not), a corrected reference outside the limits. The floor (k,) m: `floor`, else from a `twin` run
+    checked) while some strut is above `floor_factor` x its floor (noise at the floor grows a little as
+    often as not), a corrected reference outside the limits. The floor (k,) m: `floor`, else from a `twin` run
     without learning at trial 0 (its measured lengths and logged reference (N, 6) m, aligned as the
     trial is), else the history's. `names`: what the messages call the "measurement", the
     "correction" and the "twin" (file names; by default "the trial", ...)."""
@@ -280,7 +282,7 @@ def ilc_step(machine: Machine, design: GatedDesign, reference: np.ndarray, measu
     at_floor = extended.floor is not None and bool(np.all(extended.e_rms[-1] <= floor_factor * extended.floor))
     if at_floor:
         ratio = extended.e_rms[-1] / extended.floor
-        messages.append(f"e_RMS is within {floor_factor:g} x the noise floor on every strut (at most "
-                        f"{ratio.max():.2f} x, strut {int(np.argmax(ratio)) + 1}: {1e6 * extended.e_rms[-1].max():.2f} um "
-                        f"worst e_RMS): the error has reached the floor, more trials learn noise")
+        messages.append(f"e_RMS is within {floor_factor:g} x the noise floor on every strut (worst e_RMS "
+                        f"{1e6 * extended.e_rms[-1].max():.2f} um; largest ratio {ratio.max():.2f}, strut "
+                        f"{int(np.argmax(ratio)) + 1}): the error has reached the floor, more trials learn noise")
     return StepResult(u, extended, lag, at_floor, tuple(messages))
