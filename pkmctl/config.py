@@ -1021,8 +1021,8 @@ class ControllerCsvConfig(Strict):
         "correction: the strut reference correction to add to the controller's own reference (m); "
         "reference: the whole corrected strut reference (m)"))
     sample_time: Annotated[float, Field(gt=1e-6, le=1.0)] | None = Field(None, description=(
-        "s: the controller's sample time, if not the machine preset's (the signals are resampled by a "
-        "cubic spline, and the file says so)"))
+        "s: the controller's sample time, if not the machine preset's (ilc-step only: the signals are "
+        "low-pass filtered when it is slower, resampled by a cubic spline, and the file says so)"))
     feedforward: bool = Field(False, description=(
         "add the feedforward strut forces (N) of the model along the desired motion (feedforward_i_N)"))
 
@@ -1078,7 +1078,7 @@ class FloorConfig(Strict):
     value_m: PositiveFloat | None = Field(None, description=(
         "m: the floor, if known; else from the twin run of trial 0, else unknown"))
     factor: Annotated[float, Field(ge=1)] = Field(1.2, description=(
-        "the error has reached the floor when the worst e_RMS is within this factor of it"))
+        "the error has reached the floor when each strut's e_RMS is within this factor of its floor"))
 
 
 class IlcStepConfig(Strict):
@@ -1102,7 +1102,14 @@ class IlcStepConfig(Strict):
     divergence_factor: Annotated[float, Field(gt=1)] = Field(3.0, description=(
         "stop when a trial's worst e_RMS exceeds this factor times trial 0's"))
     growing_trials: Annotated[int, Field(ge=0, le=100)] = Field(3, description=(
-        "stop when the worst e_RMS grew in each of this many trials in a row, above the floor (0: never)"))
+        "stop when the worst e_RMS grew by more than growth_margin in each of this many trials in a row, above "
+        "the floor (0: never)"))
+    growth_margin: Annotated[float, Field(ge=0, le=10)] = Field(0.05, description=(
+        "1: the fraction by which the worst e_RMS must grow from one trial to the next to count as growing "
+        "(noise at an unknown floor grows by a little as often as not)"))
+    freeze_after: Annotated[int, Field(ge=0)] | None = Field(None, description=(
+        "learn in trials 0 .. freeze_after - 1 only, as ilc-run's freeze_after: the step of a later trial "
+        "writes the correction it was given (None: learn in every trial)"))
     max_offset_samples: Annotated[int, Field(ge=0, le=1000)] = Field(5, description=(
         "largest trigger offset between the logged and the played reference that is aligned (samples)"))
     stroke_margin: NonNegFloat = Field(0.005, description="m: the corrected reference stays this far inside the stroke")

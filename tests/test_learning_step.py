@@ -13,7 +13,7 @@ import pkmctl.errors
 from pkmctl.config import ContractionLaw, NormOptimalLaw, PhaseLeadLaw, PlantMeasurementConfig
 from pkmctl.control.learning_step import Schedule, TrialHistory, ilc_design, ilc_step
 from pkmctl.control.response import multisine_runs, response_from_runs
-from pkmctl.controller_csv import controller_text, read_controller_csv
+from pkmctl.controller_csv import controller_text, read_controller_csv, write_controller_csv
 from pkmctl.machine.kinematics import inverse_kinematics
 
 N, K, TAPS, H = 200, 6, 30, 1e-3
@@ -77,7 +77,7 @@ def test_every_update_of_a_scripted_linear_plant_is_the_laws_formula(setting, la
     for trial in range(4):
         e = d - apply(plant, u)  # e = desired - measured, the disturbance less what the correction undoes
         result = ilc_step(machine, design, reference, reference - e, reference + u, u, history,
-                          rates=np.zeros((N, K)), pose=home, twist=np.zeros((N, K)), forces=np.zeros((N, K)),
+                          time=np.arange(N) * H, rates=np.zeros((N, K)), accelerations=np.zeros((N, K)), pose=home, twist=np.zeros((N, K)), forces=np.zeros((N, K)),
                           schedule=Schedule(10**9))
         flat = e.T.reshape(-1)
         if law.kind == "contraction_mapping":  # u + Phi P^T e
@@ -122,17 +122,65 @@ def test_the_controller_csv_holds_every_bit_and_says_when_it_was_resampled(tmp_p
     np.testing.assert_allclose(signals["feedforward"], 1.0, rtol=0, atol=1e-12)
 
 
+def test_a_controller_csv_of_non_numbers_is_refused_naming_the_file(tmp_path):
+    bad = np.zeros((10, K))
+    bad[4, 2] = np.nan
+    with pytest.raises(pkmctl.errors.PkmUserError, match=r"nan.csv: refusing .* NaN or Inf values \(first at sample 4, "
+                       r"correction_3_m: nan\)"):
+        write_controller_csv(tmp_path / "nan.csv", np.arange(10) * H, {"correction": bad}, ["test"])
+    assert not (tmp_path / "nan.csv").exists()
+
+
+def test_a_slower_controller_gets_the_signal_low_pass_filtered_not_aliased(tmp_path):
+    t = np.arange(800) * H
+    slow = 1e-4 * np.sin(2 * np.pi * 3 * t[:, None] + np.arange(K))
+    fast = 1e-4 * np.sin(2 * np.pi * 200 * t[:, None])  # above the 125 Hz Nyquist frequency of 4 ms: would fold to 50 Hz
+    path = tmp_path / "slow.csv"
+    path.write_text(controller_text(t, {"correction": slow + fast}, ["test"], sample_time=4e-3))
+    assert "# resampled from the design's sample time 0.001 s to 0.004 s (low-pass filtered first: zero-phase " \
+           "Butterworth of order 4 at 100 Hz" in path.read_text()
+    time, signals = read_controller_csv(path)
+    exact = 1e-4 * np.sin(2 * np.pi * 3 * time[:, None] + np.arange(K))
+    np.testing.assert_allclose(signals["correction"][3:-3], exact[3:-3], rtol=0, atol=2e-6)  # 200 Hz filtered out
+    np.testing.assert_allclose(signals["correction"], exact, rtol=0, atol=1e-5)  # but for the filter's ends
+
+
 def test_an_error_that_grows_trial_after_trial_stops_the_iteration(setting):
     machine, _, response, home, reference, d = setting
     design = ilc_design(response, NormOptimalLaw(change_weight=0.5, impulse_length=TAPS), N)
     scale = np.array([1.0, 0.9, 1.0, 1.1, 1.2])  # the worst e_RMS falls, then grows three times
     history = TrialHistory(np.zeros((4, N, K)), scale[:4, None, None] * d, scale[:4, None] * np.sqrt(np.mean(d**2, axis=0)),
                            np.zeros(4, dtype=int))
-    common = dict(rates=np.zeros((N, K)), pose=home, twist=np.zeros((N, K)), forces=np.zeros((N, K)),
+    common = dict(time=np.arange(N) * H, rates=np.zeros((N, K)), accelerations=np.zeros((N, K)), pose=home, twist=np.zeros((N, K)), forces=np.zeros((N, K)),
                   schedule=Schedule(10**9))
-    with pytest.raises(pkmctl.errors.PkmUserError, match=r"grew in each of the last 3 trials \(.* um\).*lowest error was in "
+    with pytest.raises(pkmctl.errors.PkmUserError, match=r"grew by more than 5 % in each of the last 3 trials \(.* um\).*lowest error was in "
                        r"trial 1"):
         ilc_step(machine, design, reference, reference - 1.2 * d, reference, np.zeros((N, K)), history, **common)
+    noisy = np.array([1.0, 0.9, 0.91, 0.92, 0.93])  # 1 % a trial, no floor known: noise, not divergence
+    at_noise = TrialHistory(np.zeros((4, N, K)), noisy[:4, None, None] * d,
+                            noisy[:4, None] * np.sqrt(np.mean(d**2, axis=0)), np.zeros(4, dtype=int))
+    ilc_step(machine, design, reference, reference - 0.93 * d, reference, np.zeros((N, K)), at_noise, **common)
+    with pytest.raises(pkmctl.errors.PkmUserError, match=r"grew by more than 0.5 % in each"):
+        ilc_step(machine, design, reference, reference - 0.93 * d, reference, np.zeros((N, K)), at_noise,
+                 growth_margin=0.005, **common)
     floor = 2 * np.sqrt(np.mean(d**2, axis=0))  # all of it noise: growing at the floor is not a reason to stop
     assert ilc_step(machine, design, reference, reference - 1.2 * d, reference, np.zeros((N, K)), history,
                     floor=floor, **common).at_floor
+    uneven = floor.copy()  # strut 1's floor high, the others' below their error: not at the floor, strut by strut
+    uneven[0], uneven[1:] = 10 * floor[0], 0.1 * floor[1:]
+    assert not ilc_step(machine, design, reference, reference - 0.5 * d, reference, np.zeros((N, K)), TrialHistory.empty(N, K),
+                        floor=uneven, **common).at_floor
+
+
+def test_a_correction_beyond_the_acceleration_limit_is_refused(setting):
+    from dataclasses import replace
+
+    machine, _, response, home, reference, d = setting
+    design = ilc_design(response, PhaseLeadLaw(design="coupled", gain_fraction=0.5), N)
+    common = dict(time=np.arange(N) * H, rates=np.zeros((N, K)), accelerations=np.zeros((N, K)), pose=home,
+                  twist=np.zeros((N, K)), forces=np.zeros((N, K)), schedule=Schedule(10**9))
+    args = (machine, design, reference, reference - d, reference, np.zeros((N, K)), TrialHistory.empty(N, K))
+    ilc_step(*args, **common)  # 50 um at 4 Hz: well inside every limit of the machine
+    slow = replace(machine, limits=replace(machine.limits, acceleration_max=1e-3))
+    with pytest.raises(pkmctl.errors.PkmUserError, match=r"strut acceleration: .* m/s\^2 \(limit 0.001 m/s\^2\)"):
+        ilc_step(slow, *args[1:], **common)

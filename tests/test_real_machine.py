@@ -4,6 +4,7 @@ only the controller CSV pkmctl writes and logs a measurement CSV; the response a
 those files give ilc-run's corrections trial for trial; ilc-step never imports the simulator."""
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 import sys
@@ -140,13 +141,23 @@ def test_the_floor_comes_from_two_trials_without_learning(campaign):
     floor = np.sqrt(np.mean(((e0 - e_twin) / np.sqrt(2)) ** 2, axis=0))  # eq. 29 of the non-repeating error
     with h5py.File(folder / "c10_history.h5") as history:
         np.testing.assert_allclose(history["noise_floor"][()], floor, rtol=1e-12)
-        rms = history["e_rms_measured"][()].max(axis=1)
+        rms = history["e_rms_measured"][()]
     at_floor = [j for j, err in enumerate(steps) if "the error has reached the floor" in err]
-    assert at_floor == [j for j in range(len(steps)) if rms[j] <= 1.2 * floor.max()], (at_floor, rms, floor)
+    assert at_floor == [j for j in range(len(steps)) if np.all(rms[j] <= 1.2 * floor)], (at_floor, rms, floor)
+
+
+#: The pkmctl.plant modules that building a `Machine` from its preset loads (`presets.build_machine`:
+#: the preset's actuator kind is found among `plant.actuators`' modules, which define each kind's
+#: parameters and register its force law with numba's `overload` through `plant.seam`); no code of
+#: them runs but the parameters' construction: the closed-loop kernel, its control laws and the
+#: simulation (`plant.kernel`, `plant.control_laws`, `plant.simulate`) are never imported.
+MACHINE_ONLY = {"pkmctl.plant", "pkmctl.plant.seam", "pkmctl.plant.actuators", "pkmctl.plant.actuators.direct_drive",
+                "pkmctl.plant.actuators.hydraulic"}
 
 
 def test_learning_through_files_never_imports_the_plant_simulator(campaign):
-    """response-build, ilc-design and ilc-step in one fresh process: the simulator's modules are never loaded."""
+    """response-build, ilc-design and ilc-step in one fresh process: of the simulator's package only
+    the actuator parameters that every Machine holds are loaded, none of the simulator."""
     folder = campaign[0]
     runs = [["response-build", folder / "build.yaml", "-o", folder / "again_response.h5"],
             ["ilc-design", folder / "design.yaml", "-o", folder / "again_design.h5"],
@@ -157,7 +168,7 @@ def test_learning_through_files_never_imports_the_plant_simulator(campaign):
               "    sys.argv = ['pkmctl', *args, '-q']\n"
               "    try:\n        main()\n    except SystemExit as stop:\n        assert stop.code == 0, (args, stop.code)\n"
               "loaded = sorted(name for name in sys.modules if name.startswith('pkmctl.plant'))\n"
-              "assert 'pkmctl.plant.simulate' not in loaded and 'pkmctl.plant.kernel' not in loaded, loaded\n")
+              f"assert loaded == {sorted(MACHINE_ONLY)!r}, loaded\n")
     result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=ENV, cwd=ROOT,
                             timeout=120)
     assert result.returncode == 0, result.stderr
@@ -227,10 +238,10 @@ def test_a_trial_of_the_wrong_length_or_rate_is_refused(campaign, trial1):
     folder, (machine, _, record) = campaign[0], trial1
     short = replace(record, **{k: getattr(record, k)[:-3] for k in ("time", "lengths", "forces", "reference_lengths")})
     one_line(*step(folder, write_measurement(folder / "short.h5", short, machine), "bad_short"), 1,
-             "short.h5", "the trial has 1170 samples", "1173")
+             "short.h5", "the trial has 1170 samples, but", "design.h5 was designed for trials of 1173")
     slow = replace(record, time=2 * record.time)
     one_line(*step(folder, write_measurement(folder / "slow.h5", slow, machine), "bad_slow"), 1,
-             "slow.h5", "sampled every 0.002 s", "0.001 s")
+             "slow.h5", "sampled every 0.002 s", "design.h5 sample every 0.001 s")
 
 
 def test_a_measurement_of_another_machine_is_refused(campaign, trial1):
@@ -297,9 +308,9 @@ def test_a_trigger_offset_of_a_few_samples_is_aligned_and_a_larger_one_refused(c
 
 
 @pytest.mark.parametrize("kind,needle", [
-    ("stroke", "leaves the stroke [0.505, 0.995] m"),
-    ("speed", "exceeds the speed limit 2 m/s"),
-    ("force", "needs more than the force limit 200 N"),
+    ("stroke", "strut length above stroke maximum"),
+    ("speed", "strut speed"),
+    ("force", "strut force"),
 ])
 def test_a_correction_beyond_the_limits_is_refused_naming_sample_and_strut(campaign, trial1, kind, needle):
     from dataclasses import replace
@@ -313,7 +324,17 @@ def test_a_correction_beyond_the_limits_is_refused_naming_sample_and_strut(campa
     path = write_measurement(folder / f"{kind}.h5", replace(record, lengths=lengths), machine)
     dump_yaml(folder / "step_limits.yaml", {"machine": "palida.yaml", "design": "design.h5", "trajectory": "task.h5",
                                             "divergence_factor": 1e6})  # errors this large would stop it first
-    one_line(*step(folder, path, f"bad_{kind}", "step_limits.yaml"), 1, needle, "strut 3", "at sample", "nothing was written")
+    limit = {"stroke": "(limit 0.995 m)", "speed": "(limit 2 m/s)", "force": "(limit 200 N)"}[kind]
+    code, err = step(folder, path, f"bad_{kind}", "step_limits.yaml")
+    one_line(code, err, 1, needle, limit, "strut 3", "at sample", "nothing was written")
+    if kind == "speed":  # checked as written: at a controller's 0.25 ms, the sample of its CSV
+        dump_yaml(folder / "step_limits_fast.yaml", {"machine": "palida.yaml", "design": "design.h5",
+                                                     "trajectory": "task.h5", "divergence_factor": 1e6,
+                                                     "csv": {"sample_time": 0.25e-3}})
+        fast_code, fast = step(folder, path, "bad_speed_fast", "step_limits_fast.yaml")
+        one_line(fast_code, fast, 1, needle, limit, "strut 3")
+        (n, t), (n_fast, t_fast) = (re.search(r"at sample (\d+) \(t = ([\d.]+) s\)", text).groups() for text in (err, fast))
+        assert int(n) > 10 and abs(int(n_fast) - 4 * int(n)) <= 4 and abs(float(t_fast) - float(t)) <= 1e-3, (err, fast)
 
 
 def test_a_controller_rate_too_slow_for_the_design_is_a_located_error(campaign):
@@ -321,7 +342,14 @@ def test_a_controller_rate_too_slow_for_the_design_is_a_located_error(campaign):
     dump_yaml(folder / "step_slow.yaml", {"machine": "palida.yaml", "design": "design.h5", "trajectory": "task.h5",
                                           "csv": {"sample_time": 0.05}})
     code, err = step(folder, folder / "trial1.h5", "bad_rate", "step_slow.yaml")
-    one_line(code, err, 2, "step_slow.yaml:", "csv.sample_time: 0.05 s", "at or below the design's band (13.4 Hz)")
+    one_line(code, err, 2, "step_slow.yaml:", "csv.sample_time: 0.05 s", "at or below the band of design.h5 (13.4 Hz)")
+    shutil.copy(folder / "design.h5", folder / "design_edited.h5")
+    with h5py.File(folder / "design_edited.h5", "r+") as edited:  # a design that no longer reproduces
+        edited.attrs["coupled_factor"] = 0.123
+    dump_yaml(folder / "step_slow_edited.yaml", {"machine": "palida.yaml", "design": "design_edited.h5",
+                                                 "trajectory": "task.h5", "csv": {"sample_time": 0.05}})
+    code, err = step(folder, folder / "trial1.h5", "bad_rate_edited", "step_slow_edited.yaml")
+    one_line(code, err, 2, "step_slow_edited.yaml:", "csv.sample_time: 0.05 s")  # the config error first
 
 
 def test_a_growing_error_stops_and_the_floor_is_reported(campaign, trial1):
@@ -395,3 +423,95 @@ def test_the_identified_model_gives_the_forces_and_the_csv_can_hold_the_whole_re
     identified = pkmctl.feedforward(machine, task, pkmctl.read_identified(folder / "parameters.h5", machine))
     assert np.abs(identified - task.nominal_forces).max() > 0.1  # the identified model is not the nominal one
     np.testing.assert_array_equal(signals["feedforward"], identified)
+
+
+def test_a_twin_logged_late_is_aligned_before_it_gives_the_floor(campaign, trial1):
+    import pkmctl
+    from dataclasses import replace
+    from pkmctl.layouts.measurement import read_measurement
+
+    folder, machine = campaign[0], trial1[0]
+    twin = read_measurement(folder / "twin.h5", machine)
+
+    def late(k):  # the logger of the twin run started k samples after the controller
+        return replace(twin, **{key: np.concatenate([getattr(twin, key)[k:], np.repeat(getattr(twin, key)[-1:], k, 0)])
+                                for key in ("lengths", "forces", "reference_lengths")})
+
+    reference = pkmctl.read_trajectory(folder / "task.h5", machine).lengths
+    e0, e_twin = reference - read_measurement(folder / "trial0.h5", machine).lengths, reference - twin.lengths
+    write_measurement(folder / "twin_late.h5", late(2), machine)
+    dump_yaml(folder / "step0_late.yaml", {"machine": "palida.yaml", "design": "design.h5", "trajectory": "task.h5",
+                                           "twin": "twin_late.h5"})
+    code, err = cli("ilc-step", folder / "step0_late.yaml", "-m", folder / "trial0.h5", "-o", folder / "late_twin.h5")
+    assert code == 0, err
+    with h5py.File(folder / "late_twin_history.h5") as history, h5py.File(folder / "c1_history.h5") as aligned:
+        np.testing.assert_allclose(history["noise_floor"][()], aligned["noise_floor"][()], rtol=0.02)  # per strut
+    e_twin[:2] = e_twin[2]  # the two samples the late log misses hold the nearest error
+    floor = np.sqrt(np.mean(((e0 - e_twin) / np.sqrt(2)) ** 2, axis=0))
+    with h5py.File(folder / "late_twin_history.h5") as history:
+        np.testing.assert_allclose(history["noise_floor"][()], floor, rtol=1e-12)
+    write_measurement(folder / "twin_later.h5", late(20), machine)
+    dump_yaml(folder / "step0_later.yaml", {"machine": "palida.yaml", "design": "design.h5", "trajectory": "task.h5",
+                                            "twin": "twin_later.h5"})
+    code, err = cli("ilc-step", folder / "step0_later.yaml", "-m", folder / "trial0.h5", "-o", folder / "later.h5")
+    one_line(code, err, 1, "twin_later.h5", "the log starts 20 samples", "max_offset_samples = 5")
+    assert not (folder / "later.h5").exists()
+
+
+def test_a_trial_that_played_another_correction_is_refused(campaign, trial1):
+    from dataclasses import replace
+
+    folder, (machine, task, record) = campaign[0], trial1
+    with h5py.File(folder / "c1.h5") as c1:
+        u = c1["length_correction"][()]
+    for scale, name in ((0.8, "scaled"), (-1.0, "negated")):  # the controller played scale x u, the log says so
+        played = replace(record, reference_lengths=task.lengths + scale * u)
+        one_line(*step(folder, write_measurement(folder / f"{name}_trial.h5", played, machine), f"bad_{name}"), 1,
+                 f"{name}_trial.h5", "this trial played another correction than", "c1.h5")
+    code, err = cli("ilc-step", folder / "step.yaml", "-m", folder / "twin.h5", "-o", folder / "other_c1.h5", "-q")
+    assert code == 0, err  # another run of step 0: a correction for trial 1 that c1_history.h5 does not hold
+    code, err = cli("ilc-step", folder / "step.yaml", "-m", folder / "trial1.h5", "--correction", folder / "other_c1.h5",
+                    "--history", folder / "c1_history.h5", "-o", folder / "bad_other_c1.h5")
+    one_line(code, err, 1, "other_c1.h5", "c1_history.h5", "not the correction this history's last step wrote")
+    assert not (folder / "bad_other_c1.h5").exists()
+
+
+def test_an_excitation_at_another_rate_than_the_machines_is_a_located_error(campaign):
+    folder = campaign[0]
+    dump_yaml(folder / "excite_fast.yaml", {"machine": "palida.yaml", "trajectory": "task.h5",
+                                            "measurement": MEASUREMENT, "csv": {"sample_time": 0.5e-3}})
+    code, err = cli("response-excitation", folder / "excite_fast.yaml", "-o", folder / "fast_runs.h5")
+    one_line(code, err, 2, "excite_fast.yaml:", "csv.sample_time: 0.0005 s", "leave csv.sample_time out")
+    assert not list(folder.glob("fast_runs*"))
+
+
+def test_an_excitation_beyond_the_limits_is_refused_before_it_is_written(campaign):
+    folder = campaign[0]
+    dump_yaml(folder / "excite_loud.yaml", {"machine": "palida.yaml", "trajectory": "task.h5",
+                                            "measurement": {**MEASUREMENT, "rms": 1e-3, "top_hz": 20.0}})  # 1 mm to 20 Hz
+    code, err = cli("response-excitation", folder / "excite_loud.yaml", "-o", folder / "loud_runs.h5")
+    one_line(code, err, 1, "run 1 (the task's reference plus the multisine on strut 1) crosses a limit at sample",
+             "strut 1: strut acceleration", "(limit 150 m/s^2)", "lower measurement.rms")
+    assert not list(folder.glob("loud_runs*"))
+
+
+def test_freeze_after_makes_a_later_step_write_the_correction_it_was_given(campaign):
+    folder = campaign[0]
+    dump_yaml(folder / "step_frozen.yaml", {"machine": "palida.yaml", "design": "design.h5", "trajectory": "task.h5",
+                                            "freeze_after": 1})
+    code, err = step(folder, folder / "trial1.h5", "frozen", "step_frozen.yaml")
+    assert code == 0, err
+    with h5py.File(folder / "frozen.h5") as frozen, h5py.File(folder / "c1.h5") as given, \
+            h5py.File(folder / "c2.h5") as learned:
+        np.testing.assert_array_equal(frozen["length_correction"][()], given["length_correction"][()])
+        assert np.abs(learned["length_correction"][()] - given["length_correction"][()]).max() > 1e-7
+
+
+def test_a_law_frequency_above_the_nyquist_frequency_is_the_same_located_error_as_ilc_runs(campaign):
+    folder = campaign[0]
+    dump_yaml(folder / "design_high.yaml", {"machine": "palida.yaml", "response": "response.h5", "trajectory": "task.h5",
+                                            "law": {**LAW, "cutoff_hz": 600.0}})
+    code, err = cli("ilc-design", folder / "design_high.yaml", "-o", folder / "design_high.h5")
+    one_line(code, err, 2, "design_high.yaml:", "law.cutoff_hz: 600 Hz must be below the Nyquist frequency 500 Hz of "
+             "the machine's controller (sample time 0.001 s)")
+    assert not (folder / "design_high.h5").exists()

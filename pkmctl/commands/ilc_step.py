@@ -12,11 +12,22 @@ from pkmctl.artefacts import Provenance, atomic_h5, output_group, sha256_file
 from pkmctl.commands.common import input_path, load_stage, output_path
 from pkmctl.config import IlcDesignConfig, IlcStepConfig
 from pkmctl.configio import locate
-from pkmctl.control.learning_step import Schedule, StepResult, TrialHistory, ilc_design, ilc_step
+from pkmctl.control.learning_step import Schedule, StepResult, TrialHistory, check_trial, ilc_design, ilc_step
 from pkmctl.controller_csv import write_controller_csv
 from pkmctl.errors import PkmConfigError, PkmUserError
 from pkmctl.layouts import learning_files as files
+from pkmctl.layouts.measurement import read_measurement
 from pkmctl.layouts.trajectory import read_trajectory
+
+
+def trial_run(path: Path, machine, n_samples: int, design_path: Path):
+    """The imported measurement of a trial (`MeasurementRecord`), checked (`check_trial`)."""
+    record = read_measurement(path, machine)
+    try:
+        check_trial(record.time, record.reference_lengths, n_samples, machine, str(design_path))
+    except PkmUserError as err:
+        raise PkmUserError(f"{path}: {err}") from None
+    return record
 
 
 def run(config_path: Path, output: Path | None, command_line: list[str], *, measurement: Path | None = None,
@@ -40,30 +51,40 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, meas
     design_path = input_path(config_path, None, config.design, "design")
     paths = {"design": design_path, "trajectory": input_path(config_path, None, config.trajectory, "trajectory"),
              "measurement": input_path(config_path, measurement, config.measurement, "measurement"), **given}
-    response, designed, n, factor = files.read_design(design_path, machine, IlcDesignConfig)
+    response, designed, n, factor, band_hz = files.read_design(design_path, machine, IlcDesignConfig)
+    rate = config.csv.sample_time  # a config error, before any other file is read or the design remade
+    if rate is not None and not 0.5 / rate > band_hz:
+        raise PkmConfigError(f"{locate(config_path, 'csv.sample_time')}: csv.sample_time: {rate:g} s puts the Nyquist "
+                             f"frequency at or below the band of {design_path.name} ({band_hz:.1f} Hz)")
     design = ilc_design(response, designed.law, n, force=designed.gate.force)
     if not abs(design.factor - factor) <= 1e-9 * max(abs(factor), 1.0):
         raise PkmUserError(f"{design_path}: the design does not reproduce (gate factor {design.factor:.12g}, "
                            f"recorded {factor:.12g}): remake it with this pkmctl")
-    rate = config.csv.sample_time
-    if rate is not None and not 0.5 / rate > design.law.band_hz:
-        raise PkmConfigError(f"{locate(config_path, 'csv.sample_time')}: csv.sample_time: {rate:g} s puts the Nyquist "
-                             f"frequency at or below the design's band ({design.law.band_hz:.1f} Hz)")
     task = read_trajectory(paths["trajectory"], machine)
     if len(task.time) != n:
         raise PkmUserError(f"{paths['trajectory']}: {len(task.time)} samples, but {design_path} was designed for "
                            f"trials of {n}: give the task the design was made for")
-    trial = files.trial_measurement(paths["measurement"], machine, n)
-    twin = files.trial_measurement(paths["twin"], machine, n).lengths if "twin" in paths else None
+    trial = trial_run(paths["measurement"], machine, n, design_path)
+    twin = trial_run(paths["twin"], machine, n, design_path) if "twin" in paths else None
     past = (files.read_history(paths["history"], machine, design_path, n) if "history" in paths
             else TrialHistory.empty(n, 6))
-    u = (files.read_next_correction(paths["correction"], machine, design_path, len(past.e_rms), n)
+    u = (files.read_next_correction(paths["correction"], machine, design_path, len(past.e_rms), n, paths["history"])
          if "correction" in paths else np.zeros((n, 6)))
-    forces = files.model_forces(machine, task, paths.get("parameters"))
+    forces = task.nominal_forces  # the model's along the task: the identified one's, given its parameters
+    if "parameters" in paths:
+        from pkmctl.control.feedforward import feedforward
+        from pkmctl.layouts.parameters import read_identified
+
+        forces = feedforward(machine, task, read_identified(paths["parameters"], machine))
     result = ilc_step(machine, design, task.lengths, trial.lengths, trial.reference_lengths, u, past,
-                      rates=task.length_rates, pose=task.pose, twist=task.twist, forces=forces,
-                      schedule=Schedule(10**9, None, config.divergence_factor), max_offset=config.max_offset_samples,
-                      stroke_margin=config.stroke_margin, twin=twin, floor_factor=config.floor.factor, growing_trials=config.growing_trials,
+                      time=task.time, rates=task.length_rates, accelerations=task.length_accelerations,
+                      sample_time=config.csv.sample_time, pose=task.pose, twist=task.twist, forces=forces,
+                      schedule=Schedule(10**9, config.freeze_after, config.divergence_factor),
+                      max_offset=config.max_offset_samples, stroke_margin=config.stroke_margin,
+                      twin=None if twin is None else (twin.lengths, twin.reference_lengths),
+                      floor_factor=config.floor.factor, growing_trials=config.growing_trials,
+                      growth_margin=config.growth_margin,
+                      names={key: str(paths[key]) for key in ("measurement", "correction", "twin") if key in paths},
                       floor=None if config.floor.value_m is None else np.full(6, config.floor.value_m))
     sha, j = sha256_file(design_path), len(result.history.e_rms)
     signal = result.correction if config.csv.signal == "correction" else task.lengths + result.correction
@@ -73,7 +94,7 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, meas
         with atomic_h5(target, "correction", command_line, provenance) as out:
             files.write_next_correction(out, task.time, result.correction, sha, j, machine)
         with atomic_h5(history_out, "ilc_history", command_line, provenance) as out:
-            files.write_history(out, task.time, result.history, sha, machine)
+            files.write_history(out, task.time, result.history, sha, result.correction, machine)
         write_controller_csv(csv_path, task.time, signals, [
             f"pkmctl controller CSV: {config.csv.signal} of trial {j} for machine {machine.name}",
             f"learning design {design_path.name} (sha256 {sha})"], config.csv.sample_time)

@@ -13,9 +13,11 @@ from pkmctl.config import LawConfig
 from pkmctl.control import ilc
 from pkmctl.control.laws import design_law
 from pkmctl.control.laws.base import GatedDesign, LawDesign, coupled_factors, gate
+from pkmctl.control.resampling import resampled
 from pkmctl.control.response import FrequencyResponse
 from pkmctl.errors import PkmUserError
 from pkmctl.machine.dynamics import mass_matrix_and_bias
+from pkmctl.machine.kinematics import Violation, strut_violations
 from pkmctl.machine.machine import Machine
 
 
@@ -40,6 +42,14 @@ def next_correction(law: LawDesign, u: np.ndarray, e: np.ndarray, trial: int, sc
     limits a new correction leaves it alone)."""
     learning_trials = schedule.trials if schedule.freeze_after is None else schedule.freeze_after
     return u if trial + 1 > learning_trials else law.update(u, e)
+
+
+def nyquist_problems(frequencies: list[tuple[str, float]], sample_time: float) -> list[tuple[str, str]]:
+    """(key, what is wrong) for each option's frequency (key, Hz) not below the Nyquist frequency of
+    the machine's controller (sample time s)."""
+    nyquist = 0.5 / sample_time
+    return [(key, f"{value:g} Hz must be below the Nyquist frequency {nyquist:g} Hz of the machine's "
+                  f"controller (sample time {sample_time:g} s)") for key, value in frequencies if not value < nyquist]
 
 
 def check_coherence(response: FrequencyResponse, band_hz: float, min_coherence: float) -> None:
@@ -95,6 +105,24 @@ class TrialHistory:
         return cls(np.zeros((0, n, k)), np.zeros((0, n, k)), np.zeros((0, k)), np.zeros(0, dtype=int))
 
 
+def check_trial(time: np.ndarray, logged_reference: np.ndarray | None, n_samples: int, machine: Machine,
+                design: str) -> None:
+    """Refuse a trial (its time (M,) s and logged reference) of another length than the `n_samples`
+    of the design (`design` names it), at another sample time than the machine's, or without its
+    logged reference (the trigger offset is found from it)."""
+    h = float(machine.controller.sample_time)
+    if len(time) != n_samples:
+        raise PkmUserError(f"the trial has {len(time)} samples, but {design} was designed for trials of {n_samples} "
+                           f"({n_samples * h:g} s at {h:g} s): log the whole trial, no more")
+    step = float(np.median(np.diff(time)))
+    if abs(step - h) > 1e-6 * h:
+        raise PkmUserError(f"the trial is sampled every {step:.9g} s, but machine {machine.name!r} and {design} "
+                           f"sample every {h:g} s")
+    if logged_reference is None:
+        raise PkmUserError("the trial has no logged reference (reference_1_m ... reference_6_m); ilc-step needs it "
+                           "to find the trigger offset: log the controller's strut reference")
+
+
 def trigger_offset(commanded: np.ndarray, logged: np.ndarray, search: int) -> int:
     """The samples d by which the log starts after the played file (negative: before), within
     +-`search`, that fit the logged reference (N, k) m to the commanded one (N, k) m best in least
@@ -124,6 +152,32 @@ def aligned_error(reference: np.ndarray, measured: np.ndarray, d: int) -> np.nda
     return e
 
 
+def offset_words(lag: int, h: float) -> str:
+    return f"{abs(lag)} samples ({abs(lag) * h:g} s) {'after' if lag > 0 else 'before'} the played file"
+
+
+def aligned_trial(reference: np.ndarray, correction: np.ndarray, measured: np.ndarray, logged: np.ndarray,
+                  max_offset: int, h: float, what: str = "", played: str = "the correction") -> tuple[int, np.ndarray]:
+    """The trigger offset of a run that played reference + correction (N, k) m, found from the reference
+    it logged (N, k) m, and its error aligned by it (N, k) m. PkmUserError: a logged reference that no
+    shift brings within 1e-9 m + 1e-3 x RMS(correction) RMS of the played one (the run played another
+    correction than `played`), an offset beyond `max_offset` samples."""
+    commanded = reference + correction
+    lag = trigger_offset(commanded, logged, max(3 * max_offset, 50))
+    n = len(commanded)
+    a, b = (logged[: n - lag], commanded[lag:]) if lag >= 0 else (logged[-lag:], commanded[: n + lag])
+    mismatch, tolerance = float(np.sqrt(np.mean((a - b) ** 2))), 1e-9 + 1e-3 * float(np.sqrt(np.mean(correction**2)))
+    if mismatch > tolerance:
+        raise PkmUserError(f"{what}its logged reference differs from the reference plus {played} by {mismatch:.3g} m RMS "
+                           f"at the best trigger offset ({lag} samples; at most {tolerance:.3g} m): this trial played "
+                           f"another correction than {played}: give the correction it played")
+    if abs(lag) > max_offset:
+        raise PkmUserError(f"{what}trigger offset: the log starts {offset_words(lag, h)} (its logged reference against "
+                           f"the played one); at most max_offset_samples = {max_offset} are aligned: check the trigger "
+                           "of the logger")
+    return lag, aligned_error(reference, measured, lag)
+
+
 def corrected_forces(machine: Machine, pose: np.ndarray, twist: np.ndarray, forces: np.ndarray,
                      correction: np.ndarray) -> np.ndarray:
     """The strut forces (N, 6) N of the corrected motion: the model's `forces` (N, 6) N along the
@@ -138,24 +192,29 @@ def corrected_forces(machine: Machine, pose: np.ndarray, twist: np.ndarray, forc
     return forces + np.einsum("nij,nj->ni", m_q, accel)
 
 
-def check_limits(machine: Machine, lengths: np.ndarray, rates: np.ndarray, forces: np.ndarray,
-                 stroke_margin: float) -> None:
-    """Refuse a corrected reference that leaves the stroke (by `stroke_margin` m inside it), exceeds
-    the speed or the force limit, naming the first sample and strut: lengths, rates (N, 6) m, m/s,
-    forces (N, 6) N."""
+def check_limits(machine: Machine, time: np.ndarray, reference: np.ndarray, rates: np.ndarray,
+                 accelerations: np.ndarray, correction: np.ndarray, forces: np.ndarray | None, stroke_margin: float,
+                 sample_time: float | None = None, what: str = "the corrected reference",
+                 advice: str = "lower the law's gain or change the task") -> None:
+    """Refuse a corrected reference as the controller CSV holds it (resampled to `sample_time` s when
+    given, `control.resampling`) that leaves the stroke (by `stroke_margin` m inside it) or exceeds the
+    speed or the acceleration limit (`machine.kinematics.strut_violations`), or whose forces (N, 6) N
+    (on the design's grid; None: not checked) exceed the force limit, naming the sample, its time and the strut: the
+    desired motion's time (N,) s, lengths, rates, accelerations (N, 6) m, m/s, m/s^2 and the
+    correction (N, 6) m; the message calls the signal `what` and ends with `advice`."""
     lim = machine.limits
-    lo, hi = lim.stroke[0] + stroke_margin, lim.stroke[1] - stroke_margin
-    h = float(machine.controller.sample_time)
-    for values, bad, unit, what in (
-            (lengths, (lengths < lo) | (lengths > hi), "m",
-             f"leaves the stroke [{lo:g}, {hi:g}] m ({stroke_margin:g} m inside the machine's)"),
-            (rates, np.abs(rates) > lim.velocity_max, "m/s", f"exceeds the speed limit {lim.velocity_max:g} m/s"),
-            (forces, np.abs(forces) > lim.force_max, "N", f"needs more than the force limit {lim.force_max:g} N")):
-        if bad.any():
-            n, strut = (int(i) for i in np.argwhere(bad)[0])
-            raise PkmUserError(f"the corrected reference {what} at sample {n} (t = {n * h:.4f} s), strut {strut + 1}: "
-                               f"{values[n, strut]:.6g} {unit}; nothing was written: lower the law's gain or "
-                               "change the task")
+    step = float(np.median(np.diff(time))) if sample_time is None else sample_time
+    grid, written, _ = resampled(time, np.concatenate([reference, rates, accelerations, correction], axis=1), step)
+    lengths, speed, accel, u = np.split(written, 4, axis=1)
+    du = np.gradient(u, step, axis=0)
+    found = strut_violations(lengths + u, lim, speed + du, accel + np.gradient(du, step, axis=0), stroke_margin)
+    where, bad = grid, np.zeros(1, dtype=bool) if forces is None else np.abs(forces) > lim.force_max
+    if not found and bad.any():
+        n, strut = (int(i) for i in np.argwhere(bad)[0])
+        found, where = [Violation(n, strut + 1, "strut force", float(abs(forces[n, strut])), lim.force_max, "N")], time
+    if found:
+        raise PkmUserError(f"{what} crosses a limit at {found[0].describe(where)} (the stroke taken {stroke_margin:g} m "
+                           f"inside the machine's, checked as the controller CSV holds it); nothing was written: {advice}")
 
 
 @dataclass(frozen=True)
@@ -172,29 +231,35 @@ class StepResult:
 
 def ilc_step(machine: Machine, design: GatedDesign, reference: np.ndarray, measured: np.ndarray,
              logged_reference: np.ndarray, correction: np.ndarray, history: TrialHistory, *,
-             rates: np.ndarray, pose: np.ndarray, twist: np.ndarray, forces: np.ndarray,
-             schedule: Schedule, max_offset: int = 5, stroke_margin: float = 0.005,
-             floor: np.ndarray | None = None, twin: np.ndarray | None = None,
-             floor_factor: float = 1.2, growing_trials: int = 3) -> StepResult:
+             time: np.ndarray, rates: np.ndarray, accelerations: np.ndarray, pose: np.ndarray, twist: np.ndarray,
+             forces: np.ndarray, schedule: Schedule, sample_time: float | None = None, max_offset: int = 5,
+             stroke_margin: float = 0.005, floor: np.ndarray | None = None,
+             twin: tuple[np.ndarray, np.ndarray] | None = None, floor_factor: float = 1.2, growing_trials: int = 3,
+             growth_margin: float = 0.05, names: dict[str, str] | None = None) -> StepResult:
     """From trial J = len(history) of the correction (N, 6) m: its measured lengths (N, 6) m and the
     reference the controller logged (N, 6) m (to find the trigger offset, at most `max_offset` samples)
-    -> the next correction, checked against the machine's limits along the desired motion (`reference`,
-    `rates` (N, 6) m, m/s; pose, twist (N, 6); model forces (N, 6) N), and the history extended.
+    -> the next correction, checked against the machine's limits along the desired motion (`time` (N,) s;
+    `reference`, `rates`, `accelerations` (N, 6) m, m/s, m/s^2; pose, twist (N, 6); model forces (N, 6) N)
+    as the controller CSV at `sample_time` s (None: the design's) holds it, and the history extended.
     PkmUserError: an offset beyond `max_offset`, an error grown past the schedule's divergence factor
-    or in each of the last `growing_trials` trials (0: not checked) while above `floor_factor` x the
-    floor, a corrected reference outside the limits. The floor (k,) m: `floor`, else from a `twin` run
-    without learning (N, 6) m measured at trial 0, else the history's."""
+    or by more than `growth_margin` (a fraction) in each of the last `growing_trials` trials (0: not
+    checked) while some strut is above `floor_factor` x its floor (noise at the floor grows a little as
+    often as not), a corrected reference outside the limits. The floor (k,) m: `floor`, else from a `twin` run
+    without learning at trial 0 (its measured lengths and logged reference (N, 6) m, aligned as the
+    trial is), else the history's. `names`: what the messages call the "measurement", the
+    "correction" and the "twin" (file names; by default "the trial", ...)."""
     h = float(machine.controller.sample_time)
     trial = len(history.e_rms)
-    lag = trigger_offset(reference + correction, logged_reference, max(3 * max_offset, 50))
-    when = f"{abs(lag)} samples ({abs(lag) * h:g} s) {'after' if lag > 0 else 'before'} the played file"
-    if abs(lag) > max_offset:
-        raise PkmUserError(f"trigger offset: the log starts {when} (its logged reference against the played one); "
-                           f"at most max_offset_samples = {max_offset} are aligned: check the trigger of the logger")
-    e = aligned_error(reference, measured, lag)
-    messages = [f"trigger offset found and aligned: the log starts {when}"] if lag else []
+    names = {"measurement": "the trial", "correction": "the correction", "twin": "the twin run", **(names or {})}
+    lag, e = aligned_trial(reference, correction, measured, logged_reference, max_offset, h,
+                           f"{names['measurement']}: ", names["correction"])
+    messages = [f"trigger offset found and aligned: the log starts {offset_words(lag, h)}"] if lag else []
     if floor is None and twin is not None:
-        floor = ilc.e_rms((e - (reference - twin)) / np.sqrt(2.0))
+        twin_lag, e_twin = aligned_trial(reference, np.zeros_like(correction), *twin, max_offset, h, f"{names['twin']}: ",
+                                         "no correction")
+        if twin_lag:
+            messages.append(f"trigger offset of the twin run found and aligned: its log starts {offset_words(twin_lag, h)}")
+        floor = ilc.e_rms((e - e_twin) / np.sqrt(2.0))
     extended = history.extended(correction, e, lag, floor)
     if diverged(extended.e_rms, schedule.divergence_factor):
         raise PkmUserError(f"learning diverged: e_RMS reached {1e6 * extended.e_rms[-1].max():.1f} um in trial {trial}, "
@@ -202,18 +267,22 @@ def ilc_step(machine: Machine, design: GatedDesign, reference: np.ndarray, measu
                            f"{1e6 * extended.e_rms[0].max():.1f} um; stop the iteration (the lowest error was in trial "
                            f"{int(np.argmin(extended.e_rms.max(axis=1)))}); nothing was written")
     worst = extended.e_rms.max(axis=1)
-    above = extended.floor is None or worst[-1] > floor_factor * extended.floor.max()
-    if growing_trials and len(worst) > growing_trials and above and np.all(np.diff(worst[-growing_trials - 1:]) > 0):
-        raise PkmUserError(f"the error grew in each of the last {growing_trials} trials ("
+    above = extended.floor is None or bool(np.any(extended.e_rms[-1] > floor_factor * extended.floor))  # per strut
+    recent = worst[-growing_trials - 1:]
+    if (growing_trials and len(worst) > growing_trials and above
+            and np.all(recent[1:] > (1.0 + growth_margin) * recent[:-1])):
+        raise PkmUserError(f"the error grew by more than {100 * growth_margin:g} % in each of the last {growing_trials} "
+                           "trials ("
                            + " -> ".join(f"{1e6 * w:.2f}" for w in worst[-growing_trials - 1:])
                            + f" um): learning does not converge on this machine; stop the iteration (the lowest error "
                            f"was in trial {int(np.argmin(worst))}); nothing was written")
     u = next_correction(design.law, correction, e, trial, schedule)
-    check_limits(machine, reference + u, rates + np.gradient(u, h, axis=0),
-                 corrected_forces(machine, pose, twist, forces, u), stroke_margin)
-    at_floor = extended.floor is not None and bool(extended.e_rms[-1].max() <= floor_factor * extended.floor.max())
+    check_limits(machine, time, reference, rates, accelerations, u, corrected_forces(machine, pose, twist, forces, u),
+                 stroke_margin, sample_time)
+    at_floor = extended.floor is not None and bool(np.all(extended.e_rms[-1] <= floor_factor * extended.floor))
     if at_floor:
-        messages.append(f"e_RMS {1e6 * extended.e_rms[-1].max():.2f} um is within {floor_factor:g} x the noise floor "
-                        f"{1e6 * extended.floor.max():.2f} um: the error has reached the floor, more trials learn "
-                        "noise")
+        ratio = extended.e_rms[-1] / extended.floor
+        messages.append(f"e_RMS is within {floor_factor:g} x the noise floor on every strut (worst e_RMS "
+                        f"{1e6 * extended.e_rms[-1].max():.2f} um; largest ratio {ratio.max():.2f}, strut "
+                        f"{int(np.argmax(ratio)) + 1}): the error has reached the floor, more trials learn noise")
     return StepResult(u, extended, lag, at_floor, tuple(messages))

@@ -12,7 +12,7 @@ from dataclasses import replace
 import numpy as np
 
 from pkmctl.config import PlantMeasurementConfig
-from pkmctl.control.response import FrequencyResponse, fir_from_multisine, multisine, multisine_runs, response_from_runs
+from pkmctl.control.response import FrequencyResponse, multisine_runs, response_from_runs
 from pkmctl.machine.machine import Machine
 from pkmctl.errors import PkmUserError
 from pkmctl.plant.simulate import Reference, RunSettings, simulate_closed_loop
@@ -40,6 +40,3 @@ def _untripped(run):
     if run.trip is not None:
         raise PkmUserError(f"measuring the closed loop's response: {run.trip.describe()}")
     return run
-
-
-__all__ = ["FrequencyResponse", "fir_from_multisine", "measure_response", "multisine"]

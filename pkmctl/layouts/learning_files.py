@@ -10,13 +10,15 @@
   per_strut_factor, band_hz, n_samples; the law's config in the provenance.
 - kind "ilc_history" (`ilc-step`): time (N,) s, trials/correction and trials/error_measured
   (J, N, 6) m, e_rms_measured (J, 6) m, trigger_offset (J,) samples, noise_floor (6,) m when known;
-  attr design_sha256.
+  attrs design_sha256, next_correction_sha256 (`correction_sha256` of the correction this step wrote
+  with it).
 - the next correction is kind "correction" (`layouts.strut_signal`) with attrs design_sha256 and
   trial (the trial it is for).
 Every one carries the machine's identity.
 """
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 
 import numpy as np
@@ -117,22 +119,28 @@ def write_design(out: ArtefactWriter, response: FrequencyResponse, design: Gated
               per_strut_factor=design.per_channel_factor, band_hz=design.law.band_hz, n_samples=n_samples)
 
 
-def read_design(path: Path, machine: Machine, model) -> tuple[FrequencyResponse, object, int, float]:
-    """The response, the recorded config (as `model`), the trial length and the gate factor of a
-    design artefact made for `machine`."""
+def read_design(path: Path, machine: Machine, model) -> tuple[FrequencyResponse, object, int, float, float]:
+    """The response, the recorded config (as `model`), the trial length, the gate factor and the
+    law's band (Hz) of a design artefact made for `machine`."""
     with open_artefact(path, "ilc_design") as f:
         check_machine(path, f, machine, "learning design")
         return (_response(f, path), read_recorded_config(f, model), read_attribute(f, "n_samples", int),
-                read_attribute(f, "coupled_factor", float))
+                read_attribute(f, "coupled_factor", float), read_attribute(f, "band_hz", float))
+
+
+def correction_sha256(correction: np.ndarray) -> str:
+    """Hex sha256 of a correction's doubles (little-endian, time first): what a history records of the
+    correction written with it, so that one from another run of that step is refused."""
+    return hashlib.sha256(np.ascontiguousarray(correction, dtype="<f8").tobytes()).hexdigest()
 
 
 def write_history(out: ArtefactWriter, time: np.ndarray, history: TrialHistory, design_sha256: str,
-                  machine: Machine) -> None:
+                  next_correction: np.ndarray, machine: Machine) -> None:
     write_fields(out, HISTORY, {"time": time, "corrections": history.corrections, "errors": history.errors,
                                 "e_rms": history.e_rms, "offsets": history.offsets})
     if history.floor is not None:
         write_fields(out, HISTORY, {"floor": history.floor})
-    out.attrs("/", design_sha256=design_sha256)
+    out.attrs("/", design_sha256=design_sha256, next_correction_sha256=correction_sha256(next_correction))
     write_machine_identity(out, machine)
 
 
@@ -149,8 +157,10 @@ def read_history(path: Path, machine: Machine, design_path: Path, n_samples: int
     return TrialHistory(values["corrections"], values["errors"], values["e_rms"], values["offsets"].astype(int), floor)
 
 
-def read_next_correction(path: Path, machine: Machine, design_path: Path, trial: int, n_samples: int) -> np.ndarray:
-    """The correction (N, 6) m an earlier step wrote for trial `trial` with the design of `design_path`."""
+def read_next_correction(path: Path, machine: Machine, design_path: Path, trial: int, n_samples: int,
+                         history_path: Path) -> np.ndarray:
+    """The correction (N, 6) m an earlier step wrote for trial `trial` with the design of `design_path`,
+    the one it wrote with the history of `history_path`."""
     with open_artefact(path, "correction") as f:
         check_machine(path, f, machine, "correction")
         _same_design(path, f, design_path, "correction")
@@ -161,6 +171,12 @@ def read_next_correction(path: Path, machine: Machine, design_path: Path, trial:
         array = read_field(f, path, SIGNALS["correction"], {})
     if array.shape != (n_samples, 6):
         raise PkmUserError(f"{path}: the correction has {array.shape[0]} samples, the design's trials {n_samples}")
+    with open_artefact(history_path, "ilc_history") as f:
+        recorded = read_attribute(f, "next_correction_sha256", str, default="")
+    if recorded != correction_sha256(array):
+        raise PkmUserError(f"{path}: not the correction this history's last step wrote ({history_path} records one of "
+                           f"sha256 {recorded[:12] or 'none'}, this one is {correction_sha256(array)[:12]}): give the "
+                           "correction and the history one step wrote together")
     return array
 
 
@@ -176,34 +192,3 @@ def _same_design(path: Path, f, design_path: Path, what: str) -> None:
     if recorded != sha256_file(design_path):
         raise PkmUserError(f"{path}: this {what} was made with another learning design (sha256 {recorded[:12] or 'none'}) "
                            f"than {design_path} (sha256 {sha256_file(design_path)[:12]}); use the files of one design")
-
-
-def trial_measurement(path: Path, machine: Machine, n_samples: int):
-    """The imported measurement of one trial (`MeasurementRecord`): n_samples at the machine's
-    sample time, with the reference the controller logged (to find the trigger offset)."""
-    from pkmctl.layouts.measurement import read_measurement
-
-    record = read_measurement(path, machine)
-    h = float(machine.controller.sample_time)
-    if len(record.time) != n_samples:
-        raise PkmUserError(f"{path}: the trial has {len(record.time)} samples, but the design's trials have "
-                           f"{n_samples} ({n_samples * h:g} s at {h:g} s): log the whole trial, no more")
-    step = float(np.median(np.diff(record.time)))
-    if abs(step - h) > 1e-6 * h:
-        raise PkmUserError(f"{path}: the trial is sampled every {step:.9g} s, but machine {machine.name!r} and the "
-                           f"design sample every {h:g} s")
-    if record.reference_lengths is None:
-        raise PkmUserError(f"{path}: the trial has no logged reference (reference_1_m ... reference_6_m); "
-                           "ilc-step needs it to find the trigger offset: log the controller's strut reference")
-    return record
-
-
-def model_forces(machine: Machine, task, parameters: Path | None) -> np.ndarray:
-    """Strut forces (N, 6) N along the task: the identified model's (a parameter artefact), else the
-    nominal ones of the trajectory."""
-    if parameters is None:
-        return task.nominal_forces
-    from pkmctl.control.feedforward import feedforward
-    from pkmctl.layouts.parameters import read_identified
-
-    return feedforward(machine, task, read_identified(parameters, machine))
