@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 import pkmctl
-from pkmctl.commands.common import load_stage
+from pkmctl.configio import load_config
 from pkmctl.config import DesignTrajectoryConfig
 from pkmctl.control.hydraulic_feedforward import actuator_feedforward
 from pkmctl.layouts.measurement import HydraulicRecord
@@ -39,7 +39,7 @@ def main() -> None:
     args = parser.parse_args()
     machine = pkmctl.build_machine(pkmctl.load_preset("hsp"))
     act = machine.actuator
-    config, _, _ = load_stage(CONFIGS / "identification_multisine.yaml", DesignTrajectoryConfig)
+    config = load_config(CONFIGS / "identification_multisine.yaml", DesignTrajectoryConfig)
     multisine = pkmctl.design_trajectory(machine, config.trajectory).trajectory
     results: dict[tuple[str, str], list] = {}
     for seed in range(args.seeds):

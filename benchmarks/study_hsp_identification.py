@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 import pkmctl
-from pkmctl.commands.common import load_stage
+from pkmctl.configio import load_config
 from pkmctl.config import BlockedPistonTestConfig, DesignTrajectoryConfig
 from pkmctl.identification.hydraulic import identify_force_equation, validate_actuators
 from pkmctl.layouts.measurement import HydraulicRecord, MeasurementRecord
@@ -34,7 +34,7 @@ CONFIGS = Path(__file__).resolve().parents[1] / "configs" / "hsp"
 
 
 def trajectory(machine, name: str):
-    config, _, _ = load_stage(CONFIGS / f"identification_{name}.yaml", DesignTrajectoryConfig)
+    config = load_config(CONFIGS / f"identification_{name}.yaml", DesignTrajectoryConfig)
     return pkmctl.design_trajectory(machine, config.trajectory).trajectory
 
 
@@ -78,10 +78,10 @@ def main() -> None:
     parser.add_argument("--cutoff", type=float, default=None, help="Hz, the chamber fit's low-pass (default: the config's)")
     args = parser.parse_args()
     machine = pkmctl.build_machine(pkmctl.load_preset("hsp"))
-    config, _, _ = load_stage(CONFIGS / "heave_10hz.yaml", DesignTrajectoryConfig)
+    config = load_config(CONFIGS / "heave_10hz.yaml", DesignTrajectoryConfig)
     trajectories = [trajectory(machine, name) for name in ("multisine", "friction", "mechanism")]
     trajectories.append(pkmctl.design_trajectory(machine, config.trajectory).trajectory)
-    blocked_test = load_stage(CONFIGS / "blocked_piston.yaml", BlockedPistonTestConfig)[0].test
+    blocked_test = load_config(CONFIGS / "blocked_piston.yaml", BlockedPistonTestConfig).test
     options = pkmctl.ChamberFitConfig(**({} if args.cutoff is None else {"cutoff_hz": args.cutoff}))
     results, validation = [], []
     start = time.time()

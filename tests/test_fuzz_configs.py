@@ -69,7 +69,9 @@ BIG = 1e6  # magnitude cap of generated numbers (the schema's unbounded sides)
 BIG_INT = 10**9
 # Examples per model: the machine preset is ten times the size of a stage config.
 VALID_EXAMPLES = {"machine": 30}
-INVALID_EXAMPLES = {"machine": 20}  # per mutation category (a machine document has its tagged union, the actuator, in few of them)
+# examples per mutation category; more where a tagged union (a machine's actuator, an ilc-design's law)
+# holds most of the collections, whose mutants are skipped here
+INVALID_EXAMPLES = {"machine": 20, "ilc-design": 20}
 
 FUZZ = settings(derandomize=True, database=None, deadline=None, max_examples=60,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
