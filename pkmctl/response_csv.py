@@ -1,7 +1,8 @@
 """Reader of a 6 x 6 closed-loop response measured elsewhere (docs/controller-csv.md, "A response
 from elsewhere"): `#` comments before a header, then one row per frequency with the columns
 `frequency_Hz` and, for every output o and input i (struts 1-6), `G_o_i_real_m_per_m`,
-`G_o_i_imag_m_per_m` and `coherence_o_i_1` (0 to 1). Errors name the file, row and column.
+`G_o_i_imag_m_per_m` and `coherence_o_i_1` (0 to 1); a first row at 0 Hz holds G(0) (imaginary parts 0),
+which the phase-lead design takes its gain from. Errors name the file, row and column.
 """
 from __future__ import annotations
 
@@ -41,14 +42,22 @@ def read_response_csv(path: Path, machine: Machine) -> FrequencyResponse:
     column = {name: values[:, names.index(name)] for name in COLUMNS}
     freqs = column["frequency_Hz"]
     nyquist = 0.5 / machine.controller.sample_time
-    bad = np.flatnonzero((freqs <= 0) | (freqs >= nyquist) | np.r_[False, np.diff(freqs) <= 0])
+    bad = np.flatnonzero((freqs < 0) | (freqs >= nyquist) | np.r_[False, np.diff(freqs) <= 0])
     if bad.size:
         k = int(bad[0])
         raise PkmUserError(f"{path}: row {rows[k]}, column {column_letter(names.index('frequency_Hz'))} (frequency_Hz): "
-                           f"{freqs[k]:g} Hz; frequencies must increase and lie in (0, {nyquist:g}) Hz, the Nyquist "
+                           f"{freqs[k]:g} Hz; frequencies must increase and lie in [0, {nyquist:g}) Hz, the Nyquist "
                            f"frequency of machine {machine.name!r}")
     grid = np.array([[[column[part.format(o=o, i=i)] for i in range(1, K + 1)] for o in range(1, K + 1)]
                      for part in PARTS])  # (3, 6, 6, F)
+    if freqs[0] == 0:  # G(0) of a real plant is real: an imaginary part there is a mistake, not a phase
+        imag = np.abs(grid[1][..., 0])
+        wrong = np.argwhere(imag > 1e-9 * np.maximum(np.abs(grid[0][..., 0]), 1.0))
+        if wrong.size:
+            o, i = (int(v) for v in wrong[0])
+            name = PARTS[1].format(o=o + 1, i=i + 1)
+            raise PkmUserError(f"{path}: row {rows[0]}, column {column_letter(names.index(name))} ({name}): "
+                               f"{grid[1][o, i, 0]:g} at 0 Hz; G(0) is real, its imaginary part must be 0")
     coherence = np.moveaxis(grid[2], -1, 0)
     outside = np.argwhere((coherence < 0) | (coherence > 1))
     if outside.size:

@@ -4,7 +4,11 @@
   Q (I - L0 G);
 - the norm of the channel-to-channel FIR operator (the contraction bound) came from 60 plain power
   steps, 0.997094 where the norm is 0.998382, so a gain past the true bound passed; it is now a
-  bound from above."""
+  bound from above;
+- the phase-lead gain came from the lowest measured frequency (1 Hz, where friction scatters the
+  response by +-15 %), not from G(0): the excitation now carries an offset, and bin 0 measures G(0);
+- the FIR fit of the multisine data took the input before each lag window as zero, not as the
+  period before it."""
 from __future__ import annotations
 
 import numpy as np
@@ -12,12 +16,13 @@ import pytest
 import scipy.linalg as sla
 from scipy import signal as sps
 
-from pkmctl.config import PhaseLeadLaw
+from pkmctl.config import PhaseLeadLaw, PlantMeasurementConfig
 from pkmctl.control import frequency
 from pkmctl.control.laws.base import coupled_factors
 from pkmctl.control.laws.contraction_mapping import mimo_norm
 from pkmctl.control.laws.phase_lead import design as design_phase_lead
-from pkmctl.control.response import FrequencyResponse
+from pkmctl.control.response import (Excitation, FrequencyResponse, fir_from_multisine, multisine_runs,
+                                     response_from_runs)
 
 T = 1e-3
 
@@ -79,3 +84,79 @@ def test_the_exit_frequency_is_interpolated_between_the_grid_points():
     exact = brentq(distance, 1.0, 499.0)
     assert design.w_max_hz == pytest.approx(exact, abs=0.02)
     assert abs(exact - round(exact)) > 0.1  # the crossing lies between grid points: the grid value would miss it
+
+
+def periodic_plant(design: Excitation, response_at) -> np.ndarray:
+    """The outputs (k, n, k) m of a linear plant in periodic steady state (the excited periods fill
+    the run) whose response at f Hz is `response_at(f)` (F, k, k): Y(f) = G(f) U(f) on the DFT of a run."""
+    n = design.excitations.shape[1]
+    assert n == design.periods * design.n_period
+    g = response_at(np.fft.rfftfreq(n, design.sample_time))
+    return np.array([np.fft.irfft(np.einsum("foi,fi->fo", g, np.fft.rfft(run, axis=0)), n, axis=0)
+                     for run in design.excitations])
+
+
+def scattered(f: np.ndarray) -> np.ndarray:
+    """A coupled 2 x 2 low-pass with G(0) = [[0.8, 0.1], [-0.05, 1.2]] whose 1 Hz values are 15 % high
+    (as friction scatters the measured diagonal of the hexapod at 1-8 Hz)."""
+    low = (1.0 / (1.0 + 1j * f / 30.0))[:, None, None]
+    g = low * np.array([[0.8, 0.1], [-0.05, 1.2]])
+    g[np.isclose(f, 1.0)] *= 1.15
+    return g
+
+
+def test_the_measured_response_starts_with_g0():
+    """The offset of each excited run makes bin 0 of the per-period DFT the measured G(0), exactly on a
+    linear plant; the multisine bins are those of a run without the offset (the two separate exactly);
+    and the phase-lead gain is 1/G(0), not the 1/G(1 Hz) it was (15 % off here)."""
+    design = multisine_runs(3000, 2, T, PlantMeasurementConfig())
+    measured = response_from_runs(design, np.zeros((3000, 2)), periodic_plant(design, scattered))
+    assert measured.freqs[0] == 0.0 and measured.freqs[1] == pytest.approx(1.0)
+    np.testing.assert_allclose(measured.response[0], scattered(np.zeros(1))[0], rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(measured.coherence[0], 1.0, rtol=1e-9)
+    plain = multisine_runs(3000, 2, T, PlantMeasurementConfig(dc_fraction=0.0))
+    without = response_from_runs(plain, np.zeros((3000, 2)), periodic_plant(plain, scattered))
+    assert without.freqs[0] == pytest.approx(1.0)
+    np.testing.assert_allclose(measured.response[1:], without.response, rtol=1e-10, atol=1e-13)
+    offset = design.excitations[0, :, 0] - plain.excitations[0, :, 0]
+    assert np.allclose(offset, 2e-5 / np.sqrt(len(plain.bins)))  # rms / sqrt(F): one multisine bin's power
+
+    law = design_phase_lead(PhaseLeadLaw(design="per_strut"), measured, 3000)
+    np.testing.assert_allclose(law.gains, [1 / 0.8, 1 / 1.2], rtol=1e-9)
+    assert not np.allclose(design_phase_lead(PhaseLeadLaw(design="per_strut"), without, 3000).gains, law.gains,
+                           rtol=0.1)  # without G(0): 1/G(1 Hz), 15 % low
+
+
+def test_the_fir_fit_of_the_multisine_data_is_exact_with_the_offset():
+    """A 2 x 2 FIR plant: the fit recovers its taps to round-off, its DC gain included (the lags of the
+    first samples of the data are the period before, not zero)."""
+    taps = 40
+    rng = np.random.default_rng(7)
+    h = rng.normal(size=(2, 2, taps)) * np.exp(-np.arange(taps) / 8.0)
+
+    def fir(f: np.ndarray) -> np.ndarray:
+        return np.stack([np.stack([frequency.fir_response(h[o, i], f, T) for i in range(2)], axis=-1)
+                         for o in range(2)], axis=1)
+
+    design = multisine_runs(3000, 2, T, PlantMeasurementConfig(top_hz=499.0))  # all bins below Nyquist: h identifiable
+    measured = response_from_runs(design, np.zeros((3000, 2)), periodic_plant(design, fir))
+    np.testing.assert_allclose(measured.response[0], h.sum(axis=-1), rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(fir_from_multisine(measured, taps), h, rtol=0, atol=1e-10)
+
+
+def test_the_simulator_measures_g0_of_its_loop(machine):
+    """With every effect off but the sensor noise, the PD loop at rest has a unit static gain and no
+    static coupling: G(0) = I. Every run has the same noise seed, so the noise cancels in the
+    difference up to the mechanics' nonlinearity: within 2.2e-3 seen, 5e-3 allowed (the offset is
+    0.94 um, the sensor noise 10 um rms)."""
+    from pkmctl.control.plant_measurement import measure_response
+    from pkmctl.plant.simulate import RunSettings, reference_from_motion
+
+    quiet = machine.with_effects({name: False for name in machine.effects})
+    time = np.arange(3000) * machine.controller.sample_time
+    pose = np.tile(machine.model.home_pose, (len(time), 1))
+    ref = reference_from_motion(machine.model, time, pose, np.zeros_like(pose), np.zeros_like(pose))
+    measured = measure_response(quiet, ref, RunSettings(seed=3), PlantMeasurementConfig())
+    assert measured.freqs[0] == 0.0
+    np.testing.assert_array_equal(measured.response[0].imag, 0.0)
+    np.testing.assert_allclose(measured.response[0].real, np.eye(6), atol=5e-3)

@@ -318,8 +318,9 @@ def test_a_correction_beyond_the_limits_is_refused_naming_sample_and_strut(campa
     folder, (machine, task, record) = campaign[0], trial1
     t = task.time - task.time[0]
     window = np.sin(np.pi * t / t[-1]) ** 2  # errors that start and end at zero, as a task's do
+    # stroke: a 1 m error times strut 3's gain (0.46 here; 0.5 x 1/G(0)) is beyond the stroke wherever it is
     lengths = record.lengths.copy()
-    lengths[:, 2] -= {"stroke": 0.6 + 0 * t, "speed": 0.1 * np.sin(2 * np.pi * 8 * t) * window,  # 2.6 m/s
+    lengths[:, 2] -= {"stroke": 1.0 + 0 * t, "speed": 0.1 * np.sin(2 * np.pi * 8 * t) * window,  # 2.6 m/s
                       "force": 0.02 * np.sin(2 * np.pi * 10 * t) * window}[kind]  # 0.7 m/s, 1 kN
     path = write_measurement(folder / f"{kind}.h5", replace(record, lengths=lengths), machine)
     dump_yaml(folder / "step_limits.yaml", {"machine": "palida.yaml", "design": "design.h5", "trajectory": "task.h5",
@@ -342,7 +343,9 @@ def test_a_controller_rate_too_slow_for_the_design_is_a_located_error(campaign):
     dump_yaml(folder / "step_slow.yaml", {"machine": "palida.yaml", "design": "design.h5", "trajectory": "task.h5",
                                           "csv": {"sample_time": 0.05}})
     code, err = step(folder, folder / "trial1.h5", "bad_rate", "step_slow.yaml")
-    one_line(code, err, 2, "step_slow.yaml:", "csv.sample_time: 0.05 s", "at or below the band of design.h5 (13.4 Hz)")
+    with h5py.File(folder / "design.h5") as f:
+        band = float(f.attrs["band_hz"])  # the design's learning band (13.7 Hz when written)
+    one_line(code, err, 2, "step_slow.yaml:", "csv.sample_time: 0.05 s", f"at or below the band of design.h5 ({band:.1f} Hz)")
     shutil.copy(folder / "design.h5", folder / "design_edited.h5")
     with h5py.File(folder / "design_edited.h5", "r+") as edited:  # a design that no longer reproduces
         edited.attrs["coupled_factor"] = 0.123

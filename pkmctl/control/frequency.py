@@ -233,7 +233,8 @@ def phase_lead_design(freqs_hz: np.ndarray, response: np.ndarray, sample_time: f
     """Tune the phase-lead law of one channel as the paper does (eqs. 20-22 and its Nyquist plot).
 
     freqs_hz (F,): increasing grid in [0, Nyquist]; response (F,): G(e^{jwT}) of the channel.
-    Phi = 1/|G| at the lowest grid frequency unless given (`default_gain`). For every lead l
+    Phi = 1/|G| at the lowest grid frequency unless given (`default_gain`): 1/G(0) on a grid from 0 Hz,
+    as a measured response with its offset has (`control.response`). For every lead l
     the exit frequency is where |1 - Phi e^{j(1+l)wT} G| first reaches 1, interpolated between the
     grid points around it; the lead with the highest one wins (the smallest lead on a tie);
     cutoff = w_max / 2; then the final check with |H|^2 of the order-`order` zero-phase Butterworth.

@@ -2,12 +2,17 @@
 whoever ran them: the simulated plant (`plant_measurement.measure_response`) or a real machine
 (`pkmctl response-excitation`, then `pkmctl response-build` from the imported logs). No plant here.
 
-The excitation of channel i is a periodic random-phase multisine (flat amplitude up to `top_hz`) added
-to its reference for the whole periods that fit in the run. The response is the output of that run
-minus that of the same run without excitation. Over the whole periods after the first, G[:, i] = Y / U_i,
-averaged over periods; its quality per entry is the coherence-like ratio |G|^2 / (|G|^2 + var), var
-the variance of the period average from the period-to-period spread (1 for a noise-free linear
-response, near 0 where it is noise). Signals in m, time first.
+The excitation of channel i is a periodic random-phase multisine (flat amplitude up to `top_hz`, no
+DC) plus a constant offset c, added to its reference for the whole periods that fit in the run. The
+response is the output of that run minus that of the same run without excitation. Over the whole
+periods after the first (the transient of both), G[:, i] = Y / U_i per DFT bin of one period,
+averaged over periods; bin 0 holds the offset alone (the multisine has no DC), so G(0) is the mean
+change of the output over a period divided by c, measured rather than extrapolated. c = dc_fraction
+rms / sqrt(F), F the number of multisine bins: at dc_fraction 1 bin 0 has the power of one multisine
+bin; at 0 there is no offset and the grid starts at 1 / period. The quality per entry is the
+coherence-like ratio |G|^2 / (|G|^2 + var), var the variance of the period average from the
+period-to-period spread (1 for a noise-free linear response, near 0 where it is noise). Signals in m,
+time first.
 """
 from __future__ import annotations
 
@@ -21,7 +26,8 @@ from pkmctl.errors import PkmUserError
 
 @dataclass(frozen=True)
 class FrequencyResponse:
-    """Measured closed-loop response: freqs (F,) Hz, response (F, k, k) complex (output, input),
+    """Measured closed-loop response: freqs (F,) Hz (from 0 Hz when G(0) was measured, else from the
+    first multisine bin), response (F, k, k) complex (output, input),
     coherence (F, k, k) in [0, 1] (see the module docstring); and the raw excitation data per input
     channel: inputs (k, M) m, outputs (k, M, k) m on the M samples of the whole periods (both empty,
     shape (0,), for a response imported without its data)."""
@@ -54,8 +60,8 @@ def multisine(n_period: int, sample_time: float, top_hz: float, rms: float, rng:
 @dataclass(frozen=True)
 class Excitation:
     """The multisine runs of a response measurement on trials of n samples: excitations (k, n, k) m
-    (run i excites channel i alone over `periods` whole periods of n_period samples), the excited
-    DFT bins, and the sample time s."""
+    (run i excites channel i alone over `periods` whole periods of n_period samples: multisine plus
+    offset), the excited DFT bins (0 first when there is an offset), and the sample time s."""
 
     excitations: np.ndarray
     bins: np.ndarray
@@ -65,8 +71,9 @@ class Excitation:
 
 
 def multisine_runs(n: int, k: int, sample_time: float, measurement: PlantMeasurementConfig) -> Excitation:
-    """The k multisine runs of `measurement` (period s, top frequency Hz, rms m, seed) for a motion of
-    n samples; ValueError if fewer than two periods fit."""
+    """The k multisine runs of `measurement` (period s, top frequency Hz, rms m, dc_fraction, seed) for
+    a motion of n samples, each multisine with its offset c = dc_fraction rms / sqrt(F) (module
+    docstring); ValueError if fewer than two periods fit."""
     n_period = int(round(measurement.period_s / sample_time))
     periods = n // n_period
     if periods < 2:
@@ -76,7 +83,10 @@ def multisine_runs(n: int, k: int, sample_time: float, measurement: PlantMeasure
     runs = np.zeros((k, n, k))
     for channel in range(k):
         wave, bins = multisine(n_period, sample_time, measurement.top_hz, measurement.rms, rng)
-        runs[channel, : periods * n_period, channel] = np.tile(wave, periods)
+        offset = measurement.dc_fraction * measurement.rms / np.sqrt(bins.size)
+        runs[channel, : periods * n_period, channel] = np.tile(wave, periods) + offset
+    if measurement.dc_fraction > 0:
+        bins = np.r_[0, bins]
     return Excitation(runs, bins, n_period, periods, sample_time)
 
 
@@ -112,7 +122,9 @@ def require_data(response: FrequencyResponse, what: str) -> None:
 
 def fir_from_multisine(response: FrequencyResponse, taps: int) -> np.ndarray:
     """Channel-to-channel impulse responses h (k outputs, k inputs, taps) by least squares on the
-    multisine data: y_j = h_ji * u_i for the run that excites channel i alone."""
+    multisine data: y_j = h_ji * u_i for the run that excites channel i alone. The data are whole
+    periods in steady state, so the input before a sample's lags is that of the period before:
+    the lags wrap around (circular), exact for the multisine and its offset alike."""
     require_data(response, "a FIR model of the plant")
     k = len(response.inputs)
     h = np.empty((k, k, taps))
@@ -120,6 +132,6 @@ def fir_from_multisine(response: FrequencyResponse, taps: int) -> np.ndarray:
         u = response.inputs[i]
         lagged = np.zeros((len(u), taps))
         for m in range(taps):
-            lagged[m:, m] = u[: len(u) - m]
+            lagged[:, m] = np.roll(u, m)
         h[:, i, :] = np.linalg.lstsq(lagged, response.outputs[i], rcond=None)[0].T
     return h

@@ -73,9 +73,10 @@ def design(config: PhaseLeadLaw, response: FrequencyResponse, n_samples: int) ->
         tuned = tuned.with_channels(d.with_cutoff(config.cutoff_hz) for d in tuned.channels)
     elif config.design == "coupled":
         cutoff = min(d.cutoff_hz for d in tuned.channels)
+        lowest = float(response.freqs[response.freqs > 0].min())  # the first bin above a measured G(0)
         for _ in range(MAX_CUTOFF_STEPS):
             trial = tuned.with_channels(d.with_cutoff(cutoff) for d in tuned.channels)
-            if coupled_factors(response, trial, cutoff).factor < 1.0 or cutoff <= response.freqs[0]:
+            if coupled_factors(response, trial, cutoff).factor < 1.0 or cutoff <= lowest:
                 break
             cutoff *= 0.9
         tuned = tuned.with_channels(d.with_cutoff(cutoff) for d in tuned.channels)
