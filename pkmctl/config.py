@@ -918,7 +918,8 @@ class ContractionLaw(LawConfig):
 
 
 class PlantMeasurementConfig(Strict):
-    """Multisine excitation for the measured 6 x 6 response (one strut at a time), around the task's
+    """Multisine excitation for the measured 6 x 6 response (one strut at a time), with a constant
+    offset that measures G(0) (`dc_fraction`), around the task's
     motion or, with `trajectory`, around another trajectory artefact of the same machine (a longer
     or steadier motion: e.g. the circle for the square, whose dwells at rest let friction stick
     and swallow the small excitation)."""

@@ -389,7 +389,7 @@ def test_a_response_from_elsewhere_is_imported_from_csv(campaign):
     assert code == 0, err
     imported = read_response(folder / "imported.h5", machine)
     np.testing.assert_array_equal(imported.response, built.response)
-    assert not imported.has_data
+    assert imported.freqs[0] == 0.0 and not imported.has_data  # a 0 Hz row: the measured G(0)
     for law, expected in ((LAW, 0), ({"kind": "norm_optimal"}, 1)):
         dump_yaml(folder / "design_imported.yaml", {"machine": "palida.yaml", "response": "imported.h5",
                                                     "trajectory": "task.h5", "law": law})
@@ -407,6 +407,13 @@ def test_a_response_from_elsewhere_is_imported_from_csv(campaign):
                     "-o", folder / "bad_imported.h5")
     one_line(code, err, 1, "bad_analyser.csv", "row 3, column", "(coherence_1_1_1): 1.5", "a coherence lies in [0, 1]")
     assert not (folder / "bad_imported.h5").exists()
+    rows[1, COLUMNS.index("coherence_1_1_1")] = 1.0
+    rows[0, COLUMNS.index("G_2_3_imag_m_per_m")] = 0.01
+    (folder / "bad_analyser.csv").write_text(
+        ",".join(COLUMNS) + "\n" + "\n".join(",".join(f"{v:.17g}" for v in row) for row in rows) + "\n")
+    code, err = cli("response-import", folder / "response_import.yaml", "--csv", folder / "bad_analyser.csv",
+                    "-o", folder / "bad_imported.h5")
+    one_line(code, err, 1, "bad_analyser.csv", "row 2, column", "(G_2_3_imag_m_per_m): 0.01 at 0 Hz", "G(0) is real")
 
 
 def test_the_identified_model_gives_the_forces_and_the_csv_can_hold_the_whole_reference(campaign, trial1):

@@ -1,7 +1,7 @@
 """`pkmctl response-excitation`: the multisine runs that measure the 6 x 6 response on a real
 machine around a trajectory (`control.response.excitation`): the excitation artefact (kind
 "response_excitation") and one controller CSV per run, `<stem>_run0.csv` (no excitation) to
-`<stem>_run6.csv` (strut i excited in run i)."""
+`<stem>_run6.csv` (strut i excited in run i: its multisine and offset)."""
 from __future__ import annotations
 
 from pathlib import Path

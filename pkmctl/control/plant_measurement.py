@@ -1,7 +1,7 @@
 """The closed loop's dynamics from strut reference to measured strut length, measured on the full
 simulated plant around a task's motion (SI units: references and lengths in m), by the multisine
-runs of `control.response`: one strut at a time, the multisine added to the reference of the running
-task; every run with the same noise seed, so that sensor noise and the task's own error cancel in the
+runs of `control.response`: one strut at a time, the multisine and its offset added to the reference
+of the running task; every run with the same noise seed, so that sensor noise and the task's own error cancel in the
 difference to the run without excitation, up to the plant's nonlinearity.
 """
 from __future__ import annotations
@@ -22,8 +22,8 @@ def measure_response(machine: Machine, ref: Reference, settings: RunSettings,
                      measurement: PlantMeasurementConfig = PlantMeasurementConfig(),
                      progress: Callable[[str], None] | None = None) -> FrequencyResponse:
     """Measure the 6 x 6 response around the motion of `ref` (`control.response`) with the
-    multisine of `measurement` (period s, top frequency Hz, rms m, seed); the reference must last at
-    least two periods. A run that a safety monitor stopped is refused (PkmUserError)."""
+    multisine and offset of `measurement` (period s, top frequency Hz, rms m, dc_fraction, seed), G(0)
+    first; the reference must last at least two periods. A run that a safety monitor stopped is refused (PkmUserError)."""
     design = multisine_runs(len(ref.time), 6, machine.controller.sample_time, measurement)
     base = _untripped(simulate_closed_loop(machine, ref, settings)).measured_lengths
     outputs = []

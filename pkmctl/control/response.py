@@ -122,9 +122,11 @@ def require_data(response: FrequencyResponse, what: str) -> None:
 
 def fir_from_multisine(response: FrequencyResponse, taps: int) -> np.ndarray:
     """Channel-to-channel impulse responses h (k outputs, k inputs, taps) by least squares on the
-    multisine data: y_j = h_ji * u_i for the run that excites channel i alone. The data are whole
-    periods in steady state, so the input before a sample's lags is that of the period before:
-    the lags wrap around (circular), exact for the multisine and its offset alike."""
+    multisine data: y_j = h_ji * u_i for the run that excites channel i alone. The input before the
+    data's first sample counts as zero: its lags carry the multisine and the offset alike (a step of
+    the offset at the start of the data, which the fit's DC gain follows: tests/test_law_fixes.py).
+    The lags do not wrap round to the period before, although the data are periodic: on a multisine
+    that leaves bins out (above `top_hz`) the circular regressor is singular and the taps blow up."""
     require_data(response, "a FIR model of the plant")
     k = len(response.inputs)
     h = np.empty((k, k, taps))
@@ -132,6 +134,6 @@ def fir_from_multisine(response: FrequencyResponse, taps: int) -> np.ndarray:
         u = response.inputs[i]
         lagged = np.zeros((len(u), taps))
         for m in range(taps):
-            lagged[:, m] = np.roll(u, m)
+            lagged[m:, m] = u[: len(u) - m]
         h[:, i, :] = np.linalg.lstsq(lagged, response.outputs[i], rcond=None)[0].T
     return h

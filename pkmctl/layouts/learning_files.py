@@ -1,8 +1,10 @@
 """Layouts of learning control through files (docs/real-machine.md):
 
 - kind "response_excitation" (`pkmctl response-excitation`): time (N,) s, excitation (k, N, k) m (run
-  i + 1 excites channel i; run 0 has none), bins (F,) 1; attrs n_period, periods, sample_time.
-- kind "response" (`response-build`, `response-import`): plant/freqs (F,) Hz, plant/response_real,
+  i + 1 excites channel i with its multisine and offset; run 0 has none), bins (F,) 1 (0 first when
+  there is an offset); attrs n_period, periods, sample_time.
+- kind "response" (`response-build`, `response-import`): plant/freqs (F,) Hz (from 0 Hz with a
+  measured G(0)), plant/response_real,
   _imag, plant/coherence (F, k, k) 1 (output, input); plant/inputs (k, M) m and plant/outputs
   (k, M, k) m, the multisine data, when measured here; attrs sample_time, source.
 - kind "ilc_design" (`ilc-design`): the response's datasets, design/gains (k,) 1, design/rho (F,) 1
@@ -34,9 +36,9 @@ from pkmctl.machine.machine import Machine
 
 EXCITATION = {
     "time": Field("time", "s", "sample times of each run", ("N",)),
-    "excitation": Field("excitation", "m", "multisine added to the strut reference, run i + 1 exciting strut i",
-                        ("k", "N", "k")),
-    "bins": Field("bins", "1", "excited DFT bins of one period", ("F",)),
+    "excitation": Field("excitation", "m", "multisine and offset added to the strut reference, run i + 1 "
+                        "exciting strut i", ("k", "N", "k")),
+    "bins": Field("bins", "1", "excited DFT bins of one period (0: the offset, G(0))", ("F",)),
 }
 RESPONSE = {
     "freqs": Field("plant/freqs", "Hz", "frequencies of the measured response", ("F",)),
