@@ -928,10 +928,11 @@ class PlantMeasurementConfig(Strict):
     period_s: PositiveFloat = 1.0
     top_hz: PositiveFloat = 450.0
     rms: PositiveFloat = 2e-5
-    dc_fraction: Annotated[float, Field(ge=0.0, le=10.0, description=(
+    dc_fraction: Annotated[float, Field(ge=0.0, le=30.0, description=(
         "constant offset c added to each excited strut's reference with the multisine, in units of rms / sqrt(F) "
-        "(F the number of excited multisine bins): 1 gives bin 0 the power of one multisine bin, so that the "
-        "response's grid starts at 0 Hz with G(0) measured; 0 adds no offset and the grid starts at 1 / period_s"))] = 1.0
+        "(F the number of excited multisine bins), so that the response's grid starts at 0 Hz with G(0) measured: "
+        "1 gives bin 0 the power of one multisine bin, 10 (9.4 um at the defaults) keeps the DC that friction "
+        "distorts out of the multisine to about 1 % of G(0); 0 adds no offset and the grid starts at 1 / period_s"))] = 10.0
     seed: Seed = 0
 
 

@@ -118,7 +118,7 @@ def test_the_measured_response_starts_with_g0():
     assert without.freqs[0] == pytest.approx(1.0)
     np.testing.assert_allclose(measured.response[1:], without.response, rtol=1e-10, atol=1e-13)
     offset = design.excitations[0, :, 0] - plain.excitations[0, :, 0]
-    assert np.allclose(offset, 2e-5 / np.sqrt(len(plain.bins)))  # rms / sqrt(F): one multisine bin's power
+    assert np.allclose(offset, 10 * 2e-5 / np.sqrt(len(plain.bins)))  # dc_fraction rms / sqrt(F), default 10
 
     law = design_phase_lead(PhaseLeadLaw(design="per_strut"), measured, 3000)
     np.testing.assert_allclose(law.gains, [1 / 0.8, 1 / 1.2], rtol=1e-9)
@@ -128,8 +128,9 @@ def test_the_measured_response_starts_with_g0():
 
 def test_the_fir_fit_of_the_multisine_data_keeps_the_dc_gain_with_the_offset():
     """A 2 x 2 FIR plant (40 taps, DC gains up to 3.5): with the offset in the fitted data the FIR's DC
-    gain is within 0.2 % of the measured G(0) (1.3e-3 seen; 2.0e-3 without the offset), its taps within
-    0.05 (the lags before the data count as zero, as before)."""
+    gain is within 0.2 % of the measured G(0) (1.1e-3 seen at the default offset, 1.3e-3 at
+    dc_fraction 1, 2.0e-3 without an offset), its taps within 0.05 (the lags before the data count
+    as zero, as before)."""
     taps = 40
     rng = np.random.default_rng(7)
     h = rng.normal(size=(2, 2, taps)) * np.exp(-np.arange(taps) / 8.0)
@@ -149,8 +150,8 @@ def test_the_fir_fit_of_the_multisine_data_keeps_the_dc_gain_with_the_offset():
 def test_the_simulator_measures_g0_of_its_loop(machine):
     """With every effect off but the sensor noise, the PD loop at rest has a unit static gain and no
     static coupling: G(0) = I. Every run has the same noise seed, so the noise cancels in the
-    difference up to the mechanics' nonlinearity: within 2.2e-3 seen, 5e-3 allowed (the offset is
-    0.94 um, the sensor noise 10 um rms)."""
+    difference up to the mechanics' nonlinearity: within 5e-3 (the offset is 9.4 um, the sensor
+    noise 10 um rms)."""
     from pkmctl.control.plant_measurement import measure_response
     from pkmctl.plant.simulate import RunSettings, reference_from_motion
 
@@ -162,3 +163,24 @@ def test_the_simulator_measures_g0_of_its_loop(machine):
     assert measured.freqs[0] == 0.0
     np.testing.assert_array_equal(measured.response[0].imag, 0.0)
     np.testing.assert_allclose(measured.response[0].real, np.eye(6), atol=5e-3)
+
+
+def test_friction_leaves_the_measured_g0_within_two_per_cent_at_the_default_offset(machine):
+    """Every effect on, PD around the golden campaign's circle: friction distorts the multisine into
+    every bin, DC included, so bin 0 holds that DC divided by the offset. At the default dc_fraction
+    10 the diagonal G(0) lies within 2 % of 1 (0.984-1.007 seen); at dc_fraction 1 it spans
+    0.86-1.07, as widely as G(1 Hz) does."""
+    from pathlib import Path
+
+    from pkmctl.config import FeedbackConfig
+    from pkmctl.control.plant_measurement import measure_response
+    from pkmctl.layouts.trajectory import read_trajectory
+    from pkmctl.plant.simulate import RunSettings, trajectory_reference
+
+    circle = read_trajectory(Path(__file__).parents[1] / "data/golden/campaign/circle.h5", machine)
+    settings = RunSettings(FeedbackConfig(law="pd"), seed=200)
+    measured = measure_response(machine, trajectory_reference(machine, circle), settings, PlantMeasurementConfig())
+    g0 = np.diagonal(measured.response[0]).real
+    assert np.abs(g0 - 1).max() < 0.02, g0
+    low = np.abs(np.diagonal(measured.response[1]))
+    assert np.abs(low - 1).max() > 0.05, low  # the 1 Hz bin the gain came from is off by more

@@ -9,7 +9,9 @@ periods after the first (the transient of both), G[:, i] = Y / U_i per DFT bin o
 averaged over periods; bin 0 holds the offset alone (the multisine has no DC), so G(0) is the mean
 change of the output over a period divided by c, measured rather than extrapolated. c = dc_fraction
 rms / sqrt(F), F the number of multisine bins: at dc_fraction 1 bin 0 has the power of one multisine
-bin; at 0 there is no offset and the grid starts at 1 / period. The quality per entry is the
+bin, and the DC that a nonlinear plant (friction) makes of the multisine weighs as much in it as its
+distortion does in the other bins; the default 10 makes it a tenth of that (docs/real-machine.md);
+at 0 there is no offset and the grid starts at 1 / period. The quality per entry is the
 coherence-like ratio |G|^2 / (|G|^2 + var), var the variance of the period average from the
 period-to-period spread (1 for a noise-free linear response, near 0 where it is noise). Signals in m,
 time first.
