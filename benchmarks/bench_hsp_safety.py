@@ -2,7 +2,7 @@
 
 Run: OPENBLAS_NUM_THREADS=1 NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/bench_hsp_safety.py [--seeds 10]
 Prints: for the standard regime (10 Hz, 25 mm peak to peak, 10 periods) in heave and in surge and a
-road-like profile (tests/helpers.road_like_spec: 1-50 Hz in heave, roll and pitch, 2 periods of 1
+road profile (configs/hsp/road.yaml: a flat acceleration PSD over 1-50 Hz in heave, roll and pitch, 2 periods of 1
 s), every effect and the noise on, per seed: whether a monitor tripped and the largest strut path
 error against its threshold; then each fault of tests/test_safety.py injected at 0.3 s of the heave
 regime: the monitor, the time from the fault to the trip, the stop's duration and whether it
@@ -21,7 +21,7 @@ from pkmctl.config import FaultsConfig
 from pkmctl.plant.simulate import RunSettings, simulate
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from helpers import road_like_spec  # noqa: E402
+from helpers import hsp_road_spec  # noqa: E402
 
 FAULT_TIME = 0.3
 FAULTS = {
@@ -48,7 +48,7 @@ def main() -> None:
     threshold = hsp.safety.strut_path_error
     heave = regime(hsp, (0, 0, 1, 0, 0, 0))
     motions = {"heave": lambda seed: heave, "surge": lambda seed, t=regime(hsp, (1, 0, 0, 0, 0, 0)): t,
-               "road-like": lambda seed: pkmctl.design_trajectory(hsp, road_like_spec(hsp, seed, periods=2)).trajectory}
+               "road-like": lambda seed: pkmctl.design_trajectory(hsp, hsp_road_spec(seed, periods=2)).trajectory}
     print(f"no faults, {args.seeds} seeds; strut path error threshold {1e3 * threshold:.1f} mm")
     for name, motion in motions.items():
         trips, worst = 0, []

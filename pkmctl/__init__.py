@@ -20,6 +20,7 @@ _EXPORTS = {
     "SquareSpec": "pkmctl.trajectory.spec",
     "FourierSpec": "pkmctl.trajectory.spec",
     "SineSweepSpec": "pkmctl.trajectory.spec",
+    "RoadSpec": "pkmctl.trajectory.spec",
     "vibration_sine": "pkmctl.trajectory.vibration",
     "ExcitationSpec": "pkmctl.config",
     # the stages and their results

@@ -12,7 +12,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_serial
 
 from pkmctl.machine.kinematics import strut_lengths
 from pkmctl.machine.model import joint_points
-from pkmctl.trajectory.spec import CircleSpec, FourierSpec, SineSweepSpec, SquareSpec, check_sample_count
+from pkmctl.trajectory.spec import CircleSpec, FourierSpec, RoadSpec, SineSweepSpec, SquareSpec, check_sample_count
 
 PositiveFloat = Annotated[float, Field(gt=0)]
 Seed = Annotated[int, Field(ge=0, lt=2**63)]  # stored as a 64-bit attribute in artefacts
@@ -521,7 +521,7 @@ class DesignTrajectoryConfig(Strict):
     """`pkmctl design-trajectory`: a task or Fourier trajectory, checked against the machine."""
 
     machine: ConfigPath = Field(description="machine preset YAML, relative to this config")
-    trajectory: Annotated[Union[CircleSpec, SquareSpec, FourierSpec, SineSweepSpec, ExcitationSpec],
+    trajectory: Annotated[Union[CircleSpec, SquareSpec, FourierSpec, SineSweepSpec, RoadSpec, ExcitationSpec],
                           Field(discriminator="kind")]
     output: ConfigPath | None = Field(None, description="trajectory artefact to write (HDF5)")
     force_margin: Annotated[float, Field(gt=0, le=1)] = Field(

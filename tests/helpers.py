@@ -82,25 +82,12 @@ def make_stages(dry_run_stdout: str, pkmctl_path: str) -> list[str]:
     return [line.split(pkmctl_path, 1)[1].split()[0] for line in dry_run_stdout.splitlines() if pkmctl_path in line]
 
 
-def road_like_spec(machine, seed: int, periods: int = 1, speed: float = 0.4):
-    """A road-like vibration for a test stand (a stand-in until road profiles exist): a Fourier
-    series of 1 Hz with harmonics 1 to 50 Hz in heave, roll and pitch, each harmonic's amplitude
-    falling as 1/f (a displacement PSD falling as f^-2) with random phases from `seed`, scaled so
-    that each coordinate's peak rate is `speed` m/s (heave) or `speed` / 0.4 rad/s (roll, pitch)."""
-    import numpy as np
+def hsp_road_spec(seed: int, periods: int = 1):
+    """The HSP's road profile of `configs/hsp/road.yaml` (a flat acceleration PSD over 1-50 Hz in
+    heave, roll and pitch) with another seed and number of periods."""
+    from pkmctl.config import DesignTrajectoryConfig
+    from pkmctl.configio import load_config
 
-    from pkmctl.trajectory import FourierSpec
-
-    rng = np.random.default_rng(np.random.SeedSequence(seed))
-    harmonics = np.arange(1, 51)
-    t = np.linspace(0.0, 1.0, 5000, endpoint=False)
-    a, b = np.zeros((6, 50)), np.zeros((6, 50))
-    for k, scale in ((2, 1.0), (3, 1 / 0.4), (4, 1 / 0.4)):
-        phase = rng.uniform(0, 2 * np.pi, 50)
-        amp = 1.0 / harmonics
-        rate = (amp * 2 * np.pi * harmonics * np.cos(2 * np.pi * np.outer(t, harmonics) + phase)).sum(axis=1)
-        amp *= speed * scale / np.abs(rate).max()
-        a[k], b[k] = amp * np.cos(phase), amp * np.sin(phase)
-    return FourierSpec(fundamental_hz=1.0, a=a.tolist(), b=b.tolist(), offset=list(machine.model.home_pose),
-                       periods=periods, fade_time=0.1, sample_time=machine.controller.sample_time,
-                       rest_before=0.05, rest_after=0.05)
+    spec = load_config(Path(__file__).resolve().parents[1] / "configs" / "hsp" / "road.yaml",
+                       DesignTrajectoryConfig).trajectory
+    return type(spec).model_validate({**spec.model_dump(), "seed": seed, "periods": periods})

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import pkmctl
-from helpers import check_clean_failure, dump_yaml, pkmctl as run_pkmctl, road_like_spec
+from helpers import check_clean_failure, dump_yaml, hsp_road_spec, pkmctl as run_pkmctl
 from pkmctl.config import FaultsConfig, PlantMeasurementConfig
 from pkmctl.control.learning import Schedule, TrialOutput, run_trials
 from pkmctl.control.plant_measurement import measure_response
@@ -143,7 +143,7 @@ def test_no_trip_without_faults(hsp, heave, seed):
     """The standard regime in heave and a road-like profile (1-50 Hz in heave, roll and pitch), every
     effect and the noise on: no monitor trips, the strut error stays below half its threshold
     (benchmarks/bench_hsp_safety.py runs 10 seeds of the full regime)."""
-    road = pkmctl.design_trajectory(hsp, road_like_spec(hsp, seed)).trajectory
+    road = pkmctl.design_trajectory(hsp, hsp_road_spec(seed)).trajectory
     for trajectory in (heave, road):
         run = simulate(hsp, trajectory, RunSettings(seed=seed))
         assert run.trip is None and len(run.time) == len(trajectory.time)

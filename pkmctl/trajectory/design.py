@@ -17,7 +17,8 @@ from pkmctl.identification.regressor import ModelStructure
 from pkmctl.trajectory.motion import check_motion, strut_motion
 from pkmctl.layouts.trajectory import FourierExcitation, TrajectoryRecord
 from pkmctl.trajectory.fourier import periodic_window
-from pkmctl.trajectory.spec import FourierSpec, TrajectorySpec
+from pkmctl.trajectory.spec import FourierSpec, RoadSpec, TrajectorySpec
+from pkmctl.trajectory.vibration import road_series
 from pkmctl.trajectory.tasks import generate
 from pkmctl.machine.machine import Machine
 
@@ -72,9 +73,10 @@ def design_trajectory(machine: Machine, spec: TrajectorySpec | ExcitationSpec, *
     else:
         record = strut_motion(machine, generate(spec))
         sampled = spec
-    if isinstance(sampled, FourierSpec):
-        record = replace(record, excitation=FourierExcitation(sampled.fundamental_hz, sampled.n_harmonics,
-                                                              periodic_window(sampled)))
+    series = road_series(sampled) if isinstance(sampled, RoadSpec) else sampled
+    if isinstance(series, FourierSpec):
+        record = replace(record, excitation=FourierExcitation(series.fundamental_hz, series.n_harmonics,
+                                                              periodic_window(series)))
     check_motion(machine, record, force_margin)
     return TrajectoryDesign(record, sampled, optimisation, margins)
 

@@ -7,6 +7,8 @@
 - ``fourier``: a finite Fourier series (the paper's eq. 10) about ``offset``, faded in and out.
 - ``sine_sweep``: a sine of rising (or falling) frequency in any direction of the platform, faded in
   and out (a vibration test stand's sweep; the sine of one frequency is a ``fourier`` of one harmonic).
+- ``road``: a road-like random profile, a random-phase multisine whose amplitudes follow a target
+  acceleration or displacement PSD over a band, per pose coordinate (sampled as a ``fourier``).
 
 Every kind has the common fields ``sample_time`` (controller sample time, s) and ``rest_before`` /
 ``rest_after`` (time at rest at the first / last pose, s). Poses are (x, y, z, roll, pitch, yaw) in
@@ -34,6 +36,7 @@ __all__ = [
     "SquareSpec",
     "FourierSpec",
     "SineSweepSpec",
+    "RoadSpec",
     "TrajectorySpec",
     "parse_trajectory_spec",
 ]
@@ -279,12 +282,64 @@ class SineSweepSpec(_TrajectoryBase):
         return self
 
 
-TrajectorySpec = Annotated[Union[CircleSpec, SquareSpec, FourierSpec, SineSweepSpec], Field(discriminator="kind")]
+class RoadSpec(_TrajectoryBase):
+    """A road-like random profile about ``offset``: per pose coordinate k a random-phase multisine
+    of period P = ``period_s`` whose lines l / P inside ``band_hz`` follow the one-sided target PSD
+
+        S_k(f) = psd_k (f / band_hz[0])^slope,
+
+    of the acceleration ((m/s^2)^2/Hz, (rad/s^2)^2/Hz) or of the displacement (m^2/Hz, rad^2/Hz), as
+    ``quantity`` says. A line carries the power of its bin, S_k(f_l) df with df = 1 / P, so its
+    amplitude is A_kl = sqrt(2 S_k(f_l) df) (a sine of amplitude A has the power A^2 / 2); the
+    displacement amplitude of an acceleration line is A_kl / (2 pi f_l)^2. The phases are uniform in
+    [0, 2 pi), drawn from ``seed`` (the same seed, the same profile). Sampled as the ``fourier`` series
+    of these lines (fundamental 1 / P, ``periods`` periods at full amplitude, quintic fades of
+    ``fade_time``), so the periodic part's periodogram is the target PSD at every line."""
+
+    kind: Literal["road"] = "road"
+    offset: Annotated[Vec6, Field(description="Pose [x, y, z, roll, pitch, yaw] (m, rad) about which the profile runs.")]
+    quantity: Literal["acceleration", "displacement"] = Field(
+        "acceleration", description="what the target PSD is of: the pose coordinates' acceleration or displacement")
+    psd: Annotated[tuple[Annotated[FiniteFloat, Field(ge=0, le=1e6)], ...], Field(min_length=6, max_length=6, description=(
+        "one-sided target PSD per pose coordinate at band_hz[0]: (m/s^2)^2/Hz or (rad/s^2)^2/Hz for an "
+        "acceleration, m^2/Hz or rad^2/Hz for a displacement; 0: no motion in that coordinate"))]
+    slope: Annotated[FiniteFloat, Field(ge=-6, le=6, description=(
+        "exponent n of the PSD's shape (f / band_hz[0])^n (0: flat; -2: a displacement PSD like ISO 8608's)"))] = 0.0
+    band_hz: Annotated[tuple[Annotated[FiniteFloat, Field(gt=0)], Annotated[FiniteFloat, Field(gt=0)]], Field(
+        description="[lowest, highest] frequency of the lines (Hz)")] = (1.0, 50.0)
+    period_s: Annotated[FiniteFloat, Field(gt=0, le=100, description=(
+        "period P of the multisine (s): its lines are 1 / P Hz apart (the PSD's bin width)"))] = 1.0
+    periods: Annotated[int, Field(ge=1, description="Number of whole periods at full amplitude.")] = 4
+    seed: Annotated[int, Field(ge=0, description="seed of the random phases")] = 0
+    fade_time: Annotated[FiniteFloat, Field(gt=0, description="Duration in s of the quintic fade-in and fade-out.")] = 0.2
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "RoadSpec":
+        low, high = self.band_hz
+        nyquist = 0.5 / self.sample_time
+        if not low < high < nyquist:
+            raise ValueError(f"band_hz [{low}, {high}] must rise and stay below the Nyquist frequency {nyquist} Hz")
+        if not self.line_numbers:
+            raise ValueError(f"no line of the multisine (every {1 / self.period_s:g} Hz: 1 / period_s) lies in band_hz "
+                             f"[{low}, {high}]: lengthen period_s or widen the band")
+        if not any(self.psd):
+            raise ValueError("psd must not be all 0")
+        return self
+
+    @property
+    def line_numbers(self) -> range:
+        """The harmonics l of 1 / period_s inside band_hz."""
+        low, high = self.band_hz
+        return range(max(1, math.ceil(low * self.period_s - 1e-9)), math.floor(high * self.period_s + 1e-9) + 1)
+
+
+TrajectorySpec = Annotated[Union[CircleSpec, SquareSpec, FourierSpec, SineSweepSpec, RoadSpec],
+                           Field(discriminator="kind")]
 """The trajectory part of a ``design-trajectory`` config, chosen by ``kind``."""
 
 _ADAPTER: TypeAdapter[Any] = TypeAdapter(TrajectorySpec)
 
 
-def parse_trajectory_spec(data: Any) -> CircleSpec | SquareSpec | FourierSpec | SineSweepSpec:
+def parse_trajectory_spec(data: Any) -> CircleSpec | SquareSpec | FourierSpec | SineSweepSpec | RoadSpec:
     """Validate a mapping (e.g. loaded YAML) as a :data:`TrajectorySpec`; raises ``ValidationError``."""
     return _ADAPTER.validate_python(data)

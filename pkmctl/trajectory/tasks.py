@@ -19,8 +19,8 @@ import numpy as np
 
 from pkmctl.trajectory.fourier import fourier_duration, fourier_motion, periodic_window
 from pkmctl.trajectory.profiles import quintic_move, speed_ramp
-from pkmctl.trajectory.spec import CircleSpec, FourierSpec, SineSweepSpec, SquareSpec
-from pkmctl.trajectory.vibration import sine_sweep_motion
+from pkmctl.trajectory.spec import CircleSpec, FourierSpec, RoadSpec, SineSweepSpec, SquareSpec
+from pkmctl.trajectory.vibration import road_series, sine_sweep_motion
 
 __all__ = [
     "TrajectorySamples",
@@ -36,7 +36,7 @@ __all__ = [
     "validation_circle",
 ]
 
-AnySpec = CircleSpec | SquareSpec | FourierSpec | SineSweepSpec
+AnySpec = CircleSpec | SquareSpec | FourierSpec | SineSweepSpec | RoadSpec
 
 
 @dataclass(frozen=True, eq=False)
@@ -172,11 +172,15 @@ def duration(spec: AnySpec) -> float:
         return fourier_duration(spec)
     if isinstance(spec, SineSweepSpec):
         return spec.rest_before + spec.sweep_time + spec.rest_after
+    if isinstance(spec, RoadSpec):
+        return spec.rest_before + 2 * spec.fade_time + spec.periods * spec.period_s + spec.rest_after
     raise TypeError(f"not a trajectory spec: {type(spec).__name__}")
 
 
 def breakpoints(spec: AnySpec) -> np.ndarray:
     """Times in s where the motion changes segment (its third derivative may jump there), sorted."""
+    if isinstance(spec, RoadSpec):
+        spec = road_series(spec)
     if isinstance(spec, CircleSpec):
         t0, t2, t3 = _circle_layout(spec)
         points = [t0, t0 + spec.ramp_time, t2, t3]
@@ -217,6 +221,8 @@ def evaluate(spec: AnySpec, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.n
         return fourier_motion(spec, t)
     if isinstance(spec, SineSweepSpec):
         return sine_sweep_motion(spec, t)
+    if isinstance(spec, RoadSpec):
+        return fourier_motion(road_series(spec), t)
     raise TypeError(f"not a trajectory spec: {type(spec).__name__}")
 
 
@@ -242,6 +248,10 @@ def describe(spec: AnySpec) -> str:
     if isinstance(spec, SineSweepSpec):
         return (f"sine_sweep: {spec.law} {spec.start_hz:g} to {spec.stop_hz:g} Hz over {spec.sweep_time:g} s, "
                 f"peak to peak {list(spec.peak_to_peak)} (m, rad), {spec.fade_time:g} s fades")
+    if isinstance(spec, RoadSpec):
+        return (f"road: {spec.quantity} PSD {list(spec.psd)} x (f / {spec.band_hz[0]:g} Hz)^{spec.slope:g} over "
+                f"{spec.band_hz[0]:g} to {spec.band_hz[1]:g} Hz, lines every {1 / spec.period_s:g} Hz, seed {spec.seed}, "
+                f"{spec.periods} period(s) of {spec.period_s:g} s, {spec.fade_time:g} s fades")
     raise TypeError(f"not a trajectory spec: {type(spec).__name__}")
 
 

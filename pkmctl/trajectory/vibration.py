@@ -1,6 +1,7 @@
 """Vibration trajectories of a test stand (docs/hsp.md): a sine in any platform direction, as the
-Fourier series of one harmonic, faded in and out, and the motion of a multi-axis sine sweep
-(`SineSweepSpec`), which `design_trajectory` samples and checks against every limit of the machine."""
+Fourier series of one harmonic, faded in and out, the motion of a multi-axis sine sweep
+(`SineSweepSpec`) and the road-like random profile (`RoadSpec`, sampled as its Fourier series
+`road_series`), which `design_trajectory` samples and checks against every limit of the machine."""
 from __future__ import annotations
 
 from collections.abc import Sequence
@@ -9,7 +10,7 @@ import numpy as np
 
 from pkmctl.machine.machine import Machine
 from pkmctl.trajectory.profiles import quintic_step
-from pkmctl.trajectory.spec import FourierSpec, SineSweepSpec
+from pkmctl.trajectory.spec import FourierSpec, RoadSpec, SineSweepSpec
 
 
 def vibration_sine(machine: Machine, *, direction: Sequence[float], peak_to_peak: float, frequency_hz: float,
@@ -71,3 +72,29 @@ def sine_sweep_motion(spec: SineSweepSpec, t: np.ndarray) -> tuple[np.ndarray, n
     pose_dot = amp * (w_d * s + w * c * phi_d)
     pose_ddot = amp * (w_dd * s + 2 * w_d * c * phi_d + w * (c * phi_dd - s * phi_d**2))
     return pose, pose_dot, pose_ddot
+
+
+def road_amplitudes(spec: RoadSpec) -> tuple[np.ndarray, np.ndarray]:
+    """The lines' frequencies f_l (L,) Hz and the displacement amplitude of each line per pose
+    coordinate (6, L) m or rad: A = sqrt(2 S(f_l) df), df = 1 / period_s, divided by (2 pi f_l)^2
+    for an acceleration PSD (see `RoadSpec`)."""
+    freqs = np.asarray(spec.line_numbers, dtype=float) / spec.period_s
+    shape = (freqs / spec.band_hz[0]) ** spec.slope
+    amplitude = np.sqrt(2.0 * np.outer(spec.psd, shape) / spec.period_s)
+    if spec.quantity == "acceleration":
+        amplitude = amplitude / (2 * np.pi * freqs) ** 2
+    return freqs, amplitude
+
+
+def road_series(spec: RoadSpec) -> FourierSpec:
+    """The road profile as the Fourier series it is sampled as: fundamental 1 / period_s, the lines
+    of `road_amplitudes` with phases uniform in [0, 2 pi) from `np.random.default_rng(spec.seed)`
+    (one per coordinate and line, drawn for all six coordinates), the harmonics outside the band 0."""
+    _, amplitude = road_amplitudes(spec)
+    lines = np.asarray(spec.line_numbers)
+    phase = np.random.default_rng(spec.seed).uniform(0.0, 2 * np.pi, amplitude.shape)
+    a, b = np.zeros((6, lines[-1])), np.zeros((6, lines[-1]))
+    a[:, lines - 1], b[:, lines - 1] = amplitude * np.cos(phase), amplitude * np.sin(phase)
+    return FourierSpec(fundamental_hz=1.0 / spec.period_s, a=a.tolist(), b=b.tolist(), offset=spec.offset,
+                       periods=spec.periods, fade_time=spec.fade_time, sample_time=spec.sample_time,
+                       rest_before=spec.rest_before, rest_after=spec.rest_after)
