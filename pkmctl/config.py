@@ -951,6 +951,43 @@ class NormOptimalLaw(LawConfig):
         return [("law.band_hz", self.band_hz)]
 
 
+class DriveFileLaw(LawConfig):
+    """Drive-file iteration (a road simulator's iteration, not the paper's): per trial
+    u_{j+1} = u_j + gain_j F^{-1}[W(f) G^{-1}(f) E_j(f)] on the reference correction, G the measured
+    k x k response inverted per frequency bin (Tikhonov-regularised: (G^H G + lambda^2 I)^{-1} G^H,
+    lambda = regularisation x the largest singular value of G at that frequency), W a zero-phase
+    raised-cosine cut-off (1 up to `cutoff_hz`, falling to 0 at cutoff_hz (1 + taper)). gain_j is
+    `gain` while the step at `gain` is larger than `settle_fraction` of the correction (RMS over the
+    trial and the channels), else `gain_after`. The design is refused when W reaches above the band
+    where the measured response can be inverted (coherence at least `min_coherence` and every singular
+    value of G at least `min_gain`)."""
+
+    kind: Literal["drive_file"] = "drive_file"
+    gain: Annotated[float, Field(gt=0, lt=1)] = Field(0.8, description="learning gain of the first trials (below 1)")
+    gain_after: Annotated[float, Field(gt=0, lt=1)] = Field(0.3, description=(
+        "learning gain once the step is below settle_fraction of the correction (at most gain)"))
+    settle_fraction: Annotated[float, Field(gt=0, lt=1)] = Field(0.05, description=(
+        "RMS of the step at `gain` against the RMS of the correction below which gain_after is used"))
+    cutoff_hz: PositiveFloat = Field(50.0, description="W = 1 up to here (Hz); the top of the gate's band")
+    taper: Annotated[float, Field(gt=0, le=0.45)] = Field(0.25, description=(
+        "W falls as a raised cosine from cutoff_hz to cutoff_hz (1 + taper), 0 above"))
+    regularisation: Annotated[float, Field(ge=0, lt=1)] = Field(0.01, description=(
+        "lambda / largest singular value of G per frequency of the Tikhonov-regularised inverse"))
+    min_gain: Annotated[float, Field(gt=0, lt=1)] = Field(0.05, description=(
+        "smallest singular value of G (m/m) the inversion trusts: W must be 0 above the first frequency below it"))
+    min_coherence: Annotated[float, Field(ge=0, le=1)] = Field(0.8, description=(
+        "smallest diagonal coherence the inversion trusts: W must be 0 above the first frequency below it"))
+
+    @model_validator(mode="after")
+    def _gain_falls(self) -> "DriveFileLaw":
+        if self.gain_after > self.gain:
+            raise ValueError(f"gain_after ({self.gain_after}) must not exceed gain ({self.gain}): the gate checks gain")
+        return self
+
+    def frequencies(self) -> list[tuple[str, float]]:
+        return [("law.cutoff_hz", self.cutoff_hz * (1 + self.taper))]
+
+
 def _law_union():
     """Every `LawConfig` subclass defined above, discriminated by `kind`."""
     laws = tuple(LawConfig.__subclasses__())

@@ -30,7 +30,8 @@ def law_config(kind: str, **options) -> LawConfig:
 
 KINDS = sorted(law_modules())
 # every law with its defaults, and the variants that run another operator
-VARIANTS = [(kind, {}) for kind in KINDS] + [("phase_lead", {"form": "q_filter"})]
+VARIANTS = [(kind, {}) for kind in KINDS] + [("phase_lead", {"form": "q_filter"}),
+                                             ("drive_file", {"regularisation": 0.5, "cutoff_hz": 30.0})]
 
 
 def plant_fir(coupling: float) -> np.ndarray:
