@@ -130,3 +130,38 @@ def band_attenuation(freqs: np.ndarray, before: np.ndarray, after: np.ndarray,
             raise PkmUserError(f"the band ({low:g}, {high:g}] Hz holds no frequency of the periodogram")
         rows.append(_db(b2[inside].sum(axis=0), a2[inside].sum(axis=0)))
     return np.array(rows)
+
+
+@dataclass(frozen=True)
+class LearningBandwidth:
+    """The learning bandwidth (Hz; 0 if the first measurable band is not attenuated enough) and per
+    band (edges (B + 1,) Hz): the attenuation of the error power summed over the struts (B,) dB and
+    whether the band is measurable (B,): its power before learning at least `measurable_factor` x
+    the noise floor's power in it."""
+
+    bandwidth_hz: float
+    edges_hz: np.ndarray
+    attenuation_db: np.ndarray
+    measurable: np.ndarray
+
+
+def learning_bandwidth(freqs: np.ndarray, before: np.ndarray, after: np.ndarray, floor: np.ndarray,
+                       edges_hz: np.ndarray, attenuation_db: float = 6.0,
+                       measurable_factor: float = 4.0) -> LearningBandwidth:
+    """The highest frequency up to which learning attenuated the error by `attenuation_db`: the top edge
+    of the highest band such that every measurable band (see `LearningBandwidth`) at or below it is
+    attenuated by at least that much, from the periodograms (F, k) m^2/Hz of the error before and after
+    learning and of the noise floor's error (the non-repeating part), on the frequencies `freqs` (F,) Hz,
+    power summed over the struts and over each band (edges[i], edges[i + 1]]."""
+    f, b, a = _check_pair(freqs, before, after)
+    _, n, _ = _check_pair(freqs, floor, floor)
+    edges = np.asarray(edges_hz, dtype=float)
+    total = [v.sum(axis=1) if v.ndim == 2 else v for v in (b, a, n)]
+    att = band_attenuation(f, total[0], total[1], edges)[:, 0]
+    floor_db = band_attenuation(f, total[0], total[2], edges)[:, 0]
+    measurable = floor_db >= 10.0 * np.log10(measurable_factor)
+    failed = np.flatnonzero(measurable & (att < attenuation_db))
+    good = measurable & (att >= attenuation_db)
+    below = good if failed.size == 0 else good & (np.arange(len(att)) < failed[0])
+    top = float(edges[1:][below].max()) if below.any() else 0.0
+    return LearningBandwidth(top, edges, att, measurable)
