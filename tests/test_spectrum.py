@@ -83,3 +83,23 @@ def test_bad_input():
         spectrum.harmonic_power(f, p, 100.0, (300, 200))
     with pytest.raises(PkmUserError, match="no frequency"):
         spectrum.band_attenuation(f, p, p, [1.0, 2.0])
+
+
+def test_learning_bandwidth_is_the_top_of_the_attenuated_measurable_bands():
+    """Bands (0, 10], (10, 20], (20, 30], (30, 40] Hz: attenuated 10, 8, 3 dB and unmeasurable (at the
+    floor): the bandwidth is 20 Hz; with the third band at the floor (not measurable) and the fourth
+    measurable and attenuated 7 dB, it is 40 Hz."""
+    from pkmctl.control.spectrum import learning_bandwidth
+
+    freqs = np.arange(0.5, 40.0, 1.0)
+    band = np.minimum((freqs // 10).astype(int), 3)
+    before = np.ones((freqs.size, 2))
+    after = before * 10 ** (-np.array([10.0, 8.0, 3.0, 0.0])[band] / 10)[:, None]
+    floor = np.full_like(before, 0.01)
+    floor[band == 3] = 1.0
+    result = learning_bandwidth(freqs, before, after, floor, np.arange(0.0, 41.0, 10.0))
+    np.testing.assert_allclose(result.attenuation_db, [10, 8, 3, 0], atol=1e-9)
+    assert result.measurable.tolist() == [True, True, True, False] and result.bandwidth_hz == 20.0
+    floor[band == 2], floor[band == 3] = 1.0, 0.01
+    after[band == 3] = 10 ** -0.7
+    assert learning_bandwidth(freqs, before, after, floor, np.arange(0.0, 41.0, 10.0)).bandwidth_hz == 40.0
