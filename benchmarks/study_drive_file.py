@@ -23,14 +23,16 @@ from pkmctl.configio import load_config
 from pkmctl.control.spectrum import learning_bandwidth, periodogram
 
 ROOT = Path(__file__).resolve().parents[1]
-TASKS = {"standard regime (heave, 10 Hz, 25 mm p-p)": "configs/hsp/heave_10hz.yaml",
-         "road profile (1-50 Hz, heave, roll, pitch)": "configs/hsp/road.yaml"}
+TASKS = {"heave": ("standard regime (heave, 10 Hz, 25 mm p-p)", "configs/hsp/heave_10hz.yaml"),
+         "road": ("road profile (1-50 Hz, heave, roll, pitch)", "configs/hsp/road.yaml")}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--trials", type=int, default=10)
-    parser.add_argument("--cutoff", type=float, default=60.0, help="law.cutoff_hz (Hz)")
+    parser.add_argument("--cutoff", type=float, default=60.0, help="law.cutoff_hz (Hz) on the standard regime")
+    parser.add_argument("--road-cutoff", type=float, default=None, help="law.cutoff_hz on the road (default: --cutoff)")
+    parser.add_argument("--tasks", nargs="+", choices=list(TASKS), default=list(TASKS))
     parser.add_argument("--gain", type=float, default=0.8)
     parser.add_argument("--gain-after", type=float, default=0.3)
     parser.add_argument("--min-gain", type=float, default=0.05, help="law.min_gain (m/m)")
@@ -38,13 +40,14 @@ def main() -> None:
     args = parser.parse_args()
     hsp = pkmctl.build_machine(pkmctl.load_preset("hsp"))
     h = hsp.controller.sample_time
-    law = DriveFileLaw(cutoff_hz=args.cutoff, gain=args.gain, gain_after=args.gain_after, min_gain=args.min_gain)
-    config = LearningConfig(trials=args.trials, seed=args.seed, law=law,
-                            measurement=PlantMeasurementConfig(period_s=0.5, top_hz=450.0))
-    print(f"HSP, every truth effect on, nominal noise; {law.kind}: gain {law.gain:g} then {law.gain_after:g}, "
-          f"cut-off {law.cutoff_hz:g} Hz (taper to {law.cutoff_hz * (1 + law.taper):g} Hz), min_gain {law.min_gain:g}; "
-          f"seed {args.seed}")
-    for name, path in TASKS.items():
+    print(f"HSP, every truth effect on, nominal noise; drive_file: gain {args.gain:g} then {args.gain_after:g}, "
+          f"min_gain {args.min_gain:g}; seed {args.seed}")
+    for task in args.tasks:
+        name, path = TASKS[task]
+        cutoff = args.road_cutoff if task == "road" and args.road_cutoff is not None else args.cutoff
+        law = DriveFileLaw(cutoff_hz=cutoff, gain=args.gain, gain_after=args.gain_after, min_gain=args.min_gain)
+        config = LearningConfig(trials=args.trials, seed=args.seed, law=law,
+                                measurement=PlantMeasurementConfig(period_s=0.5, top_hz=450.0))
         start = time.perf_counter()
         spec = load_config(ROOT / path, DesignTrajectoryConfig).trajectory
         trajectory = pkmctl.design_trajectory(hsp, spec).trajectory
