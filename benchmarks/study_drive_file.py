@@ -1,13 +1,19 @@
 """Drive-file iteration on the HSP (issue 24): the standard regime in heave (configs/hsp/heave_10hz.yaml)
 and the road profile (configs/hsp/road.yaml), from a trial 0 with the preset's full feedforward, every
-truth effect and the sensor noise on, `--trials` trials of `law: {kind: drive_file}` (cut-off
-`--cutoff` Hz) learnt from the measured lengths. Prints per trial e_RMS (worst strut, true lengths)
+truth effect and the sensor noise on, `--trials` trials of `law: {kind: drive_file}` learnt from the
+measured lengths. Prints per trial e_RMS (worst strut, true lengths)
 against the noise floor (the learning run's: trial 0 against a twin run without learning of another
 noise seed, eq. 29), the ratio of trial 0 to the last trial, and the learning bandwidth
 (`control.spectrum.learning_bandwidth`: the highest frequency up to which every 10 Hz band whose
 trial-0 error power is at least 4 x the floor's is attenuated by 6 dB after the last trial).
 
-Run: OPENBLAS_NUM_THREADS=1 NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/study_drive_file.py [--cutoff HZ]
+The defaults are the cut-offs that learn best on this machine (docs/hsp.md): 150 Hz on the standard
+regime and 110 Hz on the road, with min_gain lowered to 3e-4 (the law's default 0.05 ends the usable
+band at 82 Hz); the response measured once, around each task's motion, from a 0.5 s multisine up to
+450 Hz of 20 um RMS.
+
+Run: OPENBLAS_NUM_THREADS=1 NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/study_drive_file.py
+         [--tasks heave road] [--cutoff HZ] [--road-cutoff HZ] [--min-gain G] [--period S] [--rms M] [--seed N]
 """
 from __future__ import annotations
 
@@ -30,24 +36,27 @@ TASKS = {"heave": ("standard regime (heave, 10 Hz, 25 mm p-p)", "configs/hsp/hea
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--trials", type=int, default=10)
-    parser.add_argument("--cutoff", type=float, default=60.0, help="law.cutoff_hz (Hz) on the standard regime")
-    parser.add_argument("--road-cutoff", type=float, default=None, help="law.cutoff_hz on the road (default: --cutoff)")
+    parser.add_argument("--cutoff", type=float, default=150.0, help="law.cutoff_hz (Hz) on the standard regime")
+    parser.add_argument("--road-cutoff", type=float, default=110.0, help="law.cutoff_hz (Hz) on the road")
     parser.add_argument("--tasks", nargs="+", choices=list(TASKS), default=list(TASKS))
     parser.add_argument("--gain", type=float, default=0.8)
     parser.add_argument("--gain-after", type=float, default=0.3)
-    parser.add_argument("--min-gain", type=float, default=0.05, help="law.min_gain (m/m)")
+    parser.add_argument("--min-gain", type=float, default=3e-4, help="law.min_gain (m/m)")
+    parser.add_argument("--rms", type=float, default=2e-5, help="measurement.rms of the multisine (m)")
+    parser.add_argument("--period", type=float, default=0.5, help="measurement.period_s of the multisine (s)")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     hsp = pkmctl.build_machine(pkmctl.load_preset("hsp"))
     h = hsp.controller.sample_time
     print(f"HSP, every truth effect on, nominal noise; drive_file: gain {args.gain:g} then {args.gain_after:g}, "
-          f"min_gain {args.min_gain:g}; seed {args.seed}")
+          f"min_gain {args.min_gain:g}; the response from a multisine of {1e6 * args.rms:g} um RMS up to 450 Hz, "
+          f"period {args.period:g} s; seed {args.seed}")
     for task in args.tasks:
         name, path = TASKS[task]
-        cutoff = args.road_cutoff if task == "road" and args.road_cutoff is not None else args.cutoff
+        cutoff = args.road_cutoff if task == "road" else args.cutoff
         law = DriveFileLaw(cutoff_hz=cutoff, gain=args.gain, gain_after=args.gain_after, min_gain=args.min_gain)
         config = LearningConfig(trials=args.trials, seed=args.seed, law=law,
-                                measurement=PlantMeasurementConfig(period_s=0.5, top_hz=450.0))
+                                measurement=PlantMeasurementConfig(period_s=args.period, top_hz=450.0, rms=args.rms))
         start = time.perf_counter()
         spec = load_config(ROOT / path, DesignTrajectoryConfig).trajectory
         trajectory = pkmctl.design_trajectory(hsp, spec).trajectory
