@@ -48,7 +48,7 @@ def main() -> None:
     threshold = hsp.safety.strut_path_error
     heave = regime(hsp, (0, 0, 1, 0, 0, 0))
     motions = {"heave": lambda seed: heave, "surge": lambda seed, t=regime(hsp, (1, 0, 0, 0, 0, 0)): t,
-               "road-like": lambda seed: pkmctl.design_trajectory(hsp, hsp_road_spec(seed, periods=2)).trajectory}
+               "road": lambda seed: pkmctl.design_trajectory(hsp, hsp_road_spec(seed, periods=2)).trajectory}
     print(f"no faults, {args.seeds} seeds; strut path error threshold {1e3 * threshold:.1f} mm")
     for name, motion in motions.items():
         trips, worst = 0, []

@@ -248,6 +248,27 @@ def _sine_sweep(draw, value: dict) -> dict:
     return value
 
 
+def _road(draw, value: dict) -> dict:
+    """A road profile with a line in its band, below the Nyquist frequency, in the sample budget, moving
+    some coordinate."""
+    from pkmctl.trajectory.spec import MAX_SAMPLES
+
+    value = _sized(draw, value)
+    sample_time = value.get("sample_time", 0.001)
+    low, high = sorted(value.get("band_hz", [1.0, 50.0]))
+    high = min(max(high, 1.0), 0.4 * 0.5 / sample_time)
+    value["band_hz"] = [min(low, 0.5 * high), high]
+    value["period_s"] = min(max(value.get("period_s", 1.0), 2.0 / high), MAX_SAMPLES * sample_time / 80)
+    if not any(value["psd"]):
+        value["psd"][draw(st.integers(0, 5))] = 1.0
+    return value
+
+
+def _drive_file(draw, value: dict) -> dict:
+    value["gain_after"] = min(value.get("gain_after", 0.3), value.get("gain", 0.8))
+    return value
+
+
 def _hydraulic(draw, value: dict) -> dict:
     """A thinner rod than the bore; vapour < return < supply pressure."""
     value["rod"] = min(value["rod"], 0.5 * value["bore"])
@@ -337,6 +358,7 @@ FIXUPS = {
     "LoggedExcitation": _logged_excitation, "MeasurementInput": _one_description,
     "SweepPoints": _sweep_points, "SweepConfig": _sweep,
     "SineSweepSpec": _sine_sweep, "HydraulicConfig": _hydraulic, "SpecimenConfig": _inertia,
+    "RoadSpec": _road, "DriveFileLaw": _drive_file,
 }
 
 

@@ -140,7 +140,7 @@ def test_a_fault_trips_its_monitor_and_ends_in_a_controlled_stop(hsp, heave, fau
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_no_trip_without_faults(hsp, heave, seed):
-    """The standard regime in heave and a road-like profile (1-50 Hz in heave, roll and pitch), every
+    """The standard regime in heave and the road profile (1-50 Hz in heave, roll and pitch), every
     effect and the noise on: no monitor trips, the strut error stays below half its threshold
     (benchmarks/bench_hsp_safety.py runs 10 seeds of the full regime)."""
     road = pkmctl.design_trajectory(hsp, hsp_road_spec(seed)).trajectory
