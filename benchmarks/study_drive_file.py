@@ -24,7 +24,8 @@ from pathlib import Path
 import numpy as np
 
 import pkmctl
-from pkmctl.config import DesignTrajectoryConfig, DriveFileLaw, LearningConfig, PlantMeasurementConfig
+from pkmctl.config import (ContractionLaw, DesignTrajectoryConfig, DriveFileLaw, LearningConfig, PhaseLeadLaw,
+                           PlantMeasurementConfig)
 from pkmctl.configio import load_config
 from pkmctl.control.spectrum import learning_bandwidth, periodogram
 
@@ -36,6 +37,8 @@ TASKS = {"heave": ("standard regime (heave, 10 Hz, 25 mm p-p)", "configs/hsp/hea
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--trials", type=int, default=10)
+    parser.add_argument("--law", choices=["drive_file", "phase_lead", "contraction_mapping"], default="drive_file",
+                        help="the paper's laws with their defaults, for comparison")
     parser.add_argument("--cutoff", type=float, default=150.0, help="law.cutoff_hz (Hz) on the standard regime")
     parser.add_argument("--road-cutoff", type=float, default=110.0, help="law.cutoff_hz (Hz) on the road")
     parser.add_argument("--tasks", nargs="+", choices=list(TASKS), default=list(TASKS))
@@ -48,13 +51,15 @@ def main() -> None:
     args = parser.parse_args()
     hsp = pkmctl.build_machine(pkmctl.load_preset("hsp"))
     h = hsp.controller.sample_time
-    print(f"HSP, every truth effect on, nominal noise; drive_file: gain {args.gain:g} then {args.gain_after:g}, "
-          f"min_gain {args.min_gain:g}; the response from a multisine of {1e6 * args.rms:g} um RMS up to 450 Hz, "
+    print(f"HSP, every truth effect on, nominal noise; {args.law} (drive_file: gain {args.gain:g} then "
+          f"{args.gain_after:g}, min_gain {args.min_gain:g}); the response from a multisine of {1e6 * args.rms:g} um RMS up to 450 Hz, "
           f"period {args.period:g} s; seed {args.seed}")
     for task in args.tasks:
         name, path = TASKS[task]
         cutoff = args.road_cutoff if task == "road" else args.cutoff
-        law = DriveFileLaw(cutoff_hz=cutoff, gain=args.gain, gain_after=args.gain_after, min_gain=args.min_gain)
+        law = {"drive_file": lambda: DriveFileLaw(cutoff_hz=cutoff, gain=args.gain, gain_after=args.gain_after,
+                                                  min_gain=args.min_gain),
+               "phase_lead": PhaseLeadLaw, "contraction_mapping": ContractionLaw}[args.law]()
         config = LearningConfig(trials=args.trials, seed=args.seed, law=law,
                                 measurement=PlantMeasurementConfig(period_s=args.period, top_hz=450.0, rms=args.rms))
         start = time.perf_counter()

@@ -985,7 +985,7 @@ class DriveFileLaw(LawConfig):
         return self
 
     def frequencies(self) -> list[tuple[str, float]]:
-        return [("law.cutoff_hz", self.cutoff_hz * (1 + self.taper))]
+        return [("law.cutoff_hz", self.cutoff_hz)]  # its taper's end: within the response's grid (the design)
 
 
 def _law_union():

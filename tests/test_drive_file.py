@@ -82,4 +82,4 @@ def test_the_options_are_bounded():
         DriveFileLaw(gain=0.3, gain_after=0.5)
     with pytest.raises(ValidationError):
         DriveFileLaw(gain=1.0)
-    assert DriveFileLaw(cutoff_hz=100.0, taper=0.2).frequencies() == [("law.cutoff_hz", pytest.approx(120.0))]
+    assert DriveFileLaw(cutoff_hz=100.0, taper=0.2).frequencies() == [("law.cutoff_hz", 100.0)]
