@@ -71,7 +71,7 @@ BIG_INT = 10**9
 VALID_EXAMPLES = {"machine": 30}
 # examples per mutation category; more where a tagged union (a machine's actuator, an ilc-design's law)
 # holds most of the collections, whose mutants are skipped here
-INVALID_EXAMPLES = {"machine": 20, "ilc-design": 20}
+INVALID_EXAMPLES = {"machine": 20, "ilc-design": 40}
 
 FUZZ = settings(derandomize=True, database=None, deadline=None, max_examples=60,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,

@@ -20,8 +20,9 @@ from pkmctl.control import frequency
 from pkmctl.control.laws.base import coupled_factors
 from pkmctl.control.laws.contraction_mapping import mimo_norm
 from pkmctl.control.laws.phase_lead import design as design_phase_lead
-from pkmctl.control.response import (Excitation, FrequencyResponse, fir_from_multisine, multisine_runs,
+from pkmctl.control.response import (Excitation, FrequencyResponse, fir_from_response, multisine_runs,
                                      response_from_runs)
+from pkmctl.errors import PkmUserError
 
 T = 1e-3
 
@@ -126,11 +127,13 @@ def test_the_measured_response_starts_with_g0():
                            rtol=0.1)  # without G(0): 1/G(1 Hz), 15 % low
 
 
-def test_the_fir_fit_of_the_multisine_data_keeps_the_dc_gain_with_the_offset():
-    """A 2 x 2 FIR plant (40 taps, DC gains up to 3.5): with the offset in the fitted data the FIR's DC
-    gain is within 0.2 % of the measured G(0) (1.1e-3 seen at the default offset, 1.3e-3 at
-    dc_fraction 1, 2.0e-3 without an offset), its taps within 0.05 (the lags before the data count
-    as zero, as before)."""
+def test_the_fir_fitted_to_the_measured_response_is_the_plants():
+    """A 2 x 2 FIR plant (40 white taps under an 8-tap decay: DC gains up to 3.5, |G| up to 3 above
+    the multisine's 450 Hz) in periodic steady state: the FIR fitted to the measured response, with
+    or without the measured G(0), has the plant's taps within 0.05 (0.041 seen: the zero response
+    asked above the measured band) and its DC gain within 0.2 % (0.08 % seen; the fit of the time
+    series with the first samples' lags taken as zero was 0.03 off a smoother plant's taps at the
+    default offset); more taps than the bins hold real values are refused."""
     taps = 40
     rng = np.random.default_rng(7)
     h = rng.normal(size=(2, 2, taps)) * np.exp(-np.arange(taps) / 8.0)
@@ -139,12 +142,35 @@ def test_the_fir_fit_of_the_multisine_data_keeps_the_dc_gain_with_the_offset():
         return np.stack([np.stack([frequency.fir_response(h[o, i], f, T) for i in range(2)], axis=-1)
                          for o in range(2)], axis=1)
 
-    design = multisine_runs(3000, 2, T, PlantMeasurementConfig())
-    measured = response_from_runs(design, np.zeros((3000, 2)), periodic_plant(design, fir))
-    np.testing.assert_allclose(measured.response[0], h.sum(axis=-1), rtol=1e-10, atol=1e-12)
-    fitted = fir_from_multisine(measured, taps)
-    assert np.abs(fitted.sum(axis=-1) - measured.response[0].real).max() <= 2e-3 * np.abs(h.sum(axis=-1)).max()
-    assert np.abs(fitted - h).max() < 0.05
+    for dc_fraction in (10.0, 0.0):
+        design = multisine_runs(3000, 2, T, PlantMeasurementConfig(dc_fraction=dc_fraction))
+        measured = response_from_runs(design, np.zeros((3000, 2)), periodic_plant(design, fir))
+        if dc_fraction:
+            np.testing.assert_allclose(measured.response[0], h.sum(axis=-1), rtol=1e-10, atol=1e-12)
+        fitted = fir_from_response(measured, taps)
+        assert np.abs(fitted - h).max() < 0.05
+        assert np.abs(fitted.sum(axis=-1) - h.sum(axis=-1)).max() <= 2e-3 * np.abs(h.sum(axis=-1)).max()
+    with pytest.raises(PkmUserError, match="real values"):
+        fir_from_response(measured, 2 * len(measured.freqs) + 1)
+
+
+def test_the_fir_stays_bounded_above_the_measured_band():
+    """300 taps from a response measured up to 450 Hz of a 500 Hz Nyquist frequency: the least-squares
+    fit alone leaves the taps whose response lies above 450 Hz free (1e10 there on the golden
+    campaign's response); with the zero asked there the FIR of a plant rolling off as a closed loop
+    does (a second-order low-pass at 60 Hz, damping 0.7) stays below 0.05 above the band, and within
+    1e-3 of the plant in it."""
+    from scipy import signal as sps
+
+    b, a = sps.cont2discrete(([(2 * np.pi * 60) ** 2], [1, 2 * 0.7 * 2 * np.pi * 60, (2 * np.pi * 60) ** 2]), T)[:2]
+    freqs = np.arange(451.0)
+    g = sps.freqz(b.ravel(), a, worN=freqs, fs=1 / T)[1]
+    response = FrequencyResponse(freqs, g[:, None, None], np.ones((451, 1, 1)), np.empty((0, 0)),
+                                 np.empty((0, 0, 0)), T)
+    fitted = fir_from_response(response, 300)[0, 0]
+    fitted_at = frequency.fir_response(fitted, np.arange(501.0), T)
+    assert np.abs(fitted_at[451:]).max() < 0.05
+    np.testing.assert_allclose(fitted_at[:451], g, rtol=0, atol=1e-3)
 
 
 def test_the_simulator_measures_g0_of_its_loop(machine):

@@ -335,7 +335,7 @@ def test_a_correction_beyond_the_limits_is_refused_naming_sample_and_strut(campa
         fast_code, fast = step(folder, path, "bad_speed_fast", "step_limits_fast.yaml")
         one_line(fast_code, fast, 1, needle, limit, "strut 3")
         (n, t), (n_fast, t_fast) = (re.search(r"at sample (\d+) \(t = ([\d.]+) s\)", text).groups() for text in (err, fast))
-        assert int(n) > 10 and abs(int(n_fast) - 4 * int(n)) <= 4 and abs(float(t_fast) - float(t)) <= 1e-3, (err, fast)
+        assert int(n) > 10 and abs(int(n_fast) - 4 * int(n)) <= 4 and abs(float(t_fast) - float(t)) <= 1e-3 + 1e-9, (err, fast)
 
 
 def test_a_controller_rate_too_slow_for_the_design_is_a_located_error(campaign):
@@ -390,16 +390,25 @@ def test_a_response_from_elsewhere_is_imported_from_csv(campaign):
     imported = read_response(folder / "imported.h5", machine)
     np.testing.assert_array_equal(imported.response, built.response)
     assert imported.freqs[0] == 0.0 and not imported.has_data  # a 0 Hz row: the measured G(0)
-    for law, expected in ((LAW, 0), ({"kind": "norm_optimal"}, 1)):
-        dump_yaml(folder / "design_imported.yaml", {"machine": "palida.yaml", "response": "imported.h5",
-                                                    "trajectory": "task.h5", "law": law})
-        code, err = cli("ilc-design", folder / "design_imported.yaml", "-o", folder / f"design_{law['kind']}.h5")
-        if expected:
-            one_line(code, err, 1, "imported.h5", "needs the multisine data", "use phase_lead")
-        else:
-            assert code == 0, err
-            with h5py.File(folder / "design_phase_lead.h5") as a, h5py.File(folder / "design.h5") as b:
+    with h5py.File(folder / "design.h5") as b:
+        phase_lead_factor = b.attrs["coupled_factor"]
+    per_strut = {"kind": "contraction_mapping", "design": "per_strut"}  # ARMAX needs the time series
+    for law, sources in ((LAW, ["imported"]), ({"kind": "norm_optimal"}, ["imported", "response"]),
+                         (per_strut, ["imported"])):
+        for source in sources:  # G(f) alone, and the response with its multisine data
+            dump_yaml(folder / "design_imported.yaml", {"machine": "palida.yaml", "response": f"{source}.h5",
+                                                        "trajectory": "task.h5", "law": law})
+            code, err = cli("ilc-design", folder / "design_imported.yaml", "-o", folder / f"design_{source}.h5")
+            if law is per_strut:
+                one_line(code, err, 1, "imported.h5", "needs the multisine data", "use phase_lead")
+            else:
+                assert code == 0, err
+        if law is LAW:
+            with h5py.File(folder / "design_imported.h5") as a, h5py.File(folder / "design.h5") as b:
                 assert a.attrs["coupled_factor"] == b.attrs["coupled_factor"]  # G(f) alone decides phase lead
+        elif law is not per_strut:  # the FIR is fitted to G(f) alone: the same from either
+            with h5py.File(folder / "design_imported.h5") as a, h5py.File(folder / "design_response.h5") as b:
+                np.testing.assert_array_equal(a["design/impulse"][()], b["design/impulse"][()])
     rows[1, COLUMNS.index("coherence_1_1_1")] = 1.5
     (folder / "bad_analyser.csv").write_text(
         ",".join(COLUMNS) + "\n" + "\n".join(",".join(f"{v:.17g}" for v in row) for row in rows) + "\n")

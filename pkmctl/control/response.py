@@ -118,24 +118,42 @@ def require_data(response: FrequencyResponse, what: str) -> None:
     """Refuse a response without its multisine data (imported as G(f) alone) for `what` needs them."""
     if not response.has_data:
         raise PkmUserError(f"{what} needs the multisine data of the response, which a response imported from CSV "
-                           "lacks (it holds G(f) alone): use phase_lead, or measure with response-excitation and "
-                           "response-build")
+                           "lacks (it holds G(f) alone): use phase_lead, norm_optimal or the coupled contraction_mapping, "
+                           "or measure with response-excitation and response-build")
 
 
-def fir_from_multisine(response: FrequencyResponse, taps: int) -> np.ndarray:
-    """Channel-to-channel impulse responses h (k outputs, k inputs, taps) by least squares on the
-    multisine data: y_j = h_ji * u_i for the run that excites channel i alone. The input before the
-    data's first sample counts as zero: its lags carry the multisine and the offset alike (a step of
-    the offset at the start of the data, which the fit's DC gain follows: tests/test_law_fixes.py).
-    The lags do not wrap round to the period before, although the data are periodic: on a multisine
-    that leaves bins out (above `top_hz`) the circular regressor is singular and the taps blow up."""
-    require_data(response, "a FIR model of the plant")
-    k = len(response.inputs)
-    h = np.empty((k, k, taps))
-    for i in range(k):
-        u = response.inputs[i]
-        lagged = np.zeros((len(u), taps))
-        for m in range(taps):
-            lagged[m:, m] = u[: len(u) - m]
-        h[:, i, :] = np.linalg.lstsq(lagged, response.outputs[i], rcond=None)[0].T
-    return h
+UNMEASURED_WEIGHT = 0.03  # of a measured bin's, for the zero response asked above the measured band
+
+
+def fir_from_response(response: FrequencyResponse, taps: int) -> np.ndarray:
+    """Channel-to-channel impulse responses h (k outputs, k inputs, taps) whose frequency response is
+    closest to the measured one: least squares of sum_m h[m] e^{-j w_f m T} - G(f) over the measured
+    bins, real and imaginary parts, every bin weighted alike (the real G(0), when measured, once).
+    On periodic data this is the time-domain fit of one period with the lags wrapping round to the
+    period before, which is the input the plant was given. The data say nothing above the measured
+    band, where taps of a FIR whose response lies almost all there are free (on 300 taps measured up
+    to 450 of 500 Hz the fit alone puts 1e10 there): each bin of the same spacing from the top
+    measured one to the Nyquist frequency asks for a zero response at UNMEASURED_WEIGHT of a measured
+    bin's weight. A response imported as G(f) alone serves as well as a measured one. PkmUserError
+    when the measured bins hold fewer real values than `taps`."""
+    freqs = np.asarray(response.freqs, dtype=float)
+    nyquist = 0.5 / response.sample_time
+    spacing = float(np.min(np.diff(freqs))) if len(freqs) > 1 else nyquist
+    above = np.arange(np.floor(freqs[-1] / spacing + 1e-9) + 1, np.floor(nyquist / spacing + 1e-9) + 1) * spacing
+    values_measured = 2 * np.count_nonzero(freqs > 0) + np.count_nonzero(freqs == 0)
+    if values_measured < taps:
+        raise PkmUserError(f"a FIR model of {taps} taps needs at least as many real values of the response; its "
+                           f"{len(freqs)} bins give {values_measured}: lower law.impulse_length or measure more "
+                           "bins (a longer multisine period)")
+    lags = np.arange(taps)
+    rows, imaginary = [], []
+    for grid, weight in ((freqs, 1.0), (above, UNMEASURED_WEIGHT)):
+        phase = 2.0 * np.pi * grid[:, None] * response.sample_time * lags[None, :]  # (F, taps)
+        has_imaginary = (grid > 0) & (grid < nyquist)  # G is real at 0 Hz and at the Nyquist frequency
+        rows += [weight * np.cos(phase), -weight * np.sin(phase[has_imaginary])]
+        imaginary.append(has_imaginary)
+    g = response.response.reshape(len(freqs), -1)  # (F, k * k): output-major, as (k, k) flattens
+    values = np.concatenate([g.real, g.imag[imaginary[0]], np.zeros((len(above) + imaginary[1].sum(), g.shape[1]))])
+    fitted = np.linalg.lstsq(np.concatenate(rows), values, rcond=None)[0]  # (taps, k * k)
+    k = response.response.shape[1]
+    return fitted.T.reshape(k, k, taps)

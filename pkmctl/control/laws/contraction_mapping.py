@@ -16,7 +16,7 @@ import numpy as np
 from pkmctl.config import ContractionLaw
 from pkmctl.control import armax, frequency, ilc
 from pkmctl.control.laws.base import Dataset
-from pkmctl.control.response import FrequencyResponse, fir_from_multisine, require_data
+from pkmctl.control.response import FrequencyResponse, fir_from_response, require_data
 from pkmctl.errors import PkmUserError
 
 KIND = "contraction_mapping"
@@ -160,11 +160,12 @@ def fraction_of_bound(config: ContractionLaw, norm: float, weighting, channel: i
 
 
 def design(config: ContractionLaw, response: FrequencyResponse, n_samples: int) -> Design:
-    """P from the multisine data (per channel by ARMAX, or the coupled FIR), Phi a fraction of its bound."""
+    """P per channel by ARMAX from the multisine data, or coupled as the FIR fitted to the measured response;
+    Phi a fraction of its bound."""
     weighting = error_weighting(config, response.sample_time)
     band = min(config.band_hz, float(response.freqs.max()))
     if config.design == "coupled":
-        h = fir_from_multisine(response, config.impulse_length)
+        h = fir_from_response(response, config.impulse_length)
         gain = fraction_of_bound(config, mimo_norm(h, n_samples, weighting), weighting)
         return Design(h, np.full(h.shape[0], gain), weighting, None, band, response.sample_time)
     require_data(response, "the per-strut ARMAX design")

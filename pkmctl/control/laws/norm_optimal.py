@@ -42,7 +42,7 @@ from scipy import fft as sfft
 from pkmctl.config import NormOptimalLaw
 from pkmctl.control.frequency import fir_response
 from pkmctl.control.laws.base import Dataset
-from pkmctl.control.response import FrequencyResponse, fir_from_multisine
+from pkmctl.control.response import FrequencyResponse, fir_from_response
 from pkmctl.errors import PkmUserError
 
 KIND = "norm_optimal"
@@ -240,8 +240,8 @@ class Design:
 
 
 def design(config: NormOptimalLaw, response: FrequencyResponse, n_samples: int) -> Design:
-    """The FIR model of the measured multisine data and the config's weights (q = 1, r = change_weight)."""
-    k = len(response.inputs)
-    h = fir_from_multisine(response, config.impulse_length)
+    """The FIR model of the measured response and the config's weights (q = 1, r = change_weight)."""
+    h = fir_from_response(response, config.impulse_length)
+    k = h.shape[0]
     return Design(h, np.ones(k), np.full(k, config.change_weight), min(config.band_hz, float(response.freqs.max())),
                   response.sample_time, config.tolerance, config.max_iterations)
