@@ -39,7 +39,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
 
 from pkmctl.errors import PkmUserError
 from pkmctl.trajectory.fourier import fourier_basis
@@ -366,6 +365,8 @@ def _cutoff_risks(time, signal, noise_rms, derivative, order, segment_seconds, f
                              detrend="constant", axis=0)
     freq, psd_dd = freq[1:], psd_dd[1:]  # the mean carries no derivative
     dof = 2 * (len(dd) // nperseg)
+    from scipy import stats  # scipy.stats costs about 1 s to import: only where a band is tested
+
     factor = max(2.0, float(stats.chi2.ppf(1.0 - false_alarm / len(freq), dof)) / dof)
     df = freq[1] - freq[0] if len(freq) > 1 else freq[0]
     shaping = (2.0 * np.sin(np.pi * freq * step)) ** 4
