@@ -339,6 +339,28 @@ def evaluate_feedforward_command(
     done("RMS path error: " + ", ".join(f"{v} {1e6 * e:.0f} um" for v, e in path.items()) + f"; wrote {target}", quiet)
 
 
+@command("evaluate-actuator-feedforward")
+def evaluate_actuator_feedforward_command(
+    config: ConfigArg,
+    output: Annotated[Path | None, typer.Option("--output", "-o", help="Tracking artefact to write.")] = None,
+    quiet: Quiet = False,
+    strict: Strict = False,
+) -> None:
+    """Simulate one trajectory on a hydraulic machine with each controller variant (no feedforward,
+    velocity, the preset's own, the identified actuator model, it and the identified mechanism) and
+    write the tracking errors per strut and of the Cartesian path (<stem>.csv beside the artefact).
+
+    Example: pkmctl evaluate-actuator-feedforward configs/campaign/tracking_heave.yaml
+    """
+    from pkmctl.commands import evaluate_actuator_feedforward
+
+    target, table = evaluate_actuator_feedforward.run(config, output, command_line(), quiet, strict=strict,
+                                                      warn=warner(quiet))
+    struts = table[table.strut != "path"].groupby("variant", sort=False)["rms_true_m"]
+    done("RMS strut error: " + ", ".join(f"{v} {1e6 * float((e ** 2).mean() ** 0.5):.0f} um" for v, e in struts)
+         + f"; wrote {target}", quiet)
+
+
 @command("ilc-run")
 def ilc_run_command(
     config: ConfigArg,

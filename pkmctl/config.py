@@ -842,6 +842,26 @@ class EvaluateFeedforwardConfig(Strict):
     effects: dict[EffectName, bool] = Field(default_factory=dict)
 
 
+class EvaluateActuatorFeedforwardConfig(Strict):
+    """`pkmctl evaluate-actuator-feedforward`: simulate one trajectory on a hydraulic machine with each
+    controller variant (`none`, `velocity`, `controller`: the preset's own feedforward, `actuator`: the
+    identified actuator model, `full`: it and the identified mechanism's rigid bodies) and tabulate the
+    tracking errors (docs/hsp.md, The HSP campaign)."""
+
+    machine: ConfigPath
+    trajectory: ConfigPath
+    actuators: ConfigPath = Field(description="actuator table (CSV) written by identify-actuators")
+    parameters: ConfigPath = Field(description="parameter artefact of the mechanism written by identify")
+    output: ConfigPath | None = None
+    seed: Seed = 0
+    variants: Annotated[list[Literal["none", "velocity", "controller", "actuator", "full"]],
+                        Field(min_length=1)] = ["none", "velocity", "controller", "actuator", "full"]
+    sign_smoothing_velocity: NonNegFloat = Field(0.001, description=(
+        "m/s; the identified Coulomb term uses tanh(l_dot / this) instead of sign(l_dot) when > 0"))
+    noise_level: NonNegFloat | None = None
+    effects: dict[EffectName, bool] = Field(default_factory=dict)
+
+
 class LawConfig(Strict):
     """Base of the learning laws' options (one subclass per law, its `kind` the law's module under
     `pkmctl/control/laws/`): every law config in this module joins the `law` union."""
@@ -1288,6 +1308,7 @@ STAGE_CONFIGS: dict[str, type[BaseModel]] = {
     "import-measurements": ImportMeasurementsConfig,
     "feedforward": FeedforwardConfig,
     "evaluate-feedforward": EvaluateFeedforwardConfig,
+    "evaluate-actuator-feedforward": EvaluateActuatorFeedforwardConfig,
     "ilc-run": IlcConfig,
     "ilc-design": IlcDesignConfig,
     "ilc-step": IlcStepConfig,

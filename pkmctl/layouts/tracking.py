@@ -1,8 +1,11 @@
-"""Layout of the tracking artefact (kind "tracking", written by `pkmctl evaluate-feedforward`).
+"""Layout of the tracking artefact (kind "tracking", written by `pkmctl evaluate-feedforward` and,
+on a hydraulic machine, `pkmctl evaluate-actuator-feedforward`).
 
 time (N,) s; moving, constant_velocity (N,) 1 (the phase masks); per variant (`pd`,
-`rigid_body`, `rigid_body_friction`, `nominal`, `exact`) a group `<variant>/` with error_true,
-error_measured (N, 6) m (e = desired - actual), path_error (N,) m and feedforward (N, 6) N.
+`rigid_body`, `rigid_body_friction`, `nominal`, `exact`; a hydraulic machine's `none`, `velocity`,
+`controller`, `actuator`, `full`) a group `<variant>/` with error_true, error_measured (N, 6) m
+(e = desired - actual), path_error (N,) m and feedforward (N, 6) N (a hydraulic variant's reference
+force).
 """
 from __future__ import annotations
 
@@ -13,6 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pkmctl.artefacts import ArtefactWriter, open_artefact
+from pkmctl.config import EvaluateActuatorFeedforwardConfig
 from pkmctl.errors import PkmUserError
 from pkmctl.layouts.fields import Field, check_machine, read_fields, write_fields, write_machine_identity
 from pkmctl.machine.machine import Machine
@@ -21,6 +25,7 @@ if TYPE_CHECKING:
     from pkmctl.control.evaluation import FeedforwardEvaluation
 
 VARIANTS = ("pd", "rigid_body", "rigid_body_friction", "nominal", "exact")
+HYDRAULIC_VARIANTS = tuple(EvaluateActuatorFeedforwardConfig.model_fields["variants"].default)
 COMMON = {
     "time": Field("time", "s", "sample times", ("N",)),
     "moving": Field("moving", "1", "1 where the desired motion moves", ("N",)),
@@ -54,15 +59,18 @@ def write_tracking(out: ArtefactWriter, evaluation: "FeedforwardEvaluation", mac
     write_machine_identity(out, machine)
 
 
-def read_tracking(path: Path, machine: Machine) -> Tracking:
-    """The errors of every variant in a tracking artefact made for `machine`; it must hold the PD-only run."""
+def read_tracking(path: Path, machine: Machine, hydraulic: bool = False) -> Tracking:
+    """The errors of every variant in a tracking artefact made for `machine`; it must hold the run
+    without feedforward (PD only: `pd`, or with `hydraulic` the decoupled controller's `none`)."""
     with open_artefact(path, "tracking") as f:
         check_machine(path, f, machine, "tracking artefact")
         dims: dict[str, int] = {}
         common = read_fields(f, path, COMMON, dims)
-        variants = [v for v in VARIANTS if v in f]
-        if "pd" not in variants:
-            raise PkmUserError(f"{path}: the tracking artefact has no PD-only run (variant pd); the report compares with it")
+        variants = [v for v in (HYDRAULIC_VARIANTS if hydraulic else VARIANTS) if v in f]
+        base = "none" if hydraulic else "pd"
+        if base not in variants:
+            raise PkmUserError(f"{path}: the tracking artefact has no run without feedforward (variant {base}); the "
+                               "report compares with it")
         runs = {v: read_fields(f, path, PER_VARIANT, dims, keys=("error_true", "error_measured", "path_error"), variant=v)
                 for v in variants}
     moving, constant = common["moving"] > 0.5, common["constant_velocity"] > 0.5
