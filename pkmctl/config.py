@@ -1215,6 +1215,28 @@ class ReportConfig(Strict):
         "output folders of `pkmctl sweep` (or their table.h5), each shown as a figure and a table"))
 
 
+class TrackingRef(Strict):
+    """One tracking artefact in a hydraulic machine's report, with its task (a label)."""
+
+    artefact: ConfigPath
+    task: Annotated[str, Field(min_length=1, max_length=60, pattern=r"^[A-Za-z0-9 _(),+.-]+$")]
+
+
+class HydraulicReportConfig(Strict):
+    """`pkmctl report` of a hydraulic machine's campaign (the HSP's: docs/hsp.md, The HSP campaign):
+    the report config of a machine whose actuators are hydraulic takes this form. The identified
+    cylinders (`identify-actuators`' table), the tracking per controller variant of each task
+    (`evaluate-actuator-feedforward`) and the learning runs (each task with drive-file iteration and
+    the paper's two laws), written into the folder `output` (created if its parent exists)."""
+
+    machine: ConfigPath
+    output: ConfigPath | None = None
+    title: Annotated[str, Field(min_length=1, max_length=200)] = "Hydraulic hexapod campaign"
+    actuators: ConfigPath = Field(description="actuator table (CSV) written by identify-actuators")
+    tracking: Annotated[list[TrackingRef], Field(min_length=1)]
+    learning: Annotated[list[LearningRunRef], Field(min_length=1)]
+
+
 SweepName = Annotated[str, Field(min_length=1, max_length=40, pattern=r"^[A-Za-z][A-Za-z0-9_]*$")]
 SweepCommand = Literal["design-trajectory", "simulate", "identify", "feedforward", "evaluate-feedforward", "ilc-run"]
 SweepValues = Annotated[list[Any], Field(min_length=1)]
@@ -1316,5 +1338,6 @@ STAGE_CONFIGS: dict[str, type[BaseModel]] = {
     "response-build": ResponseBuildConfig,
     "response-import": ResponseImportConfig,
     "report": ReportConfig,
+    "report-hydraulic": HydraulicReportConfig,
     "sweep": SweepConfig,
 }

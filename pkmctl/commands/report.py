@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import io
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib.style
@@ -13,35 +14,68 @@ import pandas as pd
 
 from pkmctl.artefacts import Provenance, atomic_h5, atomic_write_bytes, atomic_write_csv, output_group
 from pkmctl.commands.common import check_inputs, load_stage, output_path
-from pkmctl.config import ReportConfig
-from pkmctl.errors import PkmUserError
+from pkmctl.config import HydraulicReportConfig, MachinePreset, ReportConfig
+from pkmctl.configio import _read_yaml, load_config, resolve_path
+from pkmctl.errors import PkmError, PkmUserError
 from pkmctl.report import html
 from pkmctl.report import pdf as document_pdf
 from pkmctl.report.figures import ReportFigure, all_figures
+from pkmctl.report import hydraulic_figures, hydraulic_tables
+from pkmctl.report.hydraulic_sources import load_hydraulic_campaign
 from pkmctl.report.sources import load_campaign
 from pkmctl.report.tables import Table, all_tables
 from pkmctl.layouts.report import write_figure_data
 
 PNG_DPI = 110
+
+
+@dataclass(frozen=True)
+class Report:
+    """What makes one kind of report: its config model, the loader of its artefacts, its tables,
+    figures and sections (each a function of the loaded campaign)."""
+
+    config: type
+    load: Callable
+    tables: Callable
+    figures: Callable
+    sections: Callable
+
+
+PALIDA = Report(ReportConfig, load_campaign, all_tables, all_figures, html.sections)
+HYDRAULIC = Report(HydraulicReportConfig, load_hydraulic_campaign, hydraulic_tables.all_tables,
+                   hydraulic_figures.all_figures, lambda _: hydraulic_tables.SECTIONS)
 # no creation date in the PDF (the same artefacts give the same files); matplotlib's PNG has none
 PDF_METADATA = {"CreationDate": None}
 
 
+def _kind(config_path: Path) -> Report:
+    """The report of the machine the config names: a hydraulic machine's (the HSP campaign's) or
+    PaLiDA's. A config whose machine cannot be read is left to PaLiDA's, whose loading says what is wrong."""
+    try:
+        machine = _read_yaml(config_path).get("machine")
+        preset = load_config(resolve_path(config_path, machine), MachinePreset) if isinstance(machine, str) else None
+    except (PkmError, OSError, AttributeError):
+        preset = None
+    return HYDRAULIC if preset is not None and preset.actuator.kind == "hydraulic" else PALIDA
+
+
 def run(config_path: Path, output: Path | None, command_line: list[str], *, strict: bool = False,
         warn: Callable[[str], None] | None = None) -> tuple[Path, list[ReportFigure], list[Table]]:
-    config, machine, machine_path = load_stage(config_path, ReportConfig)
+    kind = _kind(config_path)
+    config, machine, machine_path = load_stage(config_path, kind.config)
     folder = output_path(config_path, output, config.output)
     if folder.exists() and not folder.is_dir():
         raise PkmUserError(f"cannot write the report into {folder}: it is a file, not a folder")
     if not folder.parent.is_dir():
         raise PkmUserError(f"cannot write the report into {folder}: folder {folder.parent} does not exist")
-    campaign = load_campaign(config_path, config, machine)
+    campaign = kind.load(config_path, config, machine)
     check_inputs([s.path for s in campaign.sources], strict, warn)
-    tables = all_tables(campaign)
+    tables = kind.tables(campaign)
+    layout = kind.sections(campaign)
     with matplotlib.style.context("default"):  # a user's matplotlibrc does not change the report
-        figures = all_figures(campaign)
+        figures = kind.figures(campaign)
         rendered = [(f, _render(f, "png"), _render(f, "pdf")) for f in figures]
-        document = document_pdf.render(config.title, html.sections(campaign), [(f, png) for f, png, _ in rendered], tables,
+        document = document_pdf.render(config.title, layout, [(f, png) for f, png, _ in rendered], tables,
                                        [f"{s.path}\n{s.config_yaml}" for s in campaign.sources], PNG_DPI)
     provenance = Provenance.from_config(config, inputs=[machine_path] + [s.path for s in campaign.sources])
     created = [d for d in (folder, folder / "figures", folder / "tables") if not d.exists()]
@@ -56,7 +90,7 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
                 atomic_write_csv(folder / "tables" / f"{t.name}.csv", pd.DataFrame(t.rows, columns=t.columns, dtype=object))
             with atomic_h5(folder / "figure_data.h5", "report", command_line, provenance) as out:
                 write_figure_data(out, figures, machine)
-            page = html.render(campaign, [(f, png) for f, png, _ in rendered], tables)
+            page = html.render(campaign, [(f, png) for f, png, _ in rendered], tables, layout)
             atomic_write_bytes(folder / "report.pdf", document)
             atomic_write_bytes(folder / "report.html", page.encode("utf-8"))
     except BaseException:

@@ -81,14 +81,16 @@ def _figure(f: ReportFigure, png: bytes) -> str:
             "</figcaption></figure>")
 
 
-def render(c: Campaign, figures: list[tuple[ReportFigure, bytes]], tables: list[Table]) -> str:
-    """The whole page; `figures` pairs each figure with its PNG bytes."""
+def render(c: Campaign, figures: list[tuple[ReportFigure, bytes]], tables: list[Table], layout: tuple | None = None) -> str:
+    """The whole page; `figures` pairs each figure with its PNG bytes; `layout` the sections (as
+    SECTIONS; default `sections(c)`)."""
+    layout = sections(c) if layout is None else layout
     by_name = {f.name: (f, png) for f, png in figures}
     table_by_name = {t.name: t for t in tables}
     parts = [f"<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{html.escape(c.config.title)}"
              f"</title><style>{STYLE}</style></head><body>", f"<h1>{html.escape(c.config.title)}</h1>",
-             "<nav>" + "".join(f'<a href="#{key}">{title}</a>' for key, title, _, _ in sections(c)) + "</nav>"]
-    for key, title, figure_names, table_names in sections(c):
+             "<nav>" + "".join(f'<a href="#{key}">{title}</a>' for key, title, _, _ in layout) + "</nav>"]
+    for key, title, figure_names, table_names in layout:
         parts.append(f'<h2 id="{key}">{title}</h2>')
         parts += [_table(table_by_name[n]) for n in table_names if n in table_by_name]
         parts += [_figure(*by_name[n]) for n in figure_names if n in by_name]
