@@ -548,11 +548,14 @@ def report_command(
 @command("init", output_param=None)
 def init_command(
     folder: Annotated[Path, typer.Argument(help="New campaign folder (must not exist, or be empty).", show_default=False)],
-    machine: Annotated[Path | None, typer.Option("--machine", help="Your machine preset instead of the default one.")] = None,
+    machine: Annotated[Path | None, typer.Option("--machine", help=(
+        "Your machine preset (a YAML file) instead of the default one, or a bundled machine's name (hsp: the "
+        "hydraulic hexapod's own campaign)."))] = None,
     quiet: Quiet = False,
 ) -> None:
     """Create a campaign folder: the default configs (machine preset, campaign, studies, schemas),
     a Makefile whose `make campaign` runs the whole chain to the report, and a README.
+    `--machine hsp` makes the HSP campaign (docs/hsp.md, The HSP campaign).
 
     Example: pkmctl init my_campaign --machine my_hexapod.yaml
     """
