@@ -88,7 +88,8 @@ def sine_motion():
 SLOWEST_FIRST = ("test_golden.py", "test_corrupt_artefacts.py", "test_report.py", "test_logged_identification.py",
                  "test_signals_all.py", "test_cli_identify.py", "test_fault_injection.py", "test_sweep.py",
                  "test_fuzz_configs.py", "test_report_sweeps.py", "test_ilc_run.py", "test_cli_stages.py",
-                 "test_real_machine.py", "test_stale_inputs.py", "test_import_measurements.py", "test_hydraulic.py")
+                 "test_real_machine.py", "test_stale_inputs.py", "test_import_measurements.py", "test_hydraulic.py",
+                 "test_hsp_campaign.py")
 
 
 def pytest_collection_modifyitems(items) -> None:
