@@ -116,6 +116,12 @@ def json_schema_text(model: type[pydantic.BaseModel]) -> str:
     return json.dumps(model.model_json_schema(), sort_keys=True, indent=2) + "\n"
 
 
+def top_level_value(path: Path, key: str) -> Any:
+    """The raw value of the top-level `key` of the YAML config at `path` (None if absent), before any
+    validation: e.g. to choose the model that validates it. PkmConfigError for an unreadable file."""
+    return _read_yaml(path).get(key)
+
+
 def _read_yaml(path: Path) -> CommentedMap:
     """Parse `path` with the round-trip loader (line/col kept, duplicate keys refused)."""
     note_input(path)

@@ -162,3 +162,32 @@ def test_the_hsp_report_names_a_missing_input_and_the_stage_that_makes_it(tmp_pa
     result = pkmctl(tmp_path / "c", "report", "configs/campaign/report.yaml")
     check_clean_failure(result, 1, ("actuators:", "actuators.csv is missing", "identify-actuators"))
     assert not any((tmp_path / "c/campaign").iterdir())  # no half-written report
+
+
+# --- the tracking stage against the plain simulation
+
+def test_tracking_variants_are_the_closed_loop_with_the_controllers_own_feedforward():
+    """`none`, `velocity` and `controller` are `simulate` of the preset with its controller's
+    feedforward set so (the monitors off), the same seed: the same errors to the bit."""
+    from dataclasses import replace
+
+    import pkmctl
+    from pkmctl.control.hydraulic_evaluation import evaluate_hydraulic_feedforward
+    from pkmctl.plant.simulate import RunSettings, simulate
+
+    machine = pkmctl.build_machine(pkmctl.load_preset("hsp"))
+    sine = pkmctl.design_trajectory(machine, pkmctl.vibration_sine(machine, direction=[0, 0, 1, 0, 0, 0],
+                                                                   peak_to_peak=0.025, frequency_hz=10.0,
+                                                                   periods=2)).trajectory
+    evaluation = evaluate_hydraulic_feedforward(machine, sine, None, None, variants=["none", "velocity", "controller"],
+                                                seed=5)
+    rms = {}
+    for variant, mode in (("none", "none"), ("velocity", "velocity"), ("controller", "full")):
+        plain = replace(machine, safety=None, controller=replace(
+            machine.controller, decoupled=replace(machine.controller.decoupled, feedforward=mode)))
+        run = simulate(plain, sine, RunSettings(seed=5))
+        np.testing.assert_array_equal(evaluation.runs[variant].error_true, sine.lengths - run.true_lengths)
+        rms[variant] = float(np.sqrt(np.mean(evaluation.runs[variant].error_true ** 2)))
+    assert rms["none"] > rms["velocity"] > rms["controller"]  # docs/hsp.md, The standard regime
+    with pytest.raises(ValueError, match="allowed: none, velocity, controller, actuator, full"):
+        evaluate_hydraulic_feedforward(machine, sine, None, None, variants=["pd"])

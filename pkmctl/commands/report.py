@@ -15,18 +15,20 @@ import pandas as pd
 from pkmctl.artefacts import Provenance, atomic_h5, atomic_write_bytes, atomic_write_csv, output_group
 from pkmctl.commands.common import check_inputs, load_stage, output_path
 from pkmctl.config import HydraulicReportConfig, MachinePreset, ReportConfig
-from pkmctl.configio import _read_yaml, load_config, resolve_path
+from pkmctl.configio import load_config, resolve_path, top_level_value
 from pkmctl.errors import PkmError, PkmUserError
 from pkmctl.report import html
 from pkmctl.report import pdf as document_pdf
-from pkmctl.report.figures import ReportFigure, all_figures
 from pkmctl.report import hydraulic_figures, hydraulic_tables
+from pkmctl.report.figures import ReportFigure, all_figures
 from pkmctl.report.hydraulic_sources import load_hydraulic_campaign
 from pkmctl.report.sources import load_campaign
 from pkmctl.report.tables import Table, all_tables
 from pkmctl.layouts.report import write_figure_data
 
 PNG_DPI = 110
+# no creation date in the PDF (the same artefacts give the same files); matplotlib's PNG has none
+PDF_METADATA = {"CreationDate": None}
 
 
 @dataclass(frozen=True)
@@ -44,17 +46,15 @@ class Report:
 PALIDA = Report(ReportConfig, load_campaign, all_tables, all_figures, html.sections)
 HYDRAULIC = Report(HydraulicReportConfig, load_hydraulic_campaign, hydraulic_tables.all_tables,
                    hydraulic_figures.all_figures, lambda _: hydraulic_tables.SECTIONS)
-# no creation date in the PDF (the same artefacts give the same files); matplotlib's PNG has none
-PDF_METADATA = {"CreationDate": None}
 
 
 def _kind(config_path: Path) -> Report:
     """The report of the machine the config names: a hydraulic machine's (the HSP campaign's) or
     PaLiDA's. A config whose machine cannot be read is left to PaLiDA's, whose loading says what is wrong."""
     try:
-        machine = _read_yaml(config_path).get("machine")
+        machine = top_level_value(config_path, "machine")
         preset = load_config(resolve_path(config_path, machine), MachinePreset) if isinstance(machine, str) else None
-    except (PkmError, OSError, AttributeError):
+    except (PkmError, OSError):
         preset = None
     return HYDRAULIC if preset is not None and preset.actuator.kind == "hydraulic" else PALIDA
 
