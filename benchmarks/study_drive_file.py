@@ -14,6 +14,7 @@ band at 82 Hz); the response measured once, around each task's motion, from a 0.
 
 Run: OPENBLAS_NUM_THREADS=1 NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/study_drive_file.py
          [--tasks heave road] [--cutoff HZ] [--road-cutoff HZ] [--min-gain G] [--period S] [--rms M] [--seed N]
+         [--road-config FILE.yaml]   (another road profile's design-trajectory config)
 """
 from __future__ import annotations
 
@@ -48,6 +49,8 @@ def main() -> None:
     parser.add_argument("--rms", type=float, default=2e-5, help="measurement.rms of the multisine (m)")
     parser.add_argument("--period", type=float, default=0.5, help="measurement.period_s of the multisine (s)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--road-config", type=Path, default=ROOT / TASKS["road"][1],
+                        help="the road task's design-trajectory config (default configs/hsp/road.yaml)")
     args = parser.parse_args()
     hsp = pkmctl.build_machine(pkmctl.load_preset("hsp"))
     h = hsp.controller.sample_time
@@ -56,6 +59,7 @@ def main() -> None:
           f"period {args.period:g} s; seed {args.seed}")
     for task in args.tasks:
         name, path = TASKS[task]
+        path = args.road_config if task == "road" else ROOT / path
         cutoff = args.road_cutoff if task == "road" else args.cutoff
         law = {"drive_file": lambda: DriveFileLaw(cutoff_hz=cutoff, gain=args.gain, gain_after=args.gain_after,
                                                   min_gain=args.min_gain),
@@ -63,7 +67,7 @@ def main() -> None:
         config = LearningConfig(trials=args.trials, seed=args.seed, law=law,
                                 measurement=PlantMeasurementConfig(period_s=args.period, top_hz=450.0, rms=args.rms))
         start = time.perf_counter()
-        spec = load_config(ROOT / path, DesignTrajectoryConfig).trajectory
+        spec = load_config(path, DesignTrajectoryConfig).trajectory
         trajectory = pkmctl.design_trajectory(hsp, spec).trajectory
         run = pkmctl.learn(hsp, trajectory, config)
         trials = run.trials
