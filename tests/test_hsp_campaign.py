@@ -11,12 +11,14 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from helpers import ENV, PKMCTL, check_clean_failure, pkmctl
 from pkmctl.config import STAGE_CONFIGS, HydraulicReportConfig
 from pkmctl.configio import load_config
 from pkmctl.errors import PkmUserError
+from pkmctl.identification.hydraulic import ActuatorIdentification
 from pkmctl.layouts.actuator_table import read_actuator_table
 from pkmctl.layouts.tracking import Tracking
 from pkmctl.report import hydraulic_claims as hc
@@ -100,14 +102,14 @@ def _campaign(tracking=(), learning=()) -> HydraulicCampaign:
     return HydraulicCampaign(None, None, list(tracking), list(learning), [], H)
 
 
-def _sines(rms: np.ndarray, rng) -> np.ndarray:
-    """(N, 6) m: 2000 samples of Gaussian noise with these RMS per strut."""
+def _noise(rms: np.ndarray, rng) -> np.ndarray:
+    """(2000, 6) m of Gaussian noise with the RMS (6,) m per strut."""
     return rng.standard_normal((2000, 6)) * rms
 
 
 def test_single_actuator_holds_when_one_strut_dominates_and_fails_when_they_share(rng=np.random.default_rng(1)):
-    one = _sines(np.array([3e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5]), rng)
-    even = _sines(np.full(6, 1e-5), rng)
+    one = _noise(np.array([3e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5]), rng)
+    even = _noise(np.full(6, 1e-5), rng)
     assert hc.single_actuator(_campaign([_task({"full": one})])).verdict == HOLDS
     assert hc.single_actuator(_campaign([_task({"full": even})])).verdict == FAILS
     assert hc.single_actuator(_campaign()).verdict == UNTESTABLE
@@ -115,7 +117,7 @@ def test_single_actuator_holds_when_one_strut_dominates_and_fails_when_they_shar
 
 def test_actuator_model_over_mechanism_measures_the_rigid_bodies_share(rng=np.random.default_rng(2)):
     def errors(none, actuator, full):
-        return {v: _sines(np.full(6, e), rng) for v, e in (("none", none), ("actuator", actuator), ("full", full))}
+        return {v: _noise(np.full(6, e), rng) for v, e in (("none", none), ("actuator", actuator), ("full", full))}
 
     holds = _task(errors(1e-3, 1e-4, 5e-5))
     assert hc.mechanism_share(holds) == pytest.approx(5e-5 / 9.5e-4, rel=0.1)
@@ -153,6 +155,20 @@ def test_a_bad_actuator_table_is_refused_naming_file_and_column(tmp_path):
     path = tmp_path / "actuators.csv"
     path.write_text("cylinder,flow_gain_m3_per_s_sqrtPa\n1,2e-7\n", encoding="utf-8")
     with pytest.raises(PkmUserError, match=r"actuators.csv: the actuator table lacks column flow_gain_m3_per_s_sqrtPa_std"):
+        read_actuator_table(path)
+    six = np.linspace(1.0, 1.05, 6)
+    written = ActuatorIdentification(2.8e-7 * six, 1e-12 * six, 1e9 * six, 1e5 * six, 126.0 * six, 0.01 * six,
+                                     np.full(6, np.nan), 1e-4 * six, 2e-13 * six, 1e-15 * six, (), ())
+    good = tmp_path / "good.csv"
+    pd.DataFrame(written.table()).to_csv(good, index=False)  # as identify-actuators writes it
+    table = read_actuator_table(good)
+    for field in ("flow_gain", "bulk_modulus_std", "valve_frequency_hz", "valve_frequency_std", "internal_leakage"):
+        np.testing.assert_allclose(getattr(table, field), getattr(written, field), rtol=1e-15)
+    assert np.isnan(table.null_leakage).all()  # an empty cell: not identifiable
+    rows = good.read_text(encoding="utf-8").splitlines()
+    rows[2] = ",".join("-1" if k == 2 else cell for k, cell in enumerate(rows[2].split(",")))
+    path.write_text("\n".join(rows) + "\n", encoding="utf-8")
+    with pytest.raises(PkmUserError, match=r"column bulk_modulus_Pa, cylinder 2: .* is not a positive number"):
         read_actuator_table(path)
 
 

@@ -36,14 +36,15 @@ def read_actuator_table(path: Path) -> ActuatorIdentification:
         raise PkmUserError(f"{path}: column cylinder must hold 1 to 6 in order, got {list(table['cylinder'])}")
     values = {}
     for name, column in COLUMNS:
-        for key, col in ((name, column), (STD_FIELDS.get(name, f"{name}_std"), f"{column}_std")):
+        for key, col, positive in ((name, column, name not in OPTIONAL), (STD_FIELDS.get(name, f"{name}_std"),
+                                                                          f"{column}_std", False)):
             data = pd.to_numeric(table[col], errors="coerce").to_numpy(dtype=float)
-            bad = ~np.isfinite(data) if (key != name or name not in OPTIONAL) else np.isinf(data)
-            if key == name and name not in OPTIONAL:
-                bad |= ~(data > 0)
+            # an empty leakage cell is NaN (not identifiable); every other cell a finite number
+            bad = np.isinf(data) if key in OPTIONAL else ~np.isfinite(data)
+            bad |= ~(data > 0) if positive else False
             if bad.any():
-                raise PkmUserError(f"{path}: column {col}, cylinder {int(np.argmax(bad)) + 1}: "
-                                   f"{table[col].iloc[int(np.argmax(bad))]!r} is not a "
-                                   f"{'positive ' if key == name else ''}number")
+                row = int(np.argmax(bad))
+                raise PkmUserError(f"{path}: column {col}, cylinder {row + 1}: {table[col].iloc[row]!r} is not a "
+                                   f"{'positive ' if positive else ''}number")
             values[key] = data
     return ActuatorIdentification(**values, estimates=(), warnings=())
