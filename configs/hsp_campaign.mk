@@ -1,8 +1,8 @@
 # The HSP campaign's rules (docs/hsp.md, The HSP campaign), what `pkmctl init DIR --machine hsp`
 # gives a new campaign as configs/campaign.mk: actuator identification (the multisine run and the
 # blocked-piston test), the mechanism's identification, the tracking of the standard regime and the
-# road profile per controller variant, the learning runs (drive-file iteration and the paper's two
-# laws on both tasks) and the report. Every artefact is a target with its real inputs, as in PaLiDA's
+# demanding road profile (hsp/road_demanding.yaml) per controller variant, the learning runs
+# (drive-file iteration and the paper's two laws on both tasks) and the report. Every artefact is a target with its real inputs, as in PaLiDA's
 # campaign.mk. Included by a Makefile that sets
 #   PKMCTL   the pkmctl command          SETUP  an order-only prerequisite that installs it (or empty)
 #   CONFIGS  the configs folder (machines/, hsp/: the trajectories and the blocked-piston test,
@@ -21,7 +21,7 @@ OUT := campaign
 MACHINE ?= $(CONFIGS)/machines/hsp.yaml
 
 IDENTIFICATION := identification_multisine identification_mechanism
-TASKS := heave_10hz road
+TASKS := heave_10hz road_demanding
 TRAJ_FILES := $(IDENTIFICATION:%=$(OUT)/%.h5) $(TASKS:%=$(OUT)/%.h5)
 RUN_FILES := $(IDENTIFICATION:%=$(OUT)/%_run.h5)
 ACTUATORS := $(OUT)/actuators.csv
@@ -62,7 +62,7 @@ $(MECHANISM): $(C)/identify_mechanism.yaml $(RUN_FILES) $(IDENTIFICATION:%=$(OUT
 	$(RUN) identify $< -o $@ $(QUIET)
 
 $(OUT)/tracking_heave.h5: $(C)/tracking_heave.yaml $(OUT)/heave_10hz.h5
-$(OUT)/tracking_road.h5: $(C)/tracking_road.yaml $(OUT)/road.h5
+$(OUT)/tracking_road.h5: $(C)/tracking_road.yaml $(OUT)/road_demanding.h5
 $(TRACKING): $(OUT)/tracking_%.h5: $(ACTUATORS) $(MECHANISM) $(MACHINE) | $(SETUP)
 	$(RUN) evaluate-actuator-feedforward $(C)/tracking_$*.yaml -o $@ $(QUIET)
 
@@ -70,7 +70,7 @@ $(HEAVE_STUDIES:%=$(OUT)/studies/%.h5): $(OUT)/studies/%.h5: $(C)/%.yaml $(OUT)/
 		| $(SETUP) $(OUT)/studies/.exists
 	$(RUN) ilc-run $< -o $@ $(QUIET)
 
-$(ROAD_STUDIES:%=$(OUT)/studies/%.h5): $(OUT)/studies/%.h5: $(C)/%.yaml $(OUT)/road.h5 $(MACHINE) \
+$(ROAD_STUDIES:%=$(OUT)/studies/%.h5): $(OUT)/studies/%.h5: $(C)/%.yaml $(OUT)/road_demanding.h5 $(MACHINE) \
 		| $(SETUP) $(OUT)/studies/.exists
 	$(RUN) ilc-run $< -o $@ $(QUIET)
 

@@ -7,11 +7,11 @@ title: "HSP-like hydraulic hexapod: actuator identification, feedforward and dri
 actuators: ../../campaign/actuators.csv
 tracking:
   - {artefact: ../../campaign/tracking_heave.h5, task: standard regime}
-  - {artefact: ../../campaign/tracking_road.h5, task: road profile}
+  - {artefact: ../../campaign/tracking_road.h5, task: demanding road profile}
 learning:
   - {artefact: ../../campaign/studies/heave_drive_file.h5, task: standard regime}
   - {artefact: ../../campaign/studies/heave_phase_lead.h5, task: standard regime}
   - {artefact: ../../campaign/studies/heave_contraction_mapping.h5, task: standard regime}
-  - {artefact: ../../campaign/studies/road_drive_file.h5, task: road profile}
-  - {artefact: ../../campaign/studies/road_phase_lead.h5, task: road profile}
-  - {artefact: ../../campaign/studies/road_contraction_mapping.h5, task: road profile}
+  - {artefact: ../../campaign/studies/road_drive_file.h5, task: demanding road profile}
+  - {artefact: ../../campaign/studies/road_phase_lead.h5, task: demanding road profile}
+  - {artefact: ../../campaign/studies/road_contraction_mapping.h5, task: demanding road profile}

@@ -1,10 +1,11 @@
-# The paper's contraction mapping law with its defaults on the road profile (1-50 Hz in heave, roll and pitch), the same
-# trial 0, trials and response measurement as road_drive_file.yaml (docs/hsp.md, The HSP campaign).
+# The paper's contraction mapping law with its defaults on the demanding road profile
+# (../hsp/road_demanding.yaml), the same trial 0, trials and response measurement as road_drive_file.yaml
+# (docs/hsp.md, The HSP campaign).
 machine: ../machines/hsp.yaml
-trajectory: ../../campaign/road.h5
+trajectory: ../../campaign/road_demanding.h5
 output: ../../campaign/studies/road_contraction_mapping.h5
 seed: 400
 trials: 10
 law: {kind: contraction_mapping}
 nominal_feedforward: true
-measurement: {period_s: 0.5, top_hz: 450.0, rms: 2.0e-5}
+measurement: {period_s: 1.0, top_hz: 450.0, rms: 2.0e-5}

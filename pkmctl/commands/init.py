@@ -69,7 +69,8 @@ runs with `make campaign` (on every core); outputs go to `campaign/`, the report
 
 - `configs/machines/hsp.yaml`: the machine preset (the embedded HSP-like hydraulic hexapod).
 - `configs/hsp/`: the trajectories (identification multisine, slow large motions, the standard
-  regime `heave_10hz.yaml`, the road profile `road.yaml`) and the blocked-piston test.
+  regime `heave_10hz.yaml`, the campaign's road profile `road_demanding.yaml`) and the blocked-piston
+  test.
 - `configs/campaign/`: the identification runs, the identification of the cylinders and of the
   mechanism, the tracking per controller variant, the learning studies and the report.
 - `configs/schema/`: JSON Schemas of every config, for editors.
