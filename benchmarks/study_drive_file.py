@@ -60,6 +60,7 @@ def main() -> None:
     for task in args.tasks:
         name, path = TASKS[task]
         path = args.road_config if task == "road" else ROOT / path
+        name = f"road profile ({path.name})" if task == "road" else name
         cutoff = args.road_cutoff if task == "road" else args.cutoff
         law = {"drive_file": lambda: DriveFileLaw(cutoff_hz=cutoff, gain=args.gain, gain_after=args.gain_after,
                                                   min_gain=args.min_gain),
