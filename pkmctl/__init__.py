@@ -45,6 +45,7 @@ _EXPORTS = {
     "feedforward": "pkmctl.control.feedforward",
     "actuator_feedforward": "pkmctl.control.hydraulic_feedforward",
     "evaluate_feedforward": "pkmctl.control.evaluation",
+    "evaluate_hydraulic_feedforward": "pkmctl.control.hydraulic_evaluation",
     "FeedforwardEvaluation": "pkmctl.control.evaluation",
     "learn": "pkmctl.control.learning_run",
     "LearningRun": "pkmctl.control.learning_run",
