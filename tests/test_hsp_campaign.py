@@ -207,3 +207,13 @@ def test_tracking_variants_are_the_closed_loop_with_the_controllers_own_feedforw
     assert rms["none"] > rms["velocity"] > rms["controller"]  # docs/hsp.md, The standard regime
     with pytest.raises(ValueError, match="allowed: none, velocity, controller, actuator, full"):
         evaluate_hydraulic_feedforward(machine, sine, None, None, variants=["pd"])
+
+
+def test_tracking_per_controller_variant_refuses_a_machine_without_the_decoupled_controller(tmp_path):
+    config = tmp_path / "tracking.yaml"
+    config.write_text(f"machine: {ROOT / 'configs/machines/palida.yaml'}\ntrajectory: x.h5\nactuators: a.csv\n"
+                      "parameters: p.h5\noutput: out.h5\n", encoding="utf-8")
+    result = pkmctl(tmp_path, "evaluate-actuator-feedforward", str(config))
+    check_clean_failure(result, 2, ("tracking.yaml:1:1: machine:", "no decoupled axis controller",
+                                    "evaluate-feedforward"))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["tracking.yaml"]
