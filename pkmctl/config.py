@@ -842,6 +842,26 @@ class EvaluateFeedforwardConfig(Strict):
     effects: dict[EffectName, bool] = Field(default_factory=dict)
 
 
+class EvaluateActuatorFeedforwardConfig(Strict):
+    """`pkmctl evaluate-actuator-feedforward`: simulate one trajectory on a hydraulic machine with each
+    controller variant (`none`, `velocity`, `controller`: the preset's own feedforward, `actuator`: the
+    identified actuator model, `full`: it and the identified mechanism's rigid bodies) and tabulate the
+    tracking errors (docs/hsp.md, The HSP campaign)."""
+
+    machine: ConfigPath
+    trajectory: ConfigPath
+    actuators: ConfigPath = Field(description="actuator table (CSV) written by identify-actuators")
+    parameters: ConfigPath = Field(description="parameter artefact of the mechanism written by identify")
+    output: ConfigPath | None = None
+    seed: Seed = 0
+    variants: Annotated[list[Literal["none", "velocity", "controller", "actuator", "full"]],
+                        Field(min_length=1)] = ["none", "velocity", "controller", "actuator", "full"]
+    sign_smoothing_velocity: NonNegFloat = Field(0.001, description=(
+        "m/s; the identified Coulomb term uses tanh(l_dot / this) instead of sign(l_dot) when > 0"))
+    noise_level: NonNegFloat | None = None
+    effects: dict[EffectName, bool] = Field(default_factory=dict)
+
+
 class LawConfig(Strict):
     """Base of the learning laws' options (one subclass per law, its `kind` the law's module under
     `pkmctl/control/laws/`): every law config in this module joins the `law` union."""
@@ -1195,6 +1215,28 @@ class ReportConfig(Strict):
         "output folders of `pkmctl sweep` (or their table.h5), each shown as a figure and a table"))
 
 
+class TrackingRef(Strict):
+    """One tracking artefact in a hydraulic machine's report, with its task (a label)."""
+
+    artefact: ConfigPath
+    task: Annotated[str, Field(min_length=1, max_length=60, pattern=r"^[A-Za-z0-9 _(),+.-]+$")]
+
+
+class HydraulicReportConfig(Strict):
+    """`pkmctl report` of a hydraulic machine's campaign (the HSP's: docs/hsp.md, The HSP campaign):
+    the report config of a machine whose actuators are hydraulic takes this form. The identified
+    cylinders (`identify-actuators`' table), the tracking per controller variant of each task
+    (`evaluate-actuator-feedforward`) and the learning runs (each task with drive-file iteration and
+    the paper's two laws), written into the folder `output` (created if its parent exists)."""
+
+    machine: ConfigPath
+    output: ConfigPath | None = None
+    title: Annotated[str, Field(min_length=1, max_length=200)] = "Hydraulic hexapod campaign"
+    actuators: ConfigPath = Field(description="actuator table (CSV) written by identify-actuators")
+    tracking: Annotated[list[TrackingRef], Field(min_length=1)]
+    learning: Annotated[list[LearningRunRef], Field(min_length=1)]
+
+
 SweepName = Annotated[str, Field(min_length=1, max_length=40, pattern=r"^[A-Za-z][A-Za-z0-9_]*$")]
 SweepCommand = Literal["design-trajectory", "simulate", "identify", "feedforward", "evaluate-feedforward", "ilc-run"]
 SweepValues = Annotated[list[Any], Field(min_length=1)]
@@ -1288,6 +1330,7 @@ STAGE_CONFIGS: dict[str, type[BaseModel]] = {
     "import-measurements": ImportMeasurementsConfig,
     "feedforward": FeedforwardConfig,
     "evaluate-feedforward": EvaluateFeedforwardConfig,
+    "evaluate-actuator-feedforward": EvaluateActuatorFeedforwardConfig,
     "ilc-run": IlcConfig,
     "ilc-design": IlcDesignConfig,
     "ilc-step": IlcStepConfig,
@@ -1295,5 +1338,6 @@ STAGE_CONFIGS: dict[str, type[BaseModel]] = {
     "response-build": ResponseBuildConfig,
     "response-import": ResponseImportConfig,
     "report": ReportConfig,
+    "report-hydraulic": HydraulicReportConfig,
     "sweep": SweepConfig,
 }
