@@ -377,10 +377,12 @@ def ilc_run_command(
     from pkmctl.commands import ilc_run
     target, result = ilc_run.run(config, output, command_line(), strict=strict, warn=warner(quiet),
                                  progress=status_printer(quiet))
+    from pkmctl.control.laws.base import factor_text
+
     design, trials = result.design, result.trials
     if trials.stopped:  # a safety trip ended the iteration (docs/safety.md)
         note(trials.stopped, quiet)
-    done(f"{design.kind}: coupled convergence factor {design.factor:.3f} at {design.factor_freq_hz:.1f} Hz; "
+    done(f"{design.kind}: coupled convergence factor {factor_text(design.factor)} at {design.factor_freq_hz:.1f} Hz; "
          f"e_RMS {1e6 * trials.e_rms_true[0].max():.1f} -> {1e6 * trials.e_rms_true[-1].max():.1f} um "
          f"(noise floor {1e6 * trials.noise_floor.max():.1f} um); "
          f"wrote {target}", quiet)
@@ -399,9 +401,10 @@ def ilc_design_command(
     Example: pkmctl ilc-design ilc_design.yaml -o campaign/design.h5
     """
     from pkmctl.commands import ilc_design
+    from pkmctl.control.laws.base import factor_text
 
     target, design = ilc_design.run(config, output, command_line())
-    done(f"{design.law.describe()}; coupled convergence factor {design.factor:.3f} at "
+    done(f"{design.law.describe()}; coupled convergence factor {factor_text(design.factor)} at "
          f"{design.factor_freq_hz:.1f} Hz; wrote {target}", quiet)
 
 

@@ -5,13 +5,15 @@ coupled plant whose channels, checked one by one, look fine. A new law module is
 existing; nothing names it."""
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from scipy import signal as sps
 
 from pkmctl.config import LawConfig
 from pkmctl.control.laws import design_law, law_modules
-from pkmctl.control.laws.base import coupled_factors, gate
+from pkmctl.control.laws.base import coupled_factors, factor_text, gate
 from pkmctl.control.learning import Schedule, TrialOutput, run_trials
 from pkmctl.control.response import FrequencyResponse
 from pkmctl.errors import PkmUserError
@@ -156,3 +158,21 @@ def test_the_gate_refuses_a_coupled_plant_that_per_channel_checks_pass(kind):
     with pytest.raises(PkmUserError, match="does not pass the coupled-convergence gate"):
         gate(gated, force=False)
     gate(gated, force=True)
+
+
+@pytest.mark.parametrize(("factor", "text"), [(1.0018925, "1.0019"), (0.5, "0.5000"), (2.16, "2.1600"),
+                                              (1.0000000288, "1 + 2.9e-08"), (0.99999993, "1 - 7.0e-08"),
+                                              (1.0, "1.0000")])
+def test_a_factor_that_trips_the_gate_never_reads_as_one(factor, text):
+    """The gate's message and the commands' last lines print a factor to four decimals, and one
+    that would round to 1.0000 as its distance from 1: a refused design never reads "1"."""
+    assert factor_text(factor) == text
+
+
+def test_the_gate_message_names_the_factor_past_one():
+    fr = measured(plant_fir(1.5))
+    law = design_law(law_config("phase_lead"), diagonal_only(fr), 4000)
+    gated = coupled_factors(fr, law)
+    barely = replace(gated, factor=1 + 2.9e-8)
+    with pytest.raises(PkmUserError, match=r"is 1 \+ 2\.9e-08 at "):
+        gate(barely, force=False)

@@ -390,8 +390,6 @@ def test_a_response_from_elsewhere_is_imported_from_csv(campaign):
     imported = read_response(folder / "imported.h5", machine)
     np.testing.assert_array_equal(imported.response, built.response)
     assert imported.freqs[0] == 0.0 and not imported.has_data  # a 0 Hz row: the measured G(0)
-    with h5py.File(folder / "design.h5") as b:
-        phase_lead_factor = b.attrs["coupled_factor"]
     per_strut = {"kind": "contraction_mapping", "design": "per_strut"}  # ARMAX needs the time series
     for law, sources in ((LAW, ["imported"]), ({"kind": "norm_optimal"}, ["imported", "response"]),
                          (per_strut, ["imported"])):

@@ -21,8 +21,8 @@ learning:
   - {artefact: ../../campaign/studies/square_cm_decentralised_ff_circle_frf.h5, task: square, loop: decentralised_ff}
   - {artefact: ../../campaign/studies/square_pl_centralised_circle_frf.h5, task: square, loop: centralised}
   - {artefact: ../../campaign/studies/square_cm_centralised_circle_frf.h5, task: square, loop: centralised}
-  # the paper's per-strut designs: under PD the coupled gate refuses them (docs/ilc-studies.md), under
-  # computed force they pass it
+  # the paper's per-strut designs: under PD the coupled gate refuses them (docs/ilc-studies.md); under
+  # computed force contraction mapping passes it and phase lead just fails it (run forced: its config)
   - {artefact: ../../campaign/studies/circle_pl_paper_per_strut_cf.h5, task: circle (per-strut design), loop: centralised}
   - {artefact: ../../campaign/studies/circle_cm_paper_per_strut_cf.h5, task: circle (per-strut design), loop: centralised}
 actuator: 4

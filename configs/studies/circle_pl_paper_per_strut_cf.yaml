@@ -9,5 +9,9 @@ output: ../../campaign/studies/circle_pl_paper_per_strut_cf.h5
 seed: 200
 trials: 20
 law: {kind: phase_lead, design: per_strut}
+# Forced: with the measured G(0) the coupled gate refuses this design (coupled factor 1.002 at 32 Hz,
+# 0.992 per strut alone; docs/ilc-studies.md). The study's question is answered by that factor, which
+# the run records, and by how the design then learns; the report's claims judge both.
+gate: {force: true}
 feedback: {law: computed_force}
 nominal_feedforward: true

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pkmctl.control.laws import label as law_label
+from pkmctl.control.laws.base import factor_text
 from pkmctl.report import criteria
 from pkmctl.report.numbers import sig
 from pkmctl.report.sources import LOOPS, Campaign, LearningRun
@@ -334,7 +335,7 @@ def siso(c: Campaign) -> Verdict:
     if not per_strut:
         return _missing("run of the paper's per-strut design under computed force")
     ok = all(r.factor < 1 and _over_floor(r) <= AT_FLOOR for r in per_strut)
-    text = "; ".join(f"{r.task}, {law_label(r.law)}: coupled factor {sig(r.factor, 3)}, final "
+    text = "; ".join(f"{r.task}, {law_label(r.law)}: coupled factor {factor_text(r.factor)}, final "
                      f"{sig(_over_floor(r), 3)} x floor" for r in per_strut)
     pd = [r for r in c.learning if r.loop != "centralised"]
     if not ok:
@@ -397,8 +398,8 @@ def gate_refuses_per_strut(c: Campaign) -> Verdict:
     refused = all(gates[id(r)].factor >= 1 and gates[id(r)].factor > gates[id(r)].per_channel_factor + GATE_MARGIN
                   for r in pd)
     passes = all(gates[id(r)].factor < 1 for r in cf)
-    text = "; ".join(f"{LOOPS[r.loop]} ({r.task}): coupled {sig(gates[id(r)].factor, 3)} at "
-                     f"{sig(gates[id(r)].factor_freq_hz, 3)} Hz, per strut {sig(gates[id(r)].per_channel_factor, 3)}"
+    text = "; ".join(f"{LOOPS[r.loop]} ({r.task}): coupled {factor_text(gates[id(r)].factor)} at "
+                     f"{sig(gates[id(r)].factor_freq_hz, 3)} Hz, per strut {factor_text(gates[id(r)].per_channel_factor)}"
                      for r in pd + cf)
     worst = [gates[id(r)].factor for r in pd + cf]
     outcome = ("refused under PD, where a per-strut check sees no more than about 1, passed under computed force"

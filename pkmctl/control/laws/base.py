@@ -72,11 +72,21 @@ def coupled_factors(response: FrequencyResponse, law: LawDesign, band_hz: float 
     return GatedDesign(law, full.peak, full.peak_freq_hz, alone.peak, np.asarray(full.rho))
 
 
+def factor_text(factor: float) -> str:
+    """A convergence factor for a person: four decimals, or, where those would print 1.0000, its
+    distance from 1 (`1 + 2.9e-08`), so that a factor that trips the gate never reads as 1."""
+    text = f"{factor:.4f}"
+    if text != "1.0000" or factor == 1.0:
+        return text
+    return f"1 {'+' if factor > 1 else '-'} {abs(factor - 1):.1e}"
+
+
 def gate(design: GatedDesign, force: bool) -> None:
     """Refuse a design whose coupled convergence factor reaches 1 in its learning band, unless forced."""
     if design.factor >= 1.0 and not force:
         raise PkmUserError(
             f"the {design.kind} design does not pass the coupled-convergence gate: the largest spectral radius "
-            f"of Q (I - G L) is {design.factor:.3g} at {design.factor_freq_hz:.1f} Hz inside its learning band "
-            f"(up to {design.law.band_hz:.1f} Hz; per channel alone {design.per_channel_factor:.3g}); lower the "
+            f"of Q (I - G L) is {factor_text(design.factor)} at {design.factor_freq_hz:.1f} Hz inside its learning "
+            f"band (up to {design.law.band_hz:.1f} Hz; per channel alone {factor_text(design.per_channel_factor)}); "
+            "lower the "
             "gain, choose a coupled design, or set gate: {force: true}")
