@@ -37,7 +37,6 @@ def test_no_benchmark_imports_a_command_module():
 
 
 def test_no_file_cites_the_outside_design_notes():
-    this = Path(__file__).resolve()
-    citing = [str(p.relative_to(ROOT)) for p in _repository_text_files()
-              if p.resolve() != this and "DESIGN.md" in p.read_text(errors="replace")]
+    notes = "DESIGN" + ".md"  # built here, so that this file does not name it either
+    citing = [str(p.relative_to(ROOT)) for p in _repository_text_files() if notes in p.read_text(errors="replace")]
     assert citing == []

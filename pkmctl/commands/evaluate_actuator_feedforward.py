@@ -9,15 +9,15 @@ from pathlib import Path
 
 import pandas as pd
 
-from pkmctl.artefacts import Provenance, atomic_h5, atomic_write_csv, output_group
+from pkmctl.artefacts import Provenance
 from pkmctl.commands.common import check_inputs, input_path, load_stage, output_path
+from pkmctl.commands.evaluate_feedforward import write_outputs
 from pkmctl.config import EvaluateActuatorFeedforwardConfig
 from pkmctl.control.hydraulic_evaluation import evaluate_hydraulic_feedforward
 from pkmctl.errors import PkmConfigError
 from pkmctl.configio import locate
 from pkmctl.layouts.actuator_table import read_actuator_table
 from pkmctl.layouts.parameters import read_identified
-from pkmctl.layouts.tracking import write_tracking
 from pkmctl.layouts.trajectory import read_trajectory
 from pkmctl.progress import progress_printer
 
@@ -40,9 +40,5 @@ def run(config_path: Path, output: Path | None, command_line: list[str], quiet: 
         sign_smoothing=config.sign_smoothing_velocity, effects=config.effects, noise_level=config.noise_level,
         progress=None if quiet else lambda variant, done: printers[variant] and printers[variant](done))
     provenance = Provenance.from_config(config, seed_entropy=config.seed, inputs=[machine_path] + paths)
-    stem = target.with_suffix("")
-    with output_group():
-        atomic_write_csv(stem.with_name(stem.name + ".csv"), evaluation.table)
-        with atomic_h5(target, "tracking", command_line, provenance) as out:
-            write_tracking(out, evaluation, machine)
+    write_outputs(target, evaluation, machine, command_line, provenance)
     return target, evaluation.table

@@ -18,8 +18,9 @@ from pkmctl.progress import progress_printer
 from pkmctl.commands.common import load_stage, output_path
 from pkmctl.commands.feedforward import load_inputs
 from pkmctl.config import EvaluateFeedforwardConfig
-from pkmctl.control.evaluation import evaluate_feedforward
+from pkmctl.control.evaluation import FeedforwardEvaluation, evaluate_feedforward
 from pkmctl.layouts.tracking import write_tracking
+from pkmctl.machine.machine import Machine
 
 
 def run(config_path: Path, output: Path | None, command_line: list[str], quiet: bool, *, strict: bool = False,
@@ -33,9 +34,15 @@ def run(config_path: Path, output: Path | None, command_line: list[str], quiet: 
         sign_smoothing=config.sign_smoothing_velocity, effects=config.effects, noise_level=config.noise_level,
         progress=None if quiet else lambda variant, done: printers[variant] and printers[variant](done))
     provenance = Provenance.from_config(config, seed_entropy=config.seed, inputs=[machine_path, traj_path, params_path])
+    write_outputs(target, evaluation, machine, command_line, provenance)
+    return target, evaluation.table
+
+
+def write_outputs(target: Path, evaluation: FeedforwardEvaluation, machine: Machine, command_line: list[str],
+                  provenance: Provenance) -> None:
+    """The tracking artefact `target` and its table beside it (`<stem>.csv`), both or neither."""
     stem = target.with_suffix("")
     with output_group():
         atomic_write_csv(stem.with_name(stem.name + ".csv"), evaluation.table)
         with atomic_h5(target, "tracking", command_line, provenance) as out:
             write_tracking(out, evaluation, machine)
-    return target, evaluation.table
