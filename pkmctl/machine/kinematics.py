@@ -339,17 +339,24 @@ def joint_limit_violations(pose: np.ndarray, model: "MachineModel", limits: "Lim
     return sorted(found, key=lambda v: (v.sample, v.strut))
 
 
+@nb.njit(**dict(_JIT, inline="always"))
+def _rotation_rows(pose, n):
+    """The rotation matrix of pose n's roll, pitch and yaw (pose (N, 6): x, y, z m, then rad), as
+    three rows of tuples, for the compiled per-sample scans."""
+    cr, cp, cy = np.cos(pose[n, 3]), np.cos(pose[n, 4]), np.cos(pose[n, 5])
+    sr, sp, sy = np.sin(pose[n, 3]), np.sin(pose[n, 4]), np.sin(pose[n, 5])
+    return ((cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
+            (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
+            (-sp, cp * sr, cp * cr))
+
+
 @nb.njit(**_JIT)
 def _joint_limit_scan(pose, base, platform, x0, z0, y0, cos_cardan, sin_cardan, cos_ball, first):
     """first (6, 3): the first sample where strut i crosses its first hinge's, second hinge's or
     ball joint's limit (-1: never). |arctan2(-u_y, u_z)| > a  <=>  u_z < cos a |(u_y, u_z)|;
     |arcsin u_x| > a  <=>  |u_x| > sin a;  arccos(u . n) > b  <=>  u . n < cos b."""
     for n in range(pose.shape[0]):
-        cr, cp, cy = np.cos(pose[n, 3]), np.cos(pose[n, 4]), np.cos(pose[n, 5])
-        sr, sp, sy = np.sin(pose[n, 3]), np.sin(pose[n, 4]), np.sin(pose[n, 5])
-        rot = ((cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
-               (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
-               (-sp, cp * sr, cp * cr))
+        rot = _rotation_rows(pose, n)
         for i in range(6):
             b0, b1, b2 = platform[i, 0], platform[i, 1], platform[i, 2]
             d0 = pose[n, 0] + rot[0][0] * b0 + rot[0][1] * b1 + rot[0][2] * b2 - base[i, 0]
@@ -418,11 +425,7 @@ def _leg_clearance_scan(pose, base, platform, pairs, out):
     of two segments, clamped to both: Ericson, Real-Time Collision Detection, 5.1.9)."""
     tips = np.empty((6, 3))
     for n in range(pose.shape[0]):
-        cr, cp, cy = np.cos(pose[n, 3]), np.cos(pose[n, 4]), np.cos(pose[n, 5])
-        sr, sp, sy = np.sin(pose[n, 3]), np.sin(pose[n, 4]), np.sin(pose[n, 5])
-        rot = ((cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
-               (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
-               (-sp, cp * sr, cp * cr))
+        rot = _rotation_rows(pose, n)
         for i in range(6):
             for r in range(3):
                 tips[i, r] = pose[n, r] + rot[r][0] * platform[i, 0] + rot[r][1] * platform[i, 1] \
