@@ -83,7 +83,7 @@ def main() -> None:
     med, top = identified_std(machine, final)
     print(f"identified relative std, optimised design: median {med:.3f}, largest {top:.2f}")
     for k in range(3):
-        theta, _ = ex.scale_to_feasible(problem, ex.random_design(problem, rng))
+        (theta,), _ = ex.scale_to_feasible(problem, ex.random_design(problem, rng))
         candidate, _ = feasible_at_sample_rate(machine, spec, ex.fourier_spec(problem, theta), config.force_margin)
         med, top = identified_std(machine, candidate)
         print(f"identified relative std, random design {k}: median {med:.3f}, largest {top:.2f} "

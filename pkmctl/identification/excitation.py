@@ -29,6 +29,7 @@ from pkmctl.identification.regressor import regressor
 from pkmctl.machine.dynamics import inverse_dynamics
 from pkmctl.machine.kinematics import inverse_kinematics, pose_rates_to_twist, rotation_matrix, strut_accelerations
 from pkmctl.machine.model import MachineModel
+from pkmctl.machine.small_linalg import condition_numbers
 from pkmctl.trajectory import FourierSpec, fourier_basis
 from pkmctl.machine.machine import Machine
 
@@ -94,20 +95,35 @@ class DesignProblem:
             self._cache.popitem(last=False)
 
     def _criteria(self, pose, twist, twist_dot, count: int) -> np.ndarray:
-        """(count,): the criterion of each of `count` designs from their stacked grid samples."""
+        """(count,): the criterion of each of `count` designs from their stacked grid samples.
+
+        From the eigenvalues of the column-scaled Gram matrix A^T A (B x B, one BLAS-3 product per
+        design) rather than an SVD of A (6 G x B): a quarter of the time. Its relative round-off in
+        the smallest eigenvalue is eps cond(A)^2; a design whose cond(A)^2 passes GRAM_COND_MAX gets the
+        SVD of A instead."""
         a_base = self.base.base_regressor(regressor(self.model, self.base.structure, pose, twist, twist_dot))
         stacked = a_base.reshape(count, -1, a_base.shape[-1])  # (K, 6 G, B)
         scale = np.sqrt(np.mean(stacked**2, axis=1))
         out = np.full(count, 1e12)
-        for k in np.flatnonzero(np.all(scale > 0, axis=1)):
-            singular = np.linalg.svd(stacked[k] / scale[k], compute_uv=False)
-            if singular[-1] <= 0:
-                continue
-            if self.spec.criterion == "condition":
-                out[k] = np.log(singular[0] / singular[-1])
+        usable = np.flatnonzero(np.all(scale > 0, axis=1))
+        scaled = stacked[usable] / scale[usable, None, :]
+        eigen = np.linalg.eigvalsh(np.matmul(scaled.transpose(0, 2, 1), scaled))  # (K', B), ascending
+        for k, values, matrix in zip(usable, eigen, scaled):
+            if values[0] > values[-1] / GRAM_COND_MAX:
+                squared = values  # singular values squared
             else:
-                out[k] = -np.sum(np.log(singular / singular[0]))
+                singular = np.linalg.svd(matrix, compute_uv=False)
+                if singular[-1] <= 0:
+                    continue
+                squared = singular[::-1] ** 2
+            if self.spec.criterion == "condition":
+                out[k] = 0.5 * np.log(squared[-1] / squared[0])
+            else:
+                out[k] = -0.5 * np.sum(np.log(squared / squared[-1]))
         return out
+
+
+GRAM_COND_MAX = 1e8  # cond(A)^2 up to which the Gram matrix's eigenvalues give the criterion (eps 1e8 ~ 2e-8)
 
 
 SAFETY_MARGIN = 0.01  # normalised margin the optimiser keeps, for the denser check of the final trajectory
@@ -139,8 +155,8 @@ def _margins(machine: Machine, model: MachineModel, spec: ExcitationSpec, pose: 
     box = np.array([spec.box.x, spec.box.y, spec.box.z])
     half = 0.5 * (box[:, 1] - box[:, 0])
     centre = 0.5 * (box[:, 1] + box[:, 0])
+    cond = condition_numbers(kin.jacobian).reshape(count, grid)
     with np.errstate(invalid="ignore"):
-        cond = np.linalg.cond(kin.jacobian).reshape(count, grid)
         conditioning = np.where(np.isfinite(cond).all(axis=1), 1.0 - cond.max(axis=1) / lim.jacobian_condition_max, -1.0)
 
     def worst(values: np.ndarray, reduce=np.max) -> np.ndarray:
@@ -203,23 +219,26 @@ def random_design(problem: DesignProblem, rng: np.random.Generator) -> np.ndarra
     return np.concatenate([offset, a.ravel(), b.ravel()])
 
 
-def scale_to_feasible(problem: DesignProblem, theta: np.ndarray, top: float = 8.0) -> tuple[np.ndarray, float]:
-    """The design with its coefficients scaled by the largest factor in (0, top] that keeps every
-    margin >= 0 (bisection); factor 0 if even tiny motion is infeasible."""
-    offset = theta[:6]
+def scale_to_feasible(problem: DesignProblem, thetas: np.ndarray, top: float = 8.0) -> tuple[np.ndarray, np.ndarray]:
+    """Designs (K, size) with their coefficients scaled by the largest factor in (0, top] that keeps
+    every margin >= 0 (bisection, the K designs evaluated together at each step); factor 0 where
+    even tiny motion is infeasible. Returns the scaled designs (K, size) and their factors (K,)."""
+    thetas = np.atleast_2d(thetas)
 
-    def scaled(s: float) -> np.ndarray:
-        return np.concatenate([offset, s * theta[6:]])
+    def scaled(factors: np.ndarray) -> np.ndarray:
+        return np.concatenate([thetas[:, :6], factors[:, None] * thetas[:, 6:]], axis=1)
 
-    if problem.evaluate(scaled(top))[1].min() >= 0:
-        return scaled(top), top
-    lo, hi = 0.0, top
+    def feasible(factors: np.ndarray) -> np.ndarray:
+        designs = scaled(factors)
+        problem.evaluate_many(list(designs))
+        return np.array([problem.evaluate(theta)[1].min() >= 0 for theta in designs])
+
+    hi = np.full(len(thetas), top)
+    lo = np.where(feasible(hi), top, 0.0)  # feasible at the top: bisected within [top, top] (cached)
     for _ in range(30):
         mid = 0.5 * (lo + hi)
-        if problem.evaluate(scaled(mid))[1].min() >= 0:
-            lo = mid
-        else:
-            hi = mid
+        ok = feasible(mid)
+        lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
     return scaled(lo), lo
 
 
@@ -234,11 +253,8 @@ def optimise(problem: DesignProblem, progress: Callable[[str], None] | None = No
         worst = int(np.argmin(rest_margins))
         raise PkmUserError(f"no excitation is feasible: at rest at the home pose the constraint "
                            f"'{MARGIN_NAMES[worst]}' is already violated (margin {rest_margins[worst]:.3g})")
-    candidates = []
-    for _ in range(spec.starts):
-        theta, factor = scale_to_feasible(problem, random_design(problem, rng))
-        if factor > 0:
-            candidates.append((problem.evaluate(theta)[0], theta))
+    starts, factors = scale_to_feasible(problem, np.array([random_design(problem, rng) for _ in range(spec.starts)]))
+    candidates = [(problem.evaluate(theta)[0], theta) for theta, factor in zip(starts, factors) if factor > 0]
     random_conds = np.exp([c for c, _ in candidates]) if spec.criterion == "condition" else np.array([])
     if not candidates:
         raise PkmUserError("no random start design could be made feasible: every amplitude violates a limit; "
@@ -270,7 +286,7 @@ def optimise(problem: DesignProblem, progress: Callable[[str], None] | None = No
                           constraints=[{"type": "ineq",
                                         "fun": lambda x: problem.evaluate(x * scale)[1] - SAFETY_MARGIN}],
                           options={"maxiter": spec.max_iterations, "ftol": 1e-6, "workers": together})
-        theta, factor = scale_to_feasible(problem, result.x * scale, top=1.0)  # undo tiny violations
+        (theta,), (factor,) = scale_to_feasible(problem, result.x * scale, top=1.0)  # undo tiny violations
         value = problem.evaluate(theta)[0]
         if factor > 0 and value < best[0]:
             best = (value, theta)

@@ -18,6 +18,7 @@ import numba as nb
 import numpy as np
 
 from pkmctl.errors import PkmUserError
+from pkmctl.machine.small_linalg import condition_numbers
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")
 
@@ -307,7 +308,7 @@ def workspace_violations(kin: StrutKinematics, limits: "Limits", lengths_dot: np
         (BALL, kin.ball_angles, np.radians(limits.ball_max_deg), "rad", False),
     ]
     found = _first_crossings(stroke + joints + _rate_checks(limits, lengths_dot, lengths_ddot), kin.lengths, lo, hi)
-    cond = np.linalg.cond(kin.jacobian) if conditioning else np.ones(len(kin.lengths))
+    cond = condition_numbers(kin.jacobian) if conditioning else np.ones(len(kin.lengths))
     bad = ~(cond <= limits.jacobian_condition_max)
     if bad.any():
         n = int(np.argmax(bad))
