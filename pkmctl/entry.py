@@ -42,11 +42,28 @@ def _local_sweep(args: list[str]) -> bool:
 
 
 def main() -> None:
+    """The console script: the command in the warm server named by PKMCTL_SERVER if one answers
+    (pkmctl/command_server.py), in this process otherwise."""
+    _guarded(serve=True)
+
+
+def run_here() -> None:
+    """The console script's command in this process (a command server's worker calls it)."""
+    _guarded(serve=False)
+
+
+def _guarded(serve: bool) -> None:
     for sig in _SIGNALS:
         if signal.getsignal(sig) is not signal.SIG_IGN:
             signal.signal(sig, _stop)
     phase = "before the command started; nothing was written"
     try:
+        if serve:
+            from pkmctl.command_server import forward
+
+            served = forward(sys.argv[1:])
+            if served is not None:
+                sys.exit(served)
         if _local_sweep(sys.argv[1:]):  # its workers' imports overlap the CLI's own (pkmctl/sweep_workers.py)
             from pkmctl.sweep_workers import start_fork_server
 

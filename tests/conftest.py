@@ -5,6 +5,8 @@ machine code on disk, so a session fixture pays the compile once per process).
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 
 for _var in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS"):  # docs/conventions.md, numerics
     os.environ.setdefault(_var, "1")
@@ -95,3 +97,27 @@ SLOWEST_FIRST = ("test_golden.py", "test_corrupt_artefacts.py", "test_report.py"
 def pytest_collection_modifyitems(items) -> None:
     rank = {name: i for i, name in enumerate(SLOWEST_FIRST)}
     items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: the rest keep their order
+
+
+# Each test process starts a warm command server (pkmctl/command_server.py) for the console-script
+# runs of tests/helpers.py (SERVED): about 340 runs of `pkmctl` would otherwise each import the CLI
+# and load numba's machine code again (1-2 s of CPU each, half of the suite's time). Until it is
+# warm, and without it (PKMCTL_TEST_SERVER=0), the commands run in their own processes.
+_SERVERS: list[subprocess.Popen] = []
+
+
+def pytest_configure(config) -> None:
+    controller = getattr(config.option, "numprocesses", None) and not hasattr(config, "workerinput")
+    if controller or os.environ.get("PKMCTL_TEST_SERVER") == "0":  # xdist's controller runs no tests
+        return
+    from tests.helpers import ENV, SERVER
+
+    SERVER.unlink(missing_ok=True)
+    _SERVERS.append(subprocess.Popen([sys.executable, "-m", "pkmctl.command_server", str(SERVER)], env=ENV,
+                                     stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+
+
+def pytest_unconfigure(config) -> None:
+    for server in _SERVERS:
+        server.terminate()
+        server.wait(timeout=30)

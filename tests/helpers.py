@@ -6,18 +6,24 @@ import os
 import resource
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 from ruamel.yaml import YAML
 
 PKMCTL = Path(sys.executable).parent / "pkmctl"
 ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1", OMP_NUM_THREADS="1", COLUMNS="200")
+# This test process's warm command server (pkmctl/command_server.py, started by tests/conftest.py):
+# the console script run with SERVED forks from it instead of importing everything again. ENV
+# leaves it out, for the tests of the console script's own start (signals during its imports).
+SERVER = Path(tempfile.gettempdir()) / f"pkmctl-tests-{os.getpid()}.sock"
+SERVED = dict(ENV, PKMCTL_SERVER=str(SERVER))
 _YAML = YAML(typ="safe", pure=True)
 
 
 def pkmctl(cwd: Path, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
-    """Run `pkmctl ARGS` in `cwd`, capturing its output."""
-    return subprocess.run([str(PKMCTL), *args], cwd=cwd, capture_output=True, text=True, env=ENV, timeout=timeout)
+    """Run `pkmctl ARGS` in `cwd` (through the warm command server), capturing its output."""
+    return subprocess.run([str(PKMCTL), *args], cwd=cwd, capture_output=True, text=True, env=SERVED, timeout=timeout)
 
 
 def dump_yaml(path: Path, data: dict) -> Path:

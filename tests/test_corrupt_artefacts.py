@@ -39,6 +39,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from tests.helpers import SERVED
 
 REPO = Path(__file__).resolve().parents[1]
 PRESET = REPO / "configs" / "machines" / "palida.yaml"
@@ -98,7 +99,7 @@ def feedforward_config(parameters: str) -> str:
 
 
 def pkmctl(cwd: Path, *args: str, timeout: float = 180) -> subprocess.CompletedProcess:
-    return subprocess.run([str(PKMCTL), *args], cwd=cwd, capture_output=True, text=True, env=ENV, timeout=timeout)
+    return subprocess.run([str(PKMCTL), *args], cwd=cwd, capture_output=True, text=True, env=SERVED, timeout=timeout)
 
 
 def must(result: subprocess.CompletedProcess) -> None:

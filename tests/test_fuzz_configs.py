@@ -27,11 +27,9 @@ import copy
 import math
 import itertools
 import json
-import os
 import re
 import unicodedata
 import subprocess
-import sys
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -48,11 +46,10 @@ from pkmctl.configio import load_config
 from pkmctl.errors import PkmConfigError
 from pkmctl.machine.kinematics import strut_lengths
 from pkmctl.machine.model import joint_points
+from tests.helpers import PKMCTL, SERVED
 
 REPO = Path(__file__).resolve().parents[1]
 SCHEMA_DIR = REPO / "configs" / "schema"
-PKMCTL = Path(sys.executable).parent / "pkmctl"
-ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1", OMP_NUM_THREADS="1")
 MAX_LINE = 400
 NAMES = sorted(STAGE_CONFIGS)
 
@@ -957,7 +954,7 @@ def test_cli_refuses_generated_invalid_configs(tmp_path):
     def run(job):
         stage, case, _, _ = job
         return subprocess.run([str(PKMCTL), stage, "config.yaml", "-o", "out.h5"], cwd=case, capture_output=True,
-                              text=True, env=ENV, timeout=120)
+                              text=True, env=SERVED, timeout=120)
 
     with ThreadPoolExecutor(max_workers=4) as pool:
         results = list(pool.map(run, jobs))
@@ -994,7 +991,7 @@ def extreme_runs(tmp_path_factory) -> dict[str, tuple[Path, subprocess.Completed
         "machine: machines/palida.yaml\ntrajectory:\n  kind: circle\n  centre: [0.0, 0.0, 0.65]\n  radius: 0.02\n"
         "  path_speed: 0.1\n  ramp_time: 0.2\n  rest_before: 0.05\n  rest_after: 0.05\n", encoding="utf-8")
     made = subprocess.run([str(PKMCTL), "design-trajectory", "circ.yaml", "-q", "-o", "circ.h5"], cwd=folder,
-                          capture_output=True, text=True, env=ENV, timeout=120)
+                          capture_output=True, text=True, env=SERVED, timeout=120)
     assert made.returncode == 0, made.stderr
     for name, lines in EXTREME.items():
         (folder / f"{name}.yaml").write_text(f"machine: machines/palida.yaml\ntrajectory: circ.h5\n{lines}",
@@ -1002,7 +999,7 @@ def extreme_runs(tmp_path_factory) -> dict[str, tuple[Path, subprocess.Completed
 
     def run(name):
         return subprocess.run([str(PKMCTL), "simulate", f"{name}.yaml", "-q", "-o", f"{name}.h5"], cwd=folder,
-                              capture_output=True, text=True, env=ENV, timeout=120)
+                              capture_output=True, text=True, env=SERVED, timeout=120)
 
     with ThreadPoolExecutor(max_workers=2) as pool:
         return {name: (folder, result) for name, result in zip(EXTREME, pool.map(run, EXTREME))}
@@ -1094,7 +1091,7 @@ def design_circle(folder: Path, trajectory: dict, preset: dict | None = None) ->
     config = folder / "c.yaml"
     config.write_text(dump({"machine": "palida.yaml", "trajectory": circle}), encoding="utf-8")
     result = subprocess.run([str(PKMCTL), "design-trajectory", str(config), "-o", str(folder / "t.h5")],
-                            capture_output=True, text=True, env=ENV, timeout=60)
+                            capture_output=True, text=True, env=SERVED, timeout=60)
     err = [line for line in result.stderr.splitlines() if line.strip()]
     return config, result, err, f"exit {result.returncode}\n{result.stderr}"
 

@@ -8,10 +8,8 @@ the file) and the column, and no output file (nor a temporary one) in the folder
 """
 from __future__ import annotations
 
-import os
 import shutil
 import subprocess
-import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -25,11 +23,10 @@ from pkmctl.measurement_csv import column_letter, read_measurement_csv
 from pkmctl.plant.simulate import RunSettings, reference_from_motion, simulate_closed_loop
 from pkmctl.layouts.measurement import MEASURED, read_measurement
 from pkmctl.trajectory import CircleSpec, generate
+from tests.helpers import PKMCTL, SERVED
 
 REPO = Path(__file__).resolve().parents[1]
 PRESET = REPO / "configs" / "machines" / "palida.yaml"
-PKMCTL = Path(sys.executable).parent / "pkmctl"
-ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1", OMP_NUM_THREADS="1")
 
 COMMENTS = ["# PALIDA, test run", "# logged at 1 kHz"]
 FIRST_DATA_ROW = len(COMMENTS) + 2  # the header is row 3, sample 0 is row 4
@@ -79,7 +76,7 @@ def config_text(csv: str = "run.csv", extra: str = "") -> str:
 
 
 def pkmctl(folder: Path, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([str(PKMCTL), *args], cwd=folder, env=ENV, capture_output=True, text=True, timeout=120)
+    return subprocess.run([str(PKMCTL), *args], cwd=folder, env=SERVED, capture_output=True, text=True, timeout=120)
 
 
 def test_column_letters():

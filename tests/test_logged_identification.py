@@ -33,7 +33,7 @@ from pkmctl.machine.kinematics import inverse_kinematics
 from pkmctl.presets import nominal_model
 from pkmctl.plant.simulate import EFFECTS
 
-from helpers import ENV, PKMCTL, dump_yaml, pkmctl
+from helpers import PKMCTL, SERVED, dump_yaml, pkmctl
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs/measurement-csv.md"
@@ -95,7 +95,7 @@ def example(logged, tmp_path_factory) -> Path:
         (folder / name).write_text(text, encoding="utf-8")
     assert [c[:2] for c in commands] == [["pkmctl", "import-measurements"]] * 2 + [["pkmctl", "identify"]]
     for command in commands:
-        result = subprocess.run([str(PKMCTL), *command[1:]], cwd=folder, capture_output=True, text=True, env=ENV,
+        result = subprocess.run([str(PKMCTL), *command[1:]], cwd=folder, capture_output=True, text=True, env=SERVED,
                                 timeout=300)
         assert result.returncode == 0 and "Traceback" not in result.stderr, (command, result.stderr)
     return folder

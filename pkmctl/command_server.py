@@ -1,0 +1,237 @@
+"""A warm command server: `pkmctl` commands run as forks of one process that has imported the CLI
+and loaded numba's machine code once, instead of each paying that start (1-2 s of CPU) again.
+
+Start it with `python -m pkmctl.command_server SOCKET` (it listens on the Unix socket SOCKET once
+warm, and ends with its parent or on SIGTERM) and set PKMCTL_SERVER=SOCKET in the environment of
+the `pkmctl` commands that should use it. A command then sends its arguments, working directory,
+environment and standard streams (the file descriptors themselves) to the server, which forks a
+worker that runs the command exactly as the console script would; the command's exit status is
+the worker's, and SIGINT and SIGTERM sent to the command are passed on to the worker.
+
+The console script runs the command itself (as without a server) when the socket does not answer,
+for `pkmctl sweep` (whose local cluster forks its own workers), and when the command's
+environment differs from the server's in a variable read at import time (numba's, the BLAS
+libraries', numpy's, Python's: IMPORT_TIME_PREFIXES), since the server's imports saw its own.
+
+This module imports only the standard library: the console script imports it before anything else.
+"""
+from __future__ import annotations
+
+import json
+import os
+import select
+import signal
+import socket
+import sys
+
+IMPORT_TIME_PREFIXES = ("NUMBA_", "OPENBLAS_", "GOTO", "OMP_", "MKL_", "NPY_", "PYTHON", "MPL", "HDF5_", "KMP_")
+_MAX_MESSAGE = 1 << 20  # bytes: arguments and environment of one command
+
+
+def _import_time_environment(env: dict[str, str]) -> dict[str, str]:
+    return {k: v for k, v in env.items() if k.startswith(IMPORT_TIME_PREFIXES)}
+
+
+# --- the client: the console script ---------------------------------------------------------------
+
+
+def forward(argv: list[str]) -> int | None:
+    """Run `pkmctl ARGV` in the server named by PKMCTL_SERVER and return its exit status, or None
+    when this command is to run here (no server named or answering, a sweep, another environment)."""
+    path = os.environ.get("PKMCTL_SERVER")
+    if not path or argv[:1] == ["sweep"]:
+        return None
+    conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    try:
+        conn.connect(path)
+    except OSError:
+        conn.close()
+        return None
+    worker: list[int] = []
+    pending: list[int] = []
+
+    def pass_on(signum: int, _frame: object) -> None:
+        if not worker:
+            pending.append(signum)  # the worker starts once the server answers
+            return
+        try:
+            os.kill(worker[0], signum)
+        except ProcessLookupError:
+            pass
+
+    ignored = [sig for sig in (signal.SIGINT, signal.SIGTERM) if signal.getsignal(sig) is signal.SIG_IGN]
+    previous = {sig: signal.signal(sig, pass_on) for sig in (signal.SIGINT, signal.SIGTERM) if sig not in ignored}
+    request = json.dumps({"argv": [sys.argv[0], *argv], "cwd": os.getcwd(), "env": dict(os.environ),
+                          "ignored": [int(sig) for sig in ignored]}) + "\n"
+    try:
+        socket.send_fds(conn, [request.encode()], [0, 1, 2])
+        reply = _read_line(conn)
+    except (OSError, ValueError):
+        reply = {"refused": True}
+    if reply.get("refused"):
+        conn.close()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        for signum in pending:  # before anything started: as if this process had received it
+            os.kill(os.getpid(), signum)
+        return None
+    worker.append(reply["pid"])
+    for signum in pending:
+        pass_on(signum, None)
+    try:
+        status = _read_line(conn)
+    except (OSError, ValueError):
+        sys.stderr.write("pkmctl: the command server ended before the command did\n")
+        return 1
+    if "signal" in status:  # the worker ended by a signal it did not handle: so does this process
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_DFL)
+        os.kill(os.getpid(), status["signal"])
+        return 128 + status["signal"]
+    return int(status["exit"])
+
+
+def _read_line(conn: socket.socket) -> dict:
+    data = b""
+    while not data.endswith(b"\n"):
+        chunk = conn.recv(4096)
+        if not chunk:
+            raise ValueError("connection closed")
+        data += chunk
+    return json.loads(data)
+
+
+# --- the server -----------------------------------------------------------------------------------
+
+
+def serve(path: str) -> None:
+    """Warm up, listen on `path` and fork a handler per command until SIGTERM or the parent's end."""
+    from pkmctl.sweep.execute import warm_up
+
+    parent = os.getppid()
+    warm_up()  # the CLI, every command module and the closed-loop kernels' machine code
+    for module in ("report", "ilc_design", "ilc_step", "response_excitation", "response_build", "response_import",
+                   "import_measurements", "identify_actuators", "blocked_piston_test",
+                   "evaluate_actuator_feedforward", "init"):
+        __import__(f"pkmctl.commands.{module}")
+    env = _import_time_environment(dict(os.environ))
+    listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    staging = f"{path}.{os.getpid()}.tmp"
+    listener.bind(staging)
+    listener.listen(64)
+    os.replace(staging, path)  # clients see the socket only once it accepts
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
+    try:
+        while os.getppid() == parent:
+            if not select.select([listener], [], [], 1.0)[0]:
+                _reap()
+                continue
+            conn, _ = listener.accept()
+            if os.fork() == 0:
+                listener.close()
+                signal.signal(signal.SIGTERM, signal.SIG_DFL)
+                os._exit(_handle(conn, env))
+            conn.close()
+            _reap()
+    finally:
+        listener.close()
+        try:
+            os.unlink(path)
+        except FileNotFoundError:
+            pass
+
+
+def _reap() -> None:
+    try:
+        while os.waitpid(-1, os.WNOHANG)[0]:
+            pass
+    except ChildProcessError:
+        pass
+
+
+def _handle(conn: socket.socket, env: dict[str, str]) -> int:
+    """The handler of one command (a fork of the server): fork the worker, pass on its status; kill
+    it if the client goes away first."""
+    message, fds, _flags, _addr = socket.recv_fds(conn, _MAX_MESSAGE, 3)
+    while not message.endswith(b"\n"):
+        chunk = conn.recv(_MAX_MESSAGE)
+        if not chunk:
+            return 0
+        message += chunk
+    request = json.loads(message)
+    if len(fds) != 3 or _import_time_environment(request["env"]) != env:
+        for fd in fds:
+            os.close(fd)
+        conn.sendall(b'{"refused": true}\n')
+        return 0
+    worker = os.fork()
+    if worker == 0:
+        conn.close()
+        os._exit(_run(request, fds))
+    for fd in fds:
+        os.close(fd)
+    conn.sendall(json.dumps({"pid": worker}).encode() + b"\n")
+    ended = os.pidfd_open(worker)
+    while True:
+        ready = select.select([conn, ended], [], [])[0]
+        if ended in ready:
+            break
+        if conn in ready and not conn.recv(1):  # the client went away: its command stops as on SIGTERM
+            os.kill(worker, signal.SIGTERM)
+            select.select([ended], [], [])
+    _, status = os.waitpid(worker, 0)
+    reply = ({"signal": os.WTERMSIG(status)} if os.WIFSIGNALED(status) else {"exit": os.WEXITSTATUS(status)})
+    try:
+        conn.sendall(json.dumps(reply).encode() + b"\n")
+    except OSError:
+        pass
+    return 0
+
+
+def _run(request: dict, fds: list[int]) -> int:
+    """The worker: the client's streams, directory, environment and arguments, then the console
+    script's main; returns its exit status."""
+    import io
+
+    from pkmctl.entry import run_here
+
+    for target, fd in enumerate(fds):
+        os.dup2(fd, target)
+        os.close(fd)
+    sys.stdin = io.TextIOWrapper(io.FileIO(0, "r", closefd=False), encoding="utf-8")
+    sys.stdout = io.TextIOWrapper(io.FileIO(1, "w", closefd=False), encoding="utf-8", line_buffering=os.isatty(1))
+    sys.stderr = io.TextIOWrapper(io.FileIO(2, "w", closefd=False), encoding="utf-8", errors="backslashreplace",
+                                  line_buffering=True)
+    os.chdir(request["cwd"])
+    os.environ.clear()
+    os.environ.update(request["env"])
+    sys.argv = request["argv"]
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGCHLD):
+        signal.signal(sig, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    for sig in request["ignored"]:  # as the client had them (a command started with nohup, say)
+        signal.signal(sig, signal.SIG_IGN)
+    try:
+        run_here()
+        code = 0
+    except SystemExit as done:
+        code = done.code if isinstance(done.code, int) else (0 if done.code is None else 1)
+        if not isinstance(done.code, (int, type(None))):
+            sys.stderr.write(f"{done.code}\n")
+    except KeyboardInterrupt:
+        code = 130
+    except BaseException:  # as the interpreter would: the traceback, exit 1
+        import traceback
+
+        traceback.print_exc()
+        code = 1
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except OSError:
+            pass
+    return code
+
+
+if __name__ == "__main__":
+    serve(sys.argv[1])
