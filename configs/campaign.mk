@@ -44,10 +44,18 @@ SQUARE_STUDIES ?= $(LAWS:%=square_%_decentralised) $(LAWS:%=square_%_decentralis
 STUDY_FILES := $(CIRCLE_STUDIES:%=$(OUT)/studies/%.h5) $(SQUARE_STUDIES:%=$(OUT)/studies/%.h5)
 REPORT := $(OUT)/report/report.html
 
+# Every pkmctl command of the campaign forks from one warm command server (`pkmctl serve`,
+# docs/architecture.md) instead of importing pkmctl and loading its compiled kernels again: this
+# make starts one and runs itself again inside it, with the same goals and variables.
+ifeq ($(PKMCTL_SERVER),)
+campaign: | $(SETUP)
+	@$(PKMCTL) serve -- $(MAKE) --no-print-directory campaign
+else
 campaign: $(REPORT)
 	@echo "campaign artefacts in $(OUT)/ (inspect any with: pkmctl inspect FILE)"
 	@echo "identified parameters: $(OUT)/parameters.csv; tracking: $(OUT)/tracking.csv"
 	@echo "report: $(REPORT) and $(OUT)/report/report.pdf (figures as PNG and PDF in $(OUT)/report/figures/)"
+endif
 
 $(OUT)/.exists:
 	mkdir -p $(OUT) && touch $@

@@ -60,6 +60,12 @@ def command_line() -> list[str]:
     return ["pkmctl", *sys.argv[1:]]
 
 
+def restart_clock() -> None:
+    """Count a command's time from now (a command server's worker: its CLI was imported long before)."""
+    global _STARTED
+    _STARTED = time.monotonic()
+
+
 def done(message: str, quiet: bool = False) -> None:
     """The last line of a command: what it made and its headline figure, with the time since the
     command started (imports included), so that a campaign prints one line per stage."""
@@ -566,6 +572,26 @@ def init_command(
 
     files = init.run(folder, machine)
     note(f"wrote {len(files)} files into {folder}; run `make campaign` there", quiet)
+
+
+@app.command("serve", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
+def serve_command(
+    command_and_arguments: Annotated[list[str], typer.Argument(
+        help="The command to run (a make, a script), with its arguments.", show_default=False, metavar="COMMAND...")],
+) -> None:
+    """Run COMMAND with a warm command server: every pkmctl command it starts forks from one process
+    that has imported pkmctl and loaded its compiled kernels, instead of paying 1-2 s of start each
+    (docs/architecture.md, The command server). Exits with COMMAND's status. `make campaign` uses it.
+
+    Example: pkmctl serve -- make -C my_campaign campaign
+    """
+    from pkmctl.command_server import around
+
+    try:
+        status = around(command_and_arguments)
+    except OSError as error:
+        raise typer.BadParameter(f"cannot run {command_and_arguments[0]!r}: {error.strerror}") from None
+    raise typer.Exit(status if status >= 0 else 128 - status)
 
 
 @command("diff", output_param=None)

@@ -3,7 +3,8 @@ and loaded numba's machine code once, instead of each paying that start (1-2 s o
 
 Start it with `python -m pkmctl.command_server SOCKET` (it listens on the Unix socket SOCKET once
 warm, and ends with its parent or on SIGTERM) and set PKMCTL_SERVER=SOCKET in the environment of
-the `pkmctl` commands that should use it. A command then sends its arguments, working directory,
+the `pkmctl` commands that should use it; or run a whole make with one around it:
+`pkmctl serve -- make campaign` (what `make campaign` does). A command then sends its arguments, working directory,
 environment and standard streams (the file descriptors themselves) to the server, which forks a
 worker that runs the command exactly as the console script would; the command's exit status is
 the worker's, and SIGINT and SIGTERM sent to the command are passed on to the worker.
@@ -108,8 +109,14 @@ def serve(path: str) -> None:
     """Warm up, listen on `path` and fork a handler per command until SIGTERM or the parent's end."""
     from pkmctl.sweep.execute import warm_up
 
+    import pkmctl.cli  # noqa: F401
+
     parent = os.getppid()
-    warm_up()  # the CLI, every command module and the closed-loop kernels' machine code
+    try:
+        os.setsid()  # a terminal's Ctrl-C reaches each command once, through its client, not the server
+    except OSError:  # already a process group's leader
+        pass
+    warm_up()  # every command module and the closed-loop kernels' machine code
     for module in ("report", "ilc_design", "ilc_step", "response_excitation", "response_build", "response_import",
                    "import_measurements", "identify_actuators", "blocked_piston_test",
                    "evaluate_actuator_feedforward", "init"):
@@ -193,6 +200,7 @@ def _run(request: dict, fds: list[int]) -> int:
     script's main; returns its exit status."""
     import io
 
+    from pkmctl.cli import restart_clock
     from pkmctl.entry import run_here
 
     for target, fd in enumerate(fds):
@@ -206,6 +214,7 @@ def _run(request: dict, fds: list[int]) -> int:
     os.environ.clear()
     os.environ.update(request["env"])
     sys.argv = request["argv"]
+    restart_clock()
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGCHLD):
         signal.signal(sig, signal.SIG_DFL)
     signal.signal(signal.SIGINT, signal.default_int_handler)
@@ -231,6 +240,29 @@ def _run(request: dict, fds: list[int]) -> int:
         except OSError:
             pass
     return code
+
+
+def around(command: list[str]) -> int:
+    """Run `command` with a server of its own named in its environment; returns its exit status.
+    The commands started before the server is warm (a few seconds) run in their own processes."""
+    import shutil
+    import subprocess
+    import tempfile
+
+    folder = tempfile.mkdtemp(prefix="pkmctl-server-")
+    path = os.path.join(folder, "socket")
+    server = subprocess.Popen([sys.executable, "-m", "pkmctl.command_server", path], stdin=subprocess.DEVNULL,
+                              stdout=subprocess.DEVNULL)
+    try:
+        # close_fds=False: a make keeps the jobserver its parent make handed it
+        child = subprocess.Popen(command, env={**os.environ, "PKMCTL_SERVER": path}, close_fds=False)
+        signal.signal(signal.SIGTERM, lambda signum, _frame: child.send_signal(signum))
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # a terminal's Ctrl-C reaches the command's group itself
+        return child.wait()
+    finally:
+        server.terminate()
+        server.wait()
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 if __name__ == "__main__":
