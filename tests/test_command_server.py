@@ -13,7 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from tests.helpers import ENV, PKMCTL, dump_yaml, startup_cpu_seconds, temp_files
+from tests.helpers import (ENV, PKMCTL, command_import_cpu_seconds, cpu_seconds, dump_yaml, startup_cpu_seconds,
+                           temp_files)
 
 ROOT = Path(__file__).resolve().parents[1]
 PRESET = ROOT / "configs" / "machines" / "palida.yaml"
@@ -51,22 +52,22 @@ def untimed(text: str) -> str:
 
 
 CIRCLE = {"machine": str(PRESET), "trajectory": {"kind": "circle", "centre": [0.0, 0.0, 0.65], "radius": 0.05,
-                                                  "path_speed": 0.1, "laps": 1}}
+                                                  "path_speed": 0.1, "ramp_time": 0.2, "laps": 1}}
 LONG_DESIGN = {"machine": str(PRESET), "trajectory": {"kind": "excitation", "fundamental_hz": 0.4, "harmonics": 5,
                                                        "periods": 2, "starts": 400, "refine": 3, "max_iterations": 400,
                                                        "seed": 3}}
 
 
-@pytest.mark.parametrize("args", [["design-trajectory", "circle.yaml", "-o", "{out}"],
-                                  ["design-trajectory", "missing.yaml", "-o", "{out}"],
-                                  ["design-trajectory", "circle.yaml", "--frobnicate"],
-                                  ["simulate", "--help"]],
+@pytest.mark.parametrize("args, code", [(["design-trajectory", "circle.yaml", "-o", "{out}"], 0),
+                                        (["design-trajectory", "missing.yaml", "-o", "{out}"], 2),
+                                        (["design-trajectory", "circle.yaml", "--frobnicate"], 2),
+                                        (["simulate", "--help"], 0)],
                          ids=["made", "missing-config", "unknown-option", "help"])
-def test_a_served_command_gives_what_the_console_script_gives(server, tmp_path, args):
+def test_a_served_command_gives_what_the_console_script_gives(server, tmp_path, args, code):
     dump_yaml(tmp_path / "circle.yaml", CIRCLE)
     served, served_cpu = run(tmp_path, [a.format(out="served.h5") for a in args], server)
     alone, alone_cpu = run(tmp_path, [a.format(out="alone.h5") for a in args], None)
-    assert served.returncode == alone.returncode
+    assert served.returncode == alone.returncode == code, (served.stderr, alone.stderr)
     assert untimed(served.stdout).replace("served.h5", "X") == untimed(alone.stdout).replace("alone.h5", "X")
     assert untimed(served.stderr).replace("served.h5", "X") == untimed(alone.stderr).replace("alone.h5", "X")
     assert (tmp_path / "served.h5").exists() == (tmp_path / "alone.h5").exists()
@@ -86,7 +87,11 @@ def test_sigterm_to_a_served_command_stops_it_as_it_stops_the_console_script(ser
         process = subprocess.Popen([str(PKMCTL), "design-trajectory", "design.yaml", "-o", f"{name}.h5"],
                                    cwd=tmp_path, env=environment, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                    text=True)
-        time.sleep(4.0 + (startup_cpu_seconds() if socket is None else 0.0))  # well inside the optimisation
+        if socket is None:  # past its imports (by its own CPU time, whatever the load), into the optimisation
+            while cpu_seconds(process.pid) < command_import_cpu_seconds("design_trajectory") + 1.0:
+                time.sleep(0.05)
+        else:  # the server's worker starts with everything imported
+            time.sleep(2.0)
         process.send_signal(signal.SIGTERM)
         out, err = process.communicate(timeout=120)
         results[name] = (process.returncode, out, err.replace(f"{name}.h5", "X"))
