@@ -46,8 +46,10 @@ REPORT := $(OUT)/report/report.html
 
 # Every pkmctl command of the campaign forks from one warm command server (`pkmctl serve`,
 # docs/architecture.md) instead of importing pkmctl and loading its compiled kernels again: this
-# make starts one and runs itself again inside it, with the same goals and variables.
-ifeq ($(PKMCTL_SERVER),)
+# make starts one and runs itself again inside it, with the same goals and variables (not for a
+# dry run, `make -n`, which runs no command, nor inside a server already).
+DRY_RUN := $(findstring n,$(firstword -$(MAKEFLAGS)))
+ifeq ($(PKMCTL_SERVER)$(DRY_RUN),)
 campaign: | $(SETUP)
 	@$(PKMCTL) serve -- $(MAKE) --no-print-directory campaign
 else
