@@ -11,8 +11,11 @@
 # Every core by default (JOBS=1 for one at a time). Each stage prints one line: what it made, its
 # headline figure and its time (QUIET=--quiet for none); no progress bars, which parallel stages
 # would draw over each other.
-JOBS ?= $(shell nproc 2>/dev/null || sysctl -n hw.ncpu 2>/dev/null || echo 1)
+# (nproc without OMP_NUM_THREADS, which it would obey: pkmctl runs single-threaded, make need not)
+JOBS ?= $(shell env -u OMP_NUM_THREADS -u OMP_THREAD_LIMIT nproc 2>/dev/null || sysctl -n hw.ncpu 2>/dev/null || echo 1)
+ifeq ($(CAMPAIGN_SERVED),)  # (the make inside `pkmctl serve`, below, shares its parent's jobs)
 MAKEFLAGS += -j$(JOBS)
+endif
 QUIET ?=
 RUN = @PKMCTL_PROGRESS=0 $(PKMCTL)
 
@@ -51,7 +54,7 @@ REPORT := $(OUT)/report/report.html
 DRY_RUN := $(findstring n,$(firstword -$(MAKEFLAGS)))
 ifeq ($(PKMCTL_SERVER)$(DRY_RUN),)
 campaign: | $(SETUP)
-	@$(PKMCTL) serve -- $(MAKE) --no-print-directory campaign
+	@$(PKMCTL) serve -- $(MAKE) --no-print-directory campaign CAMPAIGN_SERVED=yes
 else
 campaign: $(REPORT)
 	@echo "campaign artefacts in $(OUT)/ (inspect any with: pkmctl inspect FILE)"

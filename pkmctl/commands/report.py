@@ -5,6 +5,9 @@ at all, `report.html` (self-contained), `report.pdf` (the same content as one do
 from __future__ import annotations
 
 import io
+import os
+import pickle
+import signal
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -74,7 +77,7 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
     layout = kind.sections(campaign)
     with matplotlib.style.context("default"):  # a user's matplotlibrc does not change the report
         figures = kind.figures(campaign)
-        rendered = [(f, _render(f, "png"), _render(f, "pdf")) for f in figures]
+        rendered = _render_all(figures)
         document = document_pdf.render(config.title, layout, [(f, png) for f, png, _ in rendered], tables,
                                        [f"{s.path}\n{s.config_yaml}" for s in campaign.sources], PNG_DPI)
     provenance = Provenance.from_config(config, inputs=[machine_path] + [s.path for s in campaign.sources])
@@ -110,6 +113,46 @@ def _remove_stale(folder: Path, figure_files: set[str], table_files: set[str]) -
         for path in (folder / sub).glob(pattern):
             if path.name not in keep:
                 path.unlink(missing_ok=True)
+
+
+def _render_all(figures: list[ReportFigure]) -> list[tuple[ReportFigure, bytes, bytes]]:
+    """Each figure as (figure, PNG bytes, PDF bytes), in order. Every other figure is rendered by a
+    forked copy of this process on another core when there is one (the same bytes: the child holds
+    the same figures), which halves the report's longest step; if the child fails, this process
+    renders its figures itself."""
+    def both(f: ReportFigure) -> tuple[bytes, bytes]:
+        return _render(f, "png"), _render(f, "pdf")
+
+    theirs = figures[1::2]
+    if not theirs or len(os.sched_getaffinity(0)) < 2:
+        return [(f, *both(f)) for f in figures]
+    read, write = os.pipe()
+    child = os.fork()
+    if child == 0:
+        os.close(read)
+        for sig in (signal.SIGINT, signal.SIGTERM):  # the parent reports an interruption; the child just ends
+            signal.signal(sig, signal.SIG_DFL)
+        try:
+            with os.fdopen(write, "wb") as pipe:
+                pipe.write(pickle.dumps([both(f) for f in theirs]))
+        finally:
+            os._exit(0)
+    os.close(write)
+    try:
+        mine = [both(f) for f in figures[0::2]]
+        with os.fdopen(read, "rb") as pipe:
+            sent = pipe.read()
+    except BaseException:
+        os.kill(child, signal.SIGKILL)
+        os.waitpid(child, 0)
+        raise
+    os.waitpid(child, 0)
+    try:
+        rendered = pickle.loads(sent)
+    except (pickle.UnpicklingError, EOFError):  # the child ended without sending them all
+        rendered = [both(f) for f in theirs]
+    ordered = [mine[k // 2] if k % 2 == 0 else rendered[k // 2] for k in range(len(figures))]
+    return [(f, png, pdf) for f, (png, pdf) in zip(figures, ordered)]
 
 
 def _render(f: ReportFigure, fmt: str) -> bytes:
