@@ -27,6 +27,7 @@ import sys
 
 IMPORT_TIME_PREFIXES = ("NUMBA_", "OPENBLAS_", "GOTO", "OMP_", "MKL_", "NPY_", "PYTHON", "MPL", "HDF5_", "KMP_")
 _MAX_MESSAGE = 1 << 20  # bytes: arguments and environment of one command
+LAZY_IMPORTS = ("scipy.signal", "scipy.optimize", "scipy.interpolate", "scipy.stats", "pandas")
 
 
 def _import_time_environment(env: dict[str, str]) -> dict[str, str]:
@@ -42,11 +43,8 @@ def forward(argv: list[str]) -> int | None:
     path = os.environ.get("PKMCTL_SERVER")
     if not path or argv[:1] == ["sweep"]:
         return None
-    conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
-    try:
-        conn.connect(path)
-    except OSError:
-        conn.close()
+    conn = _connect(path)
+    if conn is None:
         return None
     worker: list[int] = []
     pending: list[int] = []
@@ -92,6 +90,33 @@ def forward(argv: list[str]) -> int | None:
     return int(status["exit"])
 
 
+def _connect(path: str) -> socket.socket | None:
+    """A connection to the server at `path`; while it is still warming up (its pid in
+    `path`.starting), wait for it; None if there is none."""
+    import time
+
+    while True:
+        conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+        try:
+            conn.connect(path)
+            return conn
+        except OSError:
+            conn.close()
+        try:
+            with open(f"{path}.starting", encoding="utf-8") as marker:
+                os.kill(int(marker.read()), 0)  # still there?
+        except (OSError, ValueError):  # no marker (no server, or it has just started listening), or it died
+            if os.path.exists(path) and not os.path.exists(f"{path}.starting"):
+                try:
+                    conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+                    conn.connect(path)
+                    return conn
+                except OSError:
+                    conn.close()
+            return None
+        time.sleep(0.05)
+
+
 def _read_line(conn: socket.socket) -> dict:
     data = b""
     while not data.endswith(b"\n"):
@@ -106,28 +131,36 @@ def _read_line(conn: socket.socket) -> dict:
 
 
 def serve(path: str) -> None:
-    """Warm up, listen on `path` and fork a handler per command until SIGTERM or the parent's end."""
-    from pkmctl.sweep.execute import warm_up
-
-    import pkmctl.cli  # noqa: F401
-
+    """Warm up, listen on `path` and fork a handler per command until SIGTERM or the parent's end.
+    While it warms up, `path`.starting names its pid: a command waits for it rather than compiling
+    the same kernels beside it."""
     parent = os.getppid()
+    starting = f"{path}.starting"
+    with open(f"{starting}.tmp", "w", encoding="utf-8") as marker:
+        marker.write(str(os.getpid()))
+    os.replace(f"{starting}.tmp", starting)
     try:
         os.setsid()  # a terminal's Ctrl-C reaches each command once, through its client, not the server
     except OSError:  # already a process group's leader
         pass
-    warm_up()  # every command module and the closed-loop kernels' machine code
-    for module in ("report", "ilc_design", "ilc_step", "response_excitation", "response_build", "response_import",
-                   "import_measurements", "identify_actuators", "blocked_piston_test",
-                   "evaluate_actuator_feedforward", "init"):
-        __import__(f"pkmctl.commands.{module}")
-    env = _import_time_environment(dict(os.environ))
-    listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
-    staging = f"{path}.{os.getpid()}.tmp"
-    listener.bind(staging)
-    listener.listen(64)
-    os.replace(staging, path)  # clients see the socket only once it accepts
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
+    try:
+        try:
+            import pkmctl.cli  # noqa: F401
+
+            _warm_up()
+        except Exception as error:  # the commands run on their own, as without a server
+            sys.stderr.write(f"pkmctl: the command server did not start ({type(error).__name__}: {error}); "
+                             "each command runs on its own\n")
+            return
+        env = _import_time_environment(dict(os.environ))
+        listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+        staging = f"{path}.{os.getpid()}.tmp"
+        listener.bind(staging)
+        listener.listen(64)
+        os.replace(staging, path)  # clients see the socket only once it accepts
+    finally:
+        os.unlink(starting)
     try:
         while os.getppid() == parent:
             if not select.select([listener], [], [], 1.0)[0]:
@@ -146,6 +179,50 @@ def serve(path: str) -> None:
             os.unlink(path)
         except FileNotFoundError:
             pass
+
+
+def _warm_up() -> None:
+    """Import every command module and have numba's machine code of the kernels the commands use in
+    this process: the closed loop under PD here while a forked child compiles (or loads) the others
+    on another core, then those from the cache just filled. One server at a time (a lock beside the
+    system's temporary files), so that two servers do not compile the same kernel twice."""
+    import fcntl
+    import tempfile
+
+    from pkmctl.sweep.execute import warm_up
+
+    for module in ("report", "ilc_design", "ilc_step", "response_excitation", "response_build", "response_import",
+                   "import_measurements", "identify_actuators", "blocked_piston_test",
+                   "evaluate_actuator_feedforward", "init"):
+        __import__(f"pkmctl.commands.{module}")
+    for module in LAZY_IMPORTS:  # what the stages import where they need it (a second each, for a fresh process)
+        __import__(module)
+    with open(os.path.join(tempfile.gettempdir(), f"pkmctl-compile-{os.getuid()}.lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        child = os.fork() if len(os.sched_getaffinity(0)) > 1 else None
+        if child == 0:
+            try:
+                _compile_the_others()
+            finally:
+                os._exit(0)
+        warm_up()
+        if child:
+            os.waitpid(child, 0)
+        _compile_the_others()
+
+
+def _compile_the_others() -> None:
+    """The identification's kernels (a one-harmonic excitation design) and the closed loop under
+    computed-force feedback. (Not the hydraulic machine's: a PaLiDA campaign would wait for it.)"""
+    import pkmctl
+    from pkmctl.config import ExcitationSpec, FeedbackConfig
+
+    machine = pkmctl.build_machine(pkmctl.load_preset("palida"))
+    pkmctl.design_trajectory(machine, ExcitationSpec(harmonics=1, periods=1, starts=1, refine=1, max_iterations=1,
+                                                     grid_points=20))
+    small = pkmctl.design_trajectory(machine, pkmctl.CircleSpec(centre=[0, 0, 0.65], radius=0.005,
+                                                               path_speed=0.05, ramp_time=0.05)).trajectory
+    pkmctl.simulate(machine, small, pkmctl.RunSettings(seed=0, feedback=FeedbackConfig(law="computed_force")))
 
 
 def _reap() -> None:
@@ -248,11 +325,14 @@ def around(command: list[str]) -> int:
     import shutil
     import subprocess
     import tempfile
+    import time
 
     folder = tempfile.mkdtemp(prefix="pkmctl-server-")
     path = os.path.join(folder, "socket")
     server = subprocess.Popen([sys.executable, "-m", "pkmctl.command_server", path], stdin=subprocess.DEVNULL,
                               stdout=subprocess.DEVNULL)
+    while not (os.path.exists(f"{path}.starting") or os.path.exists(path)) and server.poll() is None:
+        time.sleep(0.01)  # its first act (some 50 ms): from then on, the commands wait for it
     try:
         # close_fds=False: a make keeps the jobserver its parent make handed it
         child = subprocess.Popen(command, env={**os.environ, "PKMCTL_SERVER": path}, close_fds=False)
