@@ -17,5 +17,5 @@ trajectory:
   starts: 20
   refine: 1
   max_iterations: 80
-  grid_points: 100
+  grid_points: 150
   seed: 0
