@@ -49,12 +49,13 @@ REPORT := $(OUT)/report/report.html
 
 # Every pkmctl command of the campaign forks from one warm command server (`pkmctl serve`,
 # docs/architecture.md) instead of importing pkmctl and loading its compiled kernels again: this
-# make starts one and runs itself again inside it, with the same goals and variables (not for a
-# dry run, `make -n`, which runs no command, nor inside a server already).
+# make starts one and runs itself again inside it, with the same makefile and variables. Only for
+# `make campaign` alone (another goal beside it would be made by both makes at once), not for a
+# dry run (`make -n` runs no command) and not inside a server already.
 DRY_RUN := $(findstring n,$(firstword -$(MAKEFLAGS)))
-ifeq ($(PKMCTL_SERVER)$(DRY_RUN),)
+ifeq ($(PKMCTL_SERVER)$(DRY_RUN)$(filter-out campaign,$(or $(MAKECMDGOALS),campaign)),)
 campaign: | $(SETUP)
-	@$(PKMCTL) serve -- $(MAKE) --no-print-directory campaign CAMPAIGN_SERVED=yes
+	@$(PKMCTL) serve -- $(MAKE) --no-print-directory -f $(firstword $(MAKEFILE_LIST)) campaign CAMPAIGN_SERVED=yes
 else
 campaign: $(REPORT)
 	@echo "campaign artefacts in $(OUT)/ (inspect any with: pkmctl inspect FILE)"

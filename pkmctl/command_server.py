@@ -28,6 +28,8 @@ import sys
 IMPORT_TIME_PREFIXES = ("NUMBA_", "OPENBLAS_", "GOTO", "OMP_", "MKL_", "NPY_", "PYTHON", "MPL", "HDF5_", "KMP_")
 _MAX_MESSAGE = 1 << 20  # bytes: arguments and environment of one command
 LAZY_IMPORTS = ("scipy.signal", "scipy.optimize", "scipy.interpolate", "scipy.stats", "pandas")
+WARM_UP_WAIT = 180.0  # s a command waits for a server still warming up (compiling, on a cold cache)
+ANSWER_TIMEOUT = 60.0  # s a command waits for a listening server to start it
 
 
 def _import_time_environment(env: dict[str, str]) -> dict[str, str]:
@@ -39,13 +41,15 @@ def _import_time_environment(env: dict[str, str]) -> dict[str, str]:
 
 def forward(argv: list[str]) -> int | None:
     """Run `pkmctl ARGV` in the server named by PKMCTL_SERVER and return its exit status, or None
-    when this command is to run here (no server named or answering, a sweep, another environment)."""
+    when this command is to run here (no server named or answering, a sweep, a `serve`, another
+    environment)."""
     path = os.environ.get("PKMCTL_SERVER")
-    if not path or argv[:1] == ["sweep"]:
+    if not path or argv[:1] in (["sweep"], ["serve"]):
         return None
     conn = _connect(path)
     if conn is None:
         return None
+    replies = conn.makefile("rb")  # one buffer: the pid and the status may arrive in one read
     worker: list[int] = []
     pending: list[int] = []
 
@@ -60,12 +64,17 @@ def forward(argv: list[str]) -> int | None:
 
     ignored = [sig for sig in (signal.SIGINT, signal.SIGTERM) if signal.getsignal(sig) is signal.SIG_IGN]
     previous = {sig: signal.signal(sig, pass_on) for sig in (signal.SIGINT, signal.SIGTERM) if sig not in ignored}
-    request = json.dumps({"argv": [sys.argv[0], *argv], "cwd": os.getcwd(), "env": dict(os.environ),
-                          "ignored": [int(sig) for sig in ignored]}) + "\n"
+    umask = os.umask(0)
+    os.umask(umask)
     try:
-        socket.send_fds(conn, [request.encode()], [0, 1, 2])
-        reply = _read_line(conn)
-    except (OSError, ValueError):
+        request = json.dumps({"argv": [sys.argv[0], *argv], "cwd": os.getcwd(), "env": dict(os.environ),
+                              "ignored": [int(sig) for sig in ignored], "umask": umask,
+                              "streams": [[s.encoding, s.errors] for s in (sys.stdin, sys.stdout, sys.stderr)]})
+        socket.send_fds(conn, [request.encode() + b"\n"], [0, 1, 2])
+        conn.settimeout(ANSWER_TIMEOUT)
+        reply = _read_line(replies)
+        conn.settimeout(None)
+    except (OSError, ValueError, AttributeError):  # no such directory, closed streams, no answer: run here
         reply = {"refused": True}
     if reply.get("refused"):
         conn.close()
@@ -78,7 +87,7 @@ def forward(argv: list[str]) -> int | None:
     for signum in pending:
         pass_on(signum, None)
     try:
-        status = _read_line(conn)
+        status = _read_line(replies)
     except (OSError, ValueError):
         sys.stderr.write("pkmctl: the command server ended before the command did\n")
         return 1
@@ -91,10 +100,12 @@ def forward(argv: list[str]) -> int | None:
 
 
 def _connect(path: str) -> socket.socket | None:
-    """A connection to the server at `path`; while it is still warming up (its pid in
-    `path`.starting), wait for it; None if there is none."""
+    """A connection to the server at `path`; while it is still warming up (`path`.starting exists
+    and it holds the marker's lock), wait for it, at most WARM_UP_WAIT s; None if there is none."""
+    import fcntl
     import time
 
+    deadline = time.monotonic() + WARM_UP_WAIT
     while True:
         conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
         try:
@@ -103,28 +114,31 @@ def _connect(path: str) -> socket.socket | None:
         except OSError:
             conn.close()
         try:
-            with open(f"{path}.starting", encoding="utf-8") as marker:
-                os.kill(int(marker.read()), 0)  # still there?
-        except (OSError, ValueError):  # no marker (no server, or it has just started listening), or it died
-            if os.path.exists(path) and not os.path.exists(f"{path}.starting"):
-                try:
-                    conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
-                    conn.connect(path)
-                    return conn
-                except OSError:
-                    conn.close()
+            with open(f"{path}.starting", "rb") as marker:
+                fcntl.flock(marker, fcntl.LOCK_SH | fcntl.LOCK_NB)
+            starting = False  # the lock was free: its server has died (or has just started listening)
+        except BlockingIOError:
+            starting = True
+        except OSError:
+            starting = False  # no marker
+        if not starting:
+            conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+            try:
+                conn.connect(path)
+                return conn
+            except OSError:
+                conn.close()
+                return None
+        if time.monotonic() > deadline:
             return None
         time.sleep(0.05)
 
 
-def _read_line(conn: socket.socket) -> dict:
-    data = b""
-    while not data.endswith(b"\n"):
-        chunk = conn.recv(4096)
-        if not chunk:
-            raise ValueError("connection closed")
-        data += chunk
-    return json.loads(data)
+def _read_line(replies) -> dict:
+    line = replies.readline()
+    if not line.endswith(b"\n"):
+        raise ValueError("connection closed")
+    return json.loads(line)
 
 
 # --- the server -----------------------------------------------------------------------------------
@@ -134,10 +148,14 @@ def serve(path: str) -> None:
     """Warm up, listen on `path` and fork a handler per command until SIGTERM or the parent's end.
     While it warms up, `path`.starting names its pid: a command waits for it rather than compiling
     the same kernels beside it."""
+    import fcntl
+
     parent = os.getppid()
     starting = f"{path}.starting"
-    with open(f"{starting}.tmp", "w", encoding="utf-8") as marker:
-        marker.write(str(os.getpid()))
+    marker = open(f"{starting}.tmp", "w", encoding="utf-8")  # held, locked, until the server listens
+    fcntl.flock(marker, fcntl.LOCK_EX)
+    marker.write(str(os.getpid()))
+    marker.flush()
     os.replace(f"{starting}.tmp", starting)
     try:
         os.setsid()  # a terminal's Ctrl-C reaches each command once, through its client, not the server
@@ -145,22 +163,22 @@ def serve(path: str) -> None:
         pass
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
     try:
-        try:
-            import pkmctl.cli  # noqa: F401
+        import pkmctl.cli  # noqa: F401
 
-            _warm_up()
-        except Exception as error:  # the commands run on their own, as without a server
-            sys.stderr.write(f"pkmctl: the command server did not start ({type(error).__name__}: {error}); "
-                             "each command runs on its own\n")
-            return
+        _warm_up()
         env = _import_time_environment(dict(os.environ))
         listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
         staging = f"{path}.{os.getpid()}.tmp"
         listener.bind(staging)
         listener.listen(64)
         os.replace(staging, path)  # clients see the socket only once it accepts
+    except Exception as error:  # the commands run on their own, as without a server
+        sys.stderr.write(f"pkmctl: the command server did not start ({type(error).__name__}: {error}); "
+                         "each command runs on its own\n")
+        return
     finally:
         os.unlink(starting)
+        marker.close()
     try:
         while os.getppid() == parent:
             if not select.select([listener], [], [], 1.0)[0]:
@@ -168,9 +186,13 @@ def serve(path: str) -> None:
                 continue
             conn, _ = listener.accept()
             if os.fork() == 0:
-                listener.close()
-                signal.signal(signal.SIGTERM, signal.SIG_DFL)
-                os._exit(_handle(conn, env))
+                status = 1
+                try:
+                    listener.close()
+                    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+                    status = _handle(conn, env)
+                finally:  # whatever happens in a handler, it never returns into the server's loop
+                    os._exit(status)
             conn.close()
             _reap()
     finally:
@@ -234,8 +256,8 @@ def _reap() -> None:
 
 
 def _handle(conn: socket.socket, env: dict[str, str]) -> int:
-    """The handler of one command (a fork of the server): fork the worker, pass on its status; kill
-    it if the client goes away first."""
+    """The handler of one command (a fork of the server): fork the worker, pass on its status; stop
+    it (SIGTERM) if the client goes away first."""
     message, fds, _flags, _addr = socket.recv_fds(conn, _MAX_MESSAGE, 3)
     while not message.endswith(b"\n"):
         chunk = conn.recv(_MAX_MESSAGE)
@@ -248,21 +270,25 @@ def _handle(conn: socket.socket, env: dict[str, str]) -> int:
             os.close(fd)
         conn.sendall(b'{"refused": true}\n')
         return 0
+    # SIGINT and SIGTERM held back until the worker has the console script's handlers
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
     worker = os.fork()
     if worker == 0:
-        conn.close()
-        os._exit(_run(request, fds))
+        status = 1
+        try:
+            conn.close()
+            status = _run(request, fds)
+        finally:
+            os._exit(status)
     for fd in fds:
         os.close(fd)
-    conn.sendall(json.dumps({"pid": worker}).encode() + b"\n")
-    ended = os.pidfd_open(worker)
-    while True:
-        ready = select.select([conn, ended], [], [])[0]
-        if ended in ready:
-            break
-        if conn in ready and not conn.recv(1):  # the client went away: its command stops as on SIGTERM
-            os.kill(worker, signal.SIGTERM)
-            select.select([ended], [], [])
+    try:
+        conn.sendall(json.dumps({"pid": worker}).encode() + b"\n")
+    except OSError:  # the client is gone before its command started
+        os.kill(worker, signal.SIGKILL)
+        os.waitpid(worker, 0)
+        return 0
+    _wait_for(worker, conn)
     _, status = os.waitpid(worker, 0)
     reply = ({"signal": os.WTERMSIG(status)} if os.WIFSIGNALED(status) else {"exit": os.WEXITSTATUS(status)})
     try:
@@ -272,21 +298,47 @@ def _handle(conn: socket.socket, env: dict[str, str]) -> int:
     return 0
 
 
+def _wait_for(worker: int, conn: socket.socket) -> None:
+    """Wait until the worker ends; if the client hangs up first, stop its command as SIGTERM does."""
+    try:
+        ended = os.pidfd_open(worker)
+    except (AttributeError, OSError):  # no pidfd (a kernel before 5.3, a sandbox): poll
+        ended = None
+    watched = [conn] + ([ended] if ended is not None else [])
+    try:
+        while True:
+            ready = select.select(watched, [], [], None if ended is not None else 0.05)[0]
+            if ended in ready or (ended is None and os.waitid(os.P_PID, worker, os.WEXITED | os.WNOHANG | os.WNOWAIT)):
+                return
+            if conn in ready:
+                try:
+                    gone = not conn.recv(1)
+                except OSError:
+                    gone = True
+                if gone:
+                    os.kill(worker, signal.SIGTERM)
+                    watched.remove(conn)
+    finally:
+        if ended is not None:
+            os.close(ended)
+
+
 def _run(request: dict, fds: list[int]) -> int:
     """The worker: the client's streams, directory, environment and arguments, then the console
     script's main; returns its exit status."""
-    import io
-
     from pkmctl.cli import restart_clock
     from pkmctl.entry import run_here
 
     for target, fd in enumerate(fds):
-        os.dup2(fd, target)
-        os.close(fd)
-    sys.stdin = io.TextIOWrapper(io.FileIO(0, "r", closefd=False), encoding="utf-8")
-    sys.stdout = io.TextIOWrapper(io.FileIO(1, "w", closefd=False), encoding="utf-8", line_buffering=os.isatty(1))
-    sys.stderr = io.TextIOWrapper(io.FileIO(2, "w", closefd=False), encoding="utf-8", errors="backslashreplace",
-                                  line_buffering=True)
+        if fd != target:
+            os.dup2(fd, target)
+            os.close(fd)
+    (in_encoding, in_errors), (out_encoding, out_errors), (err_encoding, err_errors) = request["streams"]
+    sys.stdin = open(0, "r", encoding=in_encoding, errors=in_errors, closefd=False)
+    sys.stdout = open(1, "w", encoding=out_encoding, errors=out_errors, closefd=False,
+                      buffering=-1 if not os.isatty(1) else 1)
+    sys.stderr = open(2, "w", encoding=err_encoding, errors=err_errors, closefd=False, buffering=1)
+    os.umask(request["umask"])
     os.chdir(request["cwd"])
     os.environ.clear()
     os.environ.update(request["env"])
@@ -297,8 +349,12 @@ def _run(request: dict, fds: list[int]) -> int:
     signal.signal(signal.SIGINT, signal.default_int_handler)
     for sig in request["ignored"]:  # as the client had them (a command started with nohup, say)
         signal.signal(sig, signal.SIG_IGN)
+
+    def handlers_installed() -> None:  # a signal held back since the fork arrives now, inside the command
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+
     try:
-        run_here()
+        run_here(handlers_installed)
         code = 0
     except SystemExit as done:
         code = done.code if isinstance(done.code, int) else (0 if done.code is None else 1)
@@ -321,7 +377,8 @@ def _run(request: dict, fds: list[int]) -> int:
 
 def around(command: list[str]) -> int:
     """Run `command` with a server of its own named in its environment; returns its exit status.
-    The commands started before the server is warm (a few seconds) run in their own processes."""
+    A command started while the server warms up (a few seconds; on a cold numba cache, its compile)
+    waits for it."""
     import shutil
     import subprocess
     import tempfile
@@ -329,11 +386,11 @@ def around(command: list[str]) -> int:
 
     folder = tempfile.mkdtemp(prefix="pkmctl-server-")
     path = os.path.join(folder, "socket")
-    server = subprocess.Popen([sys.executable, "-m", "pkmctl.command_server", path], stdin=subprocess.DEVNULL,
-                              stdout=subprocess.DEVNULL)
-    while not (os.path.exists(f"{path}.starting") or os.path.exists(path)) and server.poll() is None:
-        time.sleep(0.01)  # its first act (some 50 ms): from then on, the commands wait for it
+    server = subprocess.Popen([sys.executable, "-P", "-m", "pkmctl.command_server", path], stdin=subprocess.DEVNULL,
+                              stdout=subprocess.DEVNULL)  # -P: no module of the current folder shadows one
     try:
+        while not (os.path.exists(f"{path}.starting") or os.path.exists(path)) and server.poll() is None:
+            time.sleep(0.01)  # its first act (some 50 ms): from then on, the commands wait for it
         # close_fds=False: a make keeps the jobserver its parent make handed it
         child = subprocess.Popen(command, env={**os.environ, "PKMCTL_SERVER": path}, close_fds=False)
         signal.signal(signal.SIGTERM, lambda signum, _frame: child.send_signal(signum))

@@ -47,17 +47,20 @@ def main() -> None:
     _guarded(serve=True)
 
 
-def run_here() -> None:
-    """The console script's command in this process (a command server's worker calls it)."""
-    _guarded(serve=False)
+def run_here(handlers_installed=None) -> None:
+    """The console script's command in this process (a command server's worker calls it, with
+    `handlers_installed` called once the signal handlers are in place)."""
+    _guarded(serve=False, handlers_installed=handlers_installed)
 
 
-def _guarded(serve: bool) -> None:
+def _guarded(serve: bool, handlers_installed=None) -> None:
     for sig in _SIGNALS:
         if signal.getsignal(sig) is not signal.SIG_IGN:
             signal.signal(sig, _stop)
     phase = "before the command started; nothing was written"
     try:
+        if handlers_installed is not None:
+            handlers_installed()
         if serve:
             from pkmctl.command_server import forward
 

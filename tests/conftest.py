@@ -113,11 +113,15 @@ def pytest_configure(config) -> None:
     from tests.helpers import ENV, SERVER
 
     SERVER.unlink(missing_ok=True)
-    _SERVERS.append(subprocess.Popen([sys.executable, "-m", "pkmctl.command_server", str(SERVER)], env=ENV,
+    _SERVERS.append(subprocess.Popen([sys.executable, "-P", "-m", "pkmctl.command_server", str(SERVER)], env=ENV,
                                      stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
 
 
 def pytest_unconfigure(config) -> None:
     for server in _SERVERS:
         server.terminate()
-        server.wait(timeout=30)
+        try:
+            server.wait(timeout=30)
+        except subprocess.TimeoutExpired:  # still compiling on a cold cache
+            server.kill()
+            server.wait()

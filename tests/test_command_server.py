@@ -24,7 +24,7 @@ PRESET = ROOT / "configs" / "machines" / "palida.yaml"
 def server(tmp_path_factory) -> Path:
     """A server of this module's own, warm (its socket exists once it accepts)."""
     socket = tmp_path_factory.mktemp("server") / "pkmctl.sock"
-    process = subprocess.Popen([sys.executable, "-m", "pkmctl.command_server", str(socket)], env=ENV,
+    process = subprocess.Popen([sys.executable, "-P", "-m", "pkmctl.command_server", str(socket)], env=ENV,
                                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.monotonic() + 300  # a cold numba cache compiles the closed-loop kernel first
     while not socket.exists():
@@ -139,3 +139,14 @@ def test_no_server_answering_runs_the_command_in_its_own_process(tmp_path):
     result, cpu = run(tmp_path, ["design-trajectory", "circle.yaml", "-o", "out.h5"], tmp_path / "nobody.sock")
     assert result.returncode == 0 and (tmp_path / "out.h5").exists(), result.stderr
     assert "Traceback" not in result.stderr
+
+
+def test_a_server_that_died_while_warming_up_keeps_no_command_waiting(tmp_path):
+    dump_yaml(tmp_path / "circle.yaml", CIRCLE)
+    socket = tmp_path / "dead.sock"
+    # what a server killed during its warm-up leaves: its marker, no longer locked by any process
+    (tmp_path / "dead.sock.starting").write_text("1", encoding="utf-8")
+    began = time.monotonic()
+    result, _ = run(tmp_path, ["design-trajectory", "circle.yaml", "-o", "out.h5"], socket)
+    assert result.returncode == 0 and (tmp_path / "out.h5").exists(), result.stderr
+    assert time.monotonic() - began < 60  # it ran on its own, rather than wait for the server

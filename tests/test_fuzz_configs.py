@@ -1091,7 +1091,7 @@ def design_circle(folder: Path, trajectory: dict, preset: dict | None = None) ->
     config = folder / "c.yaml"
     config.write_text(dump({"machine": "palida.yaml", "trajectory": circle}), encoding="utf-8")
     result = subprocess.run([str(PKMCTL), "design-trajectory", str(config), "-o", str(folder / "t.h5")],
-                            capture_output=True, text=True, env=SERVED, timeout=60)
+                            capture_output=True, text=True, env=SERVED, timeout=300)
     err = [line for line in result.stderr.splitlines() if line.strip()]
     return config, result, err, f"exit {result.returncode}\n{result.stderr}"
 

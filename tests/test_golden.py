@@ -21,7 +21,7 @@ from pathlib import Path
 import h5py
 import pytest
 
-from helpers import ENV, PKMCTL, SERVED, make_stages, pkmctl
+from helpers import ENV, PKMCTL, make_stages, pkmctl
 
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = ROOT / "data/golden"
@@ -57,9 +57,10 @@ def run_golden_campaign(root: Path, extra_env: dict[str, str] | None = None) -> 
     shutil.copy(ROOT / "configs/campaign.mk", root / "configs/campaign.mk")
     shutil.copytree(GOLDEN / "configs", root / "data/golden/configs")
     shutil.copy(GOLDEN / "Makefile", root / "data/golden/Makefile")
-    # JOBS=1: one core, as every test worker has (the campaign's default is every core)
+    # JOBS=1: one core, as every test worker has (the campaign's default is every core). The make runs
+    # as a user's does: it starts its own command server (`pkmctl serve`) and runs again inside it.
     result = subprocess.run(["make", "-C", str(root / "data/golden"), "campaign", f"PKMCTL={PKMCTL}", "JOBS=1"],
-                            capture_output=True, text=True, env={**SERVED, **(extra_env or {})}, timeout=900)
+                            capture_output=True, text=True, env={**ENV, **(extra_env or {})}, timeout=900)
     assert result.returncode == 0, result.stdout + result.stderr
     return root / "data/golden/campaign"
 

@@ -100,12 +100,12 @@ class DesignProblem:
         From the eigenvalues of the column-scaled Gram matrix A^T A (B x B, one BLAS-3 product per
         design) rather than an SVD of A (6 G x B): a quarter of the time. Its relative round-off in
         the smallest eigenvalue is eps cond(A)^2; a design whose cond(A)^2 passes GRAM_COND_MAX gets the
-        SVD of A instead."""
+        SVD of A instead. A design with a column of zeros or of non-finite values gets 1e12."""
         a_base = self.base.base_regressor(regressor(self.model, self.base.structure, pose, twist, twist_dot))
         stacked = a_base.reshape(count, -1, a_base.shape[-1])  # (K, 6 G, B)
         scale = np.sqrt(np.mean(stacked**2, axis=1))
         out = np.full(count, 1e12)
-        usable = np.flatnonzero(np.all(scale > 0, axis=1))
+        usable = np.flatnonzero(np.all((scale > 0) & np.isfinite(scale), axis=1))
         scaled = stacked[usable] / scale[usable, None, :]
         eigen = np.linalg.eigvalsh(np.matmul(scaled.transpose(0, 2, 1), scaled))  # (K', B), ascending
         for k, values, matrix in zip(usable, eigen, scaled):
@@ -123,9 +123,12 @@ class DesignProblem:
         return out
 
 
-GRAM_COND_MAX = 1e8  # cond(A)^2 up to which the Gram matrix's eigenvalues give the criterion (eps 1e8 ~ 2e-8)
+# cond(A)^2 up to which the Gram matrix's eigenvalues give the criterion: their round-off, eps 1e6 ~ 2e-10
+# relative, stays far below the change SLSQP's finite differences make (about 1e-8); beyond, the SVD
+GRAM_COND_MAX = 1e6
 
 
+BISECTION_BATCH = 32  # designs evaluated together in the starts' bisections
 SAFETY_MARGIN = 0.01  # normalised margin the optimiser keeps, for the denser check of the final trajectory
 MARGIN_NAMES = ("stroke_min", "stroke_max", "cardan", "ball_joint", "jacobian_condition", "strut_speed",
                 "strut_acceleration", "force", "tilt", "box_x", "box_y", "box_z")
@@ -230,7 +233,8 @@ def scale_to_feasible(problem: DesignProblem, thetas: np.ndarray, top: float = 8
 
     def feasible(factors: np.ndarray) -> np.ndarray:
         designs = scaled(factors)
-        problem.evaluate_many(list(designs))
+        for first in range(0, len(designs), BISECTION_BATCH):  # the memory of a batch, not of every start
+            problem.evaluate_many(list(designs[first:first + BISECTION_BATCH]))
         return np.array([problem.evaluate(theta)[1].min() >= 0 for theta in designs])
 
     hi = np.full(len(thetas), top)

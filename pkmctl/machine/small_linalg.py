@@ -52,6 +52,8 @@ def lu_solve_columns(lu, piv, b):
 def condition_numbers(matrices: np.ndarray) -> np.ndarray:
     """2-norm condition numbers (...,) of square matrices (..., m, m), as np.linalg.cond gives them
     (to 1e-12 relative below 1e3), inf for a singular matrix and nan for one holding nan."""
+    if matrices.ndim < 2 or matrices.shape[-1] != matrices.shape[-2]:
+        raise ValueError(f"condition numbers of square matrices, not of shape {matrices.shape}")
     stacked = np.ascontiguousarray(matrices, dtype=np.float64).reshape(-1, *matrices.shape[-2:])
     out = np.empty(len(stacked))
     _condition_kernel(stacked, out)
@@ -79,7 +81,7 @@ def _condition_kernel(matrices, out):
                         alpha += a[i, p] * a[i, p]
                         beta += a[i, q] * a[i, q]
                         gamma += a[i, p] * a[i, q]
-                    if not abs(gamma) > 1e-15 * np.sqrt(alpha * beta):
+                    if not abs(gamma) > 1e-15 * np.sqrt(alpha) * np.sqrt(beta):
                         continue
                     rotated = True
                     zeta = (beta - alpha) / (2.0 * gamma)
