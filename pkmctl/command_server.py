@@ -3,16 +3,18 @@ and loaded numba's machine code once, instead of each paying that start (1-2 s o
 
 Start it with `python -m pkmctl.command_server SOCKET` (it listens on the Unix socket SOCKET once
 warm, and ends with its parent or on SIGTERM) and set PKMCTL_SERVER=SOCKET in the environment of
-the `pkmctl` commands that should use it; or run a whole make with one around it:
-`pkmctl serve -- make campaign` (what `make campaign` does). A command then sends its arguments, working directory,
-environment and standard streams (the file descriptors themselves) to the server, which forks a
-worker that runs the command exactly as the console script would; the command's exit status is
-the worker's, and SIGINT and SIGTERM sent to the command are passed on to the worker.
+the `pkmctl` commands that should use it; or run a whole make with one around it: `pkmctl serve --
+make campaign` (what `make campaign` does). A command then sends its arguments, working directory,
+environment, umask and standard streams (the file descriptors themselves) to the server, which
+forks a worker that runs the command exactly as the console script would; the command's exit
+status is the worker's, and SIGINT and SIGTERM sent to the command are passed on to the worker.
+While the server warms up (SOCKET.starting, locked), a command waits for it.
 
-The console script runs the command itself (as without a server) when the socket does not answer,
-for `pkmctl sweep` (whose local cluster forks its own workers), and when the command's
-environment differs from the server's in a variable read at import time (numba's, the BLAS
-libraries', numpy's, Python's: IMPORT_TIME_PREFIXES), since the server's imports saw its own.
+The console script runs the command itself (as without a server) when no server answers, for
+`pkmctl sweep` (whose local cluster forks its own workers) and `pkmctl serve`, and when the
+command's environment differs from the server's in a variable read at import time (numba's, the
+BLAS libraries', numpy's, Python's: IMPORT_TIME_PREFIXES), since the server's imports saw its own.
+docs/architecture.md (The command server) says what a served command does not take from its client.
 
 This module imports only the standard library: the console script imports it before anything else.
 """
@@ -106,32 +108,29 @@ def _connect(path: str) -> socket.socket | None:
     import time
 
     deadline = time.monotonic() + WARM_UP_WAIT
-    while True:
-        conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
-        try:
-            conn.connect(path)
-            return conn
-        except OSError:
-            conn.close()
+    while (conn := _try_connect(path)) is None:
         try:
             with open(f"{path}.starting", "rb") as marker:
                 fcntl.flock(marker, fcntl.LOCK_SH | fcntl.LOCK_NB)
-            starting = False  # the lock was free: its server has died (or has just started listening)
-        except BlockingIOError:
-            starting = True
-        except OSError:
-            starting = False  # no marker
-        if not starting:
-            conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
-            try:
-                conn.connect(path)
-                return conn
-            except OSError:
-                conn.close()
+        except BlockingIOError:  # its server holds it: still warming up
+            if time.monotonic() > deadline:
                 return None
-        if time.monotonic() > deadline:
-            return None
-        time.sleep(0.05)
+            time.sleep(0.05)
+            continue
+        except OSError:  # no marker
+            pass
+        return _try_connect(path)  # the server has died, or has just started listening
+    return conn
+
+
+def _try_connect(path: str) -> socket.socket | None:
+    conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    try:
+        conn.connect(path)
+        return conn
+    except OSError:
+        conn.close()
+        return None
 
 
 def _read_line(replies) -> dict:
