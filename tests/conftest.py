@@ -101,8 +101,8 @@ def pytest_collection_modifyitems(items) -> None:
 
 # Each test process starts a warm command server (pkmctl/command_server.py) for the console-script
 # runs of tests/helpers.py (SERVED): about 340 runs of `pkmctl` would otherwise each import the CLI
-# and load numba's machine code again (1-2 s of CPU each, half of the suite's time). Until it is
-# warm, and without it (PKMCTL_TEST_SERVER=0), the commands run in their own processes.
+# and load numba's machine code again (1-2 s of CPU each, half of the suite's time). While it warms
+# up they wait for it; without it (PKMCTL_TEST_SERVER=0) they run in their own processes.
 _SERVERS: list[subprocess.Popen] = []
 
 
