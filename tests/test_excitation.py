@@ -82,3 +82,24 @@ def test_designs_evaluated_together_equal_each_alone(machine):
                                    rtol=1e-12, atol=1e-12)
     margins = np.array([together.evaluate(t)[1] for t in designs])
     assert margins[3].min() < 0 < margins[[0, 1, 2, 4]].min(axis=1).max()  # the batch mixes kinds of design
+
+
+def test_the_starts_bisected_together_get_the_factor_each_gets_alone(machine):
+    """More starts than one batch (BISECTION_BATCH): each is scaled by the factor its own bisection
+    finds, and a start infeasible at any amplitude gets 0."""
+    from pkmctl.config import ExcitationSpec
+    from pkmctl.identification import excitation as ex
+    from pkmctl.trajectory.design import excitation_problem
+
+    spec = ExcitationSpec(**{**SMALL, "criterion": "condition"})
+    problem = excitation_problem(machine, spec)
+    rng = np.random.default_rng(9)
+    starts = np.array([ex.random_design(problem, rng) for _ in range(ex.BISECTION_BATCH + 5)])
+    starts[-1, :6] += [0.0, 0.0, 5.0, 0.0, 0.0, 0.0]  # an offset 5 m up: no amplitude is feasible
+    scaled, factors = ex.scale_to_feasible(problem, starts)
+    assert factors[-1] == 0.0 and np.all(factors[:-1] > 0)
+    for k in (0, ex.BISECTION_BATCH - 1, ex.BISECTION_BATCH):
+        (alone,), (factor,) = ex.scale_to_feasible(excitation_problem(machine, spec), starts[k])
+        assert factor == factors[k]
+        np.testing.assert_array_equal(alone, scaled[k])
+        assert problem.evaluate(alone)[1].min() >= 0

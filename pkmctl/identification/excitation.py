@@ -232,10 +232,11 @@ def scale_to_feasible(problem: DesignProblem, thetas: np.ndarray, top: float = 8
         return np.concatenate([thetas[:, :6], factors[:, None] * thetas[:, 6:]], axis=1)
 
     def feasible(factors: np.ndarray) -> np.ndarray:
-        designs = scaled(factors)
-        for first in range(0, len(designs), BISECTION_BATCH):  # the memory of a batch, not of every start
-            problem.evaluate_many(list(designs[first:first + BISECTION_BATCH]))
-        return np.array([problem.evaluate(theta)[1].min() >= 0 for theta in designs])
+        found = []
+        for batch in np.array_split(scaled(factors), -(-len(thetas) // BISECTION_BATCH)):  # a batch's memory
+            problem.evaluate_many(list(batch))  # each read back below from the cache, which holds the batch
+            found += [problem.evaluate(theta)[1].min() >= 0 for theta in batch]
+        return np.array(found)
 
     hi = np.full(len(thetas), top)
     lo = np.where(feasible(hi), top, 0.0)  # feasible at the top: bisected within [top, top] (cached)
