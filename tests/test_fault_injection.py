@@ -41,12 +41,14 @@ from ruamel.yaml import YAML
 from typer.testing import CliRunner
 
 import pkmctl.artefacts as artefacts
+from helpers import SERVER
 from pkmctl.cli import app
 
 REPO = Path(__file__).resolve().parents[1]
 PRESET = REPO / "configs" / "machines" / "palida.yaml"
 PKMCTL = Path(sys.executable).parent / "pkmctl"
 ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1", OMP_NUM_THREADS="1")
+SERVED = dict(ENV, PKMCTL_SERVER=str(SERVER))  # the console script, its command run in the tests' server
 YAML_OUT = YAML(typ="safe", pure=True)
 TEMP = re.compile(r"^\..+\.[0-9a-f]{12}\.tmp$")  # the temporary files of pkmctl.artefacts._atomic_target
 
@@ -488,9 +490,10 @@ def test_a_full_disk_is_one_clean_line_for_every_writing_command(inputs, small_d
         runs.append((name, work, [str(PKMCTL), COMMANDS[name][0], str(config), "-q", "-o", str(work / "out.h5")]))
 
     def run(case):
-        argv = case[2]
-        return subprocess.run(argv, cwd=inputs, capture_output=True, text=True, env=ENV, timeout=300,
-                              preexec_fn=_limit_file_size(limit))
+        # on the small tmpfs the console script's command runs in the tests' warm server; a file-size
+        # limit is the console script's own (a server keeps its limits): there it runs alone
+        return subprocess.run(case[2], cwd=inputs, capture_output=True, text=True, env=ENV if limit else SERVED,
+                              timeout=300, preexec_fn=_limit_file_size(limit))
 
     from concurrent.futures import ThreadPoolExecutor
 

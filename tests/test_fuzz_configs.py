@@ -1037,6 +1037,15 @@ def numeric_sites(doc: Any, name: str) -> list[Site]:
             and not isinstance(s.value, bool)]
 
 
+def one_site_per_key(found: list[Site]) -> list[Site]:
+    """The first site of each key, the elements of a list counting as one key (a Fourier
+    trajectory's dozens of amplitudes go one code path: each example tries one of them)."""
+    first: dict[tuple, Site] = {}
+    for site in found:
+        first.setdefault(tuple("*" if isinstance(step, int) else step for step in site.path), site)
+    return list(first.values())
+
+
 def trajectory_samples(config) -> float:
     """Samples the loaded design-trajectory config would make (its duration over its sample time)."""
     from pkmctl.config import ExcitationSpec
@@ -1063,7 +1072,7 @@ def test_huge_values_in_every_numeric_key_never_size_an_absurd_trajectory(folder
     @settings(FUZZ, max_examples=8)
     @given(doc=valid_documents("design-trajectory").filter(lambda d: d["trajectory"].get("kind", "circle") == kind))
     def run(doc):
-        for site in numeric_sites(doc, "design-trajectory"):
+        for site in one_site_per_key(numeric_sites(doc, "design-trajectory")):
             values = HUGE_INTS if site.node.get("type") == "integer" else HUGE_FLOATS
             for value in values:
                 mutant = put(copy.deepcopy(doc), site.path, value)
