@@ -63,8 +63,9 @@ def pack(model: MachineModel) -> BodyParams:
 
 @nb.njit(**_JIT)
 def scratch():
-    """Work arrays of generalised_force: 3 x 3 blocks, (5, 3, 3)."""
-    return np.empty((5, 3, 3))
+    """Work arrays of generalised_force: 3 x 3 blocks, (6, 3, 3); after a call, blk[5, 0] holds the
+    cosines and blk[5, 1] the sines of the pose's roll, pitch and yaw (the kernels reuse them)."""
+    return np.empty((6, 3, 3))
 
 
 # 3-vectors are tuples (stack values, no allocation or reference counting in the kernels). The
@@ -117,7 +118,8 @@ def _matvec(m, v):
 
 @nb.njit(**_INLINE)
 def rotation(roll, pitch, yaw, rot):
-    """Fill rot (3, 3) with Rz(yaw) Ry(pitch) Rx(roll)."""
+    """Fill rot (3, 3) with Rz(yaw) Ry(pitch) Rx(roll); returns the cosines (3,) and sines (3,)
+    of roll, pitch and yaw."""
     cr, sr = np.cos(roll), np.sin(roll)
     cp, sp = np.cos(pitch), np.sin(pitch)
     cy, sy = np.cos(yaw), np.sin(yaw)
@@ -130,6 +132,7 @@ def rotation(roll, pitch, yaw, rot):
     rot[2, 0] = -sp
     rot[2, 1] = cp * sr
     rot[2, 2] = cp * cr
+    return (cr, cp, cy), (sr, sp, sy)
 
 
 @nb.njit(**_INLINE)
@@ -238,10 +241,12 @@ def _world_inertia_sym(frame, body, out):
 def generalised_force(params, pose, twist, twist_dot, cardan_viscous, want_mass, mass, bias, jac, lengths, blk):
     """Q = M twist_dot + h (6,) in twist coordinates into bias; jac (6, 6) receives J and lengths (6,)
     the strut lengths. If want_mass, mass (6, 6) receives M (then pass twist_dot = 0 to get h alone).
-    blk (5, 3, 3): scratch (see `scratch`)."""
+    blk (6, 3, 3): scratch, and the pose's cosines and sines (see `scratch`)."""
     m_p, grav = params.platform_mass, _vec(params.gravity)
     rot, inertia_w, mass3 = blk[2], blk[3], blk[4]
-    rotation(pose[3], pose[4], pose[5], rot)
+    cosines, sines = rotation(pose[3], pose[4], pose[5], rot)
+    for k in range(3):
+        blk[5, 0, k], blk[5, 1, k] = cosines[k], sines[k]
     pos = (pose[0], pose[1], pose[2])
     v, omega = (twist[0], twist[1], twist[2]), (twist[3], twist[4], twist[5])
     vdot, alpha = (twist_dot[0], twist_dot[1], twist_dot[2]), (twist_dot[3], twist_dot[4], twist_dot[5])

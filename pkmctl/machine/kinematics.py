@@ -355,7 +355,8 @@ def _rotation_rows(pose, n):
 def _joint_limit_scan(pose, base, platform, x0, z0, y0, cos_cardan, sin_cardan, cos_ball, first):
     """first (6, 3): the first sample where strut i crosses its first hinge's, second hinge's or
     ball joint's limit (-1: never). |arctan2(-u_y, u_z)| > a  <=>  u_z < cos a |(u_y, u_z)|;
-    |arcsin u_x| > a  <=>  |u_x| > sin a;  arccos(u . n) > b  <=>  u . n < cos b."""
+    |arcsin u_x| > a  <=>  |u_x| > sin a;  arccos(u . n) > b  <=>  u . n < cos b; each side times
+    the strut length l > 0, so that d = l u is compared and never divided."""
     for n in range(pose.shape[0]):
         rot = _rotation_rows(pose, n)
         for i in range(6):
@@ -364,12 +365,12 @@ def _joint_limit_scan(pose, base, platform, x0, z0, y0, cos_cardan, sin_cardan, 
             d1 = pose[n, 1] + rot[1][0] * b0 + rot[1][1] * b1 + rot[1][2] * b2 - base[i, 1]
             d2 = pose[n, 2] + rot[2][0] * b0 + rot[2][1] * b1 + rot[2][2] * b2 - base[i, 2]
             length = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-            u0, u1, u2 = d0 / length, d1 / length, d2 / length
-            ux = u0 * x0[i, 0] + u1 * x0[i, 1] + u2 * x0[i, 2]
-            uy = u0 * y0[i, 0] + u1 * y0[i, 1] + u2 * y0[i, 2]
-            uz = u0 * z0[i, 0] + u1 * z0[i, 1] + u2 * z0[i, 2]
-            un = u0 * rot[0][2] + u1 * rot[1][2] + u2 * rot[2][2]
-            crossed = (uz < cos_cardan * np.sqrt(uy * uy + uz * uz), abs(ux) > sin_cardan, un < cos_ball)
+            dx = d0 * x0[i, 0] + d1 * x0[i, 1] + d2 * x0[i, 2]
+            dy = d0 * y0[i, 0] + d1 * y0[i, 1] + d2 * y0[i, 2]
+            dz = d0 * z0[i, 0] + d1 * z0[i, 1] + d2 * z0[i, 2]
+            dn = d0 * rot[0][2] + d1 * rot[1][2] + d2 * rot[2][2]
+            crossed = (dz < cos_cardan * np.sqrt(dy * dy + dz * dz), abs(dx) > sin_cardan * length,
+                       dn < cos_ball * length)
             for k in range(3):
                 if crossed[k] and first[i, k] < 0:
                     first[i, k] = n

@@ -160,9 +160,11 @@ def _forward_substitute(lower, b, out):
 
 
 @nb.njit(**_INLINE)
-def _cholesky_solve(a, b, out):
-    """Solve a x = b for symmetric positive definite a (6, 6); a is overwritten by its factor."""
-    _cholesky_factor(a)
+def _cholesky_solve(a, b, out, factored=False):
+    """Solve a x = b for symmetric positive definite a (6, 6); a is overwritten by its factor
+    (`factored`: its lower triangle already holds it)."""
+    if not factored:
+        _cholesky_factor(a)
     _forward_substitute(a, b, out)
     for i in range(5, -1, -1):
         s = out[i]
@@ -186,11 +188,13 @@ def _mechanics(body, cardan_viscous, state, work, lengths, ldot):
 
 @nb.njit(**_INLINE)
 def _derivative(actuator, hold, state, stage, weights, t_rel, f_cmd, dist0, dist1, h_sample, deriv, lengths, ldot,
-                work):
+                work, factored=False):
     """State derivative at RK4 stage `stage`, t_rel s into the sample, from the mechanics in work
-    (overwrites M): the actuators' strut forces plus the exogenous force, interpolated over the sample."""
+    at this state (overwrites M by its Cholesky factor; `factored`: work[0] holds it already; the
+    attitude's cosines and sines are the mechanics'): the actuators' strut forces plus the
+    exogenous force, interpolated over the sample."""
     mass, bias, jac, f_net, rhs, acc = work[0], work[1], work[2], work[3], work[4], work[5]
-    pose, twist, x = state[:6], state[6:12], state[12:]
+    twist, x = state[6:12], state[12:]
     actuators.strut_force(actuator, hold, x, f_cmd, weights, stage, lengths, ldot, f_net)
     w = t_rel / h_sample
     for i in range(6):
@@ -200,9 +204,9 @@ def _derivative(actuator, hold, state, stage, weights, t_rel, f_cmd, dist0, dist
         for i in range(6):
             s += jac[i, k] * f_net[i]
         rhs[k] = s
-    _cholesky_solve(mass, rhs, acc)
-    pitch, yaw = pose[4], pose[5]
-    cp, sp, cy, sy = np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
+    _cholesky_solve(mass, rhs, acc, factored)
+    trig = work[7][5]
+    cp, sp, cy, sy = trig[0, 1], trig[1, 1], trig[0, 2], trig[1, 2]
     wx, wy, wz = twist[3], twist[4], twist[5]
     for k in range(3):
         deriv[k] = twist[k]
@@ -221,30 +225,31 @@ def _stiffness_substeps(actuator, work, ldot, h_sample, min_sub):
     of the actuators (the smoothed dry friction), so doubling min_sub halves every step. With the
     slopes d_i (N s/m) and Y = L^-1 J^T (M = L L^T), the stiff eigenvalues are those of
     C = D^1/2 Y^T Y D^1/2, bounded by its largest absolute row sum (Gershgorin), from the mechanics
-    in work. See docs/machine-model.md, Integrator."""
+    in work. M's Cholesky factor is left in work[0] (the first stage's solve uses it): returns the
+    sub-steps and whether it is there."""
     slopes = work[3]
     if not actuators.rate_slopes(actuator, ldot, slopes):
-        return min_sub
-    lower, jac, col = work[8], work[2], work[4]
-    for r in range(6):
-        for c in range(6):
-            lower[r, c] = work[0][r, c]
+        return min_sub, False
+    lower, jac, col, y, gram = work[0], work[2], work[4], work[10], work[8]
     _cholesky_factor(lower)
-    y = work[10]
     for i in range(6):
         for k in range(6):
             col[k] = jac[i, k]
         _forward_substitute(lower, col, y[i])
+    for i in range(6):  # Y^T Y, symmetric: each entry once
+        for j in range(i, 6):
+            g = 0.0
+            for k in range(6):
+                g += y[i, k] * y[j, k]
+            gram[i, j] = g
+            gram[j, i] = g
     lam = 0.0
     for i in range(6):
         row = 0.0
         for j in range(6):
-            g = 0.0
-            for k in range(6):
-                g += y[i, k] * y[j, k]
-            row += abs(g) * slopes[i] * slopes[j]
+            row += abs(gram[i, j]) * slopes[i] * slopes[j]
         lam = max(lam, row)
-    return min_sub * max(1, int(np.ceil(h_sample * lam / RK4_STABLE_STEP)))
+    return min_sub * max(1, int(np.ceil(h_sample * lam / RK4_STABLE_STEP))), True
 
 
 @nb.njit(**_JIT)
@@ -352,7 +357,7 @@ def _stop_complete(safety, ts, meas, v_filt):
 @nb.njit(**_JIT)
 def _work():
     """Scratch of the loop: M, bias, J, net force, rhs, acceleration, zero twist_dot, the dynamics'
-    blocks, a Cholesky factor, and two (6, 6) spares."""
+    blocks, and three (6, 6) spares (the sub-step rule's Gram matrix, Y = L^-1 J^T)."""
     return (np.empty((6, 6)), np.empty(6), np.empty((6, 6)), np.empty(6), np.empty(6), np.empty(6),
             np.zeros(6), scratch(), np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 6)))
 
@@ -456,9 +461,9 @@ def closed_loop(body, actuator, law, loop, safety, ref_len, ref_vel, feedforward
         for j in range(size - 12):
             out.actuator_state[n, j] = state[12 + j]
         # Integrate to the next sample.
-        n_sub = loop.min_substeps
+        n_sub, factored = loop.min_substeps, False
         if loop.adaptive:
-            n_sub = _stiffness_substeps(actuator, work, ldot, h, loop.min_substeps)
+            n_sub, factored = _stiffness_substeps(actuator, work, ldot, h, loop.min_substeps)
         out.substeps[n] = n_sub
         d0 = disturbance[n]
         d1 = disturbance[n + 1] if n + 1 < n_samples else disturbance[n]
@@ -477,7 +482,7 @@ def closed_loop(body, actuator, law, loop, safety, ref_len, ref_vel, feedforward
                         tmp[j] = state[j] + RK4_NODES[st_] * dt * stages[st_ - 1, j]
                     _mechanics(body, loop.cardan_viscous, tmp, work, lengths, ldot)
                 _derivative(actuator, hold, tmp, st_, weights, t0 + RK4_NODES[st_] * dt, f_cmd, d0, d1, h,
-                            stages[st_], lengths, ldot, work)
+                            stages[st_], lengths, ldot, work, factored and s == 0 and st_ == 0)
             if s == 0:
                 for j in range(6):
                     out.twist_dot[n, j] = stages[0, 6 + j]

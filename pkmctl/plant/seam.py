@@ -39,4 +39,4 @@ def _overload(function: Callable, params_class: type, implementation: Callable) 
 
     select.__signature__ = inspect.signature(implementation)  # numba checks it against the implementation's
     own = params_class.__module__.startswith("pkmctl.")  # cached on disk: see kernel.kernels_for
-    overload(function, jit_options={"cache": own, "nogil": True, "error_model": "numpy"})(select)
+    overload(function, jit_options={"cache": own, "nogil": True, "error_model": "numpy"}, inline="always")(select)

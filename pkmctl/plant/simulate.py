@@ -128,6 +128,14 @@ def band_limited_force(rng: np.random.Generator, n: int, sample_time: float, rms
     return signal.sosfilt(sos, white, axis=0)[warm:] * (rms / gain)
 
 
+def _sensor_noise(seed: np.random.SeedSequence, shape: tuple[int, int], rms: float, level: float) -> np.ndarray:
+    """Gaussian sensor noise of `rms` (its unit) scaled by the noise level, drawn from `seed`; zeros,
+    not drawn, when either is 0 (each sensor has its own seed: the others' draws are the same)."""
+    if rms == 0 or level == 0:
+        return np.zeros(shape)
+    return np.random.default_rng(seed).standard_normal(shape) * rms * level
+
+
 def strut_space_gain(model: MachineModel, ref: Reference) -> np.ndarray:
     """Strut-space mass matrices M_q = J^-T M J^-1 (N, 6, 6) kg along the reference pose."""
     mass, _, jac = mass_matrix_and_bias(model, ref.pose, ref.twist)
@@ -183,15 +191,15 @@ def simulate_closed_loop(machine: Machine, ref: Reference, settings: RunSettings
     n_run = n + n_stop  # the rows a run may fill: the reference's, and a controlled stop's after it
     seeds = np.random.SeedSequence(settings.seed).spawn(4)
     sens = machine.sensors
-    len_noise = np.random.default_rng(seeds[0]).standard_normal((n_run, 6)) * sens.length_noise_rms * sens.noise_level
-    force_noise = np.random.default_rng(seeds[1]).standard_normal((n_run, 6)) * sens.force_noise_rms * sens.noise_level
+    len_noise = _sensor_noise(seeds[0], (n_run, 6), sens.length_noise_rms, sens.noise_level)
+    force_noise = _sensor_noise(seeds[1], (n_run, 6), sens.force_noise_rms, sens.noise_level)
     truth = machine.truth
     disturbance = (band_limited_force(np.random.default_rng(seeds[2]), n_run, h, truth.random_force_rms,
                                       truth.random_force_bandwidth_hz)
                    if truth.random_force else np.zeros((n_run, 6)))
     actuator = machine.actuator
-    pressure_noise = (np.random.default_rng(seeds[3]).standard_normal((n_run, 12)) * sens.pressure_noise_rms
-                      * sens.noise_level if machine.controller.decoupled is not None else None)
+    pressure_noise = (_sensor_noise(seeds[3], (n_run, 12), sens.pressure_noise_rms, sens.noise_level)
+                      if machine.controller.decoupled is not None else None)
     if command_excitation is not None:
         command_excitation = np.concatenate([command_excitation, np.zeros((n_stop, 6))])
     if command_excitation is not None and machine.controller.decoupled is None:
