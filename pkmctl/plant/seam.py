@@ -21,17 +21,19 @@ from numba.extending import overload
 
 
 
-def register(params_class: type, implementations: object, seam_functions: tuple[Callable, ...]) -> None:
+def register(params_class: type, implementations: object, seam_functions: tuple[Callable, ...],
+             inlined: tuple[Callable, ...] = ()) -> None:
     """Make `implementations.<name>` the implementation of each of `seam_functions` for parameters of
-    `params_class` (a NamedTuple class, the first argument of every seam function)."""
+    `params_class` (a NamedTuple class, the first argument of every seam function); those of
+    `inlined` numba inlines where the kernel calls them (LLVM inlines the others, or calls them)."""
     missing = [f.__name__ for f in seam_functions if not callable(getattr(implementations, f.__name__, None))]
     if missing:
         raise TypeError(f"{params_class.__name__}: no implementation of {missing}")
     for function in seam_functions:
-        _overload(function, params_class, getattr(implementations, function.__name__))
+        _overload(function, params_class, getattr(implementations, function.__name__), function in inlined)
 
 
-def _overload(function: Callable, params_class: type, implementation: Callable) -> None:
+def _overload(function: Callable, params_class: type, implementation: Callable, inline: bool) -> None:
     def select(params, *args):
         if isinstance(params, (types.NamedTuple, types.NamedUniTuple)) and params.instance_class is params_class:
             return implementation
@@ -39,4 +41,5 @@ def _overload(function: Callable, params_class: type, implementation: Callable) 
 
     select.__signature__ = inspect.signature(implementation)  # numba checks it against the implementation's
     own = params_class.__module__.startswith("pkmctl.")  # cached on disk: see kernel.kernels_for
-    overload(function, jit_options={"cache": own, "nogil": True, "error_model": "numpy"}, inline="always")(select)
+    overload(function, jit_options={"cache": own, "nogil": True, "error_model": "numpy"},
+             inline="always" if inline else "never")(select)

@@ -56,12 +56,15 @@ def rate_slopes(p, rates, out):
 
 
 SEAM = (hold_start, substep_begin, strut_force, state_derivative, sample_end, sensed_force, rate_slopes)
+# Inlined by numba into the loop: LLVM left the direct drive's strut force a call at every RK4 stage
+# (10 % of the loop's time, in the reference counts of the arrays passed).
+INLINED = (strut_force,)
 
 
 def register_kind(params_class: type, implementations: object) -> None:
     """Register `implementations` (a module or namespace with one function per name in `SEAM`) for
     the actuator parameters `params_class` (a NamedTuple class)."""
-    register(params_class, implementations, SEAM)
+    register(params_class, implementations, SEAM, INLINED)
 
 
 def kind_module(kind: str) -> ModuleType:
