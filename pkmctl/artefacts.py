@@ -464,13 +464,25 @@ def inspect_artefact(path: Path) -> str:
     return "\n".join(lines) + "\n"
 
 
+_DIGESTS: dict[tuple, str] = {}  # this process's digests, by file identity and state (see sha256_file)
+
+
 def sha256_file(path: Path) -> str:
-    """Hex sha256 of the bytes of `path`."""
-    digest = hashlib.sha256()
+    """Hex sha256 of the bytes of `path`. A file is read once per process while it stays as it was:
+    the digest is kept under its device, inode, size and modification and change times (ns), which
+    any write or replacement changes (a report hashes each of its inputs twice, 1 GB in the campaign)."""
     with open(path, "rb") as stream:
+        st = os.fstat(stream.fileno())
+        key = (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
+        if key in _DIGESTS:
+            return _DIGESTS[key]
+        digest = hashlib.sha256()
         for block in iter(lambda: stream.read(1 << 20), b""):
             digest.update(block)
-    return digest.hexdigest()
+    if len(_DIGESTS) >= 4096:
+        _DIGESTS.clear()
+    _DIGESTS[key] = digest.hexdigest()
+    return _DIGESTS[key]
 
 
 @contextmanager

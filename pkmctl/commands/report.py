@@ -121,7 +121,9 @@ def _render_all(figures: list[ReportFigure]) -> list[tuple[ReportFigure, bytes, 
     the same figures), which halves the report's longest step; if the child fails, this process
     renders its figures itself."""
     def both(f: ReportFigure) -> tuple[bytes, bytes]:
-        return _render(f, "png"), _render(f, "pdf")
+        png = _render(f, "png")
+        f.figure.set_layout_engine("none")  # the vector copy keeps the layout the PNG was drawn with
+        return png, _render(f, "pdf")
 
     theirs = figures[1::2]
     if not theirs or len(os.sched_getaffinity(0)) < 2:
