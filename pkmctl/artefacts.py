@@ -18,7 +18,7 @@ import os
 import platform
 import secrets
 import shlex
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -94,12 +94,14 @@ class Provenance:
 
     @classmethod
     def from_config(
-        cls, config: pydantic.BaseModel, seed_entropy: int | str | None = None, inputs: Sequence[Path] = ()
+        cls, config: pydantic.BaseModel, seed_entropy: int | str | None = None, inputs: Sequence[Path] = (),
+        digests: Mapping[Path, str] | None = None,
     ) -> "Provenance":
         """Provenance of a command run with `config` on the files `inputs` (paths kept as given).
 
         A pkmctl artefact input records its kind and schema; any other file (say an imported CSV)
-        records kind "file" and an empty schema.
+        records kind "file" and an empty schema. `digests` holds the sha256 of inputs the command
+        has hashed already, as it read them (by path as given), so that they are not read again.
         """
         text = config_to_canonical_yaml(config)
         records = []
@@ -108,7 +110,8 @@ class Provenance:
             if not path.is_file():
                 raise PkmUserError(f"{path}: no such file")
             kind, version = (read_header(path)[:2]) if _is_hdf5(path) else ("file", "")
-            records.append(InputRecord(str(path), sha256_file(path), kind, version))
+            digest = (digests or {}).get(path) or sha256_file(path)
+            records.append(InputRecord(str(path), digest, kind, version))
         entropy = "" if seed_entropy is None else str(seed_entropy)
         return cls(text, sha256_text(text), entropy, inputs=tuple(records))
 
@@ -464,25 +467,13 @@ def inspect_artefact(path: Path) -> str:
     return "\n".join(lines) + "\n"
 
 
-_DIGESTS: dict[tuple, str] = {}  # this process's digests, by file identity and state (see sha256_file)
-
-
 def sha256_file(path: Path) -> str:
-    """Hex sha256 of the bytes of `path`. A file is read once per process while it stays as it was:
-    the digest is kept under its device, inode, size and modification and change times (ns), which
-    any write or replacement changes (a report hashes each of its inputs twice, 1 GB in the campaign)."""
+    """Hex sha256 of the bytes of `path`."""
+    digest = hashlib.sha256()
     with open(path, "rb") as stream:
-        st = os.fstat(stream.fileno())
-        key = (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
-        if key in _DIGESTS:
-            return _DIGESTS[key]
-        digest = hashlib.sha256()
         for block in iter(lambda: stream.read(1 << 20), b""):
             digest.update(block)
-    if len(_DIGESTS) >= 4096:
-        _DIGESTS.clear()
-    _DIGESTS[key] = digest.hexdigest()
-    return _DIGESTS[key]
+    return digest.hexdigest()
 
 
 @contextmanager

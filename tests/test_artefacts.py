@@ -1,6 +1,5 @@
 """HDF5/CSV artefacts: atomic writes, refused NaN, provenance, and readers that refuse bad files."""
 
-import hashlib
 import json
 import os
 from pathlib import Path
@@ -204,22 +203,3 @@ def test_package_versions_are_json_in_the_file(tmp_path):
         versions = json.loads(f["provenance"].attrs["package_versions"])
     assert versions["numpy"] == np.__version__
 
-
-def test_a_file_changed_in_place_or_replaced_gets_its_new_digest(tmp_path):
-    """sha256_file keeps digests for the process: a rewrite of the same length in place, a file
-    moved over it and a touch each give the digest of the bytes now there."""
-    path = tmp_path / "a.h5"
-    path.write_bytes(b"first contents")
-    assert sha256_file(path) == hashlib.sha256(b"first contents").hexdigest()
-    with open(path, "r+b") as stream:  # the same length, the same inode
-        stream.write(b"FIRST")
-    assert sha256_file(path) == hashlib.sha256(b"FIRST contents").hexdigest()
-    other = tmp_path / "b.h5"
-    other.write_bytes(b"other contents")
-    os.replace(other, path)
-    assert sha256_file(path) == hashlib.sha256(b"other contents").hexdigest()
-    stamp = path.stat().st_mtime_ns
-    with open(path, "r+b") as stream:
-        stream.write(b"OTHER")
-    os.utime(path, ns=(stamp, stamp))  # even with its old modification time: its change time moved
-    assert sha256_file(path) == hashlib.sha256(b"OTHER contents").hexdigest()

@@ -41,14 +41,13 @@ from ruamel.yaml import YAML
 from typer.testing import CliRunner
 
 import pkmctl.artefacts as artefacts
-from helpers import SERVER
+from helpers import SERVED
 from pkmctl.cli import app
 
 REPO = Path(__file__).resolve().parents[1]
 PRESET = REPO / "configs" / "machines" / "palida.yaml"
 PKMCTL = Path(sys.executable).parent / "pkmctl"
 ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1", OMP_NUM_THREADS="1")
-SERVED = dict(ENV, PKMCTL_SERVER=str(SERVER))  # the console script, its command run in the tests' server
 YAML_OUT = YAML(typ="safe", pure=True)
 TEMP = re.compile(r"^\..+\.[0-9a-f]{12}\.tmp$")  # the temporary files of pkmctl.artefacts._atomic_target
 

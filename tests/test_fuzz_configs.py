@@ -1038,12 +1038,12 @@ def numeric_sites(doc: Any, name: str) -> list[Site]:
 
 
 def one_site_per_key(found: list[Site]) -> list[Site]:
-    """The first site of each key, the elements of a list counting as one key (a Fourier
-    trajectory's dozens of amplitudes go one code path: each example tries one of them)."""
-    first: dict[tuple, Site] = {}
+    """The first and the last site of each key, the elements of a list counting as one key (a
+    Fourier trajectory's dozens of amplitudes go one code path: each example tries two of them)."""
+    by_key: dict[tuple, list[Site]] = {}
     for site in found:
-        first.setdefault(tuple("*" if isinstance(step, int) else step for step in site.path), site)
-    return list(first.values())
+        by_key.setdefault(tuple("*" if isinstance(step, int) else step for step in site.path), []).append(site)
+    return [site for sites in by_key.values() for site in sites[:1] + sites[1:][-1:]]
 
 
 def trajectory_samples(config) -> float:

@@ -168,6 +168,20 @@ def test_table_numbers_equal_the_artefacts(made):
         assert hashlib.sha256(Path(row[0]).read_bytes()).hexdigest() == row[2]
 
 
+def test_the_figure_data_record_every_input_with_the_digest_of_its_bytes(made):
+    """The report's artefact records the machine and every artefact it read, each with the sha256
+    of the bytes it has (the report hashes each input once, as it reads it)."""
+    from pkmctl.artefacts import read_provenance
+
+    folder, _, _ = made
+    with h5py.File(folder / "out/figure_data.h5") as data:
+        inputs = read_provenance(data).inputs
+    assert len(inputs) >= 9 and {record.kind for record in inputs} >= {"trajectory", "measurement", "ilc"}
+    for record in inputs:
+        path = Path(record.path) if Path(record.path).is_absolute() else folder / record.path
+        assert hashlib.sha256(path.read_bytes()).hexdigest() == record.sha256, record.path
+
+
 def test_figure_data_are_the_artefacts_values(made):
     folder, _, _ = made
     checked = 0

@@ -118,8 +118,11 @@ def test_a_killed_worker_s_points_are_rerun(folder, client, undisturbed):
     killer.start()
     result = run_sweep(learning_sweep(folder, "killed", LAWS[:1]), client)
     killer.join()
-    # the scheduler may still list the dead worker for a moment: a broadcast to it fails, and is ignored
-    assert killed and pids[victim] not in client.run(os.getpid, on_error="ignore").values()
+    deadline = time.monotonic() + 30  # the scheduler lets the dead worker go (a broadcast to it would fail)
+    while victim in client.scheduler_info()["workers"] and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert killed and victim not in client.scheduler_info()["workers"]
+    assert pids[victim] not in client.run(os.getpid).values()
     pd.testing.assert_frame_equal(result.table.frame, undisturbed.table.frame[:2])
     for mine, theirs in zip(result.plan.points, undisturbed.plan.points[:2]):
         assert diff_artefacts(mine.stages[0].artefact, theirs.stages[0].artefact) == []

@@ -230,7 +230,7 @@ def _stiffness_substeps(actuator, work, ldot, h_sample, min_sub):
     slopes = work[3]
     if not actuators.rate_slopes(actuator, ldot, slopes):
         return min_sub, False
-    lower, jac, col, y, gram = work[0], work[2], work[4], work[10], work[8]
+    lower, jac, col, gram, y = work[0], work[2], work[4], work[8], work[9]
     _cholesky_factor(lower)
     for i in range(6):
         for k in range(6):
@@ -357,9 +357,9 @@ def _stop_complete(safety, ts, meas, v_filt):
 @nb.njit(**_JIT)
 def _work():
     """Scratch of the loop: M, bias, J, net force, rhs, acceleration, zero twist_dot, the dynamics'
-    blocks, and three (6, 6) spares (the sub-step rule's Gram matrix, Y = L^-1 J^T)."""
+    blocks, and the sub-step rule's Gram matrix and Y = L^-1 J^T (6, 6)."""
     return (np.empty((6, 6)), np.empty(6), np.empty((6, 6)), np.empty(6), np.empty(6), np.empty(6),
-            np.zeros(6), scratch(), np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 6)))
+            np.zeros(6), scratch(), np.empty((6, 6)), np.empty((6, 6)))
 
 
 @nb.njit(**_JIT)

@@ -214,8 +214,8 @@ class _Implementation:
             return False
         for i in range(6):
             peak = p.static[i] if p.stribeck else p.coulomb[i]
-            decay = np.exp(-2.0 * min(abs(rates[i]) / p.sign_velocity, 30.0))  # sech(x)^2 = 4 e^-2x / (1 + e^-2x)^2
-            out[i] = np.sqrt(p.viscous[i] + peak / p.sign_velocity * 4.0 * decay / ((1.0 + decay) * (1.0 + decay)))
+            x = min(abs(rates[i]) / p.sign_velocity, 30.0)
+            out[i] = np.sqrt(p.viscous[i] + peak / p.sign_velocity / np.cosh(x) ** 2)
         return True
 
 
