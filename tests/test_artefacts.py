@@ -202,4 +202,3 @@ def test_package_versions_are_json_in_the_file(tmp_path):
     with h5py.File(make(tmp_path / "traj.h5"), "r") as f:
         versions = json.loads(f["provenance"].attrs["package_versions"])
     assert versions["numpy"] == np.__version__
-

@@ -81,7 +81,7 @@ def run(config_path: Path, output: Path | None, command_line: list[str], *, stri
         document = document_pdf.render(config.title, layout, [(f, png) for f, png, _ in rendered], tables,
                                        [f"{s.path}\n{s.config_yaml}" for s in campaign.sources], PNG_DPI)
     provenance = Provenance.from_config(config, inputs=[machine_path] + [s.path for s in campaign.sources],
-                                        digests={Path(s.path): s.sha256 for s in campaign.sources})
+                                        digests={s.path: s.sha256 for s in campaign.sources})
     created = [d for d in (folder, folder / "figures", folder / "tables") if not d.exists()]
     for d in created:
         d.mkdir()
